@@ -1,0 +1,11 @@
+find_package(CLI11 REQUIRED)
+file(GLOB app_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(mofrag ${app_srcs})
+target_include_directories(mofrag PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(mofrag PRIVATE
+  mofrag::core mofrag::replay mofrag::tts mofrag::capture mofrag::deform mofrag::synth mofrag::sim
+  CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(TARGET mofrag::viewer)
+  target_link_libraries(mofrag PRIVATE mofrag::viewer)
+endif()
+set_target_properties(mofrag PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,0 +1,1 @@
+mofrag_module(core PUBLIC Eigen3::Eigen Threads::Threads)

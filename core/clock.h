@@ -1,0 +1,39 @@
+#pragma once
+#include <atomic>
+#include <chrono>
+
+namespace mofrag {
+
+/// Injected time source, seconds. Live code uses SteadyClock; replay and tests drive a
+/// ManualClock from file time stamps so that a replayed session gives identical output.
+class Clock {
+public:
+    virtual ~Clock() = default;
+    virtual double now_s() const = 0;
+};
+
+/// Monotonic wall time since construction.
+class SteadyClock final : public Clock {
+public:
+    SteadyClock() : t0_(std::chrono::steady_clock::now()) {}
+    double now_s() const override {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    }
+
+private:
+    std::chrono::steady_clock::time_point t0_;
+};
+
+/// A clock that moves only when told to.
+class ManualClock final : public Clock {
+public:
+    explicit ManualClock(double t = 0) : t_(t) {}
+    double now_s() const override { return t_.load(); }
+    void set(double t) { t_.store(t); }
+    void advance(double dt) { t_.store(t_.load() + dt); }
+
+private:
+    std::atomic<double> t_;
+};
+
+}  // namespace mofrag

@@ -1,0 +1,82 @@
+#include "tests/support/test_support.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <vector>
+
+namespace mofrag::test {
+
+namespace fs = std::filesystem;
+
+fs::path shared_data_root() {
+    if (const char* e = std::getenv("MOFRAG_SHARED_DATA"); e && *e) return e;
+    return MOFRAG_DEFAULT_SHARED_DATA;
+}
+
+std::optional<fs::path> shared_data(const std::string& rel) {
+    fs::path p = shared_data_root() / rel;
+    if (fs::exists(p)) return p;
+    return std::nullopt;
+}
+
+fs::path build_dir() {
+    if (const char* e = std::getenv("MOFRAG_BUILD_DIR"); e && *e) return e;
+    return MOFRAG_DEFAULT_BUILD_DIR;
+}
+
+fs::path mofrag_binary() { return build_dir() / "mofrag"; }
+
+namespace {
+std::mutex g_mutex;
+std::vector<fs::path> g_dirs;
+void cleanup() {
+    if (std::getenv("MOFRAG_KEEP_TEMP")) return;
+    std::error_code ec;
+    for (auto& d : g_dirs) fs::remove_all(d, ec);
+}
+}  // namespace
+
+fs::path temp_dir(const std::string& tag) {
+    std::lock_guard lock(g_mutex);
+    static bool registered = false;
+    if (!registered) {
+        std::atexit(cleanup);
+        registered = true;
+    }
+    std::random_device rd;
+    for (int attempt = 0; attempt < 100; ++attempt) {
+        fs::path p = fs::temp_directory_path() /
+                     ("mofrag-" + tag + "-" + std::to_string(getpid()) + "-" + std::to_string(rd() % 1000000));
+        if (fs::create_directory(p)) {
+            g_dirs.push_back(p);
+            return p;
+        }
+    }
+    throw std::runtime_error("cannot create a temporary directory");
+}
+
+CommandResult run_command(const std::string& command) {
+    fs::path d = temp_dir("cmd");
+    const fs::path out = d / "out", err = d / "err";
+    const std::string full = "(" + command + ") >'" + out.string() + "' 2>'" + err.string() + "'";
+    const int status = std::system(full.c_str());
+    CommandResult r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    auto slurp = [](const fs::path& p) {
+        std::ifstream in(p, std::ios::binary);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        return ss.str();
+    };
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+}
+
+}  // namespace mofrag::test

@@ -1,0 +1,10 @@
+# Festival front end (libFestival + Edinburgh Speech Tools), used by sim/ and synth/.
+find_path(FESTIVAL_INCLUDE_DIR festival.h PATH_SUFFIXES festival REQUIRED)
+find_path(EST_INCLUDE_DIR EST.h PATH_SUFFIXES speech_tools REQUIRED)
+find_library(FESTIVAL_LIBRARY Festival REQUIRED)
+find_library(ESTOOLS_LIBRARY estools REQUIRED)
+find_library(ESTBASE_LIBRARY estbase REQUIRED)
+find_library(ESTSTRING_LIBRARY eststring REQUIRED)
+mofrag_module(tts PUBLIC mofrag::core)
+target_include_directories(mofrag_tts SYSTEM PRIVATE ${FESTIVAL_INCLUDE_DIR} ${EST_INCLUDE_DIR})
+target_link_libraries(mofrag_tts PRIVATE ${FESTIVAL_LIBRARY} ${ESTOOLS_LIBRARY} ${ESTBASE_LIBRARY} ${ESTSTRING_LIBRARY})

@@ -1,0 +1,5 @@
+find_package(glfw3 REQUIRED)
+find_package(OpenGL REQUIRED)
+find_package(glm REQUIRED)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL glm::glm PkgConfig::IMGUI)
