@@ -1,5 +1,7 @@
 find_package(glfw3 REQUIRED)
 find_package(OpenGL REQUIRED)
 find_package(glm REQUIRED)
+# Debian's libimgui-dev ships libimgui.a with the GLFW and OpenGL 3 backends compiled in
+# (headers under imgui/backends), so no backend sources are built here.
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
-mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL glm::glm PkgConfig::IMGUI)
+mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL glm::glm PkgConfig::IMGUI ${CMAKE_DL_LIBS})

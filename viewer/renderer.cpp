@@ -1,0 +1,519 @@
+#include "viewer/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/type_ptr.hpp>
+#include <glm/mat4x4.hpp>
+#include <vector>
+
+#include "core/error.h"
+#include "viewer/gl.h"
+
+namespace mofrag::viewer {
+
+namespace gl {
+
+static GLuint shader(GLenum kind, const char* source, const std::string& name) {
+    GLuint s = glCreateShader(kind);
+    glShaderSource(s, 1, &source, nullptr);
+    glCompileShader(s);
+    GLint ok = 0;
+    glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char log[2048] = {};
+        glGetShaderInfoLog(s, sizeof log, nullptr, log);
+        glDeleteShader(s);
+        throw Error("shader " + name + " does not compile: " + log);
+    }
+    return s;
+}
+
+GLuint program(const char* vertex_source, const char* fragment_source, const std::string& name) {
+    GLuint vs = shader(GL_VERTEX_SHADER, vertex_source, name + ".vert");
+    GLuint fs = shader(GL_FRAGMENT_SHADER, fragment_source, name + ".frag");
+    GLuint p = glCreateProgram();
+    glAttachShader(p, vs);
+    glAttachShader(p, fs);
+    glLinkProgram(p);
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+    GLint ok = 0;
+    glGetProgramiv(p, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        char log[2048] = {};
+        glGetProgramInfoLog(p, sizeof log, nullptr, log);
+        glDeleteProgram(p);
+        throw Error("shader program " + name + " does not link: " + log);
+    }
+    return p;
+}
+
+}  // namespace gl
+
+namespace {
+
+const char* kMeshVert = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_normal;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_normal;
+out vec3 v_view_pos;
+void main() {
+    vec4 p = u_view * vec4(a_pos, 1.0);
+    v_view_pos = p.xyz;
+    v_normal = mat3(u_view) * a_normal;
+    gl_Position = u_proj * p;
+}
+)";
+
+const char* kMeshFrag = R"(#version 330 core
+in vec3 v_normal;
+in vec3 v_view_pos;
+uniform vec3 u_color;
+uniform int u_lit;
+out vec4 o_color;
+void main() {
+    if (u_lit == 0) { o_color = vec4(u_color, 1.0); return; }
+    vec3 n = normalize(v_normal);
+    vec3 v = normalize(-v_view_pos);
+    if (dot(n, v) < 0.0) n = -n;  // two-sided: open meshes show their inside lit too
+    vec3 key = normalize(vec3(0.4, 0.6, 0.7));
+    vec3 fill = normalize(vec3(-0.6, 0.1, 0.5));
+    float d = max(dot(n, key), 0.0) * 0.75 + max(dot(n, fill), 0.0) * 0.25;
+    vec3 h = normalize(key + v);
+    float s = pow(max(dot(n, h), 0.0), 32.0) * 0.15;
+    o_color = vec4(u_color * (0.22 + d) + vec3(s), 1.0);
+}
+)";
+
+// Markers are screen-aligned point sprites shaded as spheres; `a_kind` 0 = solid sphere,
+// 1 = hollow ring (occluded: the position is only where it was last seen), 2 = halo.
+const char* kPointVert = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_color;
+layout(location = 2) in float a_kind;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+uniform float u_radius;
+uniform float u_viewport_h;
+out vec3 v_color;
+flat out int v_kind;
+void main() {
+    vec4 p = u_view * vec4(a_pos, 1.0);
+    float r = u_radius * (a_kind > 1.5 ? 1.9 : 1.0);
+    // Pull the sprite towards the eye by its radius so that a marker sitting on the skin
+    // is not half buried in the mesh.
+    vec3 towards_eye = normalize(-p.xyz);
+    p.xyz += towards_eye * u_radius;
+    gl_Position = u_proj * p;
+    gl_PointSize = max(3.0, 2.0 * r * u_proj[1][1] * 0.5 * u_viewport_h / max(gl_Position.w, 1e-3));
+    v_color = a_color;
+    v_kind = int(a_kind + 0.5);
+}
+)";
+
+const char* kPointFrag = R"(#version 330 core
+in vec3 v_color;
+flat in int v_kind;
+out vec4 o_color;
+void main() {
+    vec2 q = gl_PointCoord * 2.0 - 1.0;
+    float r2 = dot(q, q);
+    if (r2 > 1.0) discard;
+    if (v_kind == 1) {
+        if (r2 < 0.42) discard;
+        o_color = vec4(v_color, 1.0);
+        return;
+    }
+    if (v_kind == 2) {
+        if (r2 < 0.55) discard;
+        o_color = vec4(1.0, 1.0, 1.0, 1.0);
+        return;
+    }
+    vec3 n = vec3(q.x, -q.y, sqrt(1.0 - r2));
+    float d = max(dot(n, normalize(vec3(0.35, 0.5, 0.8))), 0.0);
+    o_color = vec4(v_color * (0.35 + 0.75 * d) + vec3(pow(d, 24.0) * 0.3), 1.0);
+}
+)";
+
+const char* kLineVert = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_color;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+out vec3 v_color;
+void main() {
+    gl_Position = u_proj * u_view * vec4(a_pos, 1.0);
+    v_color = a_color;
+}
+)";
+
+const char* kLineFrag = R"(#version 330 core
+in vec3 v_color;
+out vec4 o_color;
+void main() { o_color = vec4(v_color, 1.0); }
+)";
+
+Eigen::Matrix4f to_eigen(const glm::mat4& m) {
+    Eigen::Matrix4f e;
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) e(r, c) = m[c][r];
+    return e;
+}
+
+struct Bounds {
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f);
+    Eigen::Vector3f hi = Eigen::Vector3f::Constant(-1e30f);
+    bool empty() const { return lo.x() > hi.x(); }
+    void add(const Eigen::Vector3f& p) {
+        if (!p.allFinite()) return;
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+    }
+    float size() const { return empty() ? 0.f : (hi - lo).maxCoeff(); }
+};
+
+Bounds scene_bounds(const ViewState& s) {
+    Bounds b;
+    if (s.V) {
+        for (Eigen::Index i = 0; i < s.V->rows(); ++i) b.add(s.V->row(i).transpose());
+    } else if (s.mesh) {
+        for (Eigen::Index i = 0; i < s.mesh->V.rows(); ++i) b.add(s.mesh->V.row(i).transpose().cast<float>());
+    }
+    for (int i = 0; i < s.marker_count(); ++i)
+        if (i < static_cast<int>(s.state.size()) && s.state[static_cast<size_t>(i)] != SampleState::Occluded)
+            b.add(s.markers.row(i).transpose().cast<float>());
+    if (b.empty())  // every marker occluded: their last known places still frame the view
+        for (int i = 0; i < s.marker_count(); ++i) b.add(s.markers.row(i).transpose().cast<float>());
+    return b;
+}
+
+}  // namespace
+
+std::array<float, 3> state_color(SampleState s) {
+    switch (s) {
+        case SampleState::Measured: return {0.15f, 0.85f, 0.25f};
+        case SampleState::Predicted: return {0.95f, 0.85f, 0.10f};
+        case SampleState::Filled: return {0.20f, 0.45f, 1.00f};
+        case SampleState::Rejected: return {0.95f, 0.15f, 0.90f};
+        case SampleState::Occluded: return {0.95f, 0.12f, 0.10f};
+    }
+    return {1, 1, 1};
+}
+
+bool RenderOptions::valid(std::string* why) const {
+    if (!(marker_radius_mm >= 0) || !std::isfinite(marker_radius_mm)) {
+        if (why) *why = "marker radius must be ≥ 0 mm";
+        return false;
+    }
+    for (float c : background)
+        if (!(c >= 0 && c <= 1)) {
+            if (why) *why = "background colour components must be in [0, 1]";
+            return false;
+        }
+    return true;
+}
+
+Camera Camera::framing(const ViewState& s) {
+    Camera c;
+    Bounds b = scene_bounds(s);
+    if (b.empty()) return c;
+    c.target = 0.5f * (b.lo + b.hi);
+    float radius = std::max(0.5f * (b.hi - b.lo).norm(), 1e-3f);
+    c.distance_mm = radius / std::sin(0.5f * c.fov_y_deg * 3.14159265f / 180.f) * 0.92f;
+    return c;
+}
+
+Eigen::Vector3f Camera::eye() const {
+    float yaw = yaw_deg * 3.14159265f / 180.f;
+    float pitch = std::clamp(pitch_deg, -89.f, 89.f) * 3.14159265f / 180.f;
+    Eigen::Vector3f dir(std::sin(yaw) * std::cos(pitch), std::sin(pitch), std::cos(yaw) * std::cos(pitch));
+    return target + distance_mm * dir;
+}
+
+Eigen::Matrix4f Camera::view() const {
+    Eigen::Vector3f e = eye();
+    return to_eigen(glm::lookAt(glm::vec3(e.x(), e.y(), e.z()), glm::vec3(target.x(), target.y(), target.z()),
+                                glm::vec3(0, 1, 0)));
+}
+
+Eigen::Matrix4f Camera::projection(float aspect) const {
+    float near_mm = std::max(distance_mm * 0.01f, 0.01f);
+    float far_mm = distance_mm * 10.f + 1.f;
+    return to_eigen(glm::perspective(glm::radians(fov_y_deg), std::max(aspect, 1e-3f), near_mm, far_mm));
+}
+
+struct Renderer::Impl {
+    GLuint mesh_prog = 0, point_prog = 0, line_prog = 0;
+    GLuint mesh_vao = 0, mesh_vbo_pos = 0, mesh_vbo_nrm = 0, mesh_ibo = 0;
+    GLuint point_vao = 0, point_vbo = 0;
+    GLuint line_vao = 0, line_vbo = 0;
+    GLsizei mesh_index_count = 0;
+    std::shared_ptr<const Mesh> uploaded_mesh;
+    std::shared_ptr<const Eigen::MatrixX3f> uploaded_V;
+    std::vector<float> pos, nrm, points, lines;
+    std::vector<std::pair<int, int>> edges;
+    Eigen::Matrix4f view_proj = Eigen::Matrix4f::Identity();
+    int width = 1, height = 1;
+
+    Impl() {
+        mesh_prog = gl::program(kMeshVert, kMeshFrag, "mesh");
+        point_prog = gl::program(kPointVert, kPointFrag, "markers");
+        line_prog = gl::program(kLineVert, kLineFrag, "lines");
+        glGenVertexArrays(1, &mesh_vao);
+        glGenBuffers(1, &mesh_vbo_pos);
+        glGenBuffers(1, &mesh_vbo_nrm);
+        glGenBuffers(1, &mesh_ibo);
+        glBindVertexArray(mesh_vao);
+        glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_pos);
+        glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+        glEnableVertexAttribArray(0);
+        glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_nrm);
+        glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+        glEnableVertexAttribArray(1);
+        glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mesh_ibo);
+
+        glGenVertexArrays(1, &point_vao);
+        glGenBuffers(1, &point_vbo);
+        glBindVertexArray(point_vao);
+        glBindBuffer(GL_ARRAY_BUFFER, point_vbo);
+        glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 7 * sizeof(float), nullptr);
+        glEnableVertexAttribArray(0);
+        glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 7 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+        glEnableVertexAttribArray(1);
+        glVertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, 7 * sizeof(float), reinterpret_cast<void*>(6 * sizeof(float)));
+        glEnableVertexAttribArray(2);
+
+        glGenVertexArrays(1, &line_vao);
+        glGenBuffers(1, &line_vbo);
+        glBindVertexArray(line_vao);
+        glBindBuffer(GL_ARRAY_BUFFER, line_vbo);
+        glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+        glEnableVertexAttribArray(0);
+        glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+        glEnableVertexAttribArray(1);
+        glBindVertexArray(0);
+    }
+
+    ~Impl() {
+        GLuint buffers[] = {mesh_vbo_pos, mesh_vbo_nrm, mesh_ibo, point_vbo, line_vbo};
+        glDeleteBuffers(5, buffers);
+        GLuint vaos[] = {mesh_vao, point_vao, line_vao};
+        glDeleteVertexArrays(3, vaos);
+        glDeleteProgram(mesh_prog);
+        glDeleteProgram(point_prog);
+        glDeleteProgram(line_prog);
+    }
+
+    // Uploads topology when the mesh changes and positions + normals when V changes.
+    void upload_mesh(const ViewState& s) {
+        if (!s.mesh || s.mesh->F.rows() == 0) {
+            mesh_index_count = 0;
+            uploaded_mesh.reset();
+            uploaded_V.reset();
+            return;
+        }
+        const Mesh& m = *s.mesh;
+        const int n = m.vertex_count();
+        const bool use_V = s.V && s.V->rows() == n;
+        if (uploaded_mesh != s.mesh) {
+            std::vector<std::uint32_t> idx;
+            idx.reserve(static_cast<size_t>(m.F.rows()) * 3);
+            for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+                bool ok = true;
+                for (int k = 0; k < 3; ++k) ok = ok && m.F(f, k) >= 0 && m.F(f, k) < n;
+                if (!ok) continue;  // a broken face is skipped, not drawn out of bounds
+                for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(m.F(f, k)));
+            }
+            glBindVertexArray(mesh_vao);
+            glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mesh_ibo);
+            glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(idx.size() * sizeof(std::uint32_t)),
+                         idx.data(), GL_STATIC_DRAW);
+            mesh_index_count = static_cast<GLsizei>(idx.size());
+            uploaded_mesh = s.mesh;
+            uploaded_V.reset();
+            uploaded_rest = false;
+            pos.assign(static_cast<size_t>(n) * 3, 0.f);
+            nrm.assign(static_cast<size_t>(n) * 3, 0.f);
+        } else if ((use_V && uploaded_V == s.V) || (!use_V && uploaded_rest)) {
+            return;
+        }
+        for (int i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k)
+                pos[static_cast<size_t>(3 * i + k)] = use_V ? (*s.V)(i, k) : static_cast<float>(m.V(i, k));
+        // Area-weighted normals from the current positions (the cross product's length is
+        // twice the area), recomputed per frame because the face deforms.
+        std::fill(nrm.begin(), nrm.end(), 0.f);
+        for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+            int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
+            if (a < 0 || b < 0 || c < 0 || a >= n || b >= n || c >= n) continue;
+            const float* pa = &pos[static_cast<size_t>(3 * a)];
+            const float* pb = &pos[static_cast<size_t>(3 * b)];
+            const float* pc = &pos[static_cast<size_t>(3 * c)];
+            float e1[3] = {pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]};
+            float e2[3] = {pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]};
+            float x = e1[1] * e2[2] - e1[2] * e2[1];
+            float y = e1[2] * e2[0] - e1[0] * e2[2];
+            float z = e1[0] * e2[1] - e1[1] * e2[0];
+            for (int v : {a, b, c}) {
+                nrm[static_cast<size_t>(3 * v)] += x;
+                nrm[static_cast<size_t>(3 * v + 1)] += y;
+                nrm[static_cast<size_t>(3 * v + 2)] += z;
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            float* p = &nrm[static_cast<size_t>(3 * i)];
+            float l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+            if (l > 0) {
+                p[0] /= l;
+                p[1] /= l;
+                p[2] /= l;
+            }
+        }
+        glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_pos);
+        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(pos.size() * sizeof(float)), pos.data(), GL_DYNAMIC_DRAW);
+        glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_nrm);
+        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(nrm.size() * sizeof(float)), nrm.data(), GL_DYNAMIC_DRAW);
+        uploaded_V = use_V ? s.V : nullptr;
+        uploaded_rest = !use_V;
+    }
+    bool uploaded_rest = false;
+};
+
+Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
+Renderer::~Renderer() = default;
+
+std::optional<Eigen::Vector2f> Renderer::project(const Eigen::Vector3f& p) const {
+    Eigen::Vector4f c = impl_->view_proj * Eigen::Vector4f(p.x(), p.y(), p.z(), 1.f);
+    if (c.w() <= 1e-6f) return std::nullopt;
+    Eigen::Vector2f ndc(c.x() / c.w(), c.y() / c.w());
+    return Eigen::Vector2f((ndc.x() * 0.5f + 0.5f) * static_cast<float>(impl_->width),
+                           (1.f - (ndc.y() * 0.5f + 0.5f)) * static_cast<float>(impl_->height));
+}
+
+void Renderer::draw(const ViewState& s, const Camera& camera, int width, int height, const RenderOptions& o) {
+    Impl& r = *impl_;
+    r.width = std::max(width, 1);
+    r.height = std::max(height, 1);
+    glViewport(0, 0, r.width, r.height);
+    glClearColor(o.background[0], o.background[1], o.background[2], 1.f);
+    glClearDepth(1.0);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LEQUAL);
+    glDisable(GL_BLEND);
+    glDisable(GL_CULL_FACE);
+    glDisable(GL_SCISSOR_TEST);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+
+    const Eigen::Matrix4f view = camera.view();
+    const Eigen::Matrix4f proj = camera.projection(static_cast<float>(r.width) / static_cast<float>(r.height));
+    r.view_proj = proj * view;
+    const float scene = std::max(scene_bounds(s).size(), 1.f);
+
+    auto set_common = [&](GLuint prog) {
+        glUseProgram(prog);
+        glUniformMatrix4fv(glGetUniformLocation(prog, "u_view"), 1, GL_FALSE, view.data());
+        glUniformMatrix4fv(glGetUniformLocation(prog, "u_proj"), 1, GL_FALSE, proj.data());
+    };
+
+    if (o.mesh || o.wireframe) r.upload_mesh(s);
+    if ((o.mesh || o.wireframe) && r.mesh_index_count > 0) {
+        set_common(r.mesh_prog);
+        glBindVertexArray(r.mesh_vao);
+        GLint color = glGetUniformLocation(r.mesh_prog, "u_color");
+        GLint lit = glGetUniformLocation(r.mesh_prog, "u_lit");
+        if (o.mesh) {
+            glEnable(GL_POLYGON_OFFSET_FILL);
+            glPolygonOffset(1.f, 1.f);
+            glUniform3f(color, 0.80f, 0.66f, 0.58f);
+            glUniform1i(lit, 1);
+            glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
+            glDrawElements(GL_TRIANGLES, r.mesh_index_count, GL_UNSIGNED_INT, nullptr);
+            glDisable(GL_POLYGON_OFFSET_FILL);
+        }
+        if (o.wireframe) {
+            glUniform3f(color, 0.25f, 0.22f, 0.20f);
+            if (!o.mesh) glUniform3f(color, 0.75f, 0.75f, 0.78f);
+            glUniform1i(lit, 0);
+            glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
+            glDrawElements(GL_TRIANGLES, r.mesh_index_count, GL_UNSIGNED_INT, nullptr);
+            glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
+        }
+    }
+
+    const int nm = std::min<int>(s.marker_count(), static_cast<int>(s.state.size()));
+    auto marker = [&](int i) -> Eigen::Vector3f { return s.markers.row(i).transpose().cast<float>(); };
+
+    r.lines.clear();
+    auto line = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b, const std::array<float, 3>& c) {
+        if (!a.allFinite() || !b.allFinite()) return;
+        for (const auto* p : {&a, &b}) r.lines.insert(r.lines.end(), {p->x(), p->y(), p->z(), c[0], c[1], c[2]});
+    };
+    if (o.triangulation && s.layout && s.layout->triangles.rows() > 0) {
+        const auto& T = s.layout->triangles;
+        r.edges.clear();
+        for (Eigen::Index t = 0; t < T.rows(); ++t)
+            for (int k = 0; k < 3; ++k) {
+                int a = T(t, k), b = T(t, (k + 1) % 3);
+                if (a < 0 || b < 0 || a >= nm || b >= nm || a == b) continue;
+                r.edges.emplace_back(std::min(a, b), std::max(a, b));
+            }
+        std::sort(r.edges.begin(), r.edges.end());
+        r.edges.erase(std::unique(r.edges.begin(), r.edges.end()), r.edges.end());
+        for (auto [a, b] : r.edges) {
+            bool ok = s.state[static_cast<size_t>(a)] != SampleState::Occluded &&
+                      s.state[static_cast<size_t>(b)] != SampleState::Occluded;
+            line(marker(a), marker(b), ok ? std::array<float, 3>{0.55f, 0.80f, 0.95f}
+                                           : std::array<float, 3>{0.45f, 0.30f, 0.30f});
+        }
+    }
+    if (o.head_axes && s.head_pose) {
+        const float len = 0.18f * scene;
+        Eigen::Vector3f origin = s.head_pose->translation().cast<float>();
+        Eigen::Matrix3f R = s.head_pose->linear().cast<float>();
+        line(origin, origin + len * R.col(0), {1.f, 0.2f, 0.2f});
+        line(origin, origin + len * R.col(1), {0.2f, 1.f, 0.2f});
+        line(origin, origin + len * R.col(2), {0.3f, 0.5f, 1.f});
+    }
+    if (!r.lines.empty()) {
+        set_common(r.line_prog);
+        // Control edges are chords under a curved skin: draw them over the mesh so the
+        // operator always sees the triangulation.
+        glDisable(GL_DEPTH_TEST);
+        glBindVertexArray(r.line_vao);
+        glBindBuffer(GL_ARRAY_BUFFER, r.line_vbo);
+        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(r.lines.size() * sizeof(float)), r.lines.data(),
+                     GL_STREAM_DRAW);
+        glDrawArrays(GL_LINES, 0, static_cast<GLsizei>(r.lines.size() / 6));
+        glEnable(GL_DEPTH_TEST);
+    }
+
+    if (o.markers && nm > 0) {
+        r.points.clear();
+        for (int i = 0; i < nm; ++i) {
+            Eigen::Vector3f p = marker(i);
+            if (!p.allFinite()) continue;
+            SampleState st = s.state[static_cast<size_t>(i)];
+            auto c = state_color(st);
+            float kind = st == SampleState::Occluded ? 1.f : 0.f;
+            if (i == o.highlight_marker) r.points.insert(r.points.end(), {p.x(), p.y(), p.z(), 1.f, 1.f, 1.f, 2.f});
+            r.points.insert(r.points.end(), {p.x(), p.y(), p.z(), c[0], c[1], c[2], kind});
+        }
+        set_common(r.point_prog);
+        float radius = o.marker_radius_mm > 0 ? o.marker_radius_mm : 0.012f * scene;
+        glUniform1f(glGetUniformLocation(r.point_prog, "u_radius"), radius);
+        glUniform1f(glGetUniformLocation(r.point_prog, "u_viewport_h"), static_cast<float>(r.height));
+        glEnable(GL_PROGRAM_POINT_SIZE);
+        glBindVertexArray(r.point_vao);
+        glBindBuffer(GL_ARRAY_BUFFER, r.point_vbo);
+        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(r.points.size() * sizeof(float)), r.points.data(),
+                     GL_STREAM_DRAW);
+        glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(r.points.size() / 7));
+    }
+    glBindVertexArray(0);
+    glUseProgram(0);
+}
+
+}  // namespace mofrag::viewer
