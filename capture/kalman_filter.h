@@ -1,0 +1,185 @@
+#pragma once
+// Per-marker Kalman filtering with Mahalanobis outlier gating and online gap prediction.
+//
+// The three axes of a marker share one motion model and isotropic measurement noise, so
+// they are filtered as three independent 1-D filters that share one covariance matrix
+// (n × n, n = 2 for constant velocity, 3 for constant acceleration). That keeps a step at a
+// few dozen flops and makes the 3-D innovation test a scalar: d² = |ν|² / S.
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/marker_frame.h"
+#include "core/take.h"
+
+namespace mofrag::capture {
+
+/// Motion model of a marker.
+enum class MotionModel : std::uint8_t {
+    ConstantVelocity,      ///< state p, v; white acceleration noise
+    ConstantAcceleration,  ///< state p, v, a; white jerk noise
+};
+
+/// Settings of the per-marker filter, gate and online gap predictor. Defaults are tuned for
+/// 100–120 Hz optical facial capture (≈ 0.3 mm jitter, lips up to a few hundred mm/s).
+struct KalmanOptions {
+    MotionModel model = MotionModel::ConstantVelocity;
+    double measurement_sigma_mm = 0.3;  ///< per-axis measurement noise, mm
+    /// Spectral density of the white process noise: acceleration (CV, mm²/s³) or jerk
+    /// (CA, mm²/s⁵). Larger follows faster motion, smaller smooths more.
+    double process_noise = 2.0e3;
+    /// Mahalanobis gate on the 3-D innovation, in sigmas (d = sqrt(νᵀS⁻¹ν)); 0 disables.
+    double gate_sigmas = 6.0;
+    /// After this many consecutive rejections the track restarts at the measurement (a
+    /// marker that really moved, e.g. after a relabel); 0 never restarts.
+    int reacquire_after = 4;
+    /// Online: frames predicted through a gap (SampleState::Predicted) before giving up
+    /// (then SampleState::Occluded and the track restarts at the next measurement).
+    int max_predict_frames = 10;
+    /// Lag of the fixed-lag smoother output, frames (0 = no smoothed output).
+    int fixed_lag_frames = 0;
+    /// Initial velocity sigma of a new track, mm/s.
+    double initial_velocity_sigma_mm_s = 200.0;
+    /// Initial acceleration sigma of a new track (CA only), mm/s².
+    double initial_accel_sigma_mm_s2 = 5.0e3;
+    /// Step used when time stamps are missing or not increasing, s (0 = 1/100 s).
+    double default_dt_s = 0.01;
+
+    /// False and a reason for a bad setting or combination.
+    bool valid(std::string* why) const;
+    /// State dimension per axis (2 or 3).
+    int state_dim() const { return model == MotionModel::ConstantVelocity ? 2 : 3; }
+};
+
+/// What one filter step did with the measurement.
+enum class StepResult : std::uint8_t {
+    Updated,     ///< measurement accepted and fused
+    Started,     ///< first measurement of a (re)started track
+    Rejected,    ///< measurement failed the gate; output is the prediction
+    Predicted,   ///< no measurement; output is the prediction (within max_predict_frames)
+    Lost,        ///< no measurement and the gap is too long; output meaningless
+    Reacquired,  ///< consecutive rejections exceeded reacquire_after; restarted here
+};
+
+/// Output of one step of MarkerKalman.
+struct FilteredSample {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();  ///< filtered position, mm, capture space
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();  ///< filtered velocity, mm/s
+    SampleState state = SampleState::Occluded;    ///< Measured / Predicted / Rejected / Occluded
+    StepResult result = StepResult::Lost;
+    /// Mahalanobis distance of the innovation (sigmas), 0 when there was no update.
+    double innovation_sigmas = 0;
+    double position_sigma_mm = 0;  ///< sqrt of the per-axis position variance after the step
+};
+
+/// One marker's filter. Fixed-size storage: update() never allocates and never throws.
+class MarkerKalman {
+public:
+    static constexpr int kMaxLag = 32;  ///< largest supported fixed_lag_frames
+
+    /// options must be valid() (checked by the caller; invalid options are clamped).
+    explicit MarkerKalman(const KalmanOptions& options = {});
+
+    /// One step: `z` is the measurement (mm, capture space) or nullptr if occluded;
+    /// dt_s the time since the previous step (≤ 0 → options.default_dt_s).
+    FilteredSample update(const Eigen::Vector3d* z, double dt_s) noexcept;
+    /// Restarts the track (the next measurement starts it).
+    void reset() noexcept;
+
+    /// Fixed-lag smoothed position of the step `fixed_lag_frames` ago (mm, capture space);
+    /// false if that step had no estimate (lost, before the start, or lag disabled).
+    bool lagged(Eigen::Vector3d* p) const noexcept;
+    /// True while a track is running (measured or predicted).
+    bool tracking() const noexcept { return tracking_; }
+    /// Number of measurements rejected by the gate so far.
+    std::int64_t rejected_count() const noexcept { return rejected_; }
+    const KalmanOptions& options() const noexcept { return options_; }
+
+private:
+    using Mat = Eigen::Matrix3d;                   // n × n used (top-left)
+    using State = Eigen::Matrix3d;                 // rows: p, v, a; cols: x, y, z
+    void start(const Eigen::Vector3d& z) noexcept;
+    void transition(double dt, Mat* F, Mat* Q) const noexcept;
+    void push_history(const Mat& F, bool valid, bool restart) noexcept;
+    void smooth_lag() noexcept;
+
+    KalmanOptions options_;
+    int n_ = 2;
+    State x_ = State::Zero();
+    Mat P_ = Mat::Zero();
+    bool tracking_ = false;
+    int gap_ = 0;
+    int consecutive_rejects_ = 0;
+    std::int64_t rejected_ = 0;
+
+    // Fixed-lag history (ring of the last kMaxLag + 1 steps).
+    struct Step {
+        State xf, xp;  // filtered, predicted
+        Mat Pf, Pp;
+        Mat F;         // transition into this step
+        bool valid = false;
+        bool restart = false;  // track started at this step (do not smooth across)
+    };
+    std::array<Step, kMaxLag + 1> hist_{};
+    int head_ = -1;  // index of the newest step
+    int count_ = 0;
+    Eigen::Vector3d lagged_p_ = Eigen::Vector3d::Zero();
+    bool lagged_valid_ = false;
+};
+
+/// Counters of a filter bank (all markers), since construction or reset.
+struct FilterCounts {
+    std::int64_t measured = 0;   ///< measurements accepted
+    std::int64_t rejected = 0;   ///< measurements rejected by the gate
+    std::int64_t predicted = 0;  ///< samples predicted through gaps
+    std::int64_t occluded = 0;   ///< samples with no estimate
+    std::int64_t reacquired = 0; ///< track restarts after consecutive rejections
+};
+
+/// All markers of a layout: one MarkerKalman per row, buffers sized at construction.
+class FilterBank {
+public:
+    FilterBank() = default;
+    /// `markers` filters with `options` (must be valid()).
+    FilterBank(int markers, const KalmanOptions& options);
+
+    /// Filters frame `in` (rows = markers; Measured / Filled samples are measurements, all
+    /// other states occluded) into `out` (same size; positions mm, capture space; states
+    /// Measured, Predicted, Rejected (position = prediction) or Occluded).
+    /// `innovation` (#markers, sigmas, 0 where no update) is written if non-null and sized.
+    /// `in` and `out` must have size() == markers(); never allocates, never throws.
+    void update(const MarkerFrame& in, double dt_s, MarkerFrame* out,
+                Eigen::VectorXf* innovation) noexcept;
+    /// Fixed-lag smoothed frame for the step fixed_lag_frames ago into `out` (same size;
+    /// Measured where smoothed, Occluded otherwise). No-op when the lag is 0.
+    void lagged(MarkerFrame* out) const noexcept;
+
+    int markers() const { return static_cast<int>(filters_.size()); }
+    const FilterCounts& counts() const { return counts_; }
+    /// Per-marker number of gate rejections.
+    std::int64_t rejected(int marker) const { return filters_[static_cast<size_t>(marker)].rejected_count(); }
+    void reset() noexcept;
+    /// Grows to `markers` filters (allocates; not per-frame code).
+    void resize(int markers);
+
+private:
+    KalmanOptions options_;
+    std::vector<MarkerKalman> filters_;
+    FilterCounts counts_;
+};
+
+/// Per-marker result of the offline filter.
+struct OfflineFilterStats {
+    std::vector<std::int64_t> rejected;  ///< #markers: measurements rejected by the gate
+};
+
+/// Offline: the forward filter + gate, then a Rauch–Tung–Striebel smoother over every
+/// tracked stretch, in place. Rejected measurements become SampleState::Rejected (position
+/// kept as it was measured); gaps are not filled (states other than Measured untouched).
+/// `rts` false keeps the forward (online) estimate. Time step 1 / take.rate_hz.
+OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rts = true);
+
+}  // namespace mofrag::capture

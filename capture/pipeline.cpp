@@ -1,0 +1,221 @@
+#include "capture/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "core/error.h"
+
+namespace mofrag::capture {
+
+bool PipelineOptions::valid(std::string* why) const {
+    if (filter && !kalman.valid(why)) return false;
+    if (stabilize && !rigid.valid(why)) return false;
+    if (!(speed > 0) || !std::isfinite(speed)) {
+        if (why) *why = "pipeline: speed must be > 0";
+        return false;
+    }
+    if (max_frames < 0) {
+        if (why) *why = "pipeline: max_frames must be >= 0";
+        return false;
+    }
+    return true;
+}
+
+Pipeline::Pipeline(const MarkerLayout& layout, const PipelineOptions& options, const Clock* clock)
+    : layout_(layout), options_(options), clock_(clock ? clock : &own_clock_) {
+    std::string why;
+    if (!options_.valid(&why)) throw UsageError(why);
+    const int M = layout_.size();
+    if (options_.stabilize) {
+        if (options_.rigid.jig.empty()) options_.rigid.jig = jig_rows_by_name(layout_);
+        if (options_.rigid.stable.empty()) {
+            for (auto g : {MarkerGroup::Forehead, MarkerGroup::Nose})
+                for (int r : layout_.indices_in(g)) options_.rigid.stable.push_back(r);
+        }
+        for (int r : options_.rigid.jig)
+            if (r >= M) throw UsageError("pipeline: jig row " + std::to_string(r) + " outside the layout of " + std::to_string(M) + " markers");
+        for (int r : options_.rigid.stable)
+            if (r >= M) throw UsageError("pipeline: stable row " + std::to_string(r) + " outside the layout of " + std::to_string(M) + " markers");
+        if (!options_.rigid.valid(&why)) throw UsageError(why);
+    }
+    resize(M);
+}
+
+void Pipeline::resize(int markers) {
+    if (filters_.markers() == 0) filters_ = FilterBank(markers, options_.kalman);
+    else filters_.resize(markers);
+    // A grown layout keeps the jig rows; the reference is taken again from the next frames.
+    rigid_ = RigidStabilizer(markers, options_.rigid);
+    frame_.raw = MarkerFrame(markers);
+    frame_.filtered = MarkerFrame(markers);
+    frame_.stabilized = MarkerFrame(markers);
+    frame_.lagged = MarkerFrame(markers);
+    frame_.innovation_sigmas = Eigen::VectorXf::Zero(markers);
+    for (int k = layout_.size() + 1; layout_.size() < markers; ++k) {
+        MarkerInfo m;
+        m.name = "marker" + std::to_string(k);
+        layout_.add(m);
+    }
+}
+
+void Pipeline::add_sink(FrameSink sink) { sinks_.push_back(std::move(sink)); }
+
+void Pipeline::set_reference(const Positions& P, const std::vector<SampleState>& state) {
+    rigid_.set_reference(P, state);
+}
+
+void Pipeline::reset() noexcept {
+    filters_.reset();
+    sequence_ = 0;
+    has_last_time_ = false;
+}
+
+const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
+    const double t0 = clock_->now_s();
+    if (in.size() > frame_.raw.size()) {
+        try {
+            resize(in.size());
+        } catch (...) {
+            // Out of memory while growing: keep the old size and drop the extra markers.
+        }
+    }
+    PipelineFrame& f = frame_;
+    const int M = f.raw.size();
+    const int n = std::min(M, in.size());
+    // Copy into the fixed buffers (no allocation: sizes match).
+    for (int i = 0; i < n; ++i) {
+        f.raw.P.row(i) = in.P.row(i);
+        f.raw.state[static_cast<size_t>(i)] = in.state[static_cast<size_t>(i)];
+        f.raw.residual[i] = i < in.residual.size() ? in.residual[i] : 0.0f;
+        // NaN / inf coordinates are occlusion, never data.
+        if (!in.P.row(i).allFinite() && has_position(in.state[static_cast<size_t>(i)]))
+            f.raw.state[static_cast<size_t>(i)] = SampleState::Occluded;
+    }
+    for (int i = n; i < M; ++i) f.raw.state[static_cast<size_t>(i)] = SampleState::Occluded;
+    f.raw.index = in.index;
+    f.raw.source_time_s = in.source_time_s;
+    f.raw.receive_time_s = in.receive_time_s;
+    f.raw.timecode = in.timecode;
+
+    double dt = 0;
+    if (has_last_time_) dt = in.source_time_s - last_time_s_;
+    const double nominal = options_.kalman.default_dt_s > 0 ? options_.kalman.default_dt_s : 0.01;
+    if (!(dt > 0) || dt > 1.0) dt = nominal;
+    last_time_s_ = in.source_time_s;
+    has_last_time_ = true;
+    f.dt_s = dt;
+
+    f.counts = {};
+    if (options_.filter) {
+        const FilterCounts before = filters_.counts();
+        filters_.update(f.raw, dt, &f.filtered, &f.innovation_sigmas);
+        const FilterCounts& after = filters_.counts();
+        f.counts.rejected = static_cast<int>(after.rejected - before.rejected);
+        if (options_.kalman.fixed_lag_frames > 0) {
+            filters_.lagged(&f.lagged);
+            f.lagged.index = in.index - options_.kalman.fixed_lag_frames;
+            f.lagged_valid = sequence_ >= options_.kalman.fixed_lag_frames;
+        }
+        f.totals = after;
+    } else {
+        f.filtered.P = f.raw.P;
+        f.filtered.state = f.raw.state;
+        f.filtered.residual = f.raw.residual;
+        f.filtered.index = f.raw.index;
+        f.filtered.source_time_s = f.raw.source_time_s;
+        f.filtered.receive_time_s = f.raw.receive_time_s;
+        f.filtered.timecode = f.raw.timecode;
+        f.innovation_sigmas.setZero();
+    }
+    for (int i = 0; i < M; ++i) {
+        switch (f.filtered.state[static_cast<size_t>(i)]) {
+            case SampleState::Measured:
+            case SampleState::Filled: ++f.counts.measured; break;
+            case SampleState::Predicted: ++f.counts.predicted; break;
+            case SampleState::Rejected: break;
+            case SampleState::Occluded: ++f.counts.occluded; break;
+        }
+    }
+    if (!options_.filter) {
+        f.totals.measured += f.counts.measured;
+        f.totals.occluded += f.counts.occluded;
+    }
+
+    if (options_.stabilize) {
+        const RigidResult r = rigid_.update(f.filtered, &f.stabilized);
+        f.head_pose = r.pose;
+        f.pose_status = r.status;
+        f.rigid_rms_mm = r.rms_mm;
+        f.jig_rms_mm = r.jig_rms_mm;
+        f.jig_used = r.jig_used;
+        f.stable_used = r.stable_used;
+    } else {
+        f.stabilized.P = f.filtered.P;
+        f.stabilized.state = f.filtered.state;
+        f.stabilized.residual = f.filtered.residual;
+        f.stabilized.index = f.filtered.index;
+        f.stabilized.source_time_s = f.filtered.source_time_s;
+        f.stabilized.receive_time_s = f.filtered.receive_time_s;
+        f.stabilized.timecode = f.filtered.timecode;
+        f.head_pose.setIdentity();
+        f.pose_status = PoseStatus::None;
+        f.rigid_rms_mm = f.jig_rms_mm = 0;
+        f.jig_used = f.stable_used = 0;
+    }
+    f.sequence = sequence_++;
+    f.process_time_s = clock_->now_s() - t0;
+    return f;
+}
+
+PipelineSummary Pipeline::run(FrameSource& source) {
+    PipelineSummary s;
+    stop_.store(false);
+    double rms_sum = 0;
+    std::int64_t rms_n = 0;
+    double time_sum = 0;
+    bool paced = false;
+    double wall0 = 0, src0 = 0;
+    while (!stop_.load()) {
+        if (options_.max_frames > 0 && s.frames >= options_.max_frames) break;
+        std::optional<MarkerFrame> in = source.next();
+        if (!in) {
+            if (source.finished()) break;
+            continue;  // live timeout: try again
+        }
+        if (options_.realtime) {
+            if (!paced) {
+                wall0 = clock_->now_s();
+                src0 = in->source_time_s;
+                paced = true;
+            } else {
+                const double due = wall0 + (in->source_time_s - src0) / options_.speed;
+                const double wait = due - clock_->now_s();
+                if (wait > 0 && wait < 10.0)
+                    std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+            }
+        }
+        const PipelineFrame& f = process(*in);
+        for (auto& sink : sinks_) sink(f);
+        ++s.frames;
+        time_sum += f.process_time_s;
+        s.process_max_us = std::max(s.process_max_us, f.process_time_s * 1e6);
+        switch (f.pose_status) {
+            case PoseStatus::Jig: ++s.pose_jig; break;
+            case PoseStatus::Degraded: ++s.pose_degraded; break;
+            case PoseStatus::Held: ++s.pose_held; break;
+            case PoseStatus::None: ++s.pose_none; break;
+        }
+        if (f.pose_status == PoseStatus::Jig || f.pose_status == PoseStatus::Degraded) {
+            rms_sum += f.rigid_rms_mm;
+            ++rms_n;
+        }
+    }
+    s.totals = frame_.totals;
+    s.rigid_rms_mean_mm = rms_n > 0 ? rms_sum / static_cast<double>(rms_n) : 0;
+    s.process_mean_us = s.frames > 0 ? time_sum / static_cast<double>(s.frames) * 1e6 : 0;
+    return s;
+}
+
+}  // namespace mofrag::capture

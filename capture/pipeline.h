@@ -1,0 +1,140 @@
+#pragma once
+// The online cleaning chain: FrameSource → Kalman filter (+ Mahalanobis gate, + online gap
+// prediction) → rigid head-motion removal → sinks.
+//
+// Threading: run() pulls frames from the source on the calling thread and calls every sink
+// synchronously on that thread with a PipelineFrame that stays valid only during the call
+// (copy what you keep; a viewer should copy into its own snapshot). stop() may be called from
+// any thread. process() is the per-frame step: noexcept, and it allocates only when the
+// source's layout grows.
+//
+// Frames: `raw` and `filtered` are in capture space, `stabilized` in head space (capture
+// space at the rigid reference frame; see capture/rigid_removal.h). All positions mm.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "capture/kalman_filter.h"
+#include "capture/rigid_removal.h"
+#include "core/clock.h"
+#include "core/frame_source.h"
+#include "core/marker_frame.h"
+#include "core/marker_layout.h"
+
+namespace mofrag::capture {
+
+/// Settings of the online chain.
+struct PipelineOptions {
+    bool filter = true;        ///< run the Kalman filter + gate + gap prediction (false: pass through)
+    KalmanOptions kalman;      ///< filter, gate and gap prediction settings
+    bool stabilize = true;     ///< run rigid removal
+    /// Rigid removal settings. Empty `rigid.jig`: jig rows come from the layout (group jig,
+    /// else names root* / jig* / head*); empty `rigid.stable`: layout groups forehead + nose.
+    RigidOptions rigid;
+    bool realtime = false;     ///< run(): pace frames at their source time stamps (else as fast as possible)
+    double speed = 1.0;        ///< realtime pace factor (2 = twice as fast)
+    std::int64_t max_frames = 0;  ///< run(): stop after this many frames (0 = until the source ends)
+
+    bool valid(std::string* why) const;
+};
+
+/// Per-frame counts of sample states after the filter stage.
+struct StageCounts {
+    int measured = 0;   ///< accepted measurements
+    int predicted = 0;  ///< predicted through a gap
+    int rejected = 0;   ///< rejected by the gate this frame
+    int occluded = 0;   ///< no estimate
+};
+
+/// Everything the chain knows about one frame; what a viewer displays. Row i of every
+/// per-marker array is marker i of Pipeline::layout().
+struct PipelineFrame {
+    std::int64_t sequence = 0;   ///< frames processed before this one (0-based)
+    MarkerFrame raw;             ///< as received from the source, capture space
+    MarkerFrame filtered;        ///< after filter / gate / gap prediction, capture space
+    /// `filtered` in head space; equals `filtered` when stabilisation is off or there is no
+    /// pose yet (pose_status None).
+    MarkerFrame stabilized;
+    /// Fixed-lag smoothed frame, capture space, for source frame raw.index − lag (only when
+    /// kalman.fixed_lag_frames > 0 and lagged_valid).
+    MarkerFrame lagged;
+    bool lagged_valid = false;
+    Eigen::Isometry3d head_pose = Eigen::Isometry3d::Identity();  ///< head → capture, mm
+    PoseStatus pose_status = PoseStatus::None;
+    double rigid_rms_mm = 0;   ///< RMS residual of the rigid fit (jig + stable markers), mm
+    double jig_rms_mm = 0;     ///< RMS residual of the jig markers alone, mm
+    int jig_used = 0;          ///< jig markers visible in this frame
+    int stable_used = 0;       ///< stable face markers used in the fit
+    /// #markers: Mahalanobis distance of each marker's innovation (sigmas); 0 where no
+    /// measurement was fused (occluded / filter off). Rejected markers show their large value.
+    Eigen::VectorXf innovation_sigmas;
+    StageCounts counts;        ///< this frame
+    FilterCounts totals;       ///< since the pipeline started
+    double dt_s = 0;           ///< time step used by the filter, s
+    double process_time_s = 0; ///< wall time spent in process() for this frame, s
+};
+
+/// A consumer of pipeline frames (called synchronously, see the threading note above).
+using FrameSink = std::function<void(const PipelineFrame&)>;
+
+/// Summary of a run().
+struct PipelineSummary {
+    std::int64_t frames = 0;          ///< frames processed
+    FilterCounts totals;              ///< filter counters at the end
+    std::int64_t pose_jig = 0, pose_degraded = 0, pose_held = 0, pose_none = 0;  ///< frames by pose status
+    double rigid_rms_mean_mm = 0;     ///< mean rigid_rms_mm over frames with a pose
+    double process_mean_us = 0;       ///< mean process() time, µs
+    double process_max_us = 0;        ///< longest process() time, µs
+};
+
+/// The online chain for one layout.
+class Pipeline {
+public:
+    /// Throws UsageError for invalid options or rows outside the layout. `clock` (optional,
+    /// must outlive the pipeline) paces realtime runs and times process(); default steady.
+    Pipeline(const MarkerLayout& layout, const PipelineOptions& options, const Clock* clock = nullptr);
+
+    /// Adds a sink; call before run().
+    void add_sink(FrameSink sink);
+    /// One frame through every stage (no sinks called). `in` rows follow layout(); a larger
+    /// frame grows the chain. Returns the pipeline's frame buffer (valid until the next call).
+    const PipelineFrame& process(const MarkerFrame& in) noexcept;
+    /// Pulls frames until the source ends, max_frames, or stop(); calls the sinks per frame.
+    PipelineSummary run(FrameSource& source);
+    /// Asks run() to return after the current frame (any thread).
+    void stop() { stop_.store(true); }
+
+    /// Sets the head-space reference explicitly (else the first frame with the jig visible).
+    void set_reference(const Positions& P, const std::vector<SampleState>& state);
+    /// Restarts filters and pose (keeps options and reference).
+    void reset() noexcept;
+
+    const MarkerLayout& layout() const { return layout_; }
+    const PipelineOptions& options() const { return options_; }
+    /// Rows used as jig / stable markers (after layout defaults were applied).
+    const std::vector<int>& jig_rows() const { return options_.rigid.jig; }
+    const std::vector<int>& stable_rows() const { return options_.rigid.stable; }
+    const FilterBank& filters() const { return filters_; }
+
+private:
+    void resize(int markers);
+
+    MarkerLayout layout_;
+    PipelineOptions options_;
+    const Clock* clock_ = nullptr;
+    SteadyClock own_clock_;
+    FilterBank filters_;
+    RigidStabilizer rigid_;
+    std::vector<FrameSink> sinks_;
+    PipelineFrame frame_;
+    std::int64_t sequence_ = 0;
+    double last_time_s_ = 0;
+    bool has_last_time_ = false;
+    std::atomic<bool> stop_{false};
+};
+
+}  // namespace mofrag::capture
