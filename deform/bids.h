@@ -1,0 +1,49 @@
+#pragma once
+// The BIDs deformer (§5.2): control surface + rest attachment + per-frame reconstruction.
+#include <Eigen/Core>
+#include <vector>
+
+#include "deform/bezier_surface.h"
+#include "deform/deformer.h"
+#include "deform/projection.h"
+
+namespace mofrag::deform {
+
+/// def(V) = w·(B'(u, v) + F'(u, v)·offset) + (1 − w)·(R V + t): B', F' the moved surface and
+/// its frame, (R, t) the rigid fit of the markers (fall-off outside the surface).
+class BidsDeformer : public Deformer {
+public:
+    /// See make_deformer; `t` is the control triangulation to use; rigid_rows: markers whose
+    /// rigid fit drives the fall-off region (empty or < 3 = every triangulated marker).
+    BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
+                 const DeformOptions& options, std::vector<int> rigid_rows = {});
+    void deform(const Positions& markers, const std::vector<SampleState>& state,
+                Eigen::MatrixX3d& V_out) noexcept override;
+    Method method() const override { return Method::Bids; }
+    int vertex_count() const override { return static_cast<int>(att_.size()); }
+    int marker_count() const override { return static_cast<int>(rest_.rows()); }
+    std::vector<SurfacePatch> control_surface() const override;
+    Eigen::MatrixX3i control_triangles() const override { return surface_.triangulation().triangles; }
+
+    /// The surface (current pose).
+    const BezierSurface& surface() const { return surface_; }
+    /// Rest attachment of every vertex.
+    const std::vector<SurfaceAttachment>& attachments() const { return att_; }
+
+private:
+    struct Attach {              // packed per-vertex record read every frame
+        double u, v, o1, o2, o3, w;
+        int patch;
+    };
+    BezierSurface surface_;
+    Positions rest_;
+    Positions current_;          ///< markers with invalid ones held
+    Eigen::MatrixX3d V_rest_;
+    std::vector<SurfaceAttachment> att_;
+    std::vector<Attach> packed_;
+    std::vector<Eigen::Matrix<double, 22, 3>> eval_nets_;  ///< per patch: 10 points, 6 d/du, 6 d/dv
+    std::vector<int> rigid_markers_;
+    int threads_ = 0;
+};
+
+}  // namespace mofrag::deform

@@ -1,0 +1,141 @@
+#include "deform/projection.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <opencv2/flann.hpp>
+
+namespace mofrag::deform {
+
+Eigen::Matrix3d patch_frame(const ControlNet& b, double u, double v, Eigen::Vector3d* p) noexcept {
+    Eigen::Vector3d du, dv;
+    evaluate_patch(b, u, v, p, &du, &dv);
+    Eigen::Matrix3d F;
+    const Eigen::Vector3d e1 = du.normalized();
+    const Eigen::Vector3d e3 = du.cross(dv).normalized();
+    F.col(0) = e1;
+    F.col(1) = e3.cross(e1);
+    F.col(2) = e3;
+    return F;
+}
+
+namespace {
+
+void clamp_to_triangle(double& u, double& v) {
+    u = std::max(u, 0.0);
+    v = std::max(v, 0.0);
+    const double s = u + v;
+    if (s > 1) {
+        const double t = std::clamp((u - v + 1) / 2, 0.0, 1.0);
+        u = t;
+        v = 1 - t;
+    }
+}
+
+struct Candidate {
+    double u, v, dist, score;
+};
+
+// Gauss–Newton on ½‖B(u,v) − x‖², each step clamped to the patch triangle. Gauss–Newton (no
+// second-derivative term) is robust for the small offsets of a face mesh from its surface.
+Candidate closest_on_patch(const ControlNet& b, const Eigen::Vector3d& x, double u, double v, int iterations) {
+    Eigen::Vector3d p, du, dv;
+    for (int it = 0; it < iterations; ++it) {
+        evaluate_patch(b, u, v, &p, &du, &dv);
+        const Eigen::Vector3d r = p - x;
+        const double a = du.dot(du), c = du.dot(dv), d = dv.dot(dv);
+        const double gu = du.dot(r), gv = dv.dot(r);
+        const double det = a * d - c * c;
+        if (!(det > 1e-300)) break;
+        double su = -(d * gu - c * gv) / det, sv = -(a * gv - c * gu) / det;
+        double nu = u + su, nv = v + sv;
+        clamp_to_triangle(nu, nv);
+        if (std::abs(nu - u) + std::abs(nv - v) < 1e-15) { u = nu; v = nv; break; }
+        u = nu;
+        v = nv;
+    }
+    evaluate_patch(b, u, v, &p, nullptr, nullptr);
+    return {u, v, (p - x).norm(), 0};
+}
+
+double smoothstep(double a, double b, double x) {
+    if (x <= a) return 0;
+    if (x >= b) return 1;
+    const double t = (x - a) / (b - a);
+    return t * t * (3 - 2 * t);
+}
+
+}  // namespace
+
+std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, const Eigen::MatrixX3d& V,
+                                                  const Eigen::MatrixX3d& N, const ProjectionOptions& o) {
+    const int P = surface.patch_count();
+    const int n = std::max(o.samples, 2);
+    std::vector<Eigen::Vector2d> uv;
+    for (int i = 0; i <= n; ++i)
+        for (int j = 0; i + j <= n; ++j) uv.emplace_back(static_cast<double>(i) / n, static_cast<double>(j) / n);
+    const int S = static_cast<int>(uv.size());
+    cv::Mat samples(P * S, 3, CV_32F);
+    for (int p = 0; p < P; ++p)
+        for (int s = 0; s < S; ++s) {
+            Eigen::Vector3d x;
+            evaluate_patch(surface.net(p), uv[static_cast<size_t>(s)].x(), uv[static_cast<size_t>(s)].y(), &x, nullptr, nullptr);
+            for (int k = 0; k < 3; ++k) samples.at<float>(p * S + s, k) = static_cast<float>(x[k]);
+        }
+    const int nv = static_cast<int>(V.rows());
+    const int k = std::min(std::max(o.candidates, 1), P * S);
+    cv::Mat query(nv, 3, CV_32F);
+    for (int i = 0; i < nv; ++i)
+        for (int c = 0; c < 3; ++c) query.at<float>(i, c) = static_cast<float>(V(i, c));
+    cv::Mat idx(nv, k, CV_32S), dst(nv, k, CV_32F);
+    if (nv > 0) {
+        cv::flann::Index index(samples, cv::flann::KDTreeIndexParams(4));
+        index.knnSearch(query, idx, dst, k, cv::flann::SearchParams(128));
+    }
+    std::vector<SurfaceAttachment> out(static_cast<size_t>(nv));
+    const bool have_normals = N.rows() == V.rows();
+#pragma omp parallel for schedule(dynamic, 256)
+    for (int i = 0; i < nv; ++i) {
+        const Eigen::Vector3d x = V.row(i).transpose();
+        Eigen::Vector3d vn = Eigen::Vector3d::Zero();
+        if (have_normals) vn = N.row(i).transpose();
+        int seen[64];
+        int nseen = 0;
+        Candidate best{0, 0, 0, INFINITY};
+        int best_patch = 0;
+        for (int c = 0; c < k; ++c) {
+            const int sidx = idx.at<int>(i, c);
+            if (sidx < 0 || sidx >= P * S) continue;
+            const int p = sidx / S;
+            bool dup = false;
+            for (int q = 0; q < nseen; ++q) dup |= seen[q] == p;
+            if (dup || nseen >= 64) continue;
+            seen[nseen++] = p;
+            const Eigen::Vector2d& s0 = uv[static_cast<size_t>(sidx % S)];
+            Candidate cand = closest_on_patch(surface.net(p), x, s0.x(), s0.y(), o.newton_iterations);
+            double score = cand.dist;
+            if (vn.squaredNorm() > 0 && o.orientation_weight > 0) {
+                const double cs = vn.dot(patch_normal(surface.net(p), cand.u, cand.v));
+                score *= 1 + o.orientation_weight * (1 - cs) / 2;
+            }
+            cand.score = score;
+            if (score < best.score) {
+                best = cand;
+                best_patch = p;
+            }
+        }
+        SurfaceAttachment& a = out[static_cast<size_t>(i)];
+        a.patch = best_patch;
+        a.u = best.u;
+        a.v = best.v;
+        Eigen::Vector3d b;
+        const Eigen::Matrix3d F = patch_frame(surface.net(best_patch), best.u, best.v, &b);
+        a.offset = F.transpose() * (x - b);
+        a.distance = (x - b).norm();
+        const double tangential = std::hypot(a.offset.x(), a.offset.y());
+        a.weight = 1 - smoothstep(o.falloff_start_mm, o.falloff_end_mm, tangential);
+    }
+    return out;
+}
+
+}  // namespace mofrag::deform
