@@ -10,12 +10,15 @@ namespace mofrag::tts {
 struct Utterance {
     std::string text;
     std::vector<PhoneSegment> phones;  ///< Festival phone names (radio/mrpa set of the voice), s
-    std::vector<WordSegment> words;
-    Audio audio;                       ///< 16 kHz mono for festvox-kallpc16k
+    std::vector<WordSegment> words;    ///< Festival's words (numbers already expanded), s
+    Audio audio;                       ///< 16 kHz mono for festvox-kallpc16k; empty if not asked for
+    std::string log;                   ///< what Festival printed while speaking (warnings), may be empty
+    /// End of the last phone, s (equals audio.duration_s() to the sample when audio was made).
+    double duration_s() const { return phones.empty() ? 0.0 : phones.back().end_s; }
 };
 
 struct SpeakOptions {
-    double duration_stretch = 1.0;  ///< Festival's Duration_Stretch: > 1 speaks slower
+    double duration_stretch = 1.0;  ///< Festival's Duration_Stretch: > 1 speaks slower; in (0.2, 5]
     bool audio = true;              ///< synthesise the waveform (false: phones and timing only)
     bool valid(std::string* why) const;
 };
@@ -23,6 +26,20 @@ struct SpeakOptions {
 /// Festival (libFestival, voice kal_diphone) run in-process. Festival is a process-wide
 /// singleton: speak() serialises callers with a mutex. Unknown words go through Festival's
 /// letter-to-sound rules. Throws mofrag::Error if Festival cannot speak the text.
+/// Phones start and end with the silence "pau"; phones tile [0, duration] without gaps; the
+/// final pause is stretched (or the audio zero-padded) so the last phone ends exactly at the
+/// end of the audio. Festival's own console output is captured into Utterance::log.
 Utterance speak(const std::string& text, const SpeakOptions& options = {});
+
+/// Festival's phone sequence for a text (what speak() would put in Utterance::phones),
+/// without synthesising audio.
+std::vector<std::string> phones_for(const std::string& text);
+
+/// Every phone name of the voice's phone set (radio set for kal_diphone), in Festival's order,
+/// including the silence "pau".
+std::vector<std::string> phone_set();
+
+/// Name of the silence phone of the voice's phone set ("pau").
+std::string silence_phone();
 
 }  // namespace mofrag::tts
