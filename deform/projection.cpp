@@ -3,7 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <opencv2/flann.hpp>
+#include <opencv2/flann/flann.hpp>
 
 namespace mofrag::deform {
 
@@ -75,22 +75,30 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
     for (int i = 0; i <= n; ++i)
         for (int j = 0; i + j <= n; ++j) uv.emplace_back(static_cast<double>(i) / n, static_cast<double>(j) / n);
     const int S = static_cast<int>(uv.size());
-    cv::Mat samples(P * S, 3, CV_32F);
+    // The single kd-tree (exact, deterministic): the randomised forests would make the
+    // attachment, hence the output, depend on the run.
+    std::vector<float> samples(static_cast<size_t>(P * S * 3));
     for (int p = 0; p < P; ++p)
         for (int s = 0; s < S; ++s) {
             Eigen::Vector3d x;
             evaluate_patch(surface.net(p), uv[static_cast<size_t>(s)].x(), uv[static_cast<size_t>(s)].y(), &x, nullptr, nullptr);
-            for (int k = 0; k < 3; ++k) samples.at<float>(p * S + s, k) = static_cast<float>(x[k]);
+            for (int k = 0; k < 3; ++k) samples[static_cast<size_t>((p * S + s) * 3 + k)] = static_cast<float>(x[k]);
         }
     const int nv = static_cast<int>(V.rows());
     const int k = std::min(std::max(o.candidates, 1), P * S);
-    cv::Mat query(nv, 3, CV_32F);
+    std::vector<float> query(static_cast<size_t>(nv) * 3);
     for (int i = 0; i < nv; ++i)
-        for (int c = 0; c < 3; ++c) query.at<float>(i, c) = static_cast<float>(V(i, c));
-    cv::Mat idx(nv, k, CV_32S), dst(nv, k, CV_32F);
+        for (int c = 0; c < 3; ++c) query[static_cast<size_t>(i) * 3 + static_cast<size_t>(c)] = static_cast<float>(V(i, c));
+    std::vector<int> idx_data(static_cast<size_t>(nv) * static_cast<size_t>(k), -1);
+    std::vector<float> dst_data(static_cast<size_t>(nv) * static_cast<size_t>(k));
     if (nv > 0) {
-        cv::flann::Index index(samples, cv::flann::KDTreeIndexParams(4));
-        index.knnSearch(query, idx, dst, k, cv::flann::SearchParams(128));
+        cvflann::Matrix<float> data(samples.data(), static_cast<size_t>(P * S), 3);
+        cvflann::KDTreeSingleIndex<cvflann::L2<float>> index(data, cvflann::KDTreeSingleIndexParams(8));
+        index.buildIndex();
+        cvflann::Matrix<float> q(query.data(), static_cast<size_t>(nv), 3);
+        cvflann::Matrix<int> idx(idx_data.data(), static_cast<size_t>(nv), static_cast<size_t>(k));
+        cvflann::Matrix<float> dst(dst_data.data(), static_cast<size_t>(nv), static_cast<size_t>(k));
+        index.knnSearch(q, idx, dst, k, cvflann::SearchParams(-1, 0.0f, true));
     }
     std::vector<SurfaceAttachment> out(static_cast<size_t>(nv));
     const bool have_normals = N.rows() == V.rows();
@@ -104,7 +112,7 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
         Candidate best{0, 0, 0, INFINITY};
         int best_patch = 0;
         for (int c = 0; c < k; ++c) {
-            const int sidx = idx.at<int>(i, c);
+            const int sidx = idx_data[static_cast<size_t>(i) * static_cast<size_t>(k) + static_cast<size_t>(c)];
             if (sidx < 0 || sidx >= P * S) continue;
             const int p = sidx / S;
             bool dup = false;
