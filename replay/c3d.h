@@ -1,7 +1,11 @@
 #pragma once
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "core/take.h"
 
@@ -31,5 +35,76 @@ Take read_c3d_bytes(const std::string& bytes, const std::filesystem::path& name,
 /// residual), residuals, events, timecode, analog. Throws IoError, or Error for a take that
 /// cannot be written (e.g. > 2^31 frames).
 void write_c3d(const std::filesystem::path& path, const Take& take);
+
+/// Same as write_c3d, into bytes in memory.
+std::string write_c3d_bytes(const Take& take);
+
+/// What a C3D file says about itself, beyond the Take (for `mofrag inspect`).
+struct C3dInfo {
+    std::string processor;        ///< "Intel", "DEC" or "MIPS"
+    bool float_storage = false;   ///< true: 32-bit float samples; false: 16-bit integers
+    double point_scale = 0;       ///< POINT:SCALE (header value when the parameter is absent)
+    int point_count = 0;          ///< points stored per frame (header word 2)
+    int header_first_frame = 0;   ///< header word 4
+    int header_last_frame = 0;    ///< header word 5
+    int analog_channels = 0;      ///< analog channels stored
+    int analog_ratio = 0;         ///< analog samples per channel per point frame
+    int parameter_block = 0;      ///< 1-based block of the parameter section
+    int data_block = 0;           ///< 1-based block of the data section
+    int header_event_count = 0;   ///< events in the header event table
+    std::vector<std::string> groups;  ///< parameter groups in file order
+    std::vector<std::string> warnings;  ///< problems found (lenient read)
+};
+
+/// Reads `bytes` like read_c3d_bytes and also returns what the file says about itself.
+/// Warnings are both passed to options.warn and collected in info->warnings.
+Take read_c3d_bytes_info(const std::string& bytes, const std::filesystem::path& name,
+                         const C3dReadOptions& options, C3dInfo* info);
+
+/// A C3D written while it is being recorded: frames are appended to the data section and
+/// the frame counts in the header and parameters are rewritten in place on every flush, so
+/// a file cut short by a killed process re-reads (lenient) with every flushed frame.
+/// Writes Intel float files like write_c3d. Not thread-safe: use from one thread.
+class C3dStreamWriter {
+public:
+    C3dStreamWriter() = default;
+    ~C3dStreamWriter();  ///< closes (finalises) if still open; errors are swallowed
+    C3dStreamWriter(const C3dStreamWriter&) = delete;
+    C3dStreamWriter& operator=(const C3dStreamWriter&) = delete;
+
+    /// Creates `path` for frames of `layout` at `rate_hz` (> 0), first frame numbered
+    /// `first_frame`; `start` is the timecode of the first frame, if known. Throws IoError.
+    void open(const std::filesystem::path& path, const MarkerLayout& layout, double rate_hz,
+              const std::optional<Timecode>& start = std::nullopt, std::int64_t first_frame = 1,
+              const std::string& units = "mm");
+    /// Appends one frame (#markers × 3 mm, rows as the layout; occluded rows are written with
+    /// residual -1). Buffers in memory sized at open(); flushes itself at least every ~0.25 s
+    /// of data. Throws IoError on a write failure, Error if the frame size differs.
+    void append(const MarkerFrame& frame);
+    /// Writes buffered frames and rewrites the frame counts in place.
+    void flush();
+    /// Flushes, pads the data to a whole block and closes the file. Safe to call twice.
+    void close();
+
+    bool is_open() const { return fd_ >= 0; }
+    /// Frames appended so far.
+    std::int64_t frame_count() const { return frames_; }
+
+private:
+    void write_counts();
+    std::filesystem::path path_;
+    int fd_ = -1;
+    int markers_ = 0;
+    double rate_hz_ = 0;
+    std::int64_t first_frame_ = 1;
+    std::int64_t frames_ = 0;          // appended
+    std::int64_t frames_written_ = 0;  // on disk
+    std::int64_t data_offset_ = 0;     // byte of the first frame
+    std::int64_t flush_every_ = 1;     // frames
+    std::vector<unsigned char> buffer_;
+    std::size_t buffered_ = 0;         // bytes in buffer_
+    // Byte offsets of the fields rewritten on each flush (-1 when absent).
+    std::int64_t off_point_frames_ = -1, off_long_frames_ = -1, off_trial_end_ = -1;
+};
 
 }  // namespace mofrag::replay

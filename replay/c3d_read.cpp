@@ -1,0 +1,698 @@
+// C3D reader. Format facts follow "The C3D File Format User Guide" (c3d.org): a 512-byte
+// header block, a parameter section of 512-byte blocks wherever header byte 0 points, and
+// a data section of frames (points as x, y, z, residual word; then analog samples).
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include "core/error.h"
+#include "replay/c3d.h"
+
+namespace mofrag::replay {
+
+namespace {
+
+enum class Proc { Intel, Dec, Mips };
+
+constexpr std::size_t kBlock = 512;
+
+/// One parameter record, values decoded to host numbers.
+struct Param {
+    std::string group, name;
+    int type = 0;               // -1 char, 1 byte, 2 int16, 4 float
+    std::vector<int> dims;
+    std::vector<double> nums;   // type 1, 2, 4 (int16 kept signed)
+    std::string chars;          // type -1
+    std::int64_t offset = 0;    // byte of the record in the file
+
+    /// Number of columns of a character array: dims[0] (whole string for 0/1 dims).
+    std::vector<std::string> strings() const {
+        std::vector<std::string> out;
+        if (type != -1) return out;
+        if (dims.size() <= 1) {
+            out.push_back(trim(chars));
+            return out;
+        }
+        const std::size_t len = static_cast<std::size_t>(dims[0]);
+        if (len == 0) return out;
+        for (std::size_t p = 0; p + len <= chars.size(); p += len) out.push_back(trim(chars.substr(p, len)));
+        return out;
+    }
+    static std::string trim(std::string s) {
+        while (!s.empty() && (s.back() == ' ' || s.back() == '\0' || s.back() == '\t' ||
+                              s.back() == '\r' || s.back() == '\n'))
+            s.pop_back();
+        std::size_t b = 0;
+        while (b < s.size() && (s[b] == ' ' || s[b] == '\0')) ++b;
+        return s.substr(b);
+    }
+    std::optional<double> number(std::size_t i = 0) const {
+        if (i < nums.size()) return nums[i];
+        return std::nullopt;
+    }
+    /// Integer parameters (type 2) that are counts are read as unsigned 16-bit.
+    std::optional<double> count(std::size_t i = 0) const {
+        if (i >= nums.size()) return std::nullopt;
+        double v = nums[i];
+        if (type == 2 && v < 0) v += 65536.0;
+        if (type == 1 && v < 0) v += 256.0;
+        return v;
+    }
+};
+
+class Reader {
+public:
+    Reader(const std::string& bytes, const std::filesystem::path& name, const C3dReadOptions& options,
+           C3dInfo* info)
+        : b_(reinterpret_cast<const unsigned char*>(bytes.data())), n_(bytes.size()), name_(name),
+          opt_(options), info_(info) {}
+
+    Take read();
+
+private:
+    const unsigned char* b_;
+    std::size_t n_;
+    std::filesystem::path name_;
+    const C3dReadOptions& opt_;
+    C3dInfo* info_;
+    Proc proc_ = Proc::Intel;
+    std::vector<Param> params_;
+    std::map<int, std::string> group_names_;
+    std::vector<std::string> group_order_;
+
+    [[noreturn]] void fail(std::int64_t offset, const std::string& what) const {
+        throw FormatError(name_, offset, what);
+    }
+    /// A problem that lenient mode survives: throws when strict, else one warning line.
+    void problem(std::int64_t offset, const std::string& what) {
+        if (opt_.strict) fail(offset, what);
+        std::string line = name_.string();
+        if (offset >= 0) line += ": byte " + std::to_string(offset);
+        line += ": " + what;
+        if (info_) info_->warnings.push_back(line);
+        if (opt_.warn)
+            opt_.warn(line);
+        else
+            std::fprintf(stderr, "mofrag: warning: %s\n", line.c_str());
+    }
+
+    std::uint16_t u16(std::size_t at) const {
+        if (proc_ == Proc::Mips) return static_cast<std::uint16_t>((b_[at] << 8) | b_[at + 1]);
+        return static_cast<std::uint16_t>(b_[at] | (b_[at + 1] << 8));
+    }
+    std::int16_t i16(std::size_t at) const { return static_cast<std::int16_t>(u16(at)); }
+    float f32(std::size_t at) const { return decode_float(b_ + at, proc_); }
+
+public:
+    static float decode_float(const unsigned char* p, Proc proc) {
+        std::uint32_t bits = 0;
+        if (proc == Proc::Mips) {
+            bits = (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
+        } else if (proc == Proc::Intel) {
+            bits = (std::uint32_t{p[3]} << 24) | (std::uint32_t{p[2]} << 16) | (std::uint32_t{p[1]} << 8) | p[0];
+        } else {
+            // VAX F-float: two little-endian 16-bit words, the first holding sign, an 8-bit
+            // exponent (bias 128) and the high fraction bits, with a hidden 0.1 mantissa.
+            // Word-swapped it reads as an IEEE pattern worth 4 times the value.
+            const std::uint32_t w0 = p[0] | (std::uint32_t{p[1]} << 8);
+            const std::uint32_t w1 = p[2] | (std::uint32_t{p[3]} << 8);
+            bits = (w0 << 16) | w1;
+            const std::uint32_t e = (bits >> 23) & 0xffu;
+            if (e == 0) return 0.0f;  // zero (sign set would be a reserved operand)
+            const double m = 1.0 + static_cast<double>(bits & 0x7fffffu) / 8388608.0;
+            const double v = std::ldexp(m, static_cast<int>(e) - 129);
+            return static_cast<float>((bits >> 31) ? -v : v);
+        }
+        float f;
+        std::memcpy(&f, &bits, 4);
+        return f;
+    }
+
+private:
+    void parse_parameters(std::size_t start, std::size_t end);
+    const Param* find(const std::string& group, const std::string& name) const {
+        for (const auto& p : params_)
+            if (p.group == group && p.name == name) return &p;
+        return nullptr;
+    }
+    std::vector<std::string> labels_of(const std::string& group, const std::string& base, std::size_t want);
+};
+
+std::string upper(std::string s) {
+    for (auto& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    return s;
+}
+
+void Reader::parse_parameters(std::size_t start, std::size_t end) {
+    std::size_t pos = start + 4;
+    std::vector<std::pair<int, std::size_t>> pending;  // (group id, index in params_)
+    while (pos + 2 <= end) {
+        const int nlen = static_cast<std::int8_t>(b_[pos]);
+        const int gid = static_cast<std::int8_t>(b_[pos + 1]);
+        if (nlen == 0 || gid == 0) break;  // end of the parameter list
+        const std::size_t len = static_cast<std::size_t>(std::abs(nlen));
+        const std::size_t off_at = pos + 2 + len;
+        if (off_at + 2 > end) {
+            problem(static_cast<std::int64_t>(pos), "parameter record runs past the parameter section");
+            break;
+        }
+        std::string name(reinterpret_cast<const char*>(b_ + pos + 2), len);
+        bool printable = true;
+        for (char c : name)
+            if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) printable = false;
+        const std::size_t next = u16(off_at);  // offset from the offset field; forward only
+        const std::size_t record_end = next == 0 ? end : std::min(end, off_at + next);
+        const std::size_t body = off_at + 2;
+        if (!printable) {
+            problem(static_cast<std::int64_t>(pos), "parameter record with an unreadable name; rest of the section ignored");
+            break;
+        }
+        name = upper(Param::trim(name));
+        if (gid < 0) {
+            if (group_names_.count(-gid) && group_names_[-gid] != name)
+                problem(static_cast<std::int64_t>(pos), "group id " + std::to_string(-gid) + " used by both " +
+                                                            group_names_[-gid] + " and " + name);
+            else if (!group_names_.count(-gid))
+                group_order_.push_back(name);
+            group_names_[-gid] = name;
+        } else {
+            Param p;
+            p.name = name;
+            p.offset = static_cast<std::int64_t>(pos);
+            bool ok = body + 2 <= record_end;
+            if (ok) {
+                p.type = static_cast<std::int8_t>(b_[body]);
+                const std::size_t nd = b_[body + 1];
+                if (p.type != -1 && p.type != 1 && p.type != 2 && p.type != 4) {
+                    problem(static_cast<std::int64_t>(body), "parameter " + name + " has unknown type " +
+                                                                 std::to_string(p.type));
+                    ok = false;
+                } else if (body + 2 + nd > record_end) {
+                    problem(static_cast<std::int64_t>(body), "parameter " + name + " dimensions run past its record");
+                    ok = false;
+                } else {
+                    std::uint64_t count = 1;
+                    for (std::size_t d = 0; d < nd; ++d) {
+                        p.dims.push_back(b_[body + 2 + d]);
+                        count *= b_[body + 2 + d];
+                    }
+                    const std::uint64_t size = count * static_cast<std::uint64_t>(std::abs(p.type));
+                    const std::size_t data = body + 2 + nd;
+                    std::uint64_t avail = record_end - data;
+                    if (size > avail) {
+                        problem(static_cast<std::int64_t>(data),
+                                "parameter " + name + " holds " + std::to_string(size) + " bytes of data but its record has " +
+                                    std::to_string(avail));
+                        count = avail / static_cast<std::uint64_t>(std::abs(p.type));
+                    }
+                    const std::size_t esize = static_cast<std::size_t>(std::abs(p.type));
+                    if (p.type == -1) {
+                        p.chars.assign(reinterpret_cast<const char*>(b_ + data), static_cast<std::size_t>(count));
+                    } else {
+                        p.nums.reserve(static_cast<std::size_t>(count));
+                        for (std::size_t k = 0; k < count; ++k) {
+                            const std::size_t at = data + k * esize;
+                            if (p.type == 1)
+                                p.nums.push_back(static_cast<std::int8_t>(b_[at]));
+                            else if (p.type == 2)
+                                p.nums.push_back(i16(at));
+                            else
+                                p.nums.push_back(f32(at));
+                        }
+                    }
+                    // The description (length byte + text) follows the data inside the
+                    // record; some writers leave it out, which is harmless.
+                }
+            } else {
+                problem(static_cast<std::int64_t>(pos), "parameter " + name + " record too short");
+            }
+            if (ok) {
+                pending.emplace_back(gid, params_.size());
+                params_.push_back(std::move(p));
+            }
+        }
+        if (next == 0) break;
+        pos = off_at + next;
+    }
+    for (auto& [gid, i] : pending) {
+        auto it = group_names_.find(gid);
+        if (it == group_names_.end()) {
+            problem(params_[i].offset, "parameter " + params_[i].name + " belongs to missing group " + std::to_string(gid));
+            params_[i].group = std::string("GROUP") + std::to_string(gid);
+        } else {
+            params_[i].group = it->second;
+        }
+    }
+}
+
+std::vector<std::string> Reader::labels_of(const std::string& group, const std::string& base, std::size_t want) {
+    std::vector<std::string> out;
+    for (int k = 1; k < 1000 && out.size() < want; ++k) {
+        const Param* p = find(group, k == 1 ? base : base + std::to_string(k));
+        if (!p) break;
+        for (auto& s : p->strings()) out.push_back(s);
+    }
+    if (out.size() > want) out.resize(want);
+    return out;
+}
+
+Take Reader::read() {
+    if (n_ == 0) fail(-1, "empty file");
+    if (n_ < kBlock) fail(static_cast<std::int64_t>(n_), "file too short for a C3D header (" + std::to_string(n_) + " bytes)");
+    if (b_[1] != 0x50) fail(1, "not a C3D file (byte 1 is " + std::to_string(b_[1]) + ", expected 80)");
+    const std::size_t pblock = b_[0];
+    if (pblock == 0) fail(0, "parameter block number is 0");
+    const std::size_t pstart = (pblock - 1) * kBlock;
+    if (pstart + 4 > n_) fail(0, "parameter section at block " + std::to_string(pblock) + " lies beyond the end of the file");
+    const int proc_byte = b_[pstart + 3];
+    if (proc_byte == 84)
+        proc_ = Proc::Intel;
+    else if (proc_byte == 85)
+        proc_ = Proc::Dec;
+    else if (proc_byte == 86)
+        proc_ = Proc::Mips;
+    else {
+        problem(static_cast<std::int64_t>(pstart + 3), "unknown processor type " + std::to_string(proc_byte) + ", assuming Intel");
+        proc_ = Proc::Intel;
+    }
+
+    // Header.
+    const int h_points = u16(2);
+    const int h_analog_per_frame = u16(4);
+    const int h_first = u16(6);
+    const int h_last = u16(8);
+    const float h_scale = f32(12);
+    int data_block = u16(16);
+    const int h_ratio = u16(18);
+    const float h_rate = f32(20);
+
+    std::size_t pblocks = b_[pstart + 2];
+    std::size_t pend = pblocks > 0 ? pstart + pblocks * kBlock : n_;
+    if (pend > n_) {
+        problem(static_cast<std::int64_t>(pstart + 2), "parameter section claims " + std::to_string(pblocks) +
+                                                           " blocks, beyond the end of the file");
+        pend = n_;
+    }
+    // A data section that starts inside the declared parameter blocks bounds them.
+    if (data_block > static_cast<int>(pblock) && (static_cast<std::size_t>(data_block) - 1) * kBlock < pend)
+        pend = (static_cast<std::size_t>(data_block) - 1) * kBlock;
+    if (pblocks == 0) pend = data_block > static_cast<int>(pblock) ? std::min(n_, (static_cast<std::size_t>(data_block) - 1) * kBlock) : n_;
+    parse_parameters(pstart, pend);
+
+    Take take;
+    take.metadata["source.format"] = "c3d";
+    take.metadata["c3d.processor"] = proc_ == Proc::Intel ? "Intel" : proc_ == Proc::Dec ? "DEC" : "MIPS";
+
+    // POINT group.
+    int points = h_points;
+    if (const Param* p = find("POINT", "USED"); p && p->count()) {
+        const int used = static_cast<int>(*p->count());
+        if (used != h_points)
+            problem(p->offset, "POINT:USED is " + std::to_string(used) + " but the header says " +
+                                   std::to_string(h_points) + " points; using the header");
+    }
+    double scale = h_scale;
+    if (const Param* p = find("POINT", "SCALE"); p && p->number()) {
+        const double ps = *p->number();
+        if ((ps < 0) != (h_scale < 0))
+            problem(p->offset, "POINT:SCALE and the header scale disagree in sign; the header decides the storage");
+        else if (std::isfinite(ps) && ps != 0)
+            scale = ps;
+    }
+    if (!std::isfinite(scale)) {
+        problem(12, "header scale factor is not finite; assuming float storage");
+        scale = -1;
+    }
+    const bool is_float = h_scale < 0 || !std::isfinite(h_scale);
+    const double abs_scale = std::abs(scale);
+    take.metadata["c3d.storage"] = is_float ? "float" : "integer";
+    {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.9g", scale);
+        take.metadata["c3d.point_scale"] = buf;
+    }
+
+    double rate = h_rate;
+    if (const Param* p = find("POINT", "RATE"); p && p->number() && std::isfinite(*p->number()) && *p->number() > 0)
+        rate = *p->number();
+    if (!std::isfinite(rate) || rate <= 0) {
+        problem(20, "no usable point rate");
+        rate = 0;
+    }
+    take.rate_hz = rate;
+    if (const Param* p = find("POINT", "UNITS")) {
+        auto s = p->strings();
+        if (!s.empty() && !s[0].empty()) take.units = s[0];
+    }
+    if (const Param* p = find("POINT", "DATA_START"); p && p->count()) {
+        const int ds = static_cast<int>(*p->count());
+        if (data_block == 0) {
+            data_block = ds;
+        } else if (ds != data_block) {
+            problem(p->offset, "POINT:DATA_START is " + std::to_string(ds) + " but the header says " +
+                                   std::to_string(data_block) + "; using the header");
+        }
+    }
+    if (data_block == 0) fail(16, "no data start block");
+
+    // Frame count: the parameters carry counts the 16-bit header cannot.
+    std::int64_t frames = h_last >= h_first ? h_last - h_first + 1 : 0;
+    if (h_last < h_first && h_points + h_analog_per_frame > 0)
+        problem(6, "header frame range " + std::to_string(h_first) + ".." + std::to_string(h_last) + " is empty");
+    std::int64_t first_frame = h_first;
+    std::optional<std::int64_t> trial_first, trial_last;
+    if (const Param* s = find("TRIAL", "ACTUAL_START_FIELD"), *e = find("TRIAL", "ACTUAL_END_FIELD");
+        s && e && s->nums.size() >= 2 && e->nums.size() >= 2) {
+        trial_first = static_cast<std::int64_t>(*s->count(0)) + 65536 * static_cast<std::int64_t>(*s->count(1));
+        trial_last = static_cast<std::int64_t>(*e->count(0)) + 65536 * static_cast<std::int64_t>(*e->count(1));
+    }
+    const Param* long_frames = find("POINT", "LONG_FRAMES");
+    const Param* point_frames = find("POINT", "FRAMES");
+    if (long_frames && long_frames->number() && *long_frames->number() >= 0 && std::isfinite(*long_frames->number())) {
+        frames = static_cast<std::int64_t>(*long_frames->number());
+    } else if (point_frames && point_frames->type == 4 && point_frames->number() &&
+               std::isfinite(*point_frames->number()) && *point_frames->number() >= 0) {
+        frames = static_cast<std::int64_t>(*point_frames->number());
+    } else if (trial_first && trial_last && *trial_last >= *trial_first && *trial_last - *trial_first + 1 > 65535) {
+        frames = *trial_last - *trial_first + 1;
+    } else if (point_frames && point_frames->count() && frames >= 65535) {
+        frames = std::max<std::int64_t>(frames, static_cast<std::int64_t>(*point_frames->count()));
+    }
+    if (trial_first && *trial_first >= 1 && std::min<std::int64_t>(*trial_first, 65535) == h_first)
+        first_frame = *trial_first;
+    take.first_frame = first_frame;
+
+    // Analog layout.
+    int ratio = h_ratio;
+    int channels = 0;
+    if (h_analog_per_frame > 0) {
+        if (ratio <= 0) {
+            problem(18, "analog samples per frame is 0 while the header stores analog data; assuming 1");
+            ratio = 1;
+        }
+        if (h_analog_per_frame % ratio != 0)
+            problem(4, "analog word count " + std::to_string(h_analog_per_frame) + " is not a multiple of the ratio " +
+                           std::to_string(ratio));
+        channels = h_analog_per_frame / ratio;
+        if (const Param* p = find("ANALOG", "USED"); p && p->count() && static_cast<int>(*p->count()) != channels)
+            problem(p->offset, "ANALOG:USED is " + std::to_string(static_cast<int>(*p->count())) + " but the header stores " +
+                                   std::to_string(channels) + " channels");
+    }
+
+    // Data section, bounded by the file.
+    const std::size_t word = is_float ? 4 : 2;
+    const std::size_t frame_words = static_cast<std::size_t>(points) * 4 + static_cast<std::size_t>(h_analog_per_frame);
+    const std::size_t frame_bytes = frame_words * word;
+    const std::size_t data_off = (static_cast<std::size_t>(data_block) - 1) * kBlock;
+    if (data_off > n_ || (data_off == n_ && frames > 0 && frame_bytes > 0))
+        fail(16, "data section at block " + std::to_string(data_block) + " lies beyond the end of the file");
+    if (data_off < pstart + 4 && frame_bytes > 0 && frames > 0)
+        problem(16, "data section at block " + std::to_string(data_block) + " overlaps the header or parameters");
+    const std::size_t avail = n_ - std::min(n_, data_off);
+    std::int64_t whole = frame_bytes > 0 ? static_cast<std::int64_t>(avail / frame_bytes)
+                                         : static_cast<std::int64_t>(n_);
+    if (frames > whole) {
+        problem(static_cast<std::int64_t>(data_off), "file holds " + std::to_string(whole) + " whole frames, its header and parameters say " +
+                                                         std::to_string(frames));
+        frames = whole;
+    }
+    if (frames < 0) frames = 0;
+
+    // Labels (POINT:LABELS, LABELS2, …), made unique.
+    std::vector<std::string> labels = labels_of("POINT", "LABELS", static_cast<std::size_t>(points));
+    std::vector<std::string> descs = labels_of("POINT", "DESCRIPTIONS", static_cast<std::size_t>(points));
+    if (points > 0 && labels.size() < static_cast<std::size_t>(points))
+        problem(-1, "POINT:LABELS has " + std::to_string(labels.size()) + " entries for " + std::to_string(points) +
+                        " points; naming the rest");
+    std::vector<MarkerInfo> markers;
+    {
+        std::map<std::string, int> seen;
+        for (int i = 0; i < points; ++i) {
+            std::string l = i < static_cast<int>(labels.size()) ? labels[static_cast<std::size_t>(i)] : std::string();
+            if (l.empty()) {
+                char buf[32];
+                std::snprintf(buf, sizeof buf, "POINT%d", i + 1);
+                l = buf;
+            }
+            std::string unique = l;
+            for (int k = 2; seen.count(unique); ++k) unique = l + "_" + std::to_string(k);
+            if (unique != l) problem(-1, "point label " + l + " repeats; renamed " + unique);
+            seen[unique] = i;
+            markers.push_back({unique, MarkerGroup::Other, std::nullopt});
+            if (i < static_cast<int>(descs.size()) && !descs[static_cast<std::size_t>(i)].empty())
+                take.metadata["c3d.description." + unique] = descs[static_cast<std::size_t>(i)];
+        }
+    }
+    take.layout = MarkerLayout(std::move(markers));
+
+    // Timecode (Vicon TIMECODE group).
+    if (group_names_.size() && std::find(group_order_.begin(), group_order_.end(), "TIMECODE") != group_order_.end()) {
+        Timecode tc;
+        bool have = false;
+        tc.standard = TimecodeStandard::None;
+        if (const Param* p = find("TIMECODE", "STANDARD")) {
+            auto s = p->strings();
+            const std::string st = s.empty() ? "" : upper(s[0]);
+            if (st.find("PAL") != std::string::npos) tc.standard = TimecodeStandard::PAL;
+            else if (st.find("NTSCFILM") != std::string::npos) tc.standard = TimecodeStandard::NTSCFilm;
+            else if (st.find("NTSC") != std::string::npos) tc.standard = TimecodeStandard::NTSC;
+            else if (st.find("FILM") != std::string::npos) tc.standard = TimecodeStandard::Film;
+            else if (st.find("ATSC") != std::string::npos) tc.standard = TimecodeStandard::ATSC;
+        }
+        if (const Param* p = find("TIMECODE", "DROP_FRAMES"); p && p->number() && *p->number() != 0)
+            tc.standard = TimecodeStandard::NTSCDrop;
+        if (const Param* p = find("TIMECODE", "SUBFRAMESPERFRAME"); p && p->count() && *p->count() >= 1 && *p->count() <= 1000)
+            tc.subframes_per_frame = static_cast<int>(*p->count());
+        if (const Param* p = find("TIMECODE", "FIELD_NUMBERS"); p && p->number()) tc.field_flag = *p->number() != 0;
+        if (const Param* p = find("TIMECODE", "USER_BITS"); p && p->nums.size() >= 2)
+            tc.user_bits = static_cast<std::uint32_t>(*p->count(0)) | (static_cast<std::uint32_t>(*p->count(1)) << 16);
+        if (tc.standard == TimecodeStandard::None && rate > 0) {
+            // No STANDARD: infer the timecode rate from capture rate / subframes.
+            const double tcr = rate / tc.subframes_per_frame;
+            if (std::abs(tcr - 25) < 0.01) tc.standard = TimecodeStandard::PAL;
+            else if (std::abs(tcr - 24) < 0.01) tc.standard = TimecodeStandard::Film;
+            else if (std::abs(tcr - 30) < 0.01) tc.standard = TimecodeStandard::ATSC;
+            else if (std::abs(tcr - 29.97) < 0.01) tc.standard = TimecodeStandard::NTSC;
+        }
+        for (const char* key : {"FIRST_FRAME", "TIMECODE", "FIRST_FIELD"}) {
+            const Param* p = find("TIMECODE", key);
+            if (!p || have) continue;
+            if (p->type == -1) {
+                auto s = p->strings();
+                if (!s.empty())
+                    if (auto t = parse_timecode(s[0], tc.standard)) {
+                        tc.hours = t->hours, tc.minutes = t->minutes, tc.seconds = t->seconds, tc.frames = t->frames;
+                        if (s[0].find(';') != std::string::npos) tc.standard = TimecodeStandard::NTSCDrop;
+                        have = true;
+                    }
+            } else if (p->nums.size() >= 4) {
+                tc.hours = static_cast<int>(p->nums[0]), tc.minutes = static_cast<int>(p->nums[1]);
+                tc.seconds = static_cast<int>(p->nums[2]), tc.frames = static_cast<int>(p->nums[3]);
+                if (p->nums.size() >= 5) tc.subframe = static_cast<int>(p->nums[4]);
+                have = tc.hours >= 0 && tc.hours < 24 && tc.minutes >= 0 && tc.minutes < 60 && tc.seconds >= 0 &&
+                       tc.seconds < 60 && tc.frames >= 0 && tc.frames < 60 && tc.subframe >= 0 &&
+                       tc.subframe < tc.subframes_per_frame;
+                if (!have) problem(p->offset, "TIMECODE:" + std::string(key) + " is not a valid timecode");
+            }
+        }
+        if (have) take.start_timecode = tc;
+    }
+
+    // Events: EVENT group, else the header table. Times are seconds from frame 1 of the
+    // capture; the take counts from its own first frame.
+    const double t0 = rate > 0 ? static_cast<double>(first_frame - 1) / rate : 0.0;
+    const Param* ev_times = find("EVENT", "TIMES");
+    int header_events = 0;
+    if (u16(298) == 12345) {
+        header_events = std::min<int>(u16(300), 18);
+        if (u16(300) > 18) problem(300, "header declares " + std::to_string(u16(300)) + " events, at most 18 fit");
+    }
+    if (ev_times) {
+        std::size_t used = ev_times->nums.size() / 2;
+        if (const Param* p = find("EVENT", "USED"); p && p->count()) {
+            const std::size_t u = static_cast<std::size_t>(*p->count());
+            if (u > used) problem(p->offset, "EVENT:USED is " + std::to_string(u) + " but EVENT:TIMES holds " + std::to_string(used));
+            used = std::min(used, u);
+        }
+        auto lab = labels_of("EVENT", "LABELS", used);
+        auto ctx = labels_of("EVENT", "CONTEXTS", used);
+        auto des = labels_of("EVENT", "DESCRIPTIONS", used);
+        for (std::size_t i = 0; i < used; ++i) {
+            Event e;
+            e.label = i < lab.size() ? lab[i] : "";
+            e.context = i < ctx.size() ? ctx[i] : "";
+            e.description = i < des.size() ? des[i] : "";
+            e.time_s = ev_times->nums[2 * i] * 60.0 + ev_times->nums[2 * i + 1] - t0;
+            take.events.push_back(std::move(e));
+        }
+    } else {
+        for (int i = 0; i < header_events; ++i) {
+            Event e;
+            e.label = Param::trim(std::string(reinterpret_cast<const char*>(b_ + 396 + 4 * i), 4));
+            e.time_s = f32(304 + 4 * static_cast<std::size_t>(i)) - t0;
+            e.context = "";
+            if (!std::isfinite(e.time_s)) {
+                problem(304 + 4 * i, "header event time is not finite");
+                continue;
+            }
+            take.events.push_back(std::move(e));
+        }
+    }
+    for (const char* g : {"MANUFACTURER"}) {
+        for (const char* k : {"COMPANY", "SOFTWARE", "VERSION_LABEL"})
+            if (const Param* p = find(g, k); p && p->type == -1 && !p->strings().empty())
+                take.metadata[std::string("c3d.") + g + ":" + k] = p->strings()[0];
+    }
+    if (const Param* p = find("SUBJECTS", "NAMES"); p && p->type == -1 && !p->strings().empty())
+        take.metadata["subject"] = p->strings()[0];
+
+    // Analog channel parameters.
+    std::optional<AnalogData> analog;
+    bool analog_unsigned = false;
+    if (channels > 0 && opt_.read_analog) {
+        AnalogData a;
+        a.rate_hz = rate * ratio;
+        if (const Param* p = find("ANALOG", "RATE"); p && p->number() && *p->number() > 0 && std::isfinite(*p->number()))
+            a.rate_hz = *p->number();
+        a.labels = labels_of("ANALOG", "LABELS", static_cast<std::size_t>(channels));
+        for (int c = static_cast<int>(a.labels.size()); c < channels; ++c) a.labels.push_back(std::string("A") + std::to_string(c + 1));
+        a.units = labels_of("ANALOG", "UNITS", static_cast<std::size_t>(channels));
+        a.units.resize(static_cast<std::size_t>(channels));
+        a.scale.assign(static_cast<std::size_t>(channels), 1.0);
+        a.offset.assign(static_cast<std::size_t>(channels), 0.0);
+        if (const Param* p = find("ANALOG", "SCALE")) {
+            if (p->nums.size() < static_cast<std::size_t>(channels))
+                problem(p->offset, "ANALOG:SCALE has " + std::to_string(p->nums.size()) + " entries for " +
+                                       std::to_string(channels) + " channels");
+            for (std::size_t c = 0; c < a.scale.size() && c < p->nums.size(); ++c) a.scale[c] = p->nums[c];
+        }
+        if (const Param* p = find("ANALOG", "FORMAT"); p && p->type == -1 && !p->strings().empty())
+            analog_unsigned = upper(p->strings()[0]) == "UNSIGNED";
+        if (const Param* p = find("ANALOG", "OFFSET")) {
+            if (p->nums.size() < static_cast<std::size_t>(channels))
+                problem(p->offset, "ANALOG:OFFSET has " + std::to_string(p->nums.size()) + " entries for " +
+                                       std::to_string(channels) + " channels");
+            for (std::size_t c = 0; c < a.offset.size() && c < p->nums.size(); ++c)
+                a.offset[c] = analog_unsigned ? *p->count(c) : p->nums[c];
+        }
+        if (const Param* p = find("ANALOG", "GEN_SCALE"); p && p->number() && std::isfinite(*p->number()))
+            a.gen_scale = *p->number();
+        a.samples.resize(static_cast<Eigen::Index>(frames) * ratio, channels);
+        analog = std::move(a);
+    }
+
+    // Frames.
+    take.frames.resize(static_cast<std::size_t>(frames));
+    const float fscale = static_cast<float>(abs_scale);
+    for (std::int64_t f = 0; f < frames; ++f) {
+        MarkerFrame& mf = take.frames[static_cast<std::size_t>(f)];
+        mf = MarkerFrame(points);
+        mf.index = first_frame + f;
+        mf.source_time_s = rate > 0 ? static_cast<double>(f) / rate : 0.0;
+        mf.receive_time_s = mf.source_time_s;
+        if (take.start_timecode) mf.timecode = advance_timecode(*take.start_timecode, f, rate);
+        const std::size_t base = data_off + static_cast<std::size_t>(f) * frame_bytes;
+        for (int i = 0; i < points; ++i) {
+            const std::size_t at = base + static_cast<std::size_t>(i) * 4 * word;
+            double x, y, z;
+            int w;
+            bool bad = false;
+            if (is_float) {
+                x = f32(at), y = f32(at + 4), z = f32(at + 8);
+                const float r = f32(at + 12);
+                // The float holds the 16-bit residual word; writers that stored it unsigned
+                // leave 65535.0 for -1, so the low 16 bits are read back as a signed word.
+                if (!std::isfinite(r) || r < 0 || r >= 65536.f) {
+                    bad = true;
+                    w = -1;
+                } else {
+                    w = static_cast<std::int16_t>(static_cast<std::uint16_t>(static_cast<int>(r)));
+                    bad = w < 0;
+                }
+            } else {
+                x = i16(at) * scale, y = i16(at + 2) * scale, z = i16(at + 4) * scale;
+                w = i16(at + 6);
+                bad = w < 0;
+            }
+            mf.P(i, 0) = x, mf.P(i, 1) = y, mf.P(i, 2) = z;
+            if (bad) {
+                mf.residual[i] = -1.0f;
+                continue;  // stays Occluded
+            }
+            mf.residual[i] = static_cast<float>(w & 0xff) * fscale;
+            if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z))
+                mf.state[static_cast<std::size_t>(i)] = SampleState::Measured;
+        }
+        if (analog) {
+            const std::size_t abase = base + static_cast<std::size_t>(points) * 4 * word;
+            for (int s = 0; s < ratio; ++s)
+                for (int c = 0; c < channels; ++c) {
+                    const std::size_t at = abase + (static_cast<std::size_t>(s) * channels + c) * word;
+                    double raw;
+                    if (is_float)
+                        raw = f32(at);
+                    else
+                        raw = analog_unsigned ? static_cast<double>(u16(at)) : static_cast<double>(i16(at));
+                    const std::size_t cc = static_cast<std::size_t>(c);
+                    analog->samples(static_cast<Eigen::Index>(f) * ratio + s, c) =
+                        (raw - analog->offset[cc]) * analog->scale[cc] * analog->gen_scale;
+                }
+        }
+    }
+    take.analog = std::move(analog);
+
+    if (info_) {
+        info_->processor = take.metadata["c3d.processor"];
+        info_->float_storage = is_float;
+        info_->point_scale = scale;
+        info_->point_count = points;
+        info_->header_first_frame = h_first;
+        info_->header_last_frame = h_last;
+        info_->analog_channels = channels;
+        info_->analog_ratio = channels > 0 ? ratio : 0;
+        info_->parameter_block = static_cast<int>(pblock);
+        info_->data_block = data_block;
+        info_->header_event_count = header_events;
+        info_->groups = group_order_;
+    }
+    return take;
+}
+
+}  // namespace
+
+Take read_c3d_bytes_info(const std::string& bytes, const std::filesystem::path& name,
+                         const C3dReadOptions& options, C3dInfo* info) {
+    Reader r(bytes, name, options, info);
+    return r.read();
+}
+
+Take read_c3d_bytes(const std::string& bytes, const std::filesystem::path& name, const C3dReadOptions& options) {
+    return read_c3d_bytes_info(bytes, name, options, nullptr);
+}
+
+Take read_c3d(const std::filesystem::path& path, const C3dReadOptions& options) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IoError(path, "cannot open for reading");
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    std::string bytes;
+    if (!ec && size > 0) {
+        bytes.resize(static_cast<std::size_t>(size));
+        in.read(bytes.data(), static_cast<std::streamsize>(size));
+        bytes.resize(static_cast<std::size_t>(in.gcount()));
+    } else {
+        std::ostringstream ss;
+        ss << in.rdbuf();
+        bytes = ss.str();
+    }
+    if (in.bad()) throw IoError(path, "read error");
+    return read_c3d_bytes(bytes, path, options);
+}
+
+}  // namespace mofrag::replay
