@@ -5,12 +5,24 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "deform/projection.h"
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
 namespace mofrag::deform {
+
+std::vector<int> rigid_rows(const MarkerLayout* layout, const std::vector<int>& used) {
+    std::vector<int> rows;
+    if (layout)
+        for (int m : used) {
+            if (m >= layout->size()) continue;
+            const MarkerGroup g = (*layout)[m].group;
+            if (g == MarkerGroup::Forehead || g == MarkerGroup::Nose || g == MarkerGroup::Jig) rows.push_back(m);
+        }
+    return rows.size() >= 3 ? rows : used;
+}
 
 void hold_invalid(const Positions& markers, const std::vector<SampleState>& state, Positions& current) noexcept {
     const Eigen::Index n = std::min<Eigen::Index>(markers.rows(), current.rows());
@@ -160,7 +172,7 @@ void RbfDeformer::deform(const Positions& markers, const std::vector<SampleState
 
 // ---------------------------------------------------------------- linear
 LinearDeformer::LinearDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
-                               const DeformOptions& options, std::vector<int> rigid_rows)
+                               const DeformOptions& options, const MarkerLayout* layout)
     : T_(t.triangles), rest_(rest), current_(rest), V_rest_(neutral.V), threads_(options.threads) {
     const int nt = static_cast<int>(T_.rows());
     frames_.resize(static_cast<size_t>(nt));
@@ -175,13 +187,21 @@ LinearDeformer::LinearDeformer(const Mesh& neutral, const ControlTriangulation& 
     const Eigen::MatrixX3d N = neutral.N.rows() == neutral.V.rows() ? neutral.N : vertex_normals(neutral.V, neutral.F);
     const int nv = static_cast<int>(neutral.V.rows());
     att_.resize(static_cast<size_t>(nv));
+    std::vector<signed char> vside, tside;
+    if (layout) {
+        vside = lip_sides(neutral, *layout, rest);
+        tside = triangle_lip_sides(T_, *layout);
+    }
 #pragma omp parallel for schedule(dynamic, 256)
     for (int v = 0; v < nv; ++v) {
         const Eigen::Vector3d x = neutral.V.row(v).transpose();
         const Eigen::Vector3d vn = N.row(v).transpose();
         double best = INFINITY;
+        bool best_wrong = true;
+        const signed char side = vside.empty() ? 0 : vside[static_cast<size_t>(v)];
         Attach a{1, 0, 0, 0, 0, 0, 1, 0};
         for (int f = 0; f < nt; ++f) {
+            const bool wrong = side != 0 && tside[static_cast<size_t>(f)] == -side;
             const Eigen::Vector3d A = rest.row(T_(f, 0)).transpose(), B = rest.row(T_(f, 1)).transpose(),
                                   C = rest.row(T_(f, 2)).transpose();
             const Eigen::Vector3d bc = closest_barycentric(x, A, B, C);
@@ -189,8 +209,9 @@ LinearDeformer::LinearDeformer(const Mesh& neutral, const ControlTriangulation& 
             double score = (x - p).norm();
             const double cs = vn.dot(frames_[static_cast<size_t>(f)].col(3));
             score *= 1 + options.orientation_weight * (1 - cs) / 2;
-            if (score < best) {
+            if ((best_wrong && !wrong) || (wrong == best_wrong && score < best)) {
                 best = score;
+                best_wrong = wrong;
                 const auto& F = frames_[static_cast<size_t>(f)];
                 const Eigen::Vector3d o = F.rightCols<3>().transpose() * (x - p);
                 a = {bc[0], bc[1], bc[2], o.x(), o.y(), o.z(), 1 - smoothstep(s0, s1, std::hypot(o.x(), o.y())), f};
@@ -203,7 +224,7 @@ LinearDeformer::LinearDeformer(const Mesh& neutral, const ControlTriangulation& 
         for (int k = 0; k < 3; ++k) used.push_back(T_(f, k));
     std::sort(used.begin(), used.end());
     used.erase(std::unique(used.begin(), used.end()), used.end());
-    rigid_markers_ = rigid_rows.size() >= 3 ? std::move(rigid_rows) : used;
+    rigid_markers_ = rigid_rows(layout, used);
 }
 
 void LinearDeformer::deform(const Positions& markers, const std::vector<SampleState>& state,

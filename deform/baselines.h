@@ -33,9 +33,9 @@ private:
 /// and an offset in the triangle's frame; same fall-off to rigid outside as BIDs.
 class LinearDeformer : public Deformer {
 public:
-    /// rigid_rows as for BidsDeformer.
+    /// layout as for BidsDeformer (rigid markers, lip separation).
     LinearDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
-                   const DeformOptions& options, std::vector<int> rigid_rows = {});
+                   const DeformOptions& options, const MarkerLayout* layout = nullptr);
     void deform(const Positions& markers, const std::vector<SampleState>& state,
                 Eigen::MatrixX3d& V_out) noexcept override;
     Method method() const override { return Method::Linear; }
@@ -61,6 +61,9 @@ private:
 /// Identity when fewer than 3 rows. No allocation.
 void rigid_fit(const Positions& rest, const Positions& current, const std::vector<int>& rows,
                Eigen::Matrix3d* R, Eigen::Vector3d* t) noexcept;
+
+/// Forehead, nose and jig rows of layout if there are ≥ 3 among `used`, else `used`.
+std::vector<int> rigid_rows(const MarkerLayout* layout, const std::vector<int>& used);
 
 /// Replaces rows of `current` whose state has a position and finite values by `markers`;
 /// others keep their previous value (the last valid position). No allocation.

@@ -13,7 +13,7 @@ namespace mofrag::deform {
 
 
 BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
-                           const DeformOptions& options, std::vector<int> rigid_rows)
+                           const DeformOptions& options, const MarkerLayout* layout)
     : surface_(t, rest), rest_(rest), current_(rest), V_rest_(neutral.V), threads_(options.threads) {
     ProjectionOptions po;
     po.samples = options.projection_samples;
@@ -22,6 +22,10 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
     po.orientation_weight = options.orientation_weight;
     po.falloff_start_mm = options.falloff_start * surface_.median_edge_length();
     po.falloff_end_mm = options.falloff_end * surface_.median_edge_length();
+    if (layout) {
+        po.vertex_side = lip_sides(neutral, *layout, rest);
+        po.triangle_side = triangle_lip_sides(t.triangles, *layout);
+    }
     const Eigen::MatrixX3d N = neutral.N.rows() == neutral.V.rows() ? neutral.N : vertex_normals(neutral.V, neutral.F);
     att_ = project_to_surface(surface_, neutral.V, N, po);
     packed_.resize(att_.size());
@@ -30,7 +34,7 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
         packed_[i] = {a.u, a.v, a.offset.x(), a.offset.y(), a.offset.z(), a.weight, a.patch};
     }
     eval_nets_.resize(static_cast<size_t>(surface_.patch_count()));
-    rigid_markers_ = rigid_rows.size() >= 3 ? std::move(rigid_rows) : surface_.used_markers();
+    rigid_markers_ = rigid_rows(layout, surface_.used_markers());
 }
 
 std::vector<SurfacePatch> BidsDeformer::control_surface() const {

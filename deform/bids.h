@@ -13,10 +13,11 @@ namespace mofrag::deform {
 /// its frame, (R, t) the rigid fit of the markers (fall-off outside the surface).
 class BidsDeformer : public Deformer {
 public:
-    /// See make_deformer; `t` is the control triangulation to use; rigid_rows: markers whose
-    /// rigid fit drives the fall-off region (empty or < 3 = every triangulated marker).
+    /// See make_deformer; `t` is the control triangulation to use. With a layout, its
+    /// forehead / nose / jig markers drive the rigid fall-off (else every triangulated marker)
+    /// and vertices never attach to the other lip (see lip_sides).
     BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
-                 const DeformOptions& options, std::vector<int> rigid_rows = {});
+                 const DeformOptions& options, const MarkerLayout* layout = nullptr);
     void deform(const Positions& markers, const std::vector<SampleState>& state,
                 Eigen::MatrixX3d& V_out) noexcept override;
     Method method() const override { return Method::Bids; }

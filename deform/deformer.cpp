@@ -60,11 +60,6 @@ std::unique_ptr<Deformer> make_deformer(Method method, const Mesh& neutral, cons
         (neutral.V.rowwise() - rest.row(i)).rowwise().squaredNorm().minCoeff(&v);
         outward += N.row(v).transpose();
     }
-    std::vector<int> rigid;
-    for (int i = 0; i < layout.size(); ++i) {
-        const MarkerGroup g = layout[i].group;
-        if (g == MarkerGroup::Forehead || g == MarkerGroup::Nose || g == MarkerGroup::Jig) rigid.push_back(i);
-    }
     if (method == Method::Rbf) {
         face_parameterization(rest);  // rejects collinear markers with a clear message
         return std::make_unique<RbfDeformer>(neutral, rest, options);
@@ -72,8 +67,8 @@ std::unique_ptr<Deformer> make_deformer(Method method, const Mesh& neutral, cons
     TriangulationOptions to;
     to.sliver_angle_deg = options.sliver_angle_deg;
     const ControlTriangulation t = control_triangulation(layout, rest, to, outward);
-    if (method == Method::Linear) return std::make_unique<LinearDeformer>(neutral, t, rest, options, rigid);
-    return std::make_unique<BidsDeformer>(neutral, t, rest, options, rigid);
+    if (method == Method::Linear) return std::make_unique<LinearDeformer>(neutral, t, rest, options, &layout);
+    return std::make_unique<BidsDeformer>(neutral, t, rest, options, &layout);
 }
 
 }  // namespace mofrag::deform

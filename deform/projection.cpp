@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/flann/flann.hpp>
+#include <queue>
 
 namespace mofrag::deform {
 
@@ -102,6 +103,8 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
     }
     std::vector<SurfaceAttachment> out(static_cast<size_t>(nv));
     const bool have_normals = N.rows() == V.rows();
+    const bool sided = static_cast<int>(o.vertex_side.size()) == nv &&
+                       static_cast<int>(o.triangle_side.size()) == surface.macro_count();
 #pragma omp parallel for schedule(dynamic, 256)
     for (int i = 0; i < nv; ++i) {
         const Eigen::Vector3d x = V.row(i).transpose();
@@ -111,6 +114,8 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
         int nseen = 0;
         Candidate best{0, 0, 0, INFINITY};
         int best_patch = 0;
+        const signed char side = sided ? o.vertex_side[static_cast<size_t>(i)] : 0;
+        bool best_wrong_side = true;
         for (int c = 0; c < k; ++c) {
             const int sidx = idx_data[static_cast<size_t>(i) * static_cast<size_t>(k) + static_cast<size_t>(c)];
             if (sidx < 0 || sidx >= P * S) continue;
@@ -127,9 +132,11 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
                 score *= 1 + o.orientation_weight * (1 - cs) / 2;
             }
             cand.score = score;
-            if (score < best.score) {
+            const bool wrong = side != 0 && o.triangle_side[static_cast<size_t>(p / 3)] == -side;
+            if ((best_wrong_side && !wrong) || (wrong == best_wrong_side && score < best.score)) {
                 best = cand;
                 best_patch = p;
+                best_wrong_side = wrong;
             }
         }
         SurfaceAttachment& a = out[static_cast<size_t>(i)];
@@ -144,6 +151,67 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
         a.weight = 1 - smoothstep(o.falloff_start_mm, o.falloff_end_mm, tangential);
     }
     return out;
+}
+
+std::vector<signed char> lip_sides(const Mesh& mesh, const MarkerLayout& layout, const Positions& rest,
+                                   double radius_mm) {
+    const int nv = mesh.vertex_count();
+    std::vector<signed char> side(static_cast<size_t>(nv), 0);
+    if (layout.size() != rest.rows()) return side;
+    std::vector<std::vector<std::pair<int, double>>> adj(static_cast<size_t>(nv));
+    for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+        for (int k = 0; k < 3; ++k) {
+            const int a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
+            const double l = (mesh.V.row(a) - mesh.V.row(b)).norm();
+            adj[static_cast<size_t>(a)].push_back({b, l});
+            adj[static_cast<size_t>(b)].push_back({a, l});
+        }
+    auto geodesic = [&](MarkerGroup g) {
+        std::vector<double> d(static_cast<size_t>(nv), INFINITY);
+        using Item = std::pair<double, int>;
+        std::priority_queue<Item, std::vector<Item>, std::greater<Item>> q;
+        for (int m : layout.indices_in(g)) {
+            Eigen::Index v = 0;
+            (mesh.V.rowwise() - rest.row(m)).rowwise().squaredNorm().minCoeff(&v);
+            const double d0 = (mesh.V.row(v) - rest.row(m)).norm();
+            if (d0 < d[static_cast<size_t>(v)]) {
+                d[static_cast<size_t>(v)] = d0;
+                q.push({d0, static_cast<int>(v)});
+            }
+        }
+        while (!q.empty()) {
+            const auto [dv, v] = q.top();
+            q.pop();
+            if (dv > d[static_cast<size_t>(v)] || dv > radius_mm) continue;
+            for (const auto& [w, l] : adj[static_cast<size_t>(v)])
+                if (dv + l < d[static_cast<size_t>(w)]) {
+                    d[static_cast<size_t>(w)] = dv + l;
+                    q.push({dv + l, w});
+                }
+        }
+        return d;
+    };
+    if (layout.indices_in(MarkerGroup::LipUpper).empty() || layout.indices_in(MarkerGroup::LipLower).empty()) return side;
+    const auto up = geodesic(MarkerGroup::LipUpper), low = geodesic(MarkerGroup::LipLower);
+    for (int v = 0; v < nv; ++v) {
+        const double a = up[static_cast<size_t>(v)], b = low[static_cast<size_t>(v)];
+        if (std::min(a, b) > radius_mm) continue;
+        if (a + 2 < b) side[static_cast<size_t>(v)] = 1;
+        else if (b + 2 < a) side[static_cast<size_t>(v)] = -1;
+    }
+    return side;
+}
+
+std::vector<signed char> triangle_lip_sides(const Eigen::MatrixX3i& T, const MarkerLayout& layout) {
+    std::vector<signed char> side(static_cast<size_t>(T.rows()), 0);
+    for (Eigen::Index t = 0; t < T.rows(); ++t)
+        for (int k = 0; k < 3; ++k) {
+            if (T(t, k) < 0 || T(t, k) >= layout.size()) continue;
+            const MarkerGroup g = layout[T(t, k)].group;
+            if (g == MarkerGroup::LipUpper) side[static_cast<size_t>(t)] = 1;
+            if (g == MarkerGroup::LipLower) side[static_cast<size_t>(t)] = -1;
+        }
+    return side;
 }
 
 }  // namespace mofrag::deform

@@ -3,6 +3,8 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "core/marker_layout.h"
+#include "core/mesh.h"
 #include "deform/bezier_surface.h"
 
 namespace mofrag::deform {
@@ -26,7 +28,21 @@ struct ProjectionOptions {
     double orientation_weight = 1.0; ///< distance × (1 + w (1 − cos θ)/2)
     double falloff_start_mm = 5;     ///< tangential distance beyond the boundary where fall-off begins
     double falloff_end_mm = 25;      ///< ... and where the vertex is fully rigid
+    /// Optional lip separation: #vertices entries (+1 upper lip, −1 lower lip, 0 either) and
+    /// #macro triangles entries (same code); a vertex never attaches to a patch of the other
+    /// lip when any other candidate exists. Empty = no constraint.
+    std::vector<signed char> vertex_side, triangle_side;
 };
+
+/// Which lip each mesh vertex belongs to (+1 upper, −1 lower, 0 neither / undecided): the
+/// shorter edge-path distance over the mesh from the vertices nearest the lip_upper and
+/// lip_lower markers (rest, #markers × 3 mm), within radius_mm. Paths across the mouth have to go
+/// round the corners, so this separates the lips even where they touch.
+std::vector<signed char> lip_sides(const Mesh& mesh, const MarkerLayout& layout, const Positions& rest,
+                                   double radius_mm = 30);
+
+/// +1 for control triangles with a lip_upper marker, −1 with a lip_lower one, else 0.
+std::vector<signed char> triangle_lip_sides(const Eigen::MatrixX3i& triangles, const MarkerLayout& layout);
 
 /// Projects every vertex (V: #vertices × 3 mm, N: #vertices × 3 unit normals or empty) onto
 /// the closest sub-patch: coarse nearest samples (OpenCV flann) then Gauss–Newton on
