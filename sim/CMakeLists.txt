@@ -1,1 +1,1 @@
-mofrag_module(sim PUBLIC mofrag::core mofrag::replay mofrag::tts PRIVATE nlohmann_json::nlohmann_json)
+mofrag_module(sim PUBLIC mofrag::core mofrag::replay mofrag::tts PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
