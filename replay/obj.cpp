@@ -1,0 +1,200 @@
+#include "replay/obj.h"
+
+// Linked against tinyobjloader_double (positions parsed as double, not float).
+#include <tiny_obj_loader.h>
+static_assert(sizeof(tinyobj::real_t) == sizeof(double), "build against tinyobjloader::tinyobjloader_double");
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace mofrag::replay {
+
+namespace {
+
+// Per-vertex attribute from per-corner indices: well defined only if every corner of a vertex
+// names the same attribute value. Returns false (and leaves `out` untouched) otherwise.
+template <int Dim, typename Matrix>
+bool per_vertex(const std::vector<tinyobj::real_t>& values, const std::vector<std::pair<int, int>>& corners,
+                int vertices, Matrix& out) {
+    if (values.empty() || corners.empty()) return false;
+    const int count = static_cast<int>(values.size() / Dim);
+    std::vector<int> index(static_cast<size_t>(vertices), -1);
+    for (const auto& [v, a] : corners) {
+        if (a < 0 || a >= count) return false;  // a corner without this attribute
+        int& slot = index[static_cast<size_t>(v)];
+        if (slot == a || slot < 0) {
+            slot = a;
+            continue;
+        }
+        for (int d = 0; d < Dim; ++d)  // different index, maybe the same value
+            if (values[static_cast<size_t>(slot * Dim + d)] != values[static_cast<size_t>(a * Dim + d)]) return false;
+    }
+    Matrix M = Matrix::Zero(vertices, Dim);
+    for (int v = 0; v < vertices; ++v) {
+        const int a = index[static_cast<size_t>(v)];
+        if (a < 0) continue;  // vertex used by no face
+        for (int d = 0; d < Dim; ++d) M(v, d) = values[static_cast<size_t>(a * Dim + d)];
+    }
+    out = std::move(M);
+    return true;
+}
+
+void put(std::string& s, double x) {
+    char buf[32];
+    auto r = std::to_chars(buf, buf + sizeof buf, x);
+    s.append(buf, r.ptr);
+}
+
+}  // namespace
+
+Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IoError(path, "cannot open for reading");
+    tinyobj::attrib_t attrib;
+    std::vector<tinyobj::shape_t> shapes;
+    std::vector<tinyobj::material_t> materials;
+    std::string warn, err;
+    // Materials are not needed; a reader that finds none keeps a missing .mtl from mattering.
+    struct NoMaterials : tinyobj::MaterialReader {
+        bool operator()(const std::string&, std::vector<tinyobj::material_t>*, std::map<std::string, int>*,
+                        std::string*, std::string*) override {
+            return true;
+        }
+    } no_materials;
+    // Triangulation is done here (fan, in file corner order) so the result does not depend on
+    // tinyobjloader's choice of diagonal.
+    const bool ok = tinyobj::LoadObj(&attrib, &shapes, &materials, &warn, &err, &in, &no_materials,
+                                     /*triangulate=*/false, /*default_vcols_fallback=*/false);
+    if (!ok) {
+        while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
+        throw FormatError(path, err.empty() ? "not a readable OBJ" : err);
+    }
+    const int nv = static_cast<int>(attrib.vertices.size() / 3);
+    if (nv == 0) throw FormatError(path, "no vertices (`v` lines) found");
+
+    Mesh mesh;
+    mesh.V.resize(nv, 3);
+    for (int i = 0; i < nv; ++i)
+        for (int d = 0; d < 3; ++d) {
+            const double x = attrib.vertices[static_cast<size_t>(3 * i + d)];
+            if (!std::isfinite(x)) throw FormatError(path, "vertex " + std::to_string(i + 1) + " is not finite");
+            mesh.V(i, d) = x;
+        }
+
+    std::vector<Eigen::Vector3i> faces;
+    std::vector<int> face_group;
+    std::vector<std::pair<int, int>> uv_corners, n_corners;
+    // Face groups only when the file names some; same-named `g` blocks share one group.
+    bool named_groups = false;
+    for (const auto& s : shapes) named_groups = named_groups || !s.name.empty();
+    std::vector<int> shape_group(shapes.size(), 0);
+    if (named_groups)
+        for (size_t si = 0; si < shapes.size(); ++si) {
+            const std::string name = shapes[si].name.empty() ? "default" : shapes[si].name;
+            auto it = std::find(mesh.group_names.begin(), mesh.group_names.end(), name);
+            shape_group[si] = static_cast<int>(it - mesh.group_names.begin());
+            if (it == mesh.group_names.end()) mesh.group_names.push_back(name);
+        }
+    long face_number = 0;
+    for (size_t si = 0; si < shapes.size(); ++si) {
+        const auto& m = shapes[si].mesh;
+        size_t offset = 0;
+        for (size_t f = 0; f < m.num_face_vertices.size(); ++f) {
+            ++face_number;
+            const int n = m.num_face_vertices[f];
+            if (offset + static_cast<size_t>(n) > m.indices.size())
+                throw FormatError(path, "face " + std::to_string(face_number) + " is incomplete");
+            if (n < 3)
+                throw FormatError(path, "face " + std::to_string(face_number) + " has " + std::to_string(n) +
+                                            " vertices, needs at least 3");
+            if (n > 3 && !options.triangulate)
+                throw FormatError(path, "face " + std::to_string(face_number) + " has " + std::to_string(n) +
+                                            " vertices and triangulation is off");
+            for (int c = 0; c < n; ++c) {
+                const auto& idx = m.indices[offset + static_cast<size_t>(c)];
+                if (idx.vertex_index < 0 || idx.vertex_index >= nv)
+                    throw FormatError(path, "face " + std::to_string(face_number) + " refers to vertex " +
+                                                std::to_string(idx.vertex_index + 1) + " of " + std::to_string(nv));
+                uv_corners.emplace_back(idx.vertex_index, idx.texcoord_index);
+                n_corners.emplace_back(idx.vertex_index, idx.normal_index);
+            }
+            const int a = m.indices[offset].vertex_index;
+            for (int c = 1; c + 1 < n; ++c) {
+                faces.emplace_back(a, m.indices[offset + static_cast<size_t>(c)].vertex_index,
+                                   m.indices[offset + static_cast<size_t>(c) + 1].vertex_index);
+                face_group.push_back(shape_group[si]);
+            }
+            offset += static_cast<size_t>(n);
+        }
+    }
+    mesh.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+    for (size_t i = 0; i < faces.size(); ++i) mesh.F.row(static_cast<Eigen::Index>(i)) = faces[i].transpose();
+
+    per_vertex<2>(attrib.texcoords, uv_corners, nv, mesh.UV);
+    per_vertex<3>(attrib.normals, n_corners, nv, mesh.N);
+
+    if (named_groups) {
+        mesh.face_group = Eigen::Map<const Eigen::VectorXi>(face_group.data(), static_cast<Eigen::Index>(face_group.size()));
+    }
+    return mesh;
+}
+
+void write_obj(const std::filesystem::path& path, const Mesh& mesh) {
+    const auto nv = mesh.V.rows();
+    const bool has_uv = mesh.UV.rows() == nv && nv > 0;
+    const bool has_n = mesh.N.rows() == nv && nv > 0;
+    const bool has_groups = !mesh.group_names.empty() && mesh.face_group.size() == mesh.F.rows();
+    for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+        for (int c = 0; c < 3; ++c)
+            if (mesh.F(f, c) < 0 || mesh.F(f, c) >= nv)
+                throw Error("write_obj " + path.string() + ": face " + std::to_string(f) + " refers to vertex " +
+                            std::to_string(mesh.F(f, c)) + " of " + std::to_string(nv));
+    std::string s;
+    s.reserve(static_cast<size_t>(nv) * 40 + static_cast<size_t>(mesh.F.rows()) * 30);
+    s += "# mofrag\n";
+    for (Eigen::Index i = 0; i < nv; ++i) {
+        s += "v ";
+        put(s, mesh.V(i, 0)), s += ' ', put(s, mesh.V(i, 1)), s += ' ', put(s, mesh.V(i, 2)), s += '\n';
+    }
+    if (has_uv)
+        for (Eigen::Index i = 0; i < nv; ++i) {
+            s += "vt ";
+            put(s, mesh.UV(i, 0)), s += ' ', put(s, mesh.UV(i, 1)), s += '\n';
+        }
+    if (has_n)
+        for (Eigen::Index i = 0; i < nv; ++i) {
+            s += "vn ";
+            put(s, mesh.N(i, 0)), s += ' ', put(s, mesh.N(i, 1)), s += ' ', put(s, mesh.N(i, 2)), s += '\n';
+        }
+    int group = -1;
+    for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+        if (has_groups && mesh.face_group[f] != group) {
+            group = mesh.face_group[f];
+            s += "g ";
+            s += (group >= 0 && group < static_cast<int>(mesh.group_names.size())) ? mesh.group_names[static_cast<size_t>(group)]
+                                                                                  : std::string("default");
+            s += '\n';
+        }
+        s += 'f';
+        for (int c = 0; c < 3; ++c) {
+            const std::string i = std::to_string(mesh.F(f, c) + 1);
+            s += ' ';
+            s += i;
+            if (has_uv || has_n) s += '/';
+            if (has_uv) s += i;
+            if (has_n) s += '/' + i;
+        }
+        s += '\n';
+    }
+    std::ofstream out(path, std::ios::binary);
+    if (!out) throw IoError(path, "cannot open for writing");
+    out.write(s.data(), static_cast<std::streamsize>(s.size()));
+    if (!out) throw IoError(path, "write failed");
+}
+
+}  // namespace mofrag::replay
