@@ -33,8 +33,7 @@ int main(int argc, char** argv) {
             else if (auto eq = a.find('='); eq != std::string::npos) w[a.substr(0, eq)] = std::stod(a.substr(eq + 1));
             else throw std::runtime_error("unknown argument " + a);
         }
-        sim::FaceRig rig = sim::procedural_rig();  // TODO_RIGSPEC
-        (void)rig_spec;
+        sim::FaceRig rig = sim::rig_from_spec(rig_spec);
         Eigen::MatrixX3d V = sim::posed_vertices(rig, w);
         Positions P = sim::marker_positions(rig, w);
         const Eigen::MatrixX3i& F = rig.neutral.F;
