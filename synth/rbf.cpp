@@ -3,6 +3,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 
@@ -31,24 +32,63 @@ void solve_window(const Eigen::VectorXd& t, const Eigen::MatrixXd& values, int l
         for (int q : qi) out.row(q) = values.row(lo);
         return;
     }
-    // Work in units of the mean spacing so φ and the polynomial block are O(1).
+    // Work in units of the smallest sample spacing h so φ and the polynomial block are O(1),
+    // and take the shape c = shape × h: where warped samples crowd together the IMQ matrix
+    // conditioning is set by c / (local spacing), so basing c on the densest part keeps every
+    // window equally well conditioned (c from the mean spacing breaks down when a fragment is
+    // compressed in one phone and stretched in the next).
     const double t0 = t[lo];
-    const double h = (t[hi - 1] - t0) / (m - 1);
-    const double c2 = shape * shape;
-    auto phi = [c2](double r) { return 1.0 / std::sqrt(r * r + c2); };
+    double h = std::numeric_limits<double>::infinity();
+    for (int j = lo + 1; j < hi; ++j) h = std::min(h, t[j] - t[j - 1]);
     Eigen::VectorXd x(m);
     for (int j = 0; j < m; ++j) x[j] = (t[lo + j] - t0) / h;
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m + 2, m + 2);
-    for (int i = 0; i < m; ++i) {
-        for (int j = 0; j < m; ++j) A(i, j) = phi(x[i] - x[j]);
-        A(i, m) = A(m, i) = 1;
-        A(i, m + 1) = A(m + 1, i) = x[i];
-    }
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m + 2, d);
     rhs.topRows(m) = values.middleRows(lo, m);
-    // The saddle-point system is symmetric but indefinite, so LDLT does not apply; a single
-    // LU serves every column.
+    // Shape: among shape, shape/2 and shape/4 (× h) take the one with the smallest
+    // leave-one-out error (Rippa's rule: e_i = coef_i / (A⁻¹)_ii) on the most varying
+    // columns. Wide shapes are most accurate on smooth, evenly spread samples; narrower ones
+    // stay well conditioned where a warp crowds samples or the motion has sharp turns.
+    std::vector<int> probe;
+    {
+        Eigen::VectorXd var = (values.middleRows(lo, m).rowwise() - values.middleRows(lo, m).colwise().mean())
+                                  .colwise().squaredNorm().transpose();
+        std::vector<int> cols(static_cast<size_t>(d));
+        for (int c = 0; c < d; ++c) cols[static_cast<size_t>(c)] = c;
+        const int k = std::min(d, 6);
+        std::partial_sort(cols.begin(), cols.begin() + k, cols.end(), [&](int a, int b) { return var[a] > var[b]; });
+        probe.assign(cols.begin(), cols.begin() + k);
+    }
+    Eigen::MatrixXd A(m + 2, m + 2);
+    auto assemble = [&](double c2) {
+        A.setZero();
+        for (int i = 0; i < m; ++i) {
+            for (int j = 0; j < m; ++j) A(i, j) = 1.0 / std::sqrt((x[i] - x[j]) * (x[i] - x[j]) + c2);
+            A(i, m) = A(m, i) = 1;
+            A(i, m + 1) = A(m + 1, i) = x[i];
+        }
+    };
+    double c2 = shape * shape;
+    if (m >= 6) {
+        double best_err = std::numeric_limits<double>::infinity();
+        for (double s : {shape, 0.5 * shape, 0.25 * shape}) {
+            assemble(s * s);
+            // The saddle-point system is symmetric but indefinite, so LDLT does not apply.
+            const Eigen::MatrixXd inv = Eigen::PartialPivLU<Eigen::MatrixXd>(A).inverse();
+            double err = 0;
+            for (int c : probe) {
+                const Eigen::VectorXd coef = inv * rhs.col(c);
+                for (int i = 0; i < m; ++i) err += std::pow(coef[i] / inv(i, i), 2);
+            }
+            if (std::isfinite(err) && err < best_err * 0.999) {
+                best_err = err;
+                c2 = s * s;
+            }
+        }
+    }
+    assemble(c2);
+    // One LU factorisation serves every column.
     const Eigen::PartialPivLU<Eigen::MatrixXd> lu(A);
+    auto phi = [c2](double r) { return 1.0 / std::sqrt(r * r + c2); };
     const Eigen::MatrixXd coef = lu.solve(rhs);
     const int nq = static_cast<int>(qi.size());
     Eigen::MatrixXd B(nq, m + 2);

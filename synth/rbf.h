@@ -6,9 +6,10 @@ namespace mofrag::synth {
 
 /// Options of inverse-multiquadric RBF resampling.
 struct RbfOptions {
-    /// Shape parameter c as a multiple of the mean sample spacing h: φ(r) = 1/√(r² + c²).
-    /// Larger is smoother and more accurate on smooth data but worse conditioned.
-    double shape = 1.0;
+    /// Shape parameter c as a multiple of the smallest sample spacing h: φ(r) = 1/√(r² + c²).
+    /// Each window tries shape, shape/2 and shape/4 and keeps the one with the smallest
+    /// leave-one-out error (Rippa), so crowded or sharply turning samples stay well conditioned.
+    double shape = 12.0;
     /// Samples per local system. Longer fragments are solved in overlapping windows of this
     /// many samples (queries use the window centred on them), so cost grows linearly.
     int window = 48;

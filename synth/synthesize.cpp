@@ -93,10 +93,11 @@ SynthResult synthesize(const UnitDatabase& db, const tts::Utterance& target, con
             kt.push_back(j < u.length ? tp.start_s : tp.end_s);
         }
         const TimeWarp warp(std::move(ks), std::move(kt));
-        const double lo_t = J[static_cast<size_t>(k)] - 0.5 * W[static_cast<size_t>(k)];
-        const double hi_t = J[static_cast<size_t>(k) + 1] + 0.5 * W[static_cast<size_t>(k) + 1];
-        const int n0 = std::max(0, static_cast<int>(std::ceil(lo_t * rate - 1e-9)));
-        const int n1 = std::min(F - 1, static_cast<int>(std::floor(std::min(hi_t, 1e9) * rate + 1e-9)));
+        const double span = static_cast<double>(F) + 1;  // frames; keeps ±inf out of the casts
+        const double lo_f = std::clamp((J[static_cast<size_t>(k)] - 0.5 * W[static_cast<size_t>(k)]) * rate, -1.0, span);
+        const double hi_f = std::clamp((J[static_cast<size_t>(k) + 1] + 0.5 * W[static_cast<size_t>(k) + 1]) * rate, -1.0, span);
+        const int n0 = std::max(0, static_cast<int>(std::ceil(lo_f - 1e-9)));
+        const int n1 = std::min(F - 1, static_cast<int>(std::floor(hi_f + 1e-9)));
         if (n1 < n0) continue;
         // Source frames covering the window plus context frames either side.
         const double s_lo = warp.to_source(static_cast<double>(n0) / rate);

@@ -1,0 +1,164 @@
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+
+#include "core/error.h"
+#include "synth/select.h"
+#include "synth/suffix_array.h"
+#include "synth/synthetic_corpus.h"
+#include "synth/unit_database.h"
+#include "tests/support/test_support.h"
+
+using namespace mofrag;
+using namespace mofrag::synth;
+
+namespace {
+
+// Brute force: number of positions where `p` occurs in `text`.
+int brute_count(const std::vector<std::int32_t>& text, const std::vector<std::int32_t>& p) {
+    int c = 0;
+    for (size_t i = 0; i + p.size() <= text.size(); ++i)
+        if (std::equal(p.begin(), p.end(), text.begin() + static_cast<long>(i))) ++c;
+    return c;
+}
+
+}  // namespace
+
+TEST(SuffixArray, SortedAndLcpExactOnRandomTexts) {
+    std::mt19937 rng(7);
+    for (int trial = 0; trial < 30; ++trial) {
+        std::vector<std::int32_t> text(static_cast<size_t>(1 + rng() % 300));
+        const int alphabet = 1 + static_cast<int>(rng() % 5);
+        for (auto& s : text) s = static_cast<std::int32_t>(rng() % alphabet);
+        SuffixArray sa(text);
+        ASSERT_TRUE(sa.valid()) << "trial " << trial;
+        for (int q = 0; q < 20; ++q) {
+            std::vector<std::int32_t> p(static_cast<size_t>(1 + rng() % 6));
+            for (auto& s : p) s = static_cast<std::int32_t>(rng() % alphabet);
+            EXPECT_EQ(sa.find(p).size(), brute_count(text, p));
+            // Longest occurring prefix agrees with brute force.
+            size_t longest = 0;
+            for (size_t l = 1; l <= p.size(); ++l)
+                if (brute_count(text, std::vector<std::int32_t>(p.begin(), p.begin() + static_cast<long>(l))) > 0) longest = l;
+                else break;
+            EXPECT_EQ(sa.prefix_ranges(p).size(), longest);
+        }
+    }
+}
+
+TEST(UnitDatabase, FindsEveryOccurrenceAndNeverCrossesTakes) {
+    SyntheticCorpusOptions o;
+    o.sentences = 30;
+    auto takes = synthetic_corpus(o);
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, takes);
+    // Brute-force every diphone and triphone of every take.
+    for (int k = 0; k < db.take_count(); ++k) {
+        const auto ids = db.take_phone_ids(k);
+        for (size_t i = 0; i + 3 <= ids.size(); i += 3) {
+            std::vector<std::int32_t> p(ids.begin() + static_cast<long>(i), ids.begin() + static_cast<long>(i) + 3);
+            int expect = 0;
+            for (int j = 0; j < db.take_count(); ++j) {
+                const auto o2 = db.take_phone_ids(j);
+                for (size_t a = 0; a + 3 <= o2.size(); ++a)
+                    if (std::equal(p.begin(), p.end(), o2.begin() + static_cast<long>(a))) ++expect;
+            }
+            const auto occ = db.find(p);
+            EXPECT_EQ(static_cast<int>(occ.size()), expect);
+            for (const auto& oc : occ) {
+                const auto o2 = db.take_phone_ids(oc.take);
+                ASSERT_LE(oc.first_phone + 3, static_cast<int>(o2.size()));
+                EXPECT_TRUE(std::equal(p.begin(), p.end(), o2.begin() + oc.first_phone));
+            }
+        }
+    }
+}
+
+TEST(UnitDatabase, FindUnitReturnsTheLongestMatch) {
+    SyntheticCorpusOptions o;
+    o.sentences = 120;
+    auto takes = synthetic_corpus(o);
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, takes);
+    const auto sentences = grammar_sentences();
+    std::mt19937 rng(3);
+    for (int q = 0; q < 40; ++q) {
+        const auto t = synthetic_take("q", sentences[rng() % sentences.size()], o, 1000 + static_cast<unsigned>(q));
+        const auto ids = target_ids(db, t.phones);
+        for (size_t start = 0; start + 1 < ids.size(); start += 4) {
+            std::span<const std::int32_t> tail(ids.data() + start, ids.size() - start);
+            // Brute force over every take and offset.
+            size_t best = 0;
+            for (int k = 0; k < db.take_count(); ++k) {
+                const auto s = db.take_phone_ids(k);
+                for (size_t a = 0; a < s.size(); ++a) {
+                    size_t l = 0;
+                    while (a + l < s.size() && l < tail.size() && s[a + l] == tail[l]) ++l;
+                    best = std::max(best, l);
+                }
+            }
+            EXPECT_EQ(db.prefix_ranges(tail).size(), best);
+        }
+        // Greedy FIND-UNIT: each unit is the longest match from its start within the target.
+        const auto units = select_units(db, t.phones, t.words, SelectMethod::Greedy, {});
+        for (const auto& u : units) {
+            std::span<const std::int32_t> tail(ids.data() + u.target_first, ids.size() - static_cast<size_t>(u.target_first));
+            EXPECT_EQ(u.length, static_cast<int>(db.prefix_ranges(tail).size()));
+            const auto src = db.take_phone_ids(u.source.take);
+            EXPECT_TRUE(std::equal(src.begin() + u.source.first_phone, src.begin() + u.source.first_phone + u.length,
+                                   ids.begin() + u.target_first));
+        }
+        EXPECT_EQ(units.front().target_first, 0);
+        EXPECT_EQ(units.back().target_first + units.back().length, static_cast<int>(ids.size()));
+    }
+}
+
+TEST(UnitDatabase, SaveLoadRoundTrip) {
+    SyntheticCorpusOptions o;
+    o.sentences = 12;
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, synthetic_corpus(o));
+    const auto path = test::temp_dir("mfdb") / "units.mfdb";
+    db.save(path);
+    const auto back = UnitDatabase::load(path);
+    ASSERT_EQ(back.take_count(), db.take_count());
+    EXPECT_EQ(back.index().sa(), db.index().sa());
+    EXPECT_EQ(back.index().lcp(), db.index().lcp());
+    EXPECT_EQ(back.layout().names(), db.layout().names());
+    for (int k = 0; k < db.take_count(); ++k) {
+        EXPECT_EQ(back.takes()[k].X, db.takes()[k].X);
+        EXPECT_EQ(back.takes()[k].phones, db.takes()[k].phones);
+    }
+    // A truncated file is a FormatError, not a crash.
+    std::filesystem::resize_file(path, std::filesystem::file_size(path) / 2);
+    EXPECT_THROW(UnitDatabase::load(path), FormatError);
+}
+
+TEST(UnitDatabase, CoverageCountsDiphones) {
+    SyntheticCorpusOptions o;
+    o.sentences = 5;
+    auto takes = synthetic_corpus(o);
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, takes);
+    std::set<std::pair<std::string, std::string>> expect;
+    int total = 0;
+    for (const auto& t : db.takes())
+        for (size_t j = 0; j + 1 < t.phones.size(); ++j, ++total) expect.insert({t.phones[j].label, t.phones[j + 1].label});
+    const auto c = db.coverage({"pau", "zh", "dh", "ax"});
+    EXPECT_EQ(c.distinct_diphones, static_cast<int>(expect.size()));
+    EXPECT_EQ(c.diphones, total);
+    EXPECT_EQ(c.missing_phones, std::vector<std::string>{"zh"});
+    EXPECT_EQ(c.possible_diphones, 15);
+}
+
+TEST(UnitDatabase, BadInput) {
+    SyntheticCorpusOptions o;
+    o.sentences = 3;
+    EXPECT_THROW(UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, {}), Error);
+    auto takes = synthetic_corpus(o);
+    takes[1].phones.back().end_s += 1.0;  // TextGrid longer than the motion
+    try {
+        UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, takes);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find(takes[1].name), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("does not match"), std::string::npos) << e.what();
+    }
+}
