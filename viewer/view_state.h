@@ -52,7 +52,7 @@ struct ViewState {
 
     FeedStats feed;
     std::vector<float> occlusion_pct;  ///< #markers, % of frames occluded so far (0..100); may be empty
-    std::vector<float> innovation_mm;  ///< #markers, filter innovation norm this frame, mm; may be empty
+    std::vector<float> innovation;     ///< #markers, filter innovation this frame (Mahalanobis, σ); may be empty
     double rigid_residual_mm = 0;      ///< RMS residual of the rigid head fit this frame, mm (0 = none)
 
     std::int64_t frame_count = 0;      ///< frames in the source (0 for a live feed): enables the timeline

@@ -361,7 +361,7 @@ ViewerSummary Viewer::run(ViewController* controller) {
             ImGui::TableSetupColumn("marker");
             ImGui::TableSetupColumn("state");
             ImGui::TableSetupColumn("occl %");
-            ImGui::TableSetupColumn("innov mm");
+            ImGui::TableSetupColumn("innov σ");
             ImGui::TableHeadersRow();
             for (int i = 0; i < s->marker_count() && i < static_cast<int>(s->state.size()); ++i) {
                 ImGui::TableNextRow();
@@ -374,8 +374,8 @@ ViewerSummary Viewer::run(ViewController* controller) {
                 if (i < static_cast<int>(s->occlusion_pct.size()))
                     ImGui::Text("%.1f", s->occlusion_pct[static_cast<size_t>(i)]);
                 ImGui::TableNextColumn();
-                if (i < static_cast<int>(s->innovation_mm.size()))
-                    ImGui::Text("%.2f", s->innovation_mm[static_cast<size_t>(i)]);
+                if (i < static_cast<int>(s->innovation.size()))
+                    ImGui::Text("%.2f", s->innovation[static_cast<size_t>(i)]);
             }
             ImGui::EndTable();
         }

@@ -1,0 +1,15 @@
+# test_viewer: renderer and off-screen unit tests (fast).
+# test_viewer_cli: drives the mofrag binary (view / render on generated takes and a loopback
+# feed, the ICT FaceKit frame-rate measurement); labelled `slow`.
+pkg_check_modules(STB_FOR_TESTS REQUIRED IMPORTED_TARGET imgui)  # stb headers ship with imgui's flags
+set(viewer_libs mofrag::viewer mofrag::replay mofrag::capture mofrag::sim PkgConfig::STB_FOR_TESTS)
+mofrag_test(test_viewer SOURCES test_render.cpp display.cpp LIBS ${viewer_libs})
+
+add_executable(test_viewer_cli test_view_cli.cpp test_view_fps.cpp display.cpp)
+target_link_libraries(test_viewer_cli PRIVATE ${viewer_libs} mofrag_test_support GTest::gtest GTest::gtest_main)
+gtest_discover_tests(test_viewer_cli DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS slow TIMEOUT 600
+  ENVIRONMENT "MOFRAG_SHARED_DATA=${MOFRAG_SHARED_DATA};MOFRAG_BUILD_DIR=${PROJECT_BINARY_DIR}")
+if(TARGET mofrag)
+  add_dependencies(test_viewer_cli mofrag)
+endif()

@@ -1,0 +1,192 @@
+// End-to-end checks of `mofrag view` and `mofrag render` under a display (Xvfb): generated
+// takes of the procedural face, a loopback feed, screenshots checked pixel by pixel.
+#include <gtest/gtest.h>
+#include <stb_image.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "capture/vicon_server.h"
+#include "display.h"
+#include "image_checks.h"
+#include "replay/c3d.h"
+#include "replay/wav.h"
+#include "sim/face_rig.h"
+#include "tests/support/test_support.h"
+
+using namespace mofrag;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A take of the procedural rig opening and closing its jaw, with the whole head moving;
+// `occlude_row` is hidden for frames [20, 80), every marker for frames [90, 90 + rate).
+Take face_take(double rate = 60, int frames = 240, int occlude_row = 10) {
+    static const sim::FaceRig rig = sim::procedural_rig();
+    Take t;
+    t.layout = rig.layout;
+    t.rate_hz = rate;
+    for (int k = 0; k < frames; ++k) {
+        double time = k / rate;
+        sim::ArkitWeights w{{"jawOpen", 0.5 + 0.5 * std::sin(2 * M_PI * time)}};
+        Positions P = sim::marker_positions(rig, w);
+        Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
+        head.rotate(Eigen::AngleAxisd(0.2 * std::sin(time), Eigen::Vector3d::UnitY()));
+        head.translation() = Eigen::Vector3d(10 * std::sin(0.5 * time), 1500, 200);
+        MarkerFrame f(t.layout.size());
+        f.index = k + 1;
+        f.source_time_s = f.receive_time_s = time;
+        for (int i = 0; i < P.rows(); ++i) {
+            bool hidden = (i == occlude_row && k >= 20 && k < 80) || (k >= 90 && k < 90 + static_cast<int>(rate));
+            if (!hidden) f.set(i, head * Eigen::Vector3d(P.row(i).transpose()));
+        }
+        t.frames.push_back(std::move(f));
+    }
+    return t;
+}
+
+viewer::Image load_png(const fs::path& p) {
+    int w = 0, h = 0, n = 0;
+    unsigned char* data = stbi_load(p.c_str(), &w, &h, &n, 3);
+    viewer::Image im;
+    if (!data) return im;
+    im.width = w;
+    im.height = h;
+    im.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
+    stbi_image_free(data);
+    return im;
+}
+
+std::string bin() { return test::mofrag_binary().string(); }
+
+void expect_face_screenshot(const fs::path& png) {
+    viewer::Image im = load_png(png);
+    ASSERT_GT(im.width, 0) << "no readable screenshot at " << png;
+    // The face sits in the middle of the window (panels are on the sides).
+    EXPECT_GT(test::grey_variance(im, im.width * 2 / 5, im.height / 4, im.width * 3 / 5, im.height * 3 / 4), 30.0);
+    EXPECT_GT(test::pixels_like(im, viewer::state_color(SampleState::Measured)), 20);
+}
+
+}  // namespace
+
+TEST(ViewCli, OpensOnAReplayAndShowsTheFace) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("view");
+    replay::write_c3d(dir / "take.c3d", face_take());
+    auto r = test::run_command(bin() + " view " + (dir / "take.c3d").string() + " --screenshot " +
+                               (dir / "shot.png").string() + " --after-frames 40 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_GT(j["states_seen"].get<int>(), 1);
+    expect_face_screenshot(dir / "shot.png");
+}
+
+TEST(ViewCli, RecordButtonWritesAReadableC3d) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("rec");
+    Take t = face_take();
+    replay::write_c3d(dir / "take.c3d", t);
+    auto r = test::run_command(bin() + " view " + (dir / "take.c3d").string() + " --record-after-frames 5" +
+                               " --exit-after-frames 90 --record " + (dir / "rec.c3d").string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_TRUE(fs::exists(dir / "rec.c3d")) << r.out;
+    Take rec = replay::read_c3d(dir / "rec.c3d");
+    EXPECT_EQ(rec.layout.names(), t.layout.names());
+    EXPECT_GT(rec.frame_count(), 5);
+    EXPECT_NEAR(rec.rate_hz, t.rate_hz, 1e-6);
+    // The recorded positions are frames of the source take (by frame number).
+    const MarkerFrame& f = rec.frames.front();
+    std::int64_t src = f.index - t.frames.front().index;
+    ASSERT_GE(src, 0);
+    ASSERT_LT(src, t.frame_count());
+    const MarkerFrame& g = t.frames[static_cast<size_t>(src)];
+    for (int i = 0; i < g.size(); ++i)
+        if (g.valid(i) && f.valid(i)) {
+            EXPECT_LT((f.P.row(i) - g.P.row(i)).norm(), 0.01);
+        }
+}
+
+TEST(ViewCli, SurvivesAllMarkersOccludedAndAResize) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("occl");
+    // Start inside the all-occluded second: frames 90..150 of a 60 Hz take.
+    Take t = face_take();
+    t.frames.erase(t.frames.begin(), t.frames.begin() + 85);
+    replay::write_c3d(dir / "take.c3d", t);
+    auto r = test::run_command(bin() + " view " + (dir / "take.c3d").string() +
+                               " --resize-after-frames 10 --exit-after-frames 150 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["width"].get<int>(), 640);
+    EXPECT_EQ(j["height"].get<int>(), 480);
+}
+
+TEST(ViewCli, LoopbackFeedThatDisconnectsAndReconnects) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("feed");
+    capture::ServerOptions so;
+    so.port = 0;
+    so.loop = true;
+    so.disconnect_every_s = 0.7;
+    so.log = [](const std::string&) {};
+    capture::ViconServer server(capture::take_script(face_take(120, 240), "face"), so);
+    server.start();
+    auto r = test::run_command(bin() + " view --feed 127.0.0.1:" + std::to_string(server.port()) + " --screenshot " +
+                               (dir / "feed.png").string() + " --after-frames 120 --json");
+    server.stop();
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_GT(j["frames_processed"].get<int>(), 60);
+    EXPECT_GT(server.stats().forced_disconnects, 0u);
+    expect_face_screenshot(dir / "feed.png");
+}
+
+TEST(ViewCli, NoDisplayIsOneClearLine) {
+    auto dir = test::temp_dir("nodisp");
+    replay::write_c3d(dir / "take.c3d", face_take(60, 10));
+    auto r = test::run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + bin() + " view " + (dir / "take.c3d").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("no display"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+TEST(RenderCli, Mp4DurationMatchesTheAudio) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("render");
+    replay::write_c3d(dir / "take.c3d", face_take(60, 60));
+    Audio a;
+    a.sample_rate = 16000;
+    const double seconds = 1.37;  // not a whole number of 30 fps frames
+    a.samples.resize(static_cast<size_t>(seconds * a.sample_rate));
+    for (size_t i = 0; i < a.samples.size(); ++i) a.samples[i] = 0.3f * static_cast<float>(std::sin(i * 0.05));
+    replay::write_wav(dir / "a.wav", a);
+    auto r = test::run_command(bin() + " render " + (dir / "take.c3d").string() + " --out " +
+                               (dir / "out.mp4").string() + " --audio " + (dir / "a.wav").string() +
+                               " --size 320x240 --fps 30 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto probe = [&](const std::string& stream) {
+        auto p = test::run_command("ffprobe -v error -select_streams " + stream +
+                                   " -show_entries stream=duration -of csv=p=0 " + (dir / "out.mp4").string());
+        return std::stod(p.out);
+    };
+    double video = probe("v:0"), audio = probe("a:0");
+    EXPECT_NEAR(video, seconds, 1.0 / 30 + 1e-3);
+    EXPECT_NEAR(audio, seconds, 1.0 / 30 + 1e-3);
+}
+
+TEST(RenderCli, PngSequenceShowsTheFaceAndMarkers) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("pngs");
+    replay::write_c3d(dir / "take.c3d", face_take(60, 30));
+    auto r = test::run_command(bin() + " render " + (dir / "take.c3d").string() + " --out " +
+                               (dir / "frames").string() + "/ --size 320x240 --fps 30 --markers");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    // 30 frames at 60 Hz = 0.5 s → 15 frames at 30 fps.
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(dir / "frames")) n += e.path().extension() == ".png";
+    EXPECT_EQ(n, 15);
+    viewer::Image im = load_png(dir / "frames" / "frame_000001.png");
+    ASSERT_EQ(im.width, 320);
+    EXPECT_GT(test::grey_variance(im, 110, 60, 210, 180), 30.0);
+    EXPECT_GT(test::pixels_like(im, viewer::state_color(SampleState::Measured)), 20);
+}
