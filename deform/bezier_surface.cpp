@@ -81,7 +81,9 @@ BezierSurface::BezierSurface(const ControlTriangulation& t, const Positions& res
             lengths.push_back((rest.row(ring[static_cast<size_t>(r)]) - rest.row(m)).norm());
         }
         Eigen::MatrixXd N = A.transpose() * w.asDiagonal() * A;
-        if (quadratic) N.diagonal().tail(3).array() += 1e-3 * N.diagonal().head(2).mean();
+        // Ridge on the curvature terms: a 1-ring of 5–7 markers fits them poorly, and an
+        // over-fitted curvature tilts the tangent plane (0.1 chosen on the ICT benchmark).
+        if (quadratic) N.diagonal().tail(3).array() += 0.1 * N.diagonal().head(2).mean();
         Eigen::MatrixXd G = N.ldlt().solve(A.transpose() * w.asDiagonal());  // cols × k
         if (!G.allFinite()) throw Error("tangent plane of marker " + std::to_string(m) + " is undetermined");
         Gradient& g = gradients_[static_cast<size_t>(m)];

@@ -1,6 +1,7 @@
 #include "deform/bids.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "deform/baselines.h"
@@ -10,6 +11,54 @@
 #endif
 
 namespace mofrag::deform {
+
+namespace {
+
+// One patch's vertices [b, e) of the sorted arrays: B(u,v) + o1 e1 + o2 e2 + o3 n with the
+// patch's 22 evaluation points broadcast, so the loop vectorises across vertices.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+#endif
+void reconstruct_patch(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
+                       const double* __restrict O1, const double* __restrict O2, const double* __restrict O3,
+                       double* __restrict X, double* __restrict Y, double* __restrict Z) noexcept {
+    const double* c0 = E;  // column-major 22 × 3
+    const double* c1 = E + 22;
+    const double* c2 = E + 44;
+#pragma omp simd
+    for (int i = b; i < e; ++i) {
+        const double l1 = U[i], l2 = Vp[i], l0 = 1 - l1 - l2;
+        const double l00 = l0 * l0, l11 = l1 * l1, l22 = l2 * l2;
+        const double w0 = l00 * l0, w1 = 3 * l00 * l1, w2 = 3 * l00 * l2, w3 = 3 * l0 * l11, w4 = 6 * l0 * l1 * l2,
+                     w5 = 3 * l0 * l22, w6 = l11 * l1, w7 = 3 * l11 * l2, w8 = 3 * l1 * l22, w9 = l22 * l2;
+        const double q0 = l00, q1 = 2 * l0 * l1, q2 = 2 * l0 * l2, q3 = l11, q4 = 2 * l1 * l2, q5 = l22;
+        // Written out per coordinate: a nested loop here keeps the compiler from vectorising.
+#define MOFRAG_P(k) (w0 * k[0] + w1 * k[1] + w2 * k[2] + w3 * k[3] + w4 * k[4] + w5 * k[5] + w6 * k[6] + \
+                     w7 * k[7] + w8 * k[8] + w9 * k[9])
+#define MOFRAG_DU(k) (q0 * k[10] + q1 * k[11] + q2 * k[12] + q3 * k[13] + q4 * k[14] + q5 * k[15])
+#define MOFRAG_DV(k) (q0 * k[16] + q1 * k[17] + q2 * k[18] + q3 * k[19] + q4 * k[20] + q5 * k[21])
+        const double p[3] = {MOFRAG_P(c0), MOFRAG_P(c1), MOFRAG_P(c2)};
+        const double du[3] = {MOFRAG_DU(c0), MOFRAG_DU(c1), MOFRAG_DU(c2)};
+        const double dv[3] = {MOFRAG_DV(c0), MOFRAG_DV(c1), MOFRAG_DV(c2)};
+#undef MOFRAG_P
+#undef MOFRAG_DU
+#undef MOFRAG_DV
+        double n0 = du[1] * dv[2] - du[2] * dv[1], n1 = du[2] * dv[0] - du[0] * dv[2], n2 = du[0] * dv[1] - du[1] * dv[0];
+        const double nn = n0 * n0 + n1 * n1 + n2 * n2, uu = du[0] * du[0] + du[1] * du[1] + du[2] * du[2];
+        const double in = 1 / std::sqrt(nn + 1e-300), iu = 1 / std::sqrt(uu + 1e-300);  // never 1/0
+        n0 *= in;
+        n1 *= in;
+        n2 *= in;
+        const double e0 = du[0] * iu, e1 = du[1] * iu, e2 = du[2] * iu;
+        const double f0 = n1 * e2 - n2 * e1, f1 = n2 * e0 - n0 * e2, f2 = n0 * e1 - n1 * e0;
+        const double a = O1[i], bb = O2[i], cc = O3[i];
+        X[i] = p[0] + a * e0 + bb * f0 + cc * n0;
+        Y[i] = p[1] + a * e1 + bb * f1 + cc * n1;
+        Z[i] = p[2] + a * e2 + bb * f2 + cc * n2;
+    }
+}
+
+}  // namespace
 
 
 BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
@@ -28,10 +77,24 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
     }
     const Eigen::MatrixX3d N = neutral.N.rows() == neutral.V.rows() ? neutral.N : vertex_normals(neutral.V, neutral.F);
     att_ = project_to_surface(surface_, neutral.V, N, po);
-    packed_.resize(att_.size());
-    for (size_t i = 0; i < att_.size(); ++i) {
-        const SurfaceAttachment& a = att_[i];
-        packed_[i] = {a.u, a.v, a.offset.x(), a.offset.y(), a.offset.z(), a.weight, a.patch};
+    const int P = surface_.patch_count();
+    const int nv = static_cast<int>(att_.size());
+    patch_begin_.assign(static_cast<size_t>(P) + 1, 0);
+    for (const auto& a : att_) ++patch_begin_[static_cast<size_t>(a.patch) + 1];
+    for (int p = 0; p < P; ++p) patch_begin_[static_cast<size_t>(p) + 1] += patch_begin_[static_cast<size_t>(p)];
+    std::vector<int> fill(patch_begin_.begin(), patch_begin_.end() - 1);
+    for (auto* v : {&su_, &sv_, &so1_, &so2_, &so3_, &sx_, &sy_, &sz_}) v->assign(static_cast<size_t>(nv), 0.0);
+    sidx_.assign(static_cast<size_t>(nv), 0);
+    for (int i = 0; i < nv; ++i) {
+        const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
+        const size_t k = static_cast<size_t>(fill[static_cast<size_t>(a.patch)]++);
+        su_[k] = a.u;
+        sv_[k] = a.v;
+        so1_[k] = a.offset.x();
+        so2_[k] = a.offset.y();
+        so3_[k] = a.offset.z();
+        sidx_[k] = i;
+        if (a.weight < 1) blend_.push_back(i);
     }
     eval_nets_.resize(static_cast<size_t>(surface_.patch_count()));
     rigid_markers_ = rigid_rows(layout, surface_.used_markers());
@@ -70,57 +133,33 @@ void BidsDeformer::deform(const Positions& markers, const std::vector<SampleStat
     Eigen::Matrix3d R;
     Eigen::Vector3d tr;
     rigid_fit(rest_, current_, rigid_markers_, &R, &tr);
-    const int nv = static_cast<int>(packed_.size());
-    const Attach* att = packed_.data();
+    const int P = surface_.patch_count();
     const Eigen::Matrix<double, 22, 3>* nets = eval_nets_.data();
-    const double* vr = V_rest_.data();
-    const Eigen::Index ld = V_rest_.rows();
-    double* out = V_out.data();
-    const Eigen::Index lo = V_out.rows();
+    const int* begin = patch_begin_.data();
 #ifdef _OPENMP
     const int nth = threads_ > 0 ? threads_ : omp_get_max_threads();
-#pragma omp parallel for schedule(static) num_threads(nth)
+#pragma omp parallel for schedule(dynamic, 4) num_threads(nth)
 #endif
-    for (int i = 0; i < nv; ++i) {
-        const Attach& a = att[i];
-        const double* E = nets[a.patch].data();  // column-major 22 × 3
-        const double l0 = 1 - a.u - a.v, l1 = a.u, l2 = a.v;
-        const double w[10] = {l0 * l0 * l0,     3 * l0 * l0 * l1, 3 * l0 * l0 * l2, 3 * l0 * l1 * l1,
-                              6 * l0 * l1 * l2, 3 * l0 * l2 * l2, l1 * l1 * l1,     3 * l1 * l1 * l2,
-                              3 * l1 * l2 * l2, l2 * l2 * l2};
-        const double q[6] = {l0 * l0, 2 * l0 * l1, 2 * l0 * l2, l1 * l1, 2 * l1 * l2, l2 * l2};
-        double p[3], du[3], dv[3];
-        for (int c = 0; c < 3; ++c) {
-            const double* col = E + 22 * c;
-            double s = 0, su = 0, sv = 0;
-            for (int k = 0; k < 10; ++k) s += w[k] * col[k];
-            for (int k = 0; k < 6; ++k) {
-                su += q[k] * col[10 + k];
-                sv += q[k] * col[16 + k];
-            }
-            p[c] = s;
-            du[c] = su;
-            dv[c] = sv;
-        }
-        double n[3] = {du[1] * dv[2] - du[2] * dv[1], du[2] * dv[0] - du[0] * dv[2], du[0] * dv[1] - du[1] * dv[0]};
-        const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        const double ul = std::sqrt(du[0] * du[0] + du[1] * du[1] + du[2] * du[2]);
-        const double in = nl > 0 ? 1 / nl : 0, iu = ul > 0 ? 1 / ul : 0;
-        for (int c = 0; c < 3; ++c) {
-            n[c] *= in;
-            du[c] *= iu;
-        }
-        const double e2[3] = {n[1] * du[2] - n[2] * du[1], n[2] * du[0] - n[0] * du[2], n[0] * du[1] - n[1] * du[0]};
-        double x[3];
-        for (int c = 0; c < 3; ++c) x[c] = p[c] + a.o1 * du[c] + a.o2 * e2[c] + a.o3 * n[c];
-        if (a.w < 1) {
-            const double r0 = vr[i], r1 = vr[i + ld], r2 = vr[i + 2 * ld];
-            for (int c = 0; c < 3; ++c) {
-                const double rigid = R(c, 0) * r0 + R(c, 1) * r1 + R(c, 2) * r2 + tr[c];
-                x[c] = a.w * x[c] + (1 - a.w) * rigid;
-            }
-        }
-        for (int c = 0; c < 3; ++c) out[i + c * lo] = std::isfinite(x[c]) ? x[c] : vr[i + c * ld];
+    for (int p = 0; p < P; ++p)
+        reconstruct_patch(nets[p].data(), begin[p], begin[p + 1], su_.data(), sv_.data(), so1_.data(), so2_.data(),
+                          so3_.data(), sx_.data(), sy_.data(), sz_.data());
+    double* out = V_out.data();
+    const Eigen::Index lo = V_out.rows();
+    const int nv = static_cast<int>(sidx_.size());
+    const double* vr = V_rest_.data();
+    const Eigen::Index ld = V_rest_.rows();
+    for (int k = 0; k < nv; ++k) {
+        const int i = sidx_[static_cast<size_t>(k)];
+        const double x = sx_[static_cast<size_t>(k)], y = sy_[static_cast<size_t>(k)], z = sz_[static_cast<size_t>(k)];
+        const bool ok = std::isfinite(x) && std::isfinite(y) && std::isfinite(z);  // never NaN out
+        out[i] = ok ? x : vr[i];
+        out[i + lo] = ok ? y : vr[i + ld];
+        out[i + 2 * lo] = ok ? z : vr[i + 2 * ld];
+    }
+    for (int i : blend_) {
+        const double w = att_[static_cast<size_t>(i)].weight;
+        const Eigen::Vector3d rigid = R * V_rest_.row(i).transpose() + tr;
+        for (int c = 0; c < 3; ++c) out[i + c * lo] = w * out[i + c * lo] + (1 - w) * rigid[c];
     }
 }
 

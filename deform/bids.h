@@ -32,16 +32,18 @@ public:
     const std::vector<SurfaceAttachment>& attachments() const { return att_; }
 
 private:
-    struct Attach {              // packed per-vertex record read every frame
-        double u, v, o1, o2, o3, w;
-        int patch;
-    };
+    // Per-frame data, vertices sorted by patch so each patch is one SIMD loop with its net
+    // broadcast: structure of arrays, sorted order.
+    std::vector<double> su_, sv_, so1_, so2_, so3_;
+    std::vector<double> sx_, sy_, sz_;  ///< reconstructed positions, sorted order
+    std::vector<int> sidx_;             ///< mesh vertex of each sorted entry
+    std::vector<int> patch_begin_;      ///< #patches + 1 offsets into the sorted arrays
+    std::vector<int> blend_;            ///< mesh vertices with weight < 1 (rigid fall-off)
     BezierSurface surface_;
     Positions rest_;
     Positions current_;          ///< markers with invalid ones held
     Eigen::MatrixX3d V_rest_;
     std::vector<SurfaceAttachment> att_;
-    std::vector<Attach> packed_;
     std::vector<Eigen::Matrix<double, 22, 3>> eval_nets_;  ///< per patch: 10 points, 6 d/du, 6 d/dv
     std::vector<int> rigid_markers_;
     int threads_ = 0;
