@@ -1,5 +1,6 @@
 #include "capture/kalman_filter.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 
@@ -307,7 +308,7 @@ void FilterBank::lagged(MarkerFrame* out) const noexcept {
 
 // ---------------------------------------------------------------------------------------
 
-OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rts) {
+OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rts, const std::vector<int>& rows) {
     OfflineFilterStats stats;
     const int M = take.marker_count();
     const int T = static_cast<int>(take.frames.size());
@@ -325,7 +326,11 @@ OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rt
     std::vector<char> valid(static_cast<size_t>(T)), restart(static_cast<size_t>(T));
     std::vector<SampleState> res(static_cast<size_t>(T));
 
+    std::vector<char> selected(static_cast<size_t>(M), rows.empty() ? 1 : 0);
+    for (int r : rows)
+        if (r >= 0 && r < M) selected[static_cast<size_t>(r)] = 1;
     for (int m = 0; m < M; ++m) {
+        if (!selected[static_cast<size_t>(m)]) continue;
         // The same step as MarkerKalman::update, keeping the whole history for the smoother.
         State x = State::Zero();
         Mat P = Mat::Zero();

@@ -179,7 +179,9 @@ struct OfflineFilterStats {
 /// Offline: the forward filter + gate, then a Rauch–Tung–Striebel smoother over every
 /// tracked stretch, in place. Rejected measurements become SampleState::Rejected (position
 /// kept as it was measured); gaps are not filled (states other than Measured untouched).
-/// `rts` false keeps the forward (online) estimate. Time step 1 / take.rate_hz.
-OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rts = true);
+/// `rts` false keeps the forward (online) estimate. Time step 1 / take.rate_hz. `rows`: the
+/// markers to filter (empty = all); others are left as they are (their counts stay 0).
+OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rts = true,
+                               const std::vector<int>& rows = {});
 
 }  // namespace mofrag::capture

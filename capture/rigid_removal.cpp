@@ -329,25 +329,37 @@ std::vector<int> least_moving_rows(const Take& take, const std::vector<int>& jig
     std::sort(sd.begin(), sd.end());
     std::vector<int> rows;
     for (size_t i = 0; i < sd.size() && static_cast<int>(rows.size()) < count; ++i) rows.push_back(sd[i].second);
+    std::sort(rows.begin(), rows.end());
     return rows;
 }
 
 std::vector<int> rigid_set_by_distance(const Take& take, double tol_mm) {
     const int M = take.marker_count();
     if (M < 3 || take.frames.empty()) return {};
-    Eigen::MatrixXd s1 = Eigen::MatrixXd::Zero(M, M), s2 = s1, cnt = s1;
+    // Two passes: the mean distance, then the spread of the distances within 3 mm of it
+    // (spikes and swaps would otherwise dominate the variance of a rigid pair).
+    Eigen::MatrixXd mean = Eigen::MatrixXd::Zero(M, M), s1 = mean, s2 = mean, cnt = mean;
     std::vector<int> vis;
-    for (const auto& f : take.frames) {
-        vis.clear();
-        for (int i = 0; i < std::min(M, f.size()); ++i)
-            if (sample_ok(f, i)) vis.push_back(i);
-        for (size_t a = 0; a < vis.size(); ++a)
-            for (size_t b = a + 1; b < vis.size(); ++b) {
-                const double d = (f.P.row(vis[a]) - f.P.row(vis[b])).norm();
-                s1(vis[a], vis[b]) += d;
-                s2(vis[a], vis[b]) += d * d;
-                cnt(vis[a], vis[b]) += 1;
-            }
+    for (int pass = 0; pass < 2; ++pass) {
+        s1.setZero();
+        s2.setZero();
+        cnt.setZero();
+        for (const auto& f : take.frames) {
+            vis.clear();
+            for (int i = 0; i < std::min(M, f.size()); ++i)
+                if (sample_ok(f, i)) vis.push_back(i);
+            for (size_t a = 0; a < vis.size(); ++a)
+                for (size_t b = a + 1; b < vis.size(); ++b) {
+                    const double d = (f.P.row(vis[a]) - f.P.row(vis[b])).norm();
+                    if (pass == 1 && std::abs(d - mean(vis[a], vis[b])) > 3.0) continue;
+                    s1(vis[a], vis[b]) += d;
+                    s2(vis[a], vis[b]) += d * d;
+                    cnt(vis[a], vis[b]) += 1;
+                }
+        }
+        if (pass == 0)
+            for (int a = 0; a < M; ++a)
+                for (int b = a + 1; b < M; ++b) mean(a, b) = cnt(a, b) > 0 ? s1(a, b) / cnt(a, b) : 0;
     }
     const double min_count = std::max(3.0, 0.1 * static_cast<double>(take.frames.size()));
     Eigen::MatrixXd sd = Eigen::MatrixXd::Constant(M, M, 1e30);
