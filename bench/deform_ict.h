@@ -110,7 +110,7 @@ inline IctFace ict_face() {
     const std::vector<int> upper_outer{48, 49, 50, 51, 52, 53, 54}, upper_inner{48, 60, 61, 62, 63, 64, 54};
     const std::vector<int> lower_outer{48, 59, 58, 57, 56, 55, 54}, lower_inner{48, 67, 66, 65, 64, 54};
     for (int k = 0; k < 8; ++k) {
-        const double s = (k + 1) / 9.0;
+        const double s = 0.14 + 0.72 * k / 7.0;  // clear of the corners, where the lips converge
         add("lip_up_" + std::to_string(k), MarkerGroup::LipUpper,
             nearest(0.5 * (polyline_point(upper_outer, s) + polyline_point(upper_inner, s))));
         add("lip_lo_" + std::to_string(k), MarkerGroup::LipLower,
