@@ -1,11 +1,52 @@
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
 #include "app/commands.h"
 #include "core/error.h"
+#include "replay/take_io.h"
 
 namespace mofrag::app {
 
+namespace {
+
+struct ConvertArgs {
+    std::string in, out;
+    bool strict = false;
+    bool json = false;
+};
+
+int run_convert(const ConvertArgs& a) {
+    if (a.in == a.out) throw UsageError("convert: input and output are the same file");
+    replay::C3dReadOptions o;
+    o.strict = a.strict;
+    const Take take = replay::read_take(a.in, o);
+    replay::write_take(a.out, take);
+    std::int64_t valid = 0;
+    for (const auto& f : take.frames) valid += f.valid_count();
+    if (a.json) {
+        nlohmann::json j{{"in", a.in},           {"out", a.out},
+                         {"point_count", take.marker_count()}, {"frame_count", take.frame_count()},
+                         {"point_rate", take.rate_hz}, {"valid_samples", valid},
+                         {"event_count", take.events.size()}};
+        std::cout << j.dump() << "\n";
+    } else {
+        std::cout << a.in << " -> " << a.out << ": " << take.marker_count() << " points, " << take.frame_count()
+                  << " frames at " << take.rate_hz << " Hz, " << valid << " valid samples\n";
+    }
+    return 0;
+}
+
+}  // namespace
+
 void add_convert_command(CLI::App& app, Run& run) {
+    auto args = std::make_shared<ConvertArgs>();
     auto* sub = app.add_subcommand("convert", "Convert between C3D and TRC (or normalise a C3D)");
-    sub->callback([&run] { run = [] () -> int { throw Error("'convert' is not available in this build yet"); }; });
+    sub->add_option("in", args->in, "input take (.c3d, .trc)")->required();
+    sub->add_option("out", args->out, "output take (.c3d, .trc); C3D is written as Intel float")->required();
+    sub->add_flag("--strict", args->strict, "reject badly formatted input instead of reading what is readable");
+    sub->add_flag("--json", args->json, "print the summary as one JSON object");
+    sub->callback([&run, args] { run = [args]() -> int { return run_convert(*args); }; });
 }
 
 }  // namespace mofrag::app

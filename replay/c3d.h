@@ -61,6 +61,9 @@ struct C3dInfo {
 Take read_c3d_bytes_info(const std::string& bytes, const std::filesystem::path& name,
                          const C3dReadOptions& options, C3dInfo* info);
 
+/// Reads a file like read_c3d and also returns what the file says about itself.
+Take read_c3d_info(const std::filesystem::path& path, const C3dReadOptions& options, C3dInfo* info);
+
 /// A C3D written while it is being recorded: frames are appended to the data section and
 /// the frame counts in the header and parameters are rewritten in place on every flush, so
 /// a file cut short by a killed process re-reads (lenient) with every flushed frame.

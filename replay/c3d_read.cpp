@@ -1,7 +1,13 @@
 // C3D reader. Format facts follow "The C3D File Format User Guide" (c3d.org): a 512-byte
 // header block, a parameter section of 512-byte blocks wherever header byte 0 points, and
 // a data section of frames (points as x, y, z, residual word; then analog samples).
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -68,10 +74,11 @@ struct Param {
 
 class Reader {
 public:
-    Reader(const std::string& bytes, const std::filesystem::path& name, const C3dReadOptions& options,
-           C3dInfo* info)
-        : b_(reinterpret_cast<const unsigned char*>(bytes.data())), n_(bytes.size()), name_(name),
-          opt_(options), info_(info) {}
+    Reader(const unsigned char* bytes, std::size_t size, const std::filesystem::path& name,
+           const C3dReadOptions& options, C3dInfo* info)
+        : b_(bytes), n_(size), name_(name), opt_(options), info_(info) {}
+    /// Called with the end of the bytes already decoded, so a mapped file can drop them.
+    std::function<void(std::size_t)> release;
 
     Take read();
 
@@ -591,6 +598,7 @@ Take Reader::read() {
     take.frames.resize(static_cast<std::size_t>(frames));
     const float fscale = static_cast<float>(abs_scale);
     for (std::int64_t f = 0; f < frames; ++f) {
+        if (release && (f & 1023) == 1023) release(data_off + static_cast<std::size_t>(f) * frame_bytes);
         MarkerFrame& mf = take.frames[static_cast<std::size_t>(f)];
         mf = MarkerFrame(points);
         mf.index = first_frame + f;
@@ -668,7 +676,7 @@ Take Reader::read() {
 
 Take read_c3d_bytes_info(const std::string& bytes, const std::filesystem::path& name,
                          const C3dReadOptions& options, C3dInfo* info) {
-    Reader r(bytes, name, options, info);
+    Reader r(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), name, options, info);
     return r.read();
 }
 
@@ -676,23 +684,59 @@ Take read_c3d_bytes(const std::string& bytes, const std::filesystem::path& name,
     return read_c3d_bytes_info(bytes, name, options, nullptr);
 }
 
-Take read_c3d(const std::filesystem::path& path, const C3dReadOptions& options) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path, "cannot open for reading");
-    std::error_code ec;
-    const auto size = std::filesystem::file_size(path, ec);
-    std::string bytes;
-    if (!ec && size > 0) {
-        bytes.resize(static_cast<std::size_t>(size));
-        in.read(bytes.data(), static_cast<std::streamsize>(size));
-        bytes.resize(static_cast<std::size_t>(in.gcount()));
-    } else {
-        std::ostringstream ss;
-        ss << in.rdbuf();
-        bytes = ss.str();
+Take read_c3d_info(const std::filesystem::path& path, const C3dReadOptions& options, C3dInfo* info) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw IoError(path, std::string("cannot open for reading: ") + std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+        // Map the file and drop decoded pages as the frames are read, so the peak memory is
+        // the Take plus a window of the file rather than both whole.
+        const std::size_t size = static_cast<std::size_t>(st.st_size);
+        void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
+        ::close(fd);
+        if (map == MAP_FAILED) throw IoError(path, std::string("cannot map: ") + std::strerror(errno));
+        struct Unmap {
+            void* p;
+            std::size_t n;
+            ~Unmap() { ::munmap(p, n); }
+        } unmap{map, size};
+        ::madvise(map, size, MADV_SEQUENTIAL);
+        const auto* bytes = static_cast<const unsigned char*>(map);
+        Reader r(bytes, size, path, options, info);
+        const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+        std::size_t dropped = 0;
+        r.release = [&](std::size_t upto) {
+            // Keep the first 256 KiB (header and parameters); drop whole pages behind the reader.
+            const std::size_t keep = 256 * 1024;
+            if (upto <= keep) return;
+            const std::size_t end = (upto - keep) / page * page;
+            if (end > dropped + 4 * 1024 * 1024) {
+                ::madvise(static_cast<char*>(map) + dropped, end - dropped, MADV_DONTNEED);
+                dropped = end;
+            }
+        };
+        return r.read();
     }
-    if (in.bad()) throw IoError(path, "read error");
-    return read_c3d_bytes(bytes, path, options);
+    // Not a regular file (or empty): read it as a stream.
+    std::string bytes;
+    char buf[65536];
+    for (;;) {
+        const ssize_t got = ::read(fd, buf, sizeof buf);
+        if (got < 0) {
+            if (errno == EINTR) continue;
+            const int e = errno;
+            ::close(fd);
+            throw IoError(path, std::string("read error: ") + std::strerror(e));
+        }
+        if (got == 0) break;
+        bytes.append(buf, static_cast<std::size_t>(got));
+    }
+    ::close(fd);
+    return read_c3d_bytes_info(bytes, path, options, info);
+}
+
+Take read_c3d(const std::filesystem::path& path, const C3dReadOptions& options) {
+    return read_c3d_info(path, options, nullptr);
 }
 
 }  // namespace mofrag::replay
