@@ -1,0 +1,112 @@
+// End-to-end: `mofrag deform` on generated inputs written with the replay formats.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "replay/c3d.h"
+#include "replay/layout_json.h"
+#include "replay/obj.h"
+#include "replay/pc2.h"
+#include "tests/deform/synthetic_face.h"
+#include "tests/support/test_support.h"
+
+using namespace mofrag;
+
+namespace {
+
+struct Inputs {
+    std::filesystem::path dir, mesh, layout, take;
+    test::SyntheticFace face;
+    std::vector<Eigen::Matrix3d> R;
+    std::vector<Eigen::RowVector3d> t;
+};
+
+// Frame k moves every marker rigidly by (R_k, t_k); frame 0 is the rest pose.
+Inputs write_inputs(bool drop_marker = false) {
+    Inputs in;
+    in.dir = test::temp_dir("deform_cmd");
+    in.face = test::synthetic_face();
+    in.mesh = in.dir / "neutral.obj";
+    in.layout = in.dir / "layout.json";
+    in.take = in.dir / "take.c3d";
+    replay::write_obj(in.mesh, in.face.mesh);
+    replay::write_layout_json(in.layout, in.face.layout);
+    Take take;
+    take.rate_hz = 100;
+    std::vector<MarkerInfo> names = in.face.layout.markers();
+    if (drop_marker) names[3].name = "renamed";
+    take.layout = MarkerLayout(names);
+    for (int k = 0; k < 4; ++k) {
+        const Eigen::Matrix3d R = Eigen::AngleAxisd(0.1 * k, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+        const Eigen::RowVector3d t(2.0 * k, -1.0 * k, 0.5 * k);
+        in.R.push_back(R);
+        in.t.push_back(t);
+        MarkerFrame f(in.face.layout.size());
+        f.index = k;
+        f.source_time_s = k / take.rate_hz;
+        for (int i = 0; i < in.face.layout.size(); ++i)
+            f.set(i, (in.face.rest.row(i) * R.transpose() + t).transpose());
+        take.frames.push_back(f);
+    }
+    replay::write_c3d(in.take, take);
+    return in;
+}
+
+std::string args(const Inputs& in) {
+    return test::mofrag_binary().string() + " deform --mesh " + in.mesh.string() + " --layout " + in.layout.string() +
+           " --markers " + in.take.string();
+}
+
+}  // namespace
+
+TEST(DeformCommand, WritesAPointCacheThatFollowsTheMarkersAndTheControlSurface) {
+    if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const Inputs in = write_inputs();
+    const auto out = in.dir / "out.pc2", surf = in.dir / "surface.json";
+    const auto r = test::run_command(args(in) + " --out " + out.string() + " --surface-out " + surf.string() +
+                                     " --surface-frames 2 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto summary = nlohmann::json::parse(r.out);
+    EXPECT_EQ(summary["frames"], 4);
+    replay::Pc2Header h;
+    const auto frames = replay::read_pc2(out, &h);
+    ASSERT_EQ(frames.size(), 4u);
+    for (size_t k = 0; k < frames.size(); ++k) {
+        const Eigen::MatrixX3d expect = (in.face.mesh.V * in.R[k].transpose()).rowwise() + in.t[k];
+        EXPECT_LT((frames[k] - expect).cwiseAbs().maxCoeff(), 1e-3) << "frame " << k;  // PC2 stores floats
+    }
+    std::ifstream sj(surf);
+    const auto s = nlohmann::json::parse(sj);
+    ASSERT_EQ(s["frames"].size(), 2u);
+    EXPECT_EQ(s["order"], "b300,b210,b201,b120,b111,b102,b030,b021,b012,b003");
+    for (size_t f = 0; f < 2; ++f) {
+        const int k = s["frames"][f]["frame"].get<int>();
+        EXPECT_EQ(k, f == 0 ? 0 : 2);
+        double worst = 0;
+        for (const auto& p : s["frames"][f]["patches"]) {
+            const int corner = p["macro_markers"][p["sub_patch"].get<int>()].get<int>();
+            const Eigen::RowVector3d m = in.face.rest.row(corner) * in.R[static_cast<size_t>(k)].transpose() + in.t[static_cast<size_t>(k)];
+            const auto& b300 = p["control"][0];
+            for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(b300[static_cast<size_t>(c)].get<double>() - m[c]));
+        }
+        EXPECT_LT(worst, 1e-4) << "b300 of each patch is its macro corner marker";  // C3D float positions
+    }
+}
+
+TEST(DeformCommand, TakeMissingALayoutMarkerIsAClearError) {
+    if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const Inputs in = write_inputs(/*drop_marker=*/true);
+    const auto r = test::run_command(args(in) + " --out " + (in.dir / "o.pc2").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("take has no marker named " + in.face.layout[3].name), std::string::npos) << r.err;
+}
+
+TEST(DeformCommand, UnknownMethodIsAUsageError) {
+    if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const Inputs in = write_inputs();
+    const auto r = test::run_command(args(in) + " --method spline --out " + (in.dir / "o.pc2").string());
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("--method"), std::string::npos) << r.err;
+}
