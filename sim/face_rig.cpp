@@ -250,4 +250,13 @@ MarkerLayout place_layout(const Mesh& mesh, const FaceFrame& frame, const Eigen:
     return layout;
 }
 
+Positions jig_template(double cx, double y0, double z0, double scale) {
+    Positions jig(static_cast<Eigen::Index>(kJig.size()), 3);
+    for (size_t k = 0; k < kJig.size(); ++k)
+        jig.row(static_cast<Eigen::Index>(k)) << cx + kJig[k][0] * scale, y0 + kJig[k][1] * scale, z0 + kJig[k][2] * scale;
+    return jig;
+}
+
+std::string jig_name(int k) { return kJigNames[static_cast<size_t>(k)]; }
+
 }  // namespace mofrag::sim

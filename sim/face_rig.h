@@ -85,4 +85,10 @@ struct FaceFrame {
 MarkerLayout place_layout(const Mesh& mesh, const FaceFrame& frame,
                           const Eigen::VectorXd& lower_jaw, Positions* jig_rest);
 
+/// The 7 jig markers' rest positions (#7 × 3, mm): the standard jig of the procedural face,
+/// scaled by `scale` and shifted so the procedural origin lands on (cx, y0, z0).
+Positions jig_template(double cx, double y0, double z0, double scale);
+/// Name of jig marker k (0..6): "JIG1" … "JIG7".
+std::string jig_name(int k);
+
 }  // namespace mofrag::sim

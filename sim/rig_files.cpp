@@ -109,6 +109,22 @@ FaceFrame frame_from_shapes(const FaceRig& rig) {
     return f;
 }
 
+void add_jig_above(MarkerLayout face, const Eigen::MatrixX3d& V, FaceRig& rig) {
+    // The jig of a hand-made layout: the standard jig shape scaled to the face markers' height
+    // and set above the highest of them.
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo, top = Eigen::Vector3d::Zero();
+    for (const auto& m : face.markers()) {
+        Eigen::Vector3d p = V.row(*m.vertex).transpose();
+        if (p.y() > hi.y()) top = p;
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+    }
+    const double s = std::max(1e-6, (hi.y() - lo.y()) / 180.0);  // procedural face markers span 180 mm
+    rig.jig_rest = jig_template(0.5 * (lo.x() + hi.x()), top.y() - 100 * s, top.z() - 63 * s, s);
+    for (int k = 0; k < rig.jig_rest.rows(); ++k) face.add({jig_name(k), MarkerGroup::Jig, std::nullopt});
+    rig.layout = std::move(face);
+}
+
 }  // namespace
 
 FaceRig load_rig(const fs::path& dir, const std::optional<fs::path>& layout_path) {
@@ -162,15 +178,8 @@ FaceRig load_rig(const fs::path& dir, const std::optional<fs::path>& layout_path
         for (const auto& m : read.markers())
             if (m.vertex) face.add(m);
         face.triangles = read.triangles;
-        Positions jig_rest;
-        FaceFrame frame;
-        auto lm = frame_from_landmarks(dir / "vertex_indices.json", rig.neutral.V);
-        frame = lm ? *lm : frame_from_shapes(rig);
-        MarkerLayout placed = place_layout(rig.neutral, frame, {}, &jig_rest);
-        for (const auto& m : placed.markers())
-            if (m.group == MarkerGroup::Jig) face.add(m);
-        rig.layout = face;
-        rig.jig_rest = jig_rest;
+        if (face.empty()) throw FormatError(*layout_path, "no markers bound to vertices");
+        add_jig_above(face, rig.neutral.V, rig);
         return rig;
     }
 
@@ -200,10 +209,13 @@ FaceRig rig_from_spec(const std::string& spec, const std::optional<fs::path>& la
                                                    std::to_string(rig.neutral.V.rows()));
                 face.add(m);
             }
+            face.triangles = read.triangles;
+            if (face.empty()) throw FormatError(*layout, "no markers bound to vertices");
+            Positions jig = rig.jig_rest;
             for (const auto& m : rig.layout.markers())
                 if (m.group == MarkerGroup::Jig) face.add(m);
-            face.triangles = read.triangles;
             rig.layout = face;
+            rig.jig_rest = jig;
             return rig;
         }
         return procedural_rig();
