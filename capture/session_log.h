@@ -1,0 +1,64 @@
+#pragma once
+// Raw session logs (.mfl): every packet a client received, with its local receive time, so a
+// live session (jitter, drops and all) can be replayed exactly. Format in docs/feed.md:
+//   header:  "MOFRAGSL" | u32 version (1) | u32 header bytes | f64 unix start time (s) |
+//            u32 n | n bytes feed address
+//   records: u32 0x52464C4D ("MLFR") | u8 kind | f64 time (s since start) | u32 n | n bytes
+// All little-endian. Each record is written with a single write(2) on an O_APPEND file, so
+// a killed process leaves whole records plus at most one cut-short record at the end.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace mofrag::capture {
+
+/// Kinds of session log records.
+enum class LogRecordKind : std::uint8_t {
+    Packet = 1,        ///< bytes: one whole server→client packet, header included
+    Connected = 2,     ///< bytes: "host:port"
+    Disconnected = 3,  ///< bytes: reason text (may be empty)
+};
+
+/// One record as read back.
+struct LogRecord {
+    LogRecordKind kind = LogRecordKind::Packet;
+    double time_s = 0;  ///< local receive time, seconds since the log was opened
+    std::vector<std::uint8_t> bytes;
+};
+
+/// A whole session log.
+struct SessionLog {
+    std::uint32_t version = 1;
+    double start_unix_s = 0;  ///< wall-clock time when the log was opened
+    std::string feed;         ///< address the client connected to
+    std::vector<LogRecord> records;
+    bool truncated = false;   ///< the last record was cut short (a killed writer) and skipped
+};
+
+/// Appends records to a session log. Thread-safe (one lock per record).
+class SessionLogWriter {
+public:
+    /// Creates (truncates) `path` and writes the header. Throws IoError.
+    SessionLogWriter(const std::filesystem::path& path, const std::string& feed);
+    ~SessionLogWriter();
+    SessionLogWriter(const SessionLogWriter&) = delete;
+    SessionLogWriter& operator=(const SessionLogWriter&) = delete;
+    /// Appends one record; never throws (a failed write is counted in failures()).
+    void append(LogRecordKind kind, double time_s, const std::uint8_t* data, std::size_t size) noexcept;
+    std::uint64_t records() const { return records_; }
+    std::uint64_t failures() const { return failures_; }
+
+private:
+    int fd_ = -1;
+    std::vector<std::uint8_t> buffer_;
+    std::uint64_t records_ = 0, failures_ = 0;
+    struct Lock;
+    Lock* lock_;
+};
+
+/// Reads a session log. A cut-short final record sets `truncated` (lenient); anything else
+/// malformed throws FormatError with the byte offset. Throws IoError if unreadable.
+SessionLog read_session_log(const std::filesystem::path& path);
+
+}  // namespace mofrag::capture
