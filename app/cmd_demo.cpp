@@ -68,6 +68,26 @@ int run_self(const std::vector<std::string>& args, const fs::path& log, std::str
     return code;
 }
 
+// True if `mofrag SUB --help` mentions every token (an option or nested subcommand the demo
+// uses): a subcommand that has not landed in this build yet has none of them.
+bool supports(const std::string& sub, const std::vector<std::string>& tokens, std::string* why) {
+    std::string cmd = shell_quote(self_exe().string()) + " " + sub + " --help 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    std::string help;
+    if (p) {
+        char buf[4096];
+        size_t n;
+        while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) help.append(buf, n);
+        ::pclose(p);
+    }
+    for (const auto& t : tokens)
+        if (help.find(t) == std::string::npos) {
+            if (why) *why = "'mofrag " + sub + "' is not available in this build yet (no " + t + ")";
+            return false;
+        }
+    return true;
+}
+
 bool unavailable(const std::string& message) { return message.find("not available in this build") != std::string::npos; }
 
 std::string read_text(const fs::path& p) {
@@ -130,6 +150,10 @@ int run_demo(const DemoArgs& a) {
             return;
         }
         std::string last;
+        if (!supports("simulate", {"--out"}, &st.detail)) {
+            st.status = "skipped";
+            return;
+        }
         int rc = run_self({"simulate", "--out", corpus.string()}, logs / "simulate.log", &last);
         if (rc != 0) {
             st.status = unavailable(last) ? "skipped" : "failed";
@@ -147,6 +171,10 @@ int run_demo(const DemoArgs& a) {
             return;
         }
         std::string last;
+        if (!supports("corpus", {"build"}, &st.detail)) {
+            st.status = "skipped";
+            return;
+        }
         int rc = run_self({"corpus", "build", corpus.string()}, logs / "corpus_build.log", &last);
         if (rc != 0) {
             st.status = unavailable(last) ? "skipped" : "failed";
@@ -162,6 +190,10 @@ int run_demo(const DemoArgs& a) {
         if (!ok("unit-db")) {
             st.status = "skipped";
             st.detail = "no unit database";
+            return;
+        }
+        if (!supports("synth", {"--corpus", "--out"}, &st.detail)) {
+            st.status = "skipped";
             return;
         }
         if (sentence.empty()) {

@@ -46,7 +46,8 @@ void FeedRunner::run() {
     };
     capture::ViconClient client(co);
     client.start();
-    const std::string source = "feed " + options_.host + ":" + std::to_string(options_.port);
+    std::string source = "feed ";  // appended piecewise: operator+ chains trip a GCC 12 -Wrestrict false positive
+    source.append(options_.host).append(":").append(std::to_string(options_.port));
     while (!stop_ && !client.wait_ready(0.2)) {
     }
     if (stop_) return;
@@ -67,6 +68,9 @@ void FeedRunner::run() {
         }
     }
     ViewStateBuilder builder(layout, face.get());
+    // Frames queued while the face was being set up are processed but left out of the
+    // latency figures: they measure the set-up, not the live path.
+    const double ready_s = clock.now_s();
     std::shared_ptr<const viewer::ViewState> last;
     double last_publish = -1;
     std::deque<double> window;  // receive times of the last second, for the rate
@@ -102,7 +106,7 @@ void FeedRunner::run() {
         processed_.fetch_add(1);
         try {
             record_.on_frame(pf.raw, layout, client.rate_hz());
-        } catch (const std::exception& e) {
+        } catch (const std::exception&) {
             record_.request(false);
             record_.close();
         }
@@ -125,7 +129,8 @@ void FeedRunner::run() {
         v->feed.dropped = static_cast<std::int64_t>(cs.dropped);
         v->feed.reconnects = cs.connects > connects0 ? static_cast<std::int64_t>(cs.connects - connects0) : 0;
         const double latency_ms = (clock.now_s() - f->receive_time_s) * 1e3;
-        lat_window.push_back(latency_ms);
+        const bool live = f->receive_time_s >= ready_s;
+        if (live || lat_window.empty()) lat_window.push_back(latency_ms);
         if (lat_window.size() > 120) lat_window.pop_front();
         double sum = 0, mx = 0;
         for (double l : lat_window) {
@@ -140,7 +145,7 @@ void FeedRunner::run() {
         if (!face && !face_note.empty()) v->status = "markers only: " + face_note;
         {
             std::lock_guard lock(mutex_);
-            latencies_.push_back(latency_ms);
+            if (live) latencies_.push_back(latency_ms);
             if (!record_.path().empty()) recorded_ = record_.path();
         }
         last = v;

@@ -20,8 +20,9 @@ namespace fs = std::filesystem;
 namespace {
 
 // A take of the procedural rig opening and closing its jaw, with the whole head moving;
-// `occlude_row` is hidden for frames [20, 80), every marker for frames [90, 90 + rate).
-Take face_take(double rate = 60, int frames = 240, int occlude_row = 10) {
+// `occlude_row` is hidden for frames [20, occlude_end), every marker for frames
+// [90, 90 + rate) (when occlude_end ≤ 90).
+Take face_take(double rate = 60, int frames = 240, int occlude_row = 10, int occlude_end = 80) {
     static const sim::FaceRig rig = sim::procedural_rig();
     Take t;
     t.layout = rig.layout;
@@ -37,7 +38,8 @@ Take face_take(double rate = 60, int frames = 240, int occlude_row = 10) {
         f.index = k + 1;
         f.source_time_s = f.receive_time_s = time;
         for (int i = 0; i < P.rows(); ++i) {
-            bool hidden = (i == occlude_row && k >= 20 && k < 80) || (k >= 90 && k < 90 + static_cast<int>(rate));
+            bool hidden = (i == occlude_row && k >= 20 && k < occlude_end) ||
+                          (occlude_end <= 90 && k >= 90 && k < 90 + static_cast<int>(rate));
             if (!hidden) f.set(i, head * Eigen::Vector3d(P.row(i).transpose()));
         }
         t.frames.push_back(std::move(f));
@@ -79,6 +81,7 @@ TEST(ViewCli, OpensOnAReplayAndShowsTheFace) {
     auto j = nlohmann::json::parse(r.out);
     EXPECT_GT(j["states_seen"].get<int>(), 1);
     expect_face_screenshot(dir / "shot.png");
+    if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP")) fs::copy_file(dir / "shot.png", fs::path(keep) / "view_replay.png", fs::copy_options::overwrite_existing);
 }
 
 TEST(ViewCli, RecordButtonWritesAReadableC3d) {
@@ -129,7 +132,7 @@ TEST(ViewCli, LoopbackFeedThatDisconnectsAndReconnects) {
     so.loop = true;
     so.disconnect_every_s = 0.7;
     so.log = [](const std::string&) {};
-    capture::ViconServer server(capture::take_script(face_take(120, 240), "face"), so);
+    capture::ViconServer server(capture::take_script(face_take(120, 480, 10, 470), "face"), so);
     server.start();
     auto r = test::run_command(bin() + " view --feed 127.0.0.1:" + std::to_string(server.port()) + " --screenshot " +
                                (dir / "feed.png").string() + " --after-frames 120 --json");
@@ -139,6 +142,9 @@ TEST(ViewCli, LoopbackFeedThatDisconnectsAndReconnects) {
     EXPECT_GT(j["frames_processed"].get<int>(), 60);
     EXPECT_GT(server.stats().forced_disconnects, 0u);
     expect_face_screenshot(dir / "feed.png");
+    // The occluded marker is drawn as a red ring.
+    EXPECT_GT(test::pixels_like(load_png(dir / "feed.png"), viewer::state_color(SampleState::Occluded)), 3);
+    if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP")) fs::copy_file(dir / "feed.png", fs::path(keep) / "view_feed.png", fs::copy_options::overwrite_existing);
 }
 
 TEST(ViewCli, NoDisplayIsOneClearLine) {
