@@ -27,6 +27,23 @@ extern LISP* stack_start_ptr;
 extern char* stack_limit_ptr;
 extern long stack_size;
 
+#if defined(__SANITIZE_ADDRESS__)
+#define MOFRAG_TTS_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define MOFRAG_TTS_ASAN 1
+#endif
+#endif
+#ifdef MOFRAG_TTS_ASAN
+// Festival allocates its lexicon and voice features once at start-up and keeps them through
+// pointers LeakSanitizer cannot follow (inside the Scheme heap); the amount does not grow
+// with use. Every program that links this library speaks through it, so the suppression
+// lives here.
+extern "C" const char* __lsan_default_suppressions() {
+    return "leak:libestbase.so\nleak:libestools.so\n";
+}
+#endif
+
 namespace mofrag::tts {
 
 namespace {
@@ -59,7 +76,9 @@ public:
 
 private:
     void loop() {
-        LISP anchor[1] = {nullptr};
+        // The real frame of this outermost function (a local's address could be on a
+        // sanitizer's fake stack); every Festival call happens in frames below it.
+        char* const anchor = static_cast<char*>(__builtin_frame_address(0));
         for (;;) {
             std::unique_lock<std::mutex> lock(m_);
             cv_.wait(lock, [this] { return job_ != nullptr; });
@@ -67,8 +86,8 @@ private:
             lock.unlock();
             std::exception_ptr error;
             try {
-                stack_start_ptr = anchor;
-                stack_limit_ptr = reinterpret_cast<char*>(anchor) - stack_size;
+                stack_start_ptr = reinterpret_cast<LISP*>(anchor);
+                stack_limit_ptr = anchor - stack_size;
                 (*job)();
             } catch (...) {
                 error = std::current_exception();
