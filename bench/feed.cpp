@@ -182,7 +182,9 @@ int main(int argc, char** argv) {
     }
     if (write(to_child[1], "x", 1) != 1) return 1;
     char buf[4096] = {0};
-    if (!std::fgets(buf, sizeof buf, from_child)) return 1;
+    do {  // skip the rest of the port line
+        if (!std::fgets(buf, sizeof buf, from_child)) return 1;
+    } while (buf[0] != '{');
     int status = 0;
     waitpid(pid, &status, 0);
     auto server = nlohmann::json::parse(buf);
