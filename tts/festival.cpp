@@ -221,7 +221,14 @@ void ensure_initialised() {
     // Heap in Scheme cells (~24 bytes each): ~12 MB, enough for the voice, the lexicon
     // index and long utterances between garbage collections.
     constexpr int heap_cells = 500000;
+    // festival_initialize points SIOD's stack anchor at a local of its own; once it returns
+    // that frame is gone and later frames above it would go unscanned, so put back the
+    // Festival thread's anchor.
+    LISP* const start = stack_start_ptr;
+    char* const limit = stack_limit_ptr;
     festival_initialize(/*load_init_files=*/1, heap_cells);
+    stack_start_ptr = start;
+    stack_limit_ptr = limit;
     if (!festival_eval_command("(voice_kal_diphone)")) {
         const std::string why = last_line(capture.stop());
         f.init_error =

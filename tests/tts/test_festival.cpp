@@ -133,6 +133,14 @@ TEST(Festival, ManyUtterancesSurviveGarbageCollection) {
     for (int i = 0; i < 30; ++i) ASSERT_EQ(labels(tts::speak(text, {1.0, i % 3 == 0}).phones), first) << i;
 }
 
+TEST(Festival, NonAsciiTextAsTheFirstUtterance) {
+    // Under ctest every test runs in a fresh process, so this is the first call after start-up:
+    // Festival's garbage collector runs early here and must see every live cell.
+    const auto u = tts::speak("caf\xC3\xA9 na\xC3\xAFve r\xC3\xA9sum\xC3\xA9 the time is now one");
+    EXPECT_GE(u.words.size(), 5u);
+    EXPECT_NEAR(u.duration_s(), u.audio.duration_s(), 0.010);
+}
+
 TEST(Festival, EmptyTextThrows) {
     EXPECT_THROW(tts::speak(""), Error);
     EXPECT_THROW(tts::speak("   \n\t"), Error);
