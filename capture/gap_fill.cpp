@@ -299,7 +299,7 @@ std::optional<Eigen::MatrixX3d> GapFiller::pca(const Gap& g) const {
     return out;
 }
 
-FillMethod GapFiller::choose(const Gap& g) {
+GapFiller::Choice GapFiller::choose(const Gap& g) {
     const int len = g.length, m = g.marker;
     double err_dct = 0, err_pca = 0;
     int trials = 0;
@@ -338,8 +338,11 @@ FillMethod GapFiller::choose(const Gap& g) {
         const int s = (off % 2 == 0) ? g.start - len - off : g.start + len + off;
         if (clean_stretch(s)) try_at(s);
     }
-    if (trials == 0) return len <= 10 ? FillMethod::Dct : FillMethod::Pca;
-    return err_pca < err_dct ? FillMethod::Pca : FillMethod::Dct;
+    Choice c;
+    c.trials = trials;
+    c.err_dct = trials > 0 ? err_dct / trials : 0;
+    c.err_pca = trials > 0 ? err_pca / trials : 0;
+    return c;
 }
 
 std::optional<Eigen::MatrixX3d> GapFiller::estimate(const Gap& g, FillMethod method, FillMethod* chosen) {
@@ -353,16 +356,32 @@ std::optional<Eigen::MatrixX3d> GapFiller::estimate(const Gap& g, FillMethod met
             if (chosen) *chosen = FillMethod::Pca;
             return pca(g);
         case FillMethod::Auto: {
-            const FillMethod first = choose(g);
-            const FillMethod second = first == FillMethod::Dct ? FillMethod::Pca : FillMethod::Dct;
-            for (FillMethod f : {first, second}) {
-                auto e = f == FillMethod::Dct ? dct(g) : pca(g);
-                if (e) {
-                    if (chosen) *chosen = f;
-                    return e;
-                }
+            const Choice c = choose(g);
+            auto d = dct(g);
+            auto p = pca(g);
+            if (!d && !p) return std::nullopt;
+            if (!d || !p) {
+                if (chosen) *chosen = d ? FillMethod::Dct : FillMethod::Pca;
+                return d ? d : p;
             }
-            return std::nullopt;
+            double wd, wp;
+            if (c.trials == 0) {
+                // No room to cross-validate: short gaps follow the trajectory, long ones the face.
+                wd = g.length <= 10 ? 1 : 0;
+                wp = 1 - wd;
+            } else if (!std::isfinite(c.err_dct) || c.err_dct > 3 * c.err_pca) {
+                wd = 0;
+                wp = 1;
+            } else if (!std::isfinite(c.err_pca) || c.err_pca > 3 * c.err_dct) {
+                wd = 1;
+                wp = 0;
+            } else {
+                const double ed = std::max(c.err_dct, 1e-6), ep = std::max(c.err_pca, 1e-6);
+                wd = 1 / (ed * ed);
+                wp = 1 / (ep * ep);
+            }
+            if (chosen) *chosen = wp > wd ? FillMethod::Pca : FillMethod::Dct;
+            return Eigen::MatrixX3d((wd * *d + wp * *p) / (wd + wp));
         }
     }
     return std::nullopt;

@@ -9,7 +9,8 @@
 //   are visible through the gap (Gløersen & Federolf, J. Biomech. 2016), in head space when
 //   jig rows are given, then blended into the data at the gap ends by a linear offset ramp.
 // - Auto: per gap, both are tried on stretches of the same marker next to the gap that are
-//   hidden on purpose (cross-validation); the method with the smaller error fills the gap.
+//   hidden on purpose (cross-validation); the two fills are blended with weights 1 / error²
+//   (the clearly worse one, error > 3× the other, is dropped).
 // Every filled sample is SampleState::Filled.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -36,7 +37,7 @@ struct GapFillOptions {
     int max_gap = 100;          ///< longest gap filled, frames; longer gaps stay Occluded
     bool fill_edges = true;     ///< fill gaps touching the first / last frame (PCA only)
     // DCT-PLS
-    double dct_cutoff_hz = 8;   ///< half-power frequency of the smoother on the data around the gap, Hz
+    double dct_cutoff_hz = 20;  ///< half-power frequency of the smoother on the data around the gap, Hz
     int dct_context = 0;        ///< frames of data each side of the gap (0: max(len, 20), ≤ 100)
     // PCA
     double pca_variance = 0.995;  ///< fraction of the donors' variance kept
@@ -96,7 +97,7 @@ public:
 
     /// Estimate of the gap's positions with `method` (Dct, Pca, or Auto): length × 3, mm,
     /// capture space; std::nullopt when the method cannot fill this gap. `chosen` receives the
-    /// method Auto picked.
+    /// method Auto weighted most.
     std::optional<Eigen::MatrixX3d> estimate(const Gap& gap, FillMethod method,
                                              FillMethod* chosen = nullptr);
 
@@ -108,7 +109,11 @@ public:
 private:
     std::optional<Eigen::MatrixX3d> dct(const Gap& g) const;
     std::optional<Eigen::MatrixX3d> pca(const Gap& g) const;
-    FillMethod choose(const Gap& g);
+    struct Choice {
+        double err_dct = 0, err_pca = 0;  // mean CV error, mm (inf: method failed)
+        int trials = 0;
+    };
+    Choice choose(const Gap& g);
     bool head_pose_through(int a, int b) const;
 
     GapFillOptions o_;
