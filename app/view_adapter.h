@@ -166,7 +166,7 @@ public:
         int port = 801;
         std::string rig = "procedural";  ///< rig spec for the face ("none": markers only)
         deform::Method method = deform::Method::Bids;
-        double max_publish_hz = 120;
+        double max_publish_hz = 60;   ///< the UI aims at 60 fps: deforming faster is wasted
         std::filesystem::path record_dir = ".";
         std::optional<std::filesystem::path> record_path;
     };

@@ -61,7 +61,9 @@ GLFWwindow* create_gl_window(int width, int height, const char* title, bool visi
     glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
     glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
     glfwWindowHint(GLFW_VISIBLE, visible ? GLFW_TRUE : GLFW_FALSE);
-    glfwWindowHint(GLFW_SAMPLES, visible ? 4 : 0);
+    // No multisampling on the window: under a software rasteriser (Mesa llvmpipe) 4x MSAA
+    // costs about as much as the rest of the frame. Off-screen renders use their own MSAA FBO.
+    glfwWindowHint(GLFW_SAMPLES, 0);
     GLFWwindow* win = glfwCreateWindow(width, height, title, nullptr, nullptr);
     if (!win) throw Error("cannot create an OpenGL 3.3 core window: " + last_glfw_error());
     return win;

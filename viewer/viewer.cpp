@@ -361,7 +361,7 @@ ViewerSummary Viewer::run(ViewController* controller) {
             ImGui::TableSetupColumn("marker");
             ImGui::TableSetupColumn("state");
             ImGui::TableSetupColumn("occl %");
-            ImGui::TableSetupColumn("innov σ");
+            ImGui::TableSetupColumn("innov sd");
             ImGui::TableHeadersRow();
             for (int i = 0; i < s->marker_count() && i < static_cast<int>(s->state.size()); ++i) {
                 ImGui::TableNextRow();
