@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -422,8 +423,9 @@ Take Reader::read() {
     if (data_off < pstart + 4 && frame_bytes > 0 && frames > 0)
         problem(16, "data section at block " + std::to_string(data_block) + " overlaps the header or parameters");
     const std::size_t avail = n_ - std::min(n_, data_off);
+    // Frames without stored words still cost memory: bound them by the file's blocks.
     std::int64_t whole = frame_bytes > 0 ? static_cast<std::int64_t>(avail / frame_bytes)
-                                         : static_cast<std::int64_t>(n_);
+                                         : static_cast<std::int64_t>(n_ / kBlock);
     if (frames > whole) {
         problem(static_cast<std::int64_t>(data_off), "file holds " + std::to_string(whole) + " whole frames, its header and parameters say " +
                                                          std::to_string(frames));
@@ -595,12 +597,12 @@ Take Reader::read() {
     }
 
     // Frames.
-    take.frames.resize(static_cast<std::size_t>(frames));
+    take.frames.reserve(static_cast<std::size_t>(frames));
+    const bool native_float = proc_ == Proc::Intel && std::endian::native == std::endian::little;
     const float fscale = static_cast<float>(abs_scale);
     for (std::int64_t f = 0; f < frames; ++f) {
         if (release && (f & 1023) == 1023) release(data_off + static_cast<std::size_t>(f) * frame_bytes);
-        MarkerFrame& mf = take.frames[static_cast<std::size_t>(f)];
-        mf = MarkerFrame(points);
+        MarkerFrame& mf = take.frames.emplace_back(points);
         mf.index = first_frame + f;
         mf.source_time_s = rate > 0 ? static_cast<double>(f) / rate : 0.0;
         mf.receive_time_s = mf.source_time_s;
@@ -612,8 +614,14 @@ Take Reader::read() {
             int w;
             bool bad = false;
             if (is_float) {
-                x = f32(at), y = f32(at + 4), z = f32(at + 8);
-                const float r = f32(at + 12);
+                float v[4];
+                if (native_float) {
+                    std::memcpy(v, b_ + at, sizeof v);
+                } else {
+                    for (std::size_t k = 0; k < 4; ++k) v[k] = f32(at + 4 * k);
+                }
+                x = v[0], y = v[1], z = v[2];
+                const float r = v[3];
                 // The float holds the 16-bit residual word; writers that stored it unsigned
                 // leave 65535.0 for -1, so the low 16 bits are read back as a signed word.
                 if (!std::isfinite(r) || r < 0 || r >= 65536.f) {
@@ -629,10 +637,7 @@ Take Reader::read() {
                 bad = w < 0;
             }
             mf.P(i, 0) = x, mf.P(i, 1) = y, mf.P(i, 2) = z;
-            if (bad) {
-                mf.residual[i] = -1.0f;
-                continue;  // stays Occluded
-            }
+            if (bad) continue;  // stays Occluded, residual 0: the state says it, not a sentinel
             mf.residual[i] = static_cast<float>(w & 0xff) * fscale;
             if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z))
                 mf.state[static_cast<std::size_t>(i)] = SampleState::Measured;
