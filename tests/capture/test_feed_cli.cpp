@@ -29,7 +29,7 @@ using clock_type = std::chrono::steady_clock;
 
 Take ramp_take(std::int64_t frames, int markers, double rate) {
     std::vector<std::string> names;
-    for (int i = 0; i < markers; ++i) names.push_back("P" + std::to_string(i));
+    for (int i = 0; i < markers; ++i) names.push_back(std::string("P").append(std::to_string(i)));
     Take t;
     t.layout = MarkerLayout::from_names(names);
     t.rate_hz = rate;
@@ -186,7 +186,7 @@ TEST(FeedCli, MonitorJsonSummary) {
         const auto& occ = j["occluded_percent"];
         ASSERT_EQ(occ.size(), 7u);
         if (j["dropped"].get<int>() == 0) {
-            for (int i = 0; i < 7; ++i) EXPECT_NEAR(occ["P" + std::to_string(i)].get<double>(), 100.0 / 7, 1e-9);
+            for (int i = 0; i < 7; ++i) EXPECT_NEAR(occ[std::string("P").append(std::to_string(i))].get<double>(), 100.0 / 7, 1e-9);
         }
     }
     server.stop();

@@ -41,7 +41,7 @@ constexpr int kLabelled = 6;
 
 Take generated_take(std::int64_t frames, double rate = 25) {
     std::vector<std::string> names;
-    for (int i = 0; i < kLabelled; ++i) names.push_back("M" + std::to_string(i));
+    for (int i = 0; i < kLabelled; ++i) names.push_back(std::string("M").append(std::to_string(i)));
     names.push_back("*9");
     Take t;
     t.layout = MarkerLayout::from_names(names);
@@ -121,7 +121,7 @@ TEST_P(FeedModes, ReceivesTheTakeExactly) {
 
     ASSERT_GT(got.size(), 100u);
     ASSERT_EQ(layout.size(), kLabelled);  // "*9" goes to the unlabelled set
-    for (int i = 0; i < kLabelled; ++i) EXPECT_EQ(layout[i].name, "M" + std::to_string(i));
+    for (int i = 0; i < kLabelled; ++i) EXPECT_EQ(layout[i].name, std::string("M").append(std::to_string(i)));
     EXPECT_NEAR(client.rate_hz(), 400.0, 1e-6);
     const auto s = client.stats();
     EXPECT_EQ(s.duplicates, 0u);
@@ -249,7 +249,7 @@ TEST(FeedLoopback, DropsAreCountedAndRecordedAsGaps) {
         }
         const std::int64_t k = tick % frames;
         for (int i = 0; i < kLabelled; ++i) {
-            const int r = *back.layout.index_of("M" + std::to_string(i));
+            const int r = *back.layout.index_of(std::string("M").append(std::to_string(i)));
             ASSERT_EQ(f.valid(r), !occluded(i, k));
             if (f.valid(r)) {
                 EXPECT_NEAR(f.P(r, 0), truth(i, k, 0), 1e-3);  // C3D stores float
