@@ -15,12 +15,20 @@ namespace {
 
 std::string marker_label(const MarkerLayout& layout, int i) {
     if (i >= 0 && i < layout.size() && !layout[i].name.empty()) return layout[i].name;
-    return "#" + std::to_string(i);
+    std::string s = "#";  // appended, not operator+: GCC 12 warns falsely (-Wrestrict) on "#" + string
+    s += std::to_string(i);
+    return s;
 }
 
 std::string triangle_label(const MarkerLayout& layout, const Eigen::Vector3i& t) {
-    return "(" + marker_label(layout, t[0]) + ", " + marker_label(layout, t[1]) + ", " +
-           marker_label(layout, t[2]) + ")";
+    std::string s = "(";
+    s += marker_label(layout, t[0]);
+    s += ", ";
+    s += marker_label(layout, t[1]);
+    s += ", ";
+    s += marker_label(layout, t[2]);
+    s += ")";
+    return s;
 }
 
 double signed_area(const Eigen::MatrixX2d& D, const Eigen::Vector3i& t) {
