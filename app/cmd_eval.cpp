@@ -18,7 +18,7 @@ namespace {
 
 struct EvalArgs {
     std::string corpus, holdout = "all", source = "auto", blend = "cosine";
-    bool json = false;
+    bool json = false, strict = false;
 };
 
 void print_row(const char* name, const synth::MethodScore& s) {
@@ -34,6 +34,9 @@ int run_eval(const EvalArgs& a) {
     const auto blend = synth::blend_from_name(a.blend);
     if (!blend) throw UsageError("--blend must be linear, smoothstep, cosine or exponential");
     o.synth.blend = *blend;
+    // A held-out sentence often holds the corpus's only take of some diphone: bridge those
+    // with single-phone units joined at the phone boundary instead of skipping the take.
+    o.synth.selection.missing = a.strict ? synth::MissingDiphone::Error : synth::MissingDiphone::PhoneFallback;
     Progress bar("leave-one-out", a.holdout == "all" ? db.take_count() : 1);
     const auto r = synth::evaluate_synthesis(db, truth, o, &bar);
     bar.finish();
@@ -70,6 +73,9 @@ void add_eval_command(CLI::App& app, Run& run) {
     s->add_option("--holdout", a->holdout, "all, or one take name");
     s->add_option("--source", a->source, "motion to synthesise from: auto, truth, clean, raw (as corpus build)");
     s->add_option("--blend", a->blend, "join cross-fade: linear, smoothstep, cosine, exponential");
+    s->add_flag("--strict", a->strict,
+                "skip held-out takes that need a diphone no other take has (default: bridge it with "
+                "single-phone units joined at the phone boundary)");
     s->add_flag("--json", a->json,
                 "print {\"holdouts\": N, \"methods\": {\"greedy\": M, \"viterbi\": M, \"viseme\": M, \"dominance\": M}}, "
                 "M = {\"lve_rms_mm\", \"lve_mean_mm\", \"rmse_mm\", \"dtw_mm\", \"join_jump\"}");

@@ -1,5 +1,5 @@
 // Harness: synthesise every sentence of the time grammar that is not in a corpus.
-// Usage: bench_synth_grammar CORPUS_DIR [--limit N]. Prints one JSON object:
+// Usage: bench_synth_grammar CORPUS_DIR [--limit N] [--fallback] [--viterbi]. Prints one JSON object:
 // {"sentences", "in_corpus", "synthesised", "failed", "failures": [first 20 "sentence: why"],
 //  "mean_ms_excluding_festival", "max_ms_excluding_festival", "units_mean"}.
 #include <chrono>
@@ -21,7 +21,13 @@ int main(int argc, char** argv) {
         return 2;
     }
     size_t limit = 1u << 30;
-    if (argc >= 4 && std::string(argv[2]) == "--limit") limit = static_cast<size_t>(std::atoi(argv[3]));
+    synth::SynthOptions opt;
+    for (int i = 2; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--limit" && i + 1 < argc) limit = static_cast<size_t>(std::atoi(argv[++i]));
+        else if (a == "--fallback") opt.selection.missing = synth::MissingDiphone::PhoneFallback;
+        else if (a == "--viterbi") opt.select = synth::SelectMethod::Viterbi;
+    }
     const auto db = synth::UnitDatabase::load(synth::database_path(argv[1]));
     std::set<std::string> in_corpus;
     for (const auto& t : db.takes()) in_corpus.insert(t.text);
@@ -43,7 +49,7 @@ int main(int argc, char** argv) {
         }
         try {
             const auto t0 = std::chrono::steady_clock::now();
-            const auto r = synth::synthesize(db, u, {});
+            const auto r = synth::synthesize(db, u, opt);
             const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
             sum_ms += ms;
             max_ms = std::max(max_ms, ms);

@@ -317,12 +317,12 @@ EvalReport evaluate_synthesis(const UnitDatabase& corpus, const std::vector<Eige
 
 std::string eval_report_json(const EvalReport& r) {
     auto m = [](const MethodScore& s) {
-        nlohmann::json j{{"lve_rms_mm", s.lve_rms_mm}, {"lve_mean_mm", s.lve_mean_mm}, {"rmse_mm", s.rmse_mm},
+        nlohmann::ordered_json j{{"lve_rms_mm", s.lve_rms_mm}, {"lve_mean_mm", s.lve_mean_mm}, {"rmse_mm", s.rmse_mm},
                          {"dtw_mm", s.dtw_mm}};
-        j["join_jump"] = s.join_jump ? nlohmann::json(*s.join_jump) : nlohmann::json(nullptr);
+        j["join_jump"] = s.join_jump ? nlohmann::ordered_json(*s.join_jump) : nlohmann::ordered_json(nullptr);
         return j;
     };
-    nlohmann::json j{{"holdouts", r.holdouts},
+    nlohmann::ordered_json j{{"holdouts", r.holdouts},
                      {"methods", {{"greedy", m(r.greedy)}, {"viterbi", m(r.viterbi)}, {"viseme", m(r.viseme)},
                                   {"dominance", m(r.dominance)}}}};
     return j.dump();
