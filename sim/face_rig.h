@@ -66,7 +66,8 @@ Eigen::MatrixX3d posed_vertices(const FaceRig& rig, const Eigen::VectorXd& w);
 /// Marker positions of a pose: #layout markers × 3, mm, mesh space (head space). Face
 /// markers take their bound vertex of the posed mesh, jig markers their rest position.
 Positions marker_positions(const FaceRig& rig, const ArkitWeights& weights);
-/// Same with weights in the rig's shape order; writes into `out` (#markers × 3, resized once).
+/// Same with weights in the rig's shape order; writes into `out` (#markers × 3). Per-frame:
+/// allocation-free once `out` has the right size.
 void marker_positions(const FaceRig& rig, const Eigen::VectorXd& w, Positions& out);
 
 /// Landmarks of a face in mesh space (mm) from which a marker layout is placed.

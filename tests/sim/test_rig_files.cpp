@@ -24,6 +24,12 @@ Mesh octahedron(double s = 100, double dx = 0) {
     return m;
 }
 
+// The ICT FaceKit rig, loaded once for the tests that use it.
+const FaceRig& ict(const fs::path& dir) {
+    static const FaceRig r = load_rig(dir);
+    return r;
+}
+
 }  // namespace
 
 TEST(RigFiles, TopologyMismatchNamesTheFile) {
@@ -83,7 +89,7 @@ TEST(RigFiles, ShapesAreDeltasFromTheNeutral) {
 
 TEST(RigFiles, IctFaceKitLoadsWithAnAutomaticLayout) {
     MOFRAG_SHARED_DATA_OR_SKIP(neutral, "meshes/ict-facekit/generic_neutral_mesh.obj");
-    const FaceRig r = load_rig(neutral.parent_path());
+    const FaceRig& r = ict(neutral.parent_path());
     EXPECT_EQ(r.neutral.vertex_count(), 26719);
     EXPECT_GE(r.shape_count(), 50);
     ASSERT_TRUE(r.shape_index("jawOpen"));
@@ -114,7 +120,7 @@ TEST(RigFiles, IctFaceKitLoadsWithAnAutomaticLayout) {
 
 TEST(RigFiles, UnknownShapeOnAFileRigIsAClearError) {
     MOFRAG_SHARED_DATA_OR_SKIP(neutral, "meshes/ict-facekit/generic_neutral_mesh.obj");
-    const FaceRig r = load_rig(neutral.parent_path());
+    const FaceRig& r = ict(neutral.parent_path());
     try {
         posed_vertices(r, ArkitWeights{{"browInnerUp", 1.0}});  // ICT has only browInnerUp_L/_R
         FAIL() << "no error";
