@@ -12,6 +12,7 @@
 #include "core/progress.h"
 #include "deform/deformer.h"
 #include "deform/retarget.h"
+#include "replay/json_file.h"
 #include "replay/layout_json.h"
 #include "replay/obj.h"
 #include "replay/pc2.h"
@@ -50,14 +51,7 @@ std::vector<long long> parse_frames(const std::string& s) {
 // (mm, target mesh space); names are layout marker names.
 std::vector<std::pair<int, Eigen::Vector3d>> read_target_points(const std::string& path, const MarkerLayout& layout,
                                                                 const Mesh& mesh) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path, "cannot open for reading");
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::parse_error& e) {
-        throw FormatError(path, static_cast<std::int64_t>(e.byte), std::string("not valid JSON: ") + e.what());
-    }
+    const nlohmann::json j = replay::read_json_file(path);
     if (!j.is_object() || !j.contains("points") || !j["points"].is_array())
         throw FormatError(path, "expected an object with a \"points\" array");
     std::vector<std::pair<int, Eigen::Vector3d>> out;

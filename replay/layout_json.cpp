@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "replay/json_file.h"
 
 namespace mofrag::replay {
 
@@ -25,14 +26,7 @@ std::string all_group_names() {
 }  // namespace
 
 MarkerLayout read_layout_json(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path, "cannot open for reading");
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::parse_error& e) {
-        throw FormatError(path, static_cast<std::int64_t>(e.byte), std::string("not valid JSON: ") + e.what());
-    }
+    const nlohmann::json j = read_json_file(path);
     if (!j.is_object() || !j.contains("markers") || !j["markers"].is_array())
         throw FormatError(path, "expected an object with a \"markers\" array");
     MarkerLayout layout;

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "replay/json_file.h"
 #include "replay/layout_json.h"
 #include "replay/obj.h"
 #include "sim/face_rig.h"
@@ -33,14 +34,8 @@ fs::path find_neutral(const fs::path& dir, const std::vector<fs::path>& objs) {
 }
 
 std::optional<FaceFrame> frame_from_landmarks(const fs::path& json_path, const Eigen::MatrixX3d& V) {
-    std::ifstream in(json_path);
-    if (!in) return std::nullopt;
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(in);
-    } catch (const std::exception& e) {
-        throw FormatError(json_path, std::string("not valid JSON: ") + e.what());
-    }
+    if (!fs::exists(json_path)) return std::nullopt;
+    const nlohmann::json j = replay::read_json_file(json_path);
     if (!j.contains("idx_to_landmark_verts")) return std::nullopt;
     std::vector<int> lm;
     try {
