@@ -12,12 +12,8 @@
 
 namespace {
 
-std::string slurp(const std::filesystem::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
+std::string slurp(const std::filesystem::path& p) { return mofrag::test::read_file(p); }
+
 
 std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 

@@ -18,17 +18,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-void write_file(const fs::path& p, const std::string& text) {
-    std::ofstream out(p, std::ios::binary);
-    out << text;
-}
+using mofrag::test::read_file;
+using mofrag::test::write_file;
 
-std::string read_file(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
 // An independent reading of an OBJ's `v` and `vt` lines and face corner indices (1-based
 // `v/vt` pairs), used as ground truth for the reader.

@@ -20,17 +20,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-void write_file(const fs::path& p, const std::string& text) {
-    std::ofstream out(p, std::ios::binary);
-    out << text;
-}
+using mofrag::test::read_file;
+using mofrag::test::write_file;
 
-std::string read_file(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
 // prefix + number (appending, which avoids a GCC 12 -Wrestrict false positive on "x" + string).
 std::string numbered(const char* prefix, int i) {

@@ -19,12 +19,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
+std::string slurp(const std::filesystem::path& p) { return mofrag::test::read_file(p); }
+
 
 std::vector<fs::path> files_under(const fs::path& dir) {
     std::vector<fs::path> out;

@@ -61,6 +61,18 @@ fs::path temp_dir(const std::string& tag) {
     throw std::runtime_error("cannot create a temporary directory");
 }
 
+std::string read_file(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+void write_file(const fs::path& p, const std::string& bytes) {
+    std::ofstream out(p, std::ios::binary | std::ios::trunc);
+    out << bytes;
+}
+
 CommandResult run_command(const std::string& command) {
     fs::path d = temp_dir("cmd");
     const fs::path out = d / "out", err = d / "err";
@@ -68,14 +80,8 @@ CommandResult run_command(const std::string& command) {
     const int status = std::system(full.c_str());
     CommandResult r;
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    auto slurp = [](const fs::path& p) {
-        std::ifstream in(p, std::ios::binary);
-        std::stringstream ss;
-        ss << in.rdbuf();
-        return ss.str();
-    };
-    r.out = slurp(out);
-    r.err = slurp(err);
+    r.out = read_file(out);
+    r.err = read_file(err);
     return r;
 }
 

@@ -18,6 +18,11 @@ std::filesystem::path mofrag_binary();
 /// A fresh, empty directory under the system temp dir, removed at process exit.
 std::filesystem::path temp_dir(const std::string& tag = "t");
 
+/// Whole contents of a file (empty if it cannot be opened).
+std::string read_file(const std::filesystem::path& p);
+/// Writes `bytes` to a file, replacing it.
+void write_file(const std::filesystem::path& p, const std::string& bytes);
+
 /// Result of running a command through /bin/sh.
 struct CommandResult {
     int exit_code = -1;
