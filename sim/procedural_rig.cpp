@@ -359,19 +359,19 @@ FaceRig procedural_rig() {
     }
     rig.shape_names.push_back("jawOpen");
     rig.shape_deltas.push_back(jaw);
-    add("jawForward", [&](Eigen::Index k, const Vec3&) { return Vec3(0, 0, 6.0 * R.jaw(k)); });
-    add("jawLeft", [&](Eigen::Index k, const Vec3&) { return Vec3(6.0 * R.jaw(k), 0, 0); });
-    add("jawRight", [&](Eigen::Index k, const Vec3&) { return Vec3(-6.0 * R.jaw(k), 0, 0); });
+    add("jawForward", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(0, 0, 6.0 * R.jaw(k)); });
+    add("jawLeft", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(6.0 * R.jaw(k), 0, 0); });
+    add("jawRight", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(-6.0 * R.jaw(k), 0, 0); });
     // mouthClose: used with jawOpen, brings the lower lip back up to the upper lip.
-    add("mouthClose", [&](Eigen::Index k, const Vec3&) {
+    add("mouthClose", [&](Eigen::Index k, const Vec3&) -> Vec3 {
         Vec3 j = jaw.row(k).transpose();
         return Vec3(-R.lip_lower_close(k) * j);
     });
-    add("mouthFunnel", [&](Eigen::Index k, const Vec3& p) {
+    add("mouthFunnel", [&](Eigen::Index k, const Vec3& p) -> Vec3 {
         return Vec3(-0.12 * p.x() * R.mouth(k), 2.5 * R.lip_upper(k) - 2.5 * R.lip_lower(k),
                     6.0 * (R.lip_upper(k) + R.lip_lower(k)) + 2.0 * R.mouth(k));
     });
-    add("mouthPucker", [&](Eigen::Index k, const Vec3& p) {
+    add("mouthPucker", [&](Eigen::Index k, const Vec3& p) -> Vec3 {
         double inward = std::exp(-std::pow(std::max(0.0, std::abs(p.x()) - kMouthHalfWidth) / 10, 2)) *
                         gauss(p.y(), kMouthY, 12) * R.front(k);
         return Vec3(-0.35 * p.x() * inward, -1.0 * R.lip_upper(k) + 1.0 * R.lip_lower(k),
@@ -380,63 +380,63 @@ FaceRig procedural_rig() {
     for (int sgn : {+1, -1}) {
         const std::string lr = sgn > 0 ? "_L" : "_R";
         auto sidew = [sgn](const Vec3& p) { return sgn > 0 ? left_side(p.x()) : 1 - left_side(p.x()); };
-        add("mouthSmile" + lr, [&, sgn](Eigen::Index k, const Vec3& p) {
+        add("mouthSmile" + lr, [&, sgn](Eigen::Index k, const Vec3& p) -> Vec3 {
             double w = sidew(p);
             double cheek = 3.0 * gauss2(sgn * p.x(), p.y(), 40, -8, 12, 12) * R.front(k);
             return Vec3(w * (sgn * 5.0 * R.corner(k)), w * (7.0 * R.corner(k) + cheek),
                         w * (-3.0 * R.corner(k) + 1.0 * cheek));
         });
-        add("mouthStretch" + lr, [&, sgn](Eigen::Index k, const Vec3& p) {
+        add("mouthStretch" + lr, [&, sgn](Eigen::Index k, const Vec3& p) -> Vec3 {
             double w = sidew(p) * R.corner(k);
             return Vec3(w * sgn * 7.0, -3.0 * w, -2.0 * w);
         });
-        add("mouthFrown" + lr, [&](Eigen::Index k, const Vec3& p) {
+        add("mouthFrown" + lr, [&](Eigen::Index k, const Vec3& p) -> Vec3 {
             return Vec3(0, -6.0 * sidew(p) * R.corner(k), 0);
         });
-        add("mouthDimple" + lr, [&, sgn](Eigen::Index k, const Vec3& p) {
+        add("mouthDimple" + lr, [&, sgn](Eigen::Index k, const Vec3& p) -> Vec3 {
             double w = sidew(p) * R.corner(k);
             return Vec3(sgn * 3.0 * w, 0, -3.0 * w);
         });
-        add("mouthPress" + lr, [&](Eigen::Index k, const Vec3& p) {
+        add("mouthPress" + lr, [&](Eigen::Index k, const Vec3& p) -> Vec3 {
             double w = sidew(p);
             return Vec3(0, w * (-2.0 * R.lip_upper(k) + 2.0 * R.lip_lower(k)),
                         -1.5 * w * (R.lip_upper(k) + R.lip_lower(k)));
         });
-        add("mouthLowerDown" + lr, [&](Eigen::Index k, const Vec3& p) {
+        add("mouthLowerDown" + lr, [&](Eigen::Index k, const Vec3& p) -> Vec3 {
             double w = sidew(p) * R.lip_lower(k);
             return Vec3(0, -6.0 * w, 1.0 * w);
         });
-        add("mouthUpperUp" + lr, [&](Eigen::Index k, const Vec3& p) {
+        add("mouthUpperUp" + lr, [&](Eigen::Index k, const Vec3& p) -> Vec3 {
             double w = sidew(p) * R.lip_upper(k);
             return Vec3(0, 5.0 * w, 1.0 * w);
         });
-        add("browDown" + lr, [&, sgn](Eigen::Index k, const Vec3& p) {
+        add("browDown" + lr, [&, sgn](Eigen::Index k, const Vec3& p) -> Vec3 {
             double w = gauss2(sgn * p.x(), p.y(), 28, 46, 15, 8) * R.front(k);
             return Vec3(-sgn * 2.0 * w, -5.0 * w, 0);
         });
-        add("browOuterUp" + lr, [&, sgn](Eigen::Index k, const Vec3& p) {
+        add("browOuterUp" + lr, [&, sgn](Eigen::Index k, const Vec3& p) -> Vec3 {
             return Vec3(0, 6.0 * gauss2(sgn * p.x(), p.y(), 40, 46, 11, 9) * R.front(k), 0);
         });
-        add("cheekSquint" + lr, [&, sgn](Eigen::Index k, const Vec3& p) {
+        add("cheekSquint" + lr, [&, sgn](Eigen::Index k, const Vec3& p) -> Vec3 {
             return Vec3(0, 3.0 * gauss2(sgn * p.x(), p.y(), 40, 12, 11, 9) * R.front(k), 0);
         });
-        add("noseSneer" + lr, [&, sgn](Eigen::Index k, const Vec3& p) {
+        add("noseSneer" + lr, [&, sgn](Eigen::Index k, const Vec3& p) -> Vec3 {
             return Vec3(0, 3.0 * gauss2(sgn * p.x(), p.y(), 12, 2, 6, 8) * R.front(k), 0);
         });
     }
-    add("mouthRollLower", [&](Eigen::Index k, const Vec3&) { return Vec3(0, 3.0, -5.0) * R.lip_lower(k); });
-    add("mouthRollUpper", [&](Eigen::Index k, const Vec3&) { return Vec3(0, -3.0, -5.0) * R.lip_upper(k); });
-    add("mouthShrugLower", [&](Eigen::Index k, const Vec3& p) {
+    add("mouthRollLower", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(0, 3.0, -5.0) * R.lip_lower(k); });
+    add("mouthRollUpper", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(0, -3.0, -5.0) * R.lip_upper(k); });
+    add("mouthShrugLower", [&](Eigen::Index k, const Vec3& p) -> Vec3 {
         double chin = gauss2(p.x(), p.y(), 0, kChinY + 4, 18, 12) * R.front(k);
         return Vec3(Vec3(0, 4.0, 2.0) * R.lip_lower(k) + Vec3(0, 2.0, 2.0) * chin);
     });
-    add("mouthShrugUpper", [&](Eigen::Index k, const Vec3&) { return Vec3(0, 3.0, 1.0) * R.lip_upper(k); });
-    add("mouthLeft", [&](Eigen::Index k, const Vec3&) { return Vec3(8.0 * R.mouth(k), 0, 0); });
-    add("mouthRight", [&](Eigen::Index k, const Vec3&) { return Vec3(-8.0 * R.mouth(k), 0, 0); });
-    add("browInnerUp", [&](Eigen::Index k, const Vec3& p) {
+    add("mouthShrugUpper", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(0, 3.0, 1.0) * R.lip_upper(k); });
+    add("mouthLeft", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(8.0 * R.mouth(k), 0, 0); });
+    add("mouthRight", [&](Eigen::Index k, const Vec3&) -> Vec3 { return Vec3(-8.0 * R.mouth(k), 0, 0); });
+    add("browInnerUp", [&](Eigen::Index k, const Vec3& p) -> Vec3 {
         return Vec3(0, 7.0 * gauss2(std::abs(p.x()), p.y(), 13, 45, 10, 8) * R.front(k), 0);
     });
-    add("cheekPuff", [&](Eigen::Index k, const Vec3& p) {
+    add("cheekPuff", [&](Eigen::Index k, const Vec3& p) -> Vec3 {
         double w = gauss2(std::abs(p.x()), p.y(), 44, -26, 14, 14) * R.front(k);
         Vec3 nrm = N.row(k).transpose();
         return Vec3(9.0 * w * nrm);

@@ -346,8 +346,10 @@ UnitDatabase UnitDatabase::load(const std::filesystem::path& path) {
     for (auto& t : db.takes_) {
         const auto n = static_cast<std::uint64_t>(t.X.size()) * sizeof(double);
         const char* p = r.take(n, ("the motion of take " + t.name).c_str());
-        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> m(
-            reinterpret_cast<const double*>(p), t.X.rows(), t.X.cols());
+        // The motion block sits at any byte offset of the file: copy it out rather than
+        // reading doubles through a misaligned pointer.
+        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> m(t.X.rows(), t.X.cols());
+        if (n > 0) std::memcpy(m.data(), p, n);
         t.X = m;
     }
     const auto n = r.get<std::uint64_t>("the index length");
