@@ -6,6 +6,7 @@
 #include <string>
 
 #include "app/commands.h"
+#include "app/feed_args.h"
 #include "capture/feed_monitor.h"
 #include "capture/feed_stop.h"
 #include "capture/vicon_client.h"
@@ -15,25 +16,13 @@ namespace mofrag::app {
 
 namespace {
 
-struct MonitorArgs {
-    std::string feed;
-    std::string mode = "push";
-    std::int64_t frames = 0;
-    double seconds = 0;
-    double idle_s = 10;
+struct MonitorArgs : FeedArgs {
+    MonitorArgs() { idle_s = 10; }
     bool json = false;
 };
 
 int run_monitor(const MonitorArgs& a) {
-    capture::ClientOptions o;
-    std::tie(o.host, o.port) = capture::parse_feed_address(a.feed);
-    const auto mode = capture::mode_from_name(a.mode);
-    if (!mode) throw UsageError("--mode must be push, pull or prefetch");
-    o.mode = *mode;
-    if (a.frames < 0 || a.seconds < 0 || a.idle_s < 0) throw UsageError("--frames, --seconds and --idle must be ≥ 0");
-    o.next_timeout_s = 0.2;
-    std::string why;
-    if (!o.valid(&why)) throw UsageError(why);
+    const capture::ClientOptions o = client_options(a, 0.2);
     capture::install_stop_signals();
     capture::ViconClient client(o);
     capture::FeedMonitor monitor;
@@ -75,11 +64,7 @@ int run_monitor(const MonitorArgs& a) {
 void add_monitor_command(CLI::App& app, Run& run) {
     auto a = std::make_shared<MonitorArgs>();
     auto* sub = app.add_subcommand("monitor", "Connect to a Vicon DataStream feed and show live statistics");
-    sub->add_option("--feed", a->feed, "HOST[:PORT] (port default 801)")->required();
-    sub->add_option("--mode", a->mode, "push, pull or prefetch")->capture_default_str();
-    auto* frames = sub->add_option("--frames", a->frames, "stop after N frames");
-    sub->add_option("--seconds", a->seconds, "stop after S seconds")->excludes(frames);
-    sub->add_option("--idle", a->idle_s, "stop when no frame came for S seconds (0: never)")->capture_default_str();
+    add_feed_options(sub, *a);
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([a, &run] { run = [a] { return run_monitor(*a); }; });
 }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "app/commands.h"
+#include "app/feed_args.h"
 #include "capture/feed_monitor.h"
 #include "capture/feed_stop.h"
 #include "capture/recorder.h"
@@ -19,28 +20,15 @@ namespace mofrag::app {
 
 namespace {
 
-struct RecordArgs {
-    std::string feed;
+struct RecordArgs : FeedArgs {
     std::string out;
     std::string raw;
-    std::string mode = "push";
-    std::int64_t frames = 0;
-    double seconds = 0;
-    double idle_s = 0;
     bool json = false;
 };
 
 int run_record(const RecordArgs& a) {
-    capture::ClientOptions o;
-    std::tie(o.host, o.port) = capture::parse_feed_address(a.feed);
-    const auto mode = capture::mode_from_name(a.mode);
-    if (!mode) throw UsageError("--mode must be push, pull or prefetch");
-    o.mode = *mode;
-    if (a.frames < 0 || a.seconds < 0 || a.idle_s < 0) throw UsageError("--frames, --seconds and --idle must be ≥ 0");
+    capture::ClientOptions o = client_options(a, 0.1);
     if (a.out.empty()) throw UsageError("--out is required");
-    o.next_timeout_s = 0.1;
-    std::string why;
-    if (!o.valid(&why)) throw UsageError(why);
     capture::install_stop_signals();
     std::unique_ptr<capture::SessionLogWriter> raw;
     if (!a.raw.empty()) {
@@ -113,13 +101,9 @@ int run_record(const RecordArgs& a) {
 void add_record_command(CLI::App& app, Run& run) {
     auto a = std::make_shared<RecordArgs>();
     auto* sub = app.add_subcommand("record", "Record a Vicon DataStream feed to C3D (and a raw session log)");
-    sub->add_option("--feed", a->feed, "HOST[:PORT] (port default 801)")->required();
+    add_feed_options(sub, *a);
     sub->add_option("--out", a->out, "C3D file to write")->required();
-    auto* frames = sub->add_option("--frames", a->frames, "stop after N frames");
-    sub->add_option("--seconds", a->seconds, "stop after S seconds")->excludes(frames);
     sub->add_option("--raw", a->raw, "also write a raw session log (.mfl)");
-    sub->add_option("--mode", a->mode, "push, pull or prefetch")->capture_default_str();
-    sub->add_option("--idle", a->idle_s, "stop when no frame came for S seconds (0: never)");
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([a, &run] { run = [a] { return run_record(*a); }; });
 }
