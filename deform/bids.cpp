@@ -85,6 +85,7 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
     std::vector<int> fill(patch_begin_.begin(), patch_begin_.end() - 1);
     for (auto* v : {&su_, &sv_, &so1_, &so2_, &so3_, &sx_, &sy_, &sz_}) v->assign(static_cast<size_t>(nv), 0.0);
     sidx_.assign(static_cast<size_t>(nv), 0);
+    slot_.assign(static_cast<size_t>(nv), 0);
     for (int i = 0; i < nv; ++i) {
         const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
         const size_t k = static_cast<size_t>(fill[static_cast<size_t>(a.patch)]++);
@@ -94,6 +95,7 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
         so2_[k] = a.offset.y();
         so3_[k] = a.offset.z();
         sidx_[k] = i;
+        slot_[static_cast<size_t>(i)] = static_cast<int>(k);
         if (a.weight < 1) blend_.push_back(i);
     }
     eval_nets_.resize(static_cast<size_t>(surface_.patch_count()));
@@ -136,30 +138,49 @@ void BidsDeformer::deform(const Positions& markers, const std::vector<SampleStat
     const int P = surface_.patch_count();
     const Eigen::Matrix<double, 22, 3>* nets = eval_nets_.data();
     const int* begin = patch_begin_.data();
-#ifdef _OPENMP
-    const int nth = threads_ > 0 ? threads_ : omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic, 4) num_threads(nth)
-#endif
-    for (int p = 0; p < P; ++p)
-        reconstruct_patch(nets[p].data(), begin[p], begin[p + 1], su_.data(), sv_.data(), so1_.data(), so2_.data(),
-                          so3_.data(), sx_.data(), sy_.data(), sz_.data());
     double* out = V_out.data();
     const Eigen::Index lo = V_out.rows();
-    const int nv = static_cast<int>(sidx_.size());
     const double* vr = V_rest_.data();
     const Eigen::Index ld = V_rest_.rows();
-    for (int k = 0; k < nv; ++k) {
-        const int i = sidx_[static_cast<size_t>(k)];
-        const double x = sx_[static_cast<size_t>(k)], y = sy_[static_cast<size_t>(k)], z = sz_[static_cast<size_t>(k)];
-        const bool ok = std::isfinite(x) && std::isfinite(y) && std::isfinite(z);  // never NaN out
-        out[i] = ok ? x : vr[i];
-        out[i + lo] = ok ? y : vr[i + ld];
-        out[i + 2 * lo] = ok ? z : vr[i + 2 * ld];
-    }
-    for (int i : blend_) {
-        const double w = att_[static_cast<size_t>(i)].weight;
-        const Eigen::Vector3d rigid = R * V_rest_.row(i).transpose() + tr;
-        for (int c = 0; c < 3; ++c) out[i + c * lo] = w * out[i + c * lo] + (1 - w) * rigid[c];
+    const int* slot = slot_.data();
+    const int nv = static_cast<int>(slot_.size());
+    const double *sx = sx_.data(), *sy = sy_.data(), *sz = sz_.data();
+    const int nb = static_cast<int>(blend_.size());
+    // One parallel region: each patch evaluates its own vertices and scatters them to their
+    // mesh rows (disjoint), then the fall-off rows are blended towards the rigid head motion.
+#ifdef _OPENMP
+    const int nth = threads_ > 0 ? threads_ : omp_get_max_threads();
+#pragma omp parallel num_threads(nth)
+#endif
+    {
+#ifdef _OPENMP
+#pragma omp for schedule(dynamic, 4)
+#endif
+        for (int p = 0; p < P; ++p) {
+            reconstruct_patch(nets[p].data(), begin[p], begin[p + 1], su_.data(), sv_.data(), so1_.data(),
+                              so2_.data(), so3_.data(), sx_.data(), sy_.data(), sz_.data());
+        }
+        // Back to mesh order as a gather, so each thread writes its own contiguous rows.
+#ifdef _OPENMP
+#pragma omp for schedule(static)
+#endif
+        for (int i = 0; i < nv; ++i) {
+            const int k = slot[i];
+            const double x = sx[k], y = sy[k], z = sz[k];
+            const bool ok = std::isfinite(x) && std::isfinite(y) && std::isfinite(z);  // never NaN out
+            out[i] = ok ? x : vr[i];
+            out[i + lo] = ok ? y : vr[i + ld];
+            out[i + 2 * lo] = ok ? z : vr[i + 2 * ld];
+        }
+#ifdef _OPENMP
+#pragma omp for schedule(static)
+#endif
+        for (int b = 0; b < nb; ++b) {
+            const int i = blend_[static_cast<size_t>(b)];
+            const double w = att_[static_cast<size_t>(i)].weight;
+            const Eigen::Vector3d rigid = R * V_rest_.row(i).transpose() + tr;
+            for (int c = 0; c < 3; ++c) out[i + c * lo] = w * out[i + c * lo] + (1 - w) * rigid[c];
+        }
     }
 }
 

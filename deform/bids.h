@@ -37,6 +37,7 @@ private:
     std::vector<double> su_, sv_, so1_, so2_, so3_;
     std::vector<double> sx_, sy_, sz_;  ///< reconstructed positions, sorted order
     std::vector<int> sidx_;             ///< mesh vertex of each sorted entry
+    std::vector<int> slot_;             ///< sorted entry of each mesh vertex (inverse of sidx_)
     std::vector<int> patch_begin_;      ///< #patches + 1 offsets into the sorted arrays
     std::vector<int> blend_;            ///< mesh vertices with weight < 1 (rigid fall-off)
     BezierSurface surface_;
