@@ -7,6 +7,8 @@
 #include "app/view_adapter.h"
 #include "capture/vicon_client.h"
 #include "core/error.h"
+#include "replay/wav.h"
+#include "viewer/audio_player.h"
 #include "viewer/viewer.h"
 
 namespace mofrag::app {
@@ -27,6 +29,8 @@ struct ViewArgs {
     std::int64_t resize_after_frames = -1;
     std::string record_dir = ".";
     std::string record;
+    std::string audio_device = "default";
+    bool no_audio = false;
     bool wireframe = false;
     bool json = false;
 };
@@ -103,11 +107,27 @@ int run_view(const ViewArgs& a) {
     if (!a.layout.empty()) layout = a.layout;
     auto face = face_for(in.take.layout, a.rig, mesh, layout, *method, &note);
     if (!face && !note.empty()) std::fprintf(stderr, "mofrag: view: markers only (%s)\n", note.c_str());
-    if (in.audio) std::fprintf(stderr, "mofrag: view: audio %s is not played (no audio output in this build)\n",
-                               in.audio->string().c_str());
+    // The audio plays where a device opens; otherwise the take plays silently, said once.
+    std::unique_ptr<viewer::AudioPlayer> audio;
+    std::string audio_line, audio_error;
+    if (in.audio && !a.no_audio) {
+        try {
+            viewer::AudioOptions ao;
+            ao.device = a.audio_device;
+            audio = std::make_unique<viewer::AudioPlayer>(replay::read_wav(*in.audio), ao);
+            audio_line = "audio: " + in.audio->filename().string() + " on ALSA '" + a.audio_device + "'";
+        } catch (const std::exception& e) {
+            audio_error = e.what();
+            std::fprintf(stderr, "mofrag: view: audio off, playing silently (%s)\n", audio_error.c_str());
+            audio_line = "audio off: " + audio_error;
+        }
+    } else if (in.audio) {
+        audio_line = "audio off (--no-audio)";
+    }
     TakePlayer player(std::move(in.take), in.source, std::move(face),
                       [&v](std::shared_ptr<const viewer::ViewState> s) { v.publish(std::move(s)); }, a.record_dir,
                       record_path);
+    player.set_audio(audio.get(), audio_line);
     player.start();
     viewer::ViewerSummary s = v.run(&player);
     player.stop();
@@ -116,6 +136,14 @@ int run_view(const ViewArgs& a) {
                          {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
                          {"screenshot", s.screenshot_written ? a.screenshot : ""}, {"recorded", player.recorded_path()},
                          {"width", s.width}, {"height", s.height}};
+        if (in.audio) {
+            j["audio"] = {{"file", in.audio->string()},
+                          {"device", a.audio_device},
+                          {"playing", audio != nullptr},
+                          {"error", audio_error},
+                          {"position_s", audio ? audio->position_s() : 0.0},
+                          {"written_s", audio ? audio->written_s() : 0.0}};
+        }
         std::cout << j.dump() << '\n';
     } else {
         std::printf("view: %lld UI frames in %.1f s (%.1f fps, %s)\n", static_cast<long long>(s.ui_frames), s.seconds,
@@ -146,6 +174,9 @@ void add_view_command(CLI::App& app, Run& run) {
         ->group("");
     sub->add_option("--record-dir", a->record_dir, "Folder for recordings (view_DATE_TIME.c3d)")->capture_default_str();
     sub->add_option("--record", a->record, "Record to this C3D file instead");
+    sub->add_option("--audio-device", a->audio_device, "ALSA PCM for the audio of a synthesis output")
+        ->capture_default_str();
+    sub->add_flag("--no-audio", a->no_audio, "Do not play the audio");
     sub->add_flag("--wireframe", a->wireframe, "Start with the wireframe on");
     sub->add_flag("--json", a->json, "Print the summary as JSON");
     sub->callback([&run, a] { run = [a] { return run_view(*a); }; });

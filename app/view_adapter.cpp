@@ -6,6 +6,7 @@
 #include "capture/recorder.h"
 #include "capture/rigid_removal.h"
 #include "core/error.h"
+#include "viewer/audio_player.h"
 
 namespace mofrag::app {
 
@@ -257,15 +258,25 @@ void TakePlayer::run() {
         if (s >= 0) pos = static_cast<double>(std::min(s, n - 1));
         int st = step_.exchange(0);
         if (st != 0) pos = std::clamp(std::floor(pos) + st, 0.0, static_cast<double>(n - 1));
+        if (audio_) {  // the audio clock leads; the controls move it
+            audio_->set_speed(speed_.load());
+            audio_->set_playing(playing_.load());
+            if (s >= 0 || st != 0) audio_->seek(pos / take_.rate_hz);
+        }
         if (playing_) {
-            pos += dt * take_.rate_hz * speed_.load();
+            if (audio_)
+                pos = audio_->position_s() * take_.rate_hz;
+            else
+                pos += dt * take_.rate_hz * speed_.load();
             if (pos >= static_cast<double>(n)) {
                 if (loop_) {
                     pos = std::fmod(pos, static_cast<double>(n));
+                    if (audio_) audio_->seek(pos / take_.rate_hz);
                     builder.reset_statistics();
                 } else {
                     pos = static_cast<double>(n - 1);
                     playing_ = false;
+                    if (audio_) audio_->set_playing(false);
                 }
             }
         }
@@ -303,6 +314,7 @@ void TakePlayer::run() {
             v->recording = record_.recording();
             v->record_path = record_.path();
             v->recorded_frames = record_.frames();
+            v->audio = audio_line_;
             publish_(v);
             shown = k;
             last_ = v;

@@ -20,6 +20,9 @@
 namespace mofrag::capture {
 class Recorder;
 }
+namespace mofrag::viewer {
+class AudioPlayer;
+}
 
 namespace mofrag::app {
 
@@ -120,7 +123,8 @@ private:
 };
 
 /// Plays a Take into a publish callback at its rate × speed on its own thread, with the
-/// viewer's play / pause / step / seek / speed / record commands.
+/// viewer's play / pause / step / seek / speed / record commands. With an audio player the
+/// timeline follows its clock (row = clock s × rate) and the commands move the audio too.
 class TakePlayer final : public viewer::ViewController {
 public:
     using Publish = std::function<void(std::shared_ptr<const viewer::ViewState>)>;
@@ -128,6 +132,12 @@ public:
                std::filesystem::path record_dir, std::optional<std::filesystem::path> record_path,
                bool loop = true);
     ~TakePlayer() override;
+    /// Before start(): the audio that plays with the take (source second 0 = row 0; may be
+    /// null: silent) and the line the panel shows about it. Not owned; must outlive stop().
+    void set_audio(viewer::AudioPlayer* audio, std::string panel_line) {
+        audio_ = audio;
+        audio_line_ = std::move(panel_line);
+    }
     void start();
     void stop();
     void set_playing(bool playing) override { playing_.store(playing); }
@@ -146,6 +156,8 @@ private:
     Publish publish_;
     RecordSwitch record_;
     bool loop_;
+    viewer::AudioPlayer* audio_ = nullptr;
+    std::string audio_line_;
     std::atomic<bool> stop_{false}, playing_{true};
     std::atomic<double> speed_{1.0};
     std::atomic<std::int64_t> seek_to_{-1};

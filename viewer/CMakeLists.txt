@@ -4,4 +4,6 @@ find_package(glm REQUIRED)
 # Debian's libimgui-dev ships libimgui.a with the GLFW and OpenGL 3 backends compiled in
 # (headers under imgui/backends), so no backend sources are built here.
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
-mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL glm::glm PkgConfig::IMGUI ${CMAKE_DL_LIBS})
+# Audio of synthesis outputs goes straight to ALSA's C library (libasound2-dev).
+pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
+mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL glm::glm PkgConfig::IMGUI PkgConfig::ALSA ${CMAKE_DL_LIBS})

@@ -66,6 +66,7 @@ struct ViewState {
     std::int64_t recorded_frames = 0;
 
     std::string status;                ///< one-line status message (errors, reconnects), may be empty
+    std::string audio;                 ///< one-line audio status for the panel ("" = the source has no audio)
 
     int marker_count() const { return static_cast<int>(markers.rows()); }
 };

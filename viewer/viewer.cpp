@@ -303,6 +303,7 @@ ViewerSummary Viewer::run(ViewController* controller) {
         ImGui::SameLine();
         ImGui::TextColored(im_color(SampleState::Occluded), "%d occl", counts[0]);
         if (!s->status.empty()) ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", s->status.c_str());
+        if (!s->audio.empty()) ImGui::TextWrapped("%s", s->audio.c_str());
 
         ImGui::Separator();
         // Recording.

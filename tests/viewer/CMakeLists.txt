@@ -1,9 +1,9 @@
-# test_viewer: renderer and off-screen unit tests (fast).
+# test_viewer: renderer, off-screen and audio player unit tests (fast; audio on ALSA's "null" PCM).
 # test_viewer_cli: drives the mofrag binary (view / render on generated takes and a loopback
 # feed, the ICT FaceKit frame-rate measurement); labelled `slow`.
 pkg_check_modules(STB_FOR_TESTS REQUIRED IMPORTED_TARGET imgui)  # stb headers ship with imgui's flags
 set(viewer_libs mofrag::viewer mofrag::replay mofrag::capture mofrag::sim PkgConfig::STB_FOR_TESTS)
-mofrag_test(test_viewer SOURCES test_render.cpp display.cpp LIBS ${viewer_libs})
+mofrag_test(test_viewer SOURCES test_render.cpp test_audio.cpp display.cpp LIBS ${viewer_libs})
 
 add_executable(test_viewer_cli test_view_cli.cpp test_view_fps.cpp display.cpp)
 target_link_libraries(test_viewer_cli PRIVATE ${viewer_libs} mofrag_test_support GTest::gtest GTest::gtest_main)

@@ -147,6 +147,48 @@ TEST(ViewCli, LoopbackFeedThatDisconnectsAndReconnects) {
     if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP")) fs::copy_file(dir / "feed.png", fs::path(keep) / "view_feed.png", fs::copy_options::overwrite_existing);
 }
 
+// A synthesis output folder (NAME.c3d + NAME.wav of the same length).
+fs::path synthesis_folder(const std::string& tag, double seconds) {
+    auto dir = test::temp_dir(tag);
+    const int frames = static_cast<int>(std::lround(seconds * 60));
+    replay::write_c3d(dir / "synth.c3d", face_take(60, frames, 10, frames));
+    Audio a;
+    a.sample_rate = 16000;
+    a.samples.resize(static_cast<size_t>(seconds * a.sample_rate));
+    for (size_t i = 0; i < a.samples.size(); ++i) a.samples[i] = 0.3f * static_cast<float>(std::sin(i * 0.05));
+    replay::write_wav(dir / "synth.wav", a);
+    return dir;
+}
+
+TEST(ViewCli, SynthesisFolderPlaysItsAudioOnAnAlsaDevice) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = synthesis_folder("synth_audio", 2.0);
+    auto r = test::run_command(bin() + " view " + dir.string() + " --audio-device null --exit-after-frames 40 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.err.find("audio off"), std::string::npos) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    ASSERT_TRUE(j.contains("audio")) << r.out;
+    EXPECT_TRUE(j["audio"]["playing"].get<bool>());
+    EXPECT_EQ(j["audio"]["device"], "null");
+    EXPECT_EQ(fs::path(j["audio"]["file"].get<std::string>()).filename(), "synth.wav");
+    EXPECT_GT(j["audio"]["position_s"].get<double>(), 0.0);  // the clock ran while the window was open
+    EXPECT_GT(j["audio"]["written_s"].get<double>(), 0.0);   // and PCM reached the device
+}
+
+TEST(ViewCli, NoAudioDeviceMeansSilentWithOneLine) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = synthesis_folder("synth_silent", 1.0);
+    auto r = test::run_command(bin() + " view " + dir.string() + " --audio-device no_such_pcm --screenshot " +
+                               (dir / "shot.png").string() + " --after-frames 30 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("audio off"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("no_such_pcm"), std::string::npos) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_FALSE(j["audio"]["playing"].get<bool>());
+    expect_face_screenshot(dir / "shot.png");  // the take still plays
+}
+
 TEST(ViewCli, NoDisplayIsOneClearLine) {
     auto dir = test::temp_dir("nodisp");
     replay::write_c3d(dir / "take.c3d", face_take(60, 10));
