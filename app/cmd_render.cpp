@@ -1,5 +1,7 @@
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -7,6 +9,7 @@
 #include "app/commands.h"
 #include "app/view_adapter_render.h"
 #include "core/error.h"
+#include "replay/wav.h"
 
 namespace mofrag::app {
 
@@ -19,6 +22,7 @@ struct RenderArgs {
     std::string method = "bids";
     std::string size = "1280x720";
     double fps = 30;
+    double rate = 0;
     bool markers = false;
     bool json = false;
 };
@@ -43,17 +47,42 @@ int run_render(const RenderArgs& a) {
     std::optional<std::filesystem::path> mesh, layout;
     if (!a.mesh.empty()) mesh = a.mesh;
     if (!a.layout.empty()) layout = a.layout;
-    ViewInput main = load_view_input(a.input);
+    // A .pc2 point cache is drawn as it is on --mesh's topology: no markers, no deformer.
+    auto is_pc2 = [](const std::string& p) {
+        std::string e = std::filesystem::path(p).extension().string();
+        std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+        return e == ".pc2";
+    };
+    if (!(a.rate >= 0)) throw UsageError("--rate must be > 0 Hz");
+    auto load = [&](const std::string& path) {
+        if (!is_pc2(path)) return load_view_input(path);
+        if (!mesh) throw UsageError(path + ": a point cache needs --mesh NEUTRAL.obj (its topology)");
+        // The cache has no clock of its own: --rate, else spread over the audio, else 60 Hz.
+        double rate = a.rate;
+        if (!(rate > 0)) {
+            ViewInput probe = load_point_cache(path, *mesh, 60);
+            std::optional<std::filesystem::path> wav = job.audio ? job.audio : probe.audio;
+            double audio_s = wav ? replay::read_wav(*wav).duration_s() : 0;
+            rate = audio_s > 0 ? static_cast<double>(probe.cache->frames.size()) / audio_s : 60;
+            probe.cache->rate_hz = rate;
+            return probe;
+        }
+        return load_point_cache(path, *mesh, rate);
+    };
+    ViewInput main = load(a.input);
     std::string note;
-    auto face = face_for(main.take.layout, a.rig, mesh, layout, *method, &note);
-    if (!face && !note.empty()) std::fprintf(stderr, "mofrag: render: markers only (%s)\n", note.c_str());
+    std::unique_ptr<FaceDriver> face;
+    if (!main.cache) {
+        face = face_for(main.take.layout, a.rig, mesh, layout, *method, &note);
+        if (!face && !note.empty()) std::fprintf(stderr, "mofrag: render: markers only (%s)\n", note.c_str());
+    }
     job.main = &main;
     job.main_face = face.get();
     ViewInput other;
     std::unique_ptr<FaceDriver> other_face;
     if (!a.side.empty()) {
-        other = load_view_input(a.side);
-        other_face = face_for(other.take.layout, a.rig, mesh, layout, *method, &note);
+        other = load(a.side);
+        if (!other.cache) other_face = face_for(other.take.layout, a.rig, mesh, layout, *method, &note);
         job.side = &other;
         job.side_face = other_face.get();
     }
@@ -63,7 +92,8 @@ int run_render(const RenderArgs& a) {
         nlohmann::json j{{"out", s.out.string()},       {"frames", s.frames},   {"fps", s.fps},
                          {"duration_s", s.duration_s},  {"audio", s.audio ? s.audio->string() : ""},
                          {"audio_s", s.audio_s},        {"seconds", secs},      {"gl_renderer", s.gl_renderer},
-                         {"face", face != nullptr}};
+                         {"face", face != nullptr || main.cache.has_value()},
+                         {"input_rate_hz", main.cache ? main.cache->rate_hz : main.take.rate_hz}};
         std::cout << j.dump() << '\n';
     } else {
         std::printf("render: %lld frames at %g fps (%.3f s%s) -> %s in %.1f s\n", static_cast<long long>(s.frames),
@@ -77,13 +107,16 @@ int run_render(const RenderArgs& a) {
 void add_render_command(CLI::App& app, Run& run) {
     auto a = std::make_shared<RenderArgs>();
     auto* sub = app.add_subcommand("render", "Render a take, a point cache or a synthesis output to MP4 or PNGs");
-    sub->add_option("input", a->input, "Take (.c3d, .trc) or synthesis output folder")->required();
+    sub->add_option("input", a->input, "Take (.c3d, .trc), point cache (.pc2, with --mesh) or synthesis output folder")
+        ->required();
     sub->add_option("--out", a->out, "OUT.mp4, or OUT_DIR/ for a PNG sequence")->required();
     sub->add_option("--rig", a->rig, "Face rig: procedural, a rig folder, or none")->capture_default_str();
-    sub->add_option("--mesh", a->mesh, "Face mesh OBJ (with --layout)");
+    sub->add_option("--mesh", a->mesh, "Face mesh OBJ (with --layout; alone for a .pc2: its topology)");
     sub->add_option("--layout", a->layout, "Layout JSON binding markers to mesh vertices");
     sub->add_option("--method", a->method, "Deformer: bids, rbf, linear")->capture_default_str();
     sub->add_option("--fps", a->fps, "Video frame rate")->capture_default_str();
+    sub->add_option("--rate", a->rate,
+                    "Frames per second of a .pc2 input (default: its frames spread over the audio, else 60)");
     sub->add_option("--size", a->size, "WIDTHxHEIGHT (even)")->capture_default_str();
     sub->add_option("--audio", a->audio, "WAV to mux (default: the input's own)");
     sub->add_option("--side-by-side", a->side, "Second input rendered on the right half");

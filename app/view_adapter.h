@@ -76,16 +76,33 @@ private:
     Eigen::MatrixX3f V_scratch_;
 };
 
-/// A take to show or render, with the audio that belongs to it.
+/// Deformed mesh frames to show as they are (no markers, no deformer).
+struct PointCache {
+    std::shared_ptr<const Mesh> mesh;  ///< topology and rest positions
+    std::vector<std::shared_ptr<const Eigen::MatrixX3f>> frames;  ///< per frame #vertices × 3, mm
+    double rate_hz = 60;               ///< frames per second
+    double duration_s() const { return static_cast<double>(frames.size()) / rate_hz; }
+};
+
+/// A take (or a point cache) to show or render, with the audio that belongs to it.
 struct ViewInput {
-    Take take;
+    Take take;                                 ///< empty for a point cache
+    std::optional<PointCache> cache;           ///< set for a .pc2 input
     std::string source;                        ///< for the panels and messages
     std::optional<std::filesystem::path> audio;  ///< WAV beside the take / in the folder
+    /// Seconds covered: the take's, or the point cache's.
+    double duration_s() const { return cache ? cache->duration_s() : take.duration_s(); }
+    bool empty() const { return cache ? cache->frames.empty() : take.frames.empty(); }
 };
 
 /// Reads INPUT: a take file (.c3d, .trc) or a synthesis output folder (its take file and
 /// WAV). Throws IoError / FormatError / UsageError.
 ViewInput load_view_input(const std::filesystem::path& input);
+
+/// Reads a PC2 point cache of `mesh_obj`'s vertices (e.g. written by `mofrag deform`) shown
+/// at `rate_hz` frames per second; a WAV beside the cache (same stem) becomes its audio.
+/// Throws UsageError when the vertex counts differ, IoError / FormatError for bad files.
+ViewInput load_point_cache(const std::filesystem::path& pc2, const std::filesystem::path& mesh_obj, double rate_hz);
 
 /// The face for a take: `rig` "procedural" / a rig folder (with optional layout JSON),
 /// `mesh` + `layout` for a bare OBJ with a layout, or "none". Returns null (and a note in

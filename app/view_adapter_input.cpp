@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "replay/layout_json.h"
 #include "replay/obj.h"
+#include "replay/pc2.h"
 #include "replay/take_io.h"
 #include "replay/wav.h"
 
@@ -55,6 +56,34 @@ ViewInput load_view_input(const fs::path& input) {
     fs::path wav = input;
     wav.replace_extension(".wav");
     if (fs::exists(wav)) in.audio = wav;
+    return in;
+}
+
+ViewInput load_point_cache(const fs::path& pc2, const fs::path& mesh_obj, double rate_hz) {
+    if (!(rate_hz > 0 && rate_hz <= 10000)) throw UsageError("point cache rate must be in (0, 10000] Hz");
+    std::error_code ec;
+    if (!fs::exists(pc2, ec)) throw IoError(pc2, "no such file");
+    auto mesh = std::make_shared<Mesh>(replay::read_obj(mesh_obj));
+    replay::Pc2Header h;
+    std::vector<Eigen::MatrixX3d> frames = replay::read_pc2(pc2, &h);
+    if (h.points != mesh->vertex_count())
+        throw UsageError(pc2.string() + " has " + std::to_string(h.points) + " points per frame but " +
+                         mesh_obj.string() + " has " + std::to_string(mesh->vertex_count()) + " vertices");
+    if (frames.empty()) throw UsageError(pc2.string() + ": the point cache has no frames");
+    ViewInput in;
+    in.source = pc2.string();
+    PointCache c;
+    c.mesh = mesh;
+    c.rate_hz = rate_hz;
+    c.frames.reserve(frames.size());
+    for (auto& f : frames) {
+        c.frames.push_back(std::make_shared<const Eigen::MatrixX3f>(f.cast<float>()));
+        f.resize(0, 3);  // release the double copy as we go
+    }
+    in.cache = std::move(c);
+    fs::path wav = pc2;
+    wav.replace_extension(".wav");
+    if (fs::exists(wav, ec)) in.audio = wav;
     return in;
 }
 

@@ -55,6 +55,23 @@ struct Track {
     viewer::Camera camera;
     bool framed = false;
     std::shared_ptr<viewer::ViewState> state_at(double t_s) {
+        if (in->cache) {
+            const PointCache& c = *in->cache;
+            auto row = static_cast<std::int64_t>(std::floor(t_s * c.rate_hz + 1e-9));
+            row = std::clamp<std::int64_t>(row, 0, static_cast<std::int64_t>(c.frames.size()) - 1);
+            auto s = std::make_shared<viewer::ViewState>();
+            s->mesh = c.mesh;
+            s->V = c.frames[static_cast<size_t>(row)];
+            s->frame_index = row;
+            s->position = row;
+            s->time_s = static_cast<double>(row) / c.rate_hz;
+            s->rate_hz = c.rate_hz;
+            if (!framed) {
+                camera = viewer::Camera::framing(*s);
+                framed = true;
+            }
+            return s;
+        }
         const Take& take = in->take;
         const double rate = take.rate_hz > 0 ? take.rate_hz : 60;
         auto row = static_cast<std::int64_t>(std::floor(t_s * rate + 1e-9));
@@ -73,8 +90,8 @@ struct Track {
 RenderSummary render_video(const RenderJob& job) {
     std::string why;
     if (!job.valid(&why)) throw UsageError(why);
-    if (!job.main || job.main->take.frames.empty()) throw UsageError("render: the input has no frames");
-    if (job.side && job.side->take.frames.empty()) throw UsageError("render: the --side-by-side input has no frames");
+    if (!job.main || job.main->empty()) throw UsageError("render: the input has no frames");
+    if (job.side && job.side->empty()) throw UsageError("render: the --side-by-side input has no frames");
     RenderSummary sum;
     sum.out = job.out;
     sum.fps = job.fps;
@@ -88,7 +105,7 @@ RenderSummary render_video(const RenderJob& job) {
         replay::write_wav(temp_wav, *job.main->take.audio);
         audio = temp_wav;
     }
-    double duration = job.main->take.duration_s();
+    double duration = job.main->duration_s();
     if (audio) {
         Audio a = replay::read_wav(*audio);
         if (a.duration_s() > 0) duration = a.duration_s();
@@ -106,17 +123,22 @@ RenderSummary render_video(const RenderJob& job) {
     Track a, b;
     a.in = job.main;
     a.face = job.main_face;
-    a.builder = std::make_unique<ViewStateBuilder>(job.main->take.layout, job.main_face);
+    if (!job.main->cache) a.builder = std::make_unique<ViewStateBuilder>(job.main->take.layout, job.main_face);
     if (side) {
         b.in = job.side;
         b.face = job.side_face;
-        b.builder = std::make_unique<ViewStateBuilder>(job.side->take.layout, job.side_face);
+        if (!job.side->cache) b.builder = std::make_unique<ViewStateBuilder>(job.side->take.layout, job.side_face);
     }
     viewer::RenderOptions ro;
     ro.triangulation = false;
     ro.head_axes = false;
     auto options_for = [&](const Track& t) {
         viewer::RenderOptions o = ro;
+        if (t.in->cache) {  // a point cache is a mesh and nothing else
+            o.markers = false;
+            o.triangulation = false;
+            return o;
+        }
         o.markers = job.markers || !t.face;  // a markers-only input always shows its markers
         o.triangulation = !t.face && job.markers;
         return o;

@@ -9,7 +9,10 @@
 #include "capture/vicon_server.h"
 #include "display.h"
 #include "image_checks.h"
+#include "scene.h"
 #include "replay/c3d.h"
+#include "replay/obj.h"
+#include "replay/pc2.h"
 #include "replay/wav.h"
 #include "sim/face_rig.h"
 #include "tests/support/test_support.h"
@@ -237,4 +240,116 @@ TEST(RenderCli, PngSequenceShowsTheFaceAndMarkers) {
     ASSERT_EQ(im.width, 320);
     EXPECT_GT(test::grey_variance(im, 110, 60, 210, 180), 30.0);
     EXPECT_GT(test::pixels_like(im, viewer::state_color(SampleState::Measured)), 20);
+}
+
+namespace {
+
+// An ellipsoid OBJ and a PC2 of it sliding along +x by `step_mm` per frame.
+void write_sliding_cache(const fs::path& obj, const fs::path& pc2, int frames, double step_mm) {
+    Mesh m = test::ellipsoid_mesh(60, 80, 55, 24, 32);
+    replay::write_obj(obj, m);
+    replay::Pc2Writer w(pc2, m.vertex_count());
+    for (int k = 0; k < frames; ++k) {
+        Eigen::MatrixX3d V = m.V;
+        V.col(0).array() += step_mm * k;
+        w.write(V);
+    }
+    w.close();
+}
+
+std::int64_t probe_frames(const fs::path& mp4) {
+    auto p = test::run_command("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                               "stream=nb_read_frames -of csv=p=0 " + mp4.string());
+    return std::stoll(p.out);
+}
+
+double probe_duration(const fs::path& mp4, const std::string& stream) {
+    auto p = test::run_command("ffprobe -v error -select_streams " + stream +
+                               " -show_entries stream=duration -of csv=p=0 " + mp4.string());
+    return std::stod(p.out);
+}
+
+}  // namespace
+
+TEST(RenderCli, PointCacheGivesOneVideoFramePerCacheFrame) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("pc2");
+    write_sliding_cache(dir / "neutral.obj", dir / "face.pc2", 45, 1.0);
+    // 45 cache frames at 30 Hz rendered at 30 fps: 45 video frames, 1.5 s.
+    auto r = test::run_command(bin() + " render " + (dir / "face.pc2").string() + " --mesh " +
+                               (dir / "neutral.obj").string() + " --rate 30 --fps 30 --size 320x240 --out " +
+                               (dir / "out.mp4").string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(probe_frames(dir / "out.mp4"), 45);
+    EXPECT_NEAR(probe_duration(dir / "out.mp4", "v:0"), 1.5, 1.0 / 30 + 1e-3);
+    // The same cache at 60 Hz lasts 0.75 s: ceil(0.75 × 30) = 23 frames at 30 fps.
+    r = test::run_command(bin() + " render " + (dir / "face.pc2").string() + " --mesh " +
+                          (dir / "neutral.obj").string() + " --rate 60 --fps 30 --size 320x240 --out " +
+                          (dir / "out60.mp4").string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(probe_frames(dir / "out60.mp4"), 23);
+}
+
+TEST(RenderCli, PointCacheWithAudioTakesTheAudiosLength) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("pc2a");
+    write_sliding_cache(dir / "neutral.obj", dir / "face.pc2", 50, 0.5);
+    Audio a;
+    a.sample_rate = 16000;
+    a.samples.assign(static_cast<size_t>(1.25 * a.sample_rate), 0.1f);
+    replay::write_wav(dir / "speech.wav", a);
+    // No --rate: the 50 frames are spread over the 1.25 s of audio (40 Hz).
+    auto r = test::run_command(bin() + " render " + (dir / "face.pc2").string() + " --mesh " +
+                               (dir / "neutral.obj").string() + " --audio " + (dir / "speech.wav").string() +
+                               " --fps 24 --size 320x240 --out " + (dir / "out.mp4").string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_NEAR(j["input_rate_hz"].get<double>(), 40.0, 1e-9);
+    EXPECT_EQ(probe_frames(dir / "out.mp4"), 30);  // 1.25 s × 24 fps
+    EXPECT_NEAR(probe_duration(dir / "out.mp4", "v:0"), 1.25, 1.0 / 24 + 1e-3);
+    EXPECT_NEAR(probe_duration(dir / "out.mp4", "a:0"), 1.25, 1.0 / 24 + 1e-3);
+}
+
+TEST(RenderCli, PointCacheFramesFollowTheCache) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("pc2png");
+    write_sliding_cache(dir / "neutral.obj", dir / "face.pc2", 5, 12.0);
+    auto r = test::run_command(bin() + " render " + (dir / "face.pc2").string() + " --mesh " +
+                               (dir / "neutral.obj").string() + " --rate 10 --fps 10 --size 320x240 --out " +
+                               (dir / "frames").string() + "/");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    // The camera is framed on the first frame; the mesh slides to +x (screen right) after it.
+    double last = -1;
+    for (int k = 1; k <= 5; ++k) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%06d.png", k);
+        viewer::Image im = load_png(dir / "frames" / name);
+        ASSERT_EQ(im.width, 320) << name;
+        const auto* bg = im.pixel(0, 0);
+        double sx = 0, n = 0;
+        for (int y = 0; y < im.height; ++y)
+            for (int x = 0; x < im.width; ++x) {
+                const auto* p = im.pixel(x, y);
+                if (std::abs(p[0] - bg[0]) + std::abs(p[1] - bg[1]) + std::abs(p[2] - bg[2]) > 30) {
+                    sx += x;
+                    ++n;
+                }
+            }
+        ASSERT_GT(n, 1000) << name << ": no mesh drawn";
+        EXPECT_GT(sx / n, last + 3) << name;
+        last = sx / n;
+    }
+}
+
+TEST(RenderCli, PointCacheOfAnotherMeshIsAUsageError) {
+    auto dir = test::temp_dir("pc2bad");
+    write_sliding_cache(dir / "neutral.obj", dir / "face.pc2", 3, 1.0);
+    replay::write_obj(dir / "other.obj", test::ellipsoid_mesh(60, 80, 55, 8, 8));
+    auto r = test::run_command(bin() + " render " + (dir / "face.pc2").string() + " --mesh " +
+                               (dir / "other.obj").string() + " --out " + (dir / "x.mp4").string());
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("vertices"), std::string::npos) << r.err;
+    r = test::run_command(bin() + " render " + (dir / "face.pc2").string() + " --out " + (dir / "x.mp4").string());
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("--mesh"), std::string::npos) << r.err;
 }
