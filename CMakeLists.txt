@@ -12,6 +12,7 @@ option(MOFRAG_BUILD_BENCH "Build the benchmarks" ON)
 option(MOFRAG_BUILD_APP "Build the mofrag executable" ON)
 option(MOFRAG_BUILD_VIEWER "Build the OpenGL viewer (GLFW, ImGui)" ON)
 option(MOFRAG_FUZZ "Build libFuzzer targets only (needs clang)" OFF)
+option(MOFRAG_PCH "Precompile the heavy third-party headers" ON)
 set(MOFRAG_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of third-party test data (C3D suite, ICT FaceKit, MediaPipe)")
 

@@ -8,4 +8,5 @@ target_link_libraries(mofrag PRIVATE
 if(TARGET mofrag::viewer)
   target_link_libraries(mofrag PRIVATE mofrag::viewer)
 endif()
+mofrag_precompile(mofrag <CLI/CLI.hpp> <nlohmann/json.hpp>)
 set_target_properties(mofrag PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
