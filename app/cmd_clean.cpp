@@ -35,7 +35,7 @@ int run_clean(const CleanArgs& a) {
     if (!filter) throw UsageError("--filter must be kalman, rts or none, not '" + a.filter + "'");
     const auto fill = capture::fill_method_from_name(a.fill);
     if (!fill) throw UsageError("--fill must be auto, dct, pca or none, not '" + a.fill + "'");
-    o.filter = *filter;
+    capture::set_filter_defaults(o, *filter);
     o.fill.method = *fill;
     o.fill.max_gap = a.max_gap;
     o.stabilize = a.stabilize;

@@ -23,6 +23,24 @@ std::optional<FilterMode> filter_mode_from_name(const std::string& name) {
     return std::nullopt;
 }
 
+KalmanOptions rts_kalman_defaults() {
+    KalmanOptions k;
+    k.model = MotionModel::ConstantAcceleration;
+    k.process_noise = 3.0e5;
+    return k;
+}
+
+void set_filter_defaults(CleanOptions& options, FilterMode mode) {
+    options.filter = mode;
+    if (mode == FilterMode::Kalman) {
+        options.kalman = KalmanOptions{};
+        options.jig_process_noise = 200;
+    } else {
+        options.kalman = rts_kalman_defaults();
+        options.jig_process_noise = 2.0e3;
+    }
+}
+
 bool CleanOptions::valid(std::string* why) const {
     if (filter != FilterMode::None && !kalman.valid(why)) return false;
     if (!fill.valid(why)) return false;

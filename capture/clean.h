@@ -23,13 +23,26 @@ enum class FilterMode : std::uint8_t {
 const char* filter_mode_name(FilterMode m);
 std::optional<FilterMode> filter_mode_from_name(const std::string& name);
 
-/// Settings of clean().
+/// Kalman settings of the offline RTS smoother: constant acceleration, jerk noise 3e5 mm²/s⁵.
+KalmanOptions rts_kalman_defaults();
+
+struct CleanOptions;
+/// Sets the filter mode and its default model / process noise: RTS as CleanOptions' own
+/// defaults; Kalman (forward only, as online) the constant-velocity KalmanOptions defaults
+/// with jig noise 200 mm²/s³.
+void set_filter_defaults(CleanOptions& options, FilterMode mode);
+
+/// Settings of clean(). The filter defaults are those of the RTS smoother (see
+/// set_filter_defaults); with FilterMode::Kalman call set_filter_defaults first.
 struct CleanOptions {
     FilterMode filter = FilterMode::Rts;
-    KalmanOptions kalman;
+    /// Offline smoothing works best with a constant-acceleration model: the backward pass
+    /// removes the lag that makes it noisy online (speech-rate ground truth: 73 % below the
+    /// raw RMSE vs 68 % for constant velocity).
+    KalmanOptions kalman = rts_kalman_defaults();
     /// Process noise for the jig markers (mm²/s³ or mm²/s⁵ as kalman.process_noise): they move
     /// with the head only, which is slower than the face; 0 = same as the face markers.
-    double jig_process_noise = 200;
+    double jig_process_noise = 2.0e3;
     GapFillOptions fill;          ///< method, max_gap, …; fill.rigid_rows default to the jig rows
     bool stabilize = false;       ///< express the take in head space
     RigidOptions rigid;           ///< jig / stable rows (empty: resolved as below)

@@ -39,7 +39,10 @@ Pipeline::Pipeline(const MarkerLayout& layout, const PipelineOptions& options, c
         for (int r : options_.rigid.stable)
             if (r >= M) throw UsageError("pipeline: stable row " + std::to_string(r) + " outside the layout of " + std::to_string(M) + " markers");
         if (!options_.rigid.valid(&why)) throw UsageError(why);
+        auto_stable_ = options_.rigid.stable.empty() && options_.auto_stable_count > 0 &&
+                       static_cast<int>(options_.rigid.jig.size()) >= 3;
     }
+    if (options_.auto_stable_frames < 1) throw UsageError("pipeline: auto_stable_frames must be >= 1");
     resize(M);
 }
 
@@ -48,6 +51,14 @@ void Pipeline::resize(int markers) {
     else filters_.resize(markers);
     // A grown layout keeps the jig rows; the reference is taken again from the next frames.
     rigid_ = RigidStabilizer(markers, options_.rigid);
+    rigid_lagged_ = RigidStabilizer(markers, options_.rigid);
+    lagged_has_reference_ = false;
+    ref_state_.assign(static_cast<size_t>(markers), SampleState::Occluded);
+    auto_seen_ = 0;
+    auto_sum_ = Eigen::MatrixX3d::Zero(markers, 3);
+    auto_sq_ = Eigen::MatrixX3d::Zero(markers, 3);
+    auto_n_ = Eigen::VectorXi::Zero(markers);
+    frame_.lagged_stabilized = MarkerFrame(markers);
     frame_.raw = MarkerFrame(markers);
     frame_.filtered = MarkerFrame(markers);
     frame_.stabilized = MarkerFrame(markers);
@@ -64,6 +75,60 @@ void Pipeline::add_sink(FrameSink sink) { sinks_.push_back(std::move(sink)); }
 
 void Pipeline::set_reference(const Positions& P, const std::vector<SampleState>& state) {
     rigid_.set_reference(P, state);
+    rigid_lagged_.set_reference(P, state);
+    lagged_has_reference_ = true;
+}
+
+void Pipeline::accumulate_stable_candidates() noexcept {
+    const MarkerFrame& h = frame_.stabilized;
+    for (int i = 0; i < h.size(); ++i) {
+        if (!h.valid(i)) continue;
+        const Eigen::RowVector3d p = h.P.row(i);
+        auto_sum_.row(i) += p;
+        auto_sq_.row(i) += p.cwiseProduct(p);
+        ++auto_n_[i];
+    }
+    ++auto_seen_;
+}
+
+void Pipeline::choose_stable_rows() noexcept {
+    auto_stable_ = false;
+    try {
+        const int M = frame_.raw.size();
+        std::vector<std::pair<double, int>> spread;
+        for (int i = 0; i < M; ++i) {
+            if (std::find(options_.rigid.jig.begin(), options_.rigid.jig.end(), i) != options_.rigid.jig.end()) continue;
+            if (2 * auto_n_[i] < auto_seen_ || auto_n_[i] < 2) continue;
+            const Eigen::RowVector3d mean = auto_sum_.row(i) / auto_n_[i];
+            const double var = (auto_sq_.row(i) / auto_n_[i] - mean.cwiseProduct(mean)).sum();
+            spread.emplace_back(std::sqrt(std::max(0.0, var)), i);
+        }
+        std::sort(spread.begin(), spread.end());
+        const int jig = static_cast<int>(options_.rigid.jig.size());
+        const int room = RigidStabilizer::kMaxFit - jig;
+        const int count = std::min({options_.auto_stable_count, static_cast<int>(spread.size()), room});
+        if (count <= 0) return;
+        RigidOptions ro = options_.rigid;
+        for (int k = 0; k < count; ++k) ro.stable.push_back(spread[static_cast<size_t>(k)].second);
+        // Reference: the jig's own, and the chosen markers' mean head-space positions.
+        Positions ref = rigid_.reference();
+        std::fill(ref_state_.begin(), ref_state_.end(), SampleState::Occluded);
+        for (int r : ro.jig)
+            if (rigid_.reference_known(r)) ref_state_[static_cast<size_t>(r)] = SampleState::Measured;
+        for (int r : ro.stable) {
+            ref.row(r) = auto_sum_.row(r) / auto_n_[r];
+            ref_state_[static_cast<size_t>(r)] = SampleState::Measured;
+        }
+        RigidStabilizer fresh(M, ro), fresh_lagged(M, ro);
+        fresh.set_reference(ref, ref_state_);
+        fresh_lagged.set_reference(ref, ref_state_);
+        rigid_ = std::move(fresh);
+        rigid_lagged_ = std::move(fresh_lagged);
+        lagged_has_reference_ = true;
+        options_.rigid = std::move(ro);
+    } catch (...) {
+        // Out of memory: keep fitting on the jig alone.
+    }
 }
 
 void Pipeline::reset() noexcept {
@@ -151,6 +216,25 @@ const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
         f.jig_rms_mm = r.jig_rms_mm;
         f.jig_used = r.jig_used;
         f.stable_used = r.stable_used;
+        if (auto_stable_ && r.status == PoseStatus::Jig) {
+            accumulate_stable_candidates();
+            if (auto_seen_ >= options_.auto_stable_frames) choose_stable_rows();
+        }
+        if (f.lagged_valid) {
+            if (!lagged_has_reference_ && rigid_.has_reference()) {
+                // Same head space as the online output: hand the reference on.
+                for (int i = 0; i < M; ++i)
+                    ref_state_[static_cast<size_t>(i)] = rigid_.reference_known(i) ? SampleState::Measured : SampleState::Occluded;
+                rigid_lagged_.set_reference(rigid_.reference(), ref_state_);
+                lagged_has_reference_ = true;
+            }
+            const RigidResult lr = rigid_lagged_.update(f.lagged, &f.lagged_stabilized);
+            f.lagged_pose_status = lr.status;
+            f.lagged_rigid_rms_mm = lr.rms_mm;
+        } else {
+            f.lagged_pose_status = PoseStatus::None;
+            f.lagged_rigid_rms_mm = 0;
+        }
     } else {
         f.stabilized.P = f.filtered.P;
         f.stabilized.state = f.filtered.state;

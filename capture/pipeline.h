@@ -35,6 +35,13 @@ struct PipelineOptions {
     /// Rigid removal settings. Empty `rigid.jig`: jig rows come from the layout (group jig,
     /// else names root* / jig* / head*); empty `rigid.stable`: layout groups forehead + nose.
     RigidOptions rigid;
+    /// When neither `rigid.stable` nor the layout names stable markers: after
+    /// `auto_stable_frames` frames with a jig pose, the `auto_stable_count` markers whose
+    /// head-space positions varied least (standard deviation, visible in ≥ half of those
+    /// frames) join the fit as stable markers, with their mean head-space positions as
+    /// reference (so head space does not move). 0 = never.
+    int auto_stable_count = 4;
+    int auto_stable_frames = 100;
     bool realtime = false;     ///< run(): pace frames at their source time stamps (else as fast as possible)
     double speed = 1.0;        ///< realtime pace factor (2 = twice as fast)
     std::int64_t max_frames = 0;  ///< run(): stop after this many frames (0 = until the source ends)
@@ -63,6 +70,11 @@ struct PipelineFrame {
     /// kalman.fixed_lag_frames > 0 and lagged_valid).
     MarkerFrame lagged;
     bool lagged_valid = false;
+    /// `lagged` in head space, posed by its own rigid fit on the smoothed jig / stable
+    /// markers (same head space as `stabilized`); valid with lagged_valid and a pose.
+    MarkerFrame lagged_stabilized;
+    PoseStatus lagged_pose_status = PoseStatus::None;
+    double lagged_rigid_rms_mm = 0;  ///< RMS residual of the lagged frame's rigid fit, mm
     Eigen::Isometry3d head_pose = Eigen::Isometry3d::Identity();  ///< head → capture, mm
     PoseStatus pose_status = PoseStatus::None;
     double rigid_rms_mm = 0;   ///< RMS residual of the rigid fit (jig + stable markers), mm
@@ -122,6 +134,8 @@ public:
 
 private:
     void resize(int markers);
+    void accumulate_stable_candidates() noexcept;
+    void choose_stable_rows() noexcept;
 
     MarkerLayout layout_;
     PipelineOptions options_;
@@ -129,6 +143,14 @@ private:
     SteadyClock own_clock_;
     FilterBank filters_;
     RigidStabilizer rigid_;
+    RigidStabilizer rigid_lagged_;       ///< pose of the fixed-lag frames
+    bool lagged_has_reference_ = false;
+    std::vector<SampleState> ref_state_;  ///< scratch for handing the reference on
+    // Automatic stable-marker choice: head-space sums over the first jig-posed frames.
+    bool auto_stable_ = false;
+    int auto_seen_ = 0;
+    Eigen::MatrixX3d auto_sum_, auto_sq_;
+    Eigen::VectorXi auto_n_;
     std::vector<FrameSink> sinks_;
     PipelineFrame frame_;
     std::int64_t sequence_ = 0;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iostream>
 
+#include "capture/clean.h"
 #include "capture/kalman_filter.h"
 #include "tests/capture/ground_truth.h"
 
@@ -132,8 +133,10 @@ TEST(CleanFilter, FixedLagBeatsOnline) {
     EXPECT_LT(fl.est, 0.4 * fl.raw);
 }
 
-// Offline Rauch–Tung–Striebel: RMSE at least 70 % below the raw noise (slow motion), and
-// about two thirds below it at speech rate.
+// Offline Rauch–Tung–Striebel: RMSE at least 70 % below the raw noise, on slow motion
+// (constant velocity, q = 200) and at speech rate with the cleaner's own smoother defaults
+// (constant acceleration), both through filter_take and through clean() (jig markers with
+// their own process noise).
 TEST(CleanFilter, RtsSmootherCutsRmseBy70Percent) {
     const GroundTruth slow = make_ground_truth(slow_motion());
     Take t = slow.measured;
@@ -143,13 +146,23 @@ TEST(CleanFilter, RtsSmootherCutsRmseBy70Percent) {
     const Rmse r = rmse_vs_truth(slow, t.frames);
     const GroundTruth fast = make_ground_truth();
     Take f = fast.measured;
-    filter_take(f, KalmanOptions{}, true);
+    filter_take(f, rts_kalman_defaults(), true);
     const Rmse rf = rmse_vs_truth(fast, f.frames);
+    Take cv = fast.measured;
+    filter_take(cv, KalmanOptions{}, true);
+    const Rmse rcv = rmse_vs_truth(fast, cv.frames);
+    CleanOptions co;
+    co.fill.method = FillMethod::None;
+    const Rmse rc = rmse_vs_truth(fast, clean(fast.measured, co).take.frames);
     std::cout << "[ measure  ] RTS slow motion q=200: raw RMSE " << r.raw << " mm, smoothed " << r.est << " mm ("
-              << 100 * (1 - r.est / r.raw) << " % lower); speech-rate default q: " << rf.est << " mm ("
-              << 100 * (1 - rf.est / rf.raw) << " % lower)\n";
+              << 100 * (1 - r.est / r.raw) << " % lower); speech rate, CA q=3e5: " << rf.est << " mm ("
+              << 100 * (1 - rf.est / rf.raw) << " % lower), CV q=2000: " << rcv.est << " mm ("
+              << 100 * (1 - rcv.est / rcv.raw) << " % lower), clean() defaults: " << rc.est << " mm ("
+              << 100 * (1 - rc.est / rc.raw) << " % lower)\n";
     EXPECT_LT(r.est, 0.3 * r.raw);
-    EXPECT_LT(rf.est, 0.4 * rf.raw);
+    EXPECT_LT(rf.est, 0.3 * rf.raw);
+    EXPECT_LT(rc.est, 0.3 * rc.raw);
+    EXPECT_LT(rf.est, rcv.est);
 }
 
 // Every spike (5–20 mm ghost / swap) is rejected by the gate; few real samples are.

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <random>
 
+#include "capture/clean.h"
 #include "capture/kalman_filter.h"
 #include "capture/pipeline.h"
 #include "capture/rigid_removal.h"
@@ -115,13 +116,14 @@ TEST(CleanRigid, NoisyTakeAfterRtsRecoversHeadFrame) {
     go.gaps_per_marker = 0;
     const GroundTruth g = make_ground_truth(go);
     Take t = g.measured;
-    // Markers fixed on the head move with the head only (≤ 0.5 Hz): a smoother model for them.
+    // The cleaner's smoother (constant acceleration); markers fixed on the head move with the
+    // head only (≤ 0.5 Hz): lower jerk noise for them, as clean() does.
     std::vector<int> rigid = g.jig;
     rigid.insert(rigid.end(), g.stable.begin(), g.stable.end());
-    KalmanOptions head;
-    head.process_noise = 200;
+    KalmanOptions head = rts_kalman_defaults();
+    head.process_noise = 2.0e3;
     filter_take(t, head, true, rigid);
-    filter_take(t, KalmanOptions{}, true, g.face);
+    filter_take(t, rts_kalman_defaults(), true, g.face);
     RigidOptions ro;
     ro.jig = g.jig;
     ro.stable = g.stable;
@@ -146,10 +148,8 @@ TEST(CleanRigid, NoisyTakeAfterRtsRecoversHeadFrame) {
     const double marker_rms = aligned_rms(me, mt);
     std::cout << "[ measure  ] 0.3 mm noise on all markers, RTS + stabilise: pose-induced head-frame error " << pose_rms
               << " mm RMS (all 40 markers), stabilised jig + forehead markers vs truth " << marker_rms << " mm RMS\n";
-    // 0.1 mm is met exactly with a noise-free jig (NoiseFreeJigRecoversHeadFrame); with
-    // 0.3 mm noise on the jig itself the pose error is ≈ 0.13 mm.
-    EXPECT_LT(pose_rms, 0.2);
-    EXPECT_LT(marker_rms, 0.2);
+    EXPECT_LT(pose_rms, 0.1);
+    EXPECT_LT(marker_rms, 0.1);
 }
 
 // Fewer than 3 jig markers: degraded (stable markers carry the pose) or held, never a crash.
@@ -250,6 +250,81 @@ TEST(CleanPipeline, OnlineChainFiltersAndStabilizes) {
     EXPECT_LT(e, 0.85 * rr);
     EXPECT_EQ(caught, spikes);
     EXPECT_GE(p.filters().counts().rejected, spikes);
+}
+
+// The fixed-lag output in head space: posed by its own fit on the smoothed markers, it is
+// closer to the head-space truth than the zero-delay stabilised output of the same frames.
+TEST(CleanPipeline, FixedLagStabilizedBeatsOnline) {
+    GroundTruthOptions go;
+    go.spike_probability = 0;
+    go.gaps_per_marker = 0;
+    const GroundTruth g = make_ground_truth(go);
+    PipelineOptions po;
+    constexpr int lag = 8;
+    po.kalman.fixed_lag_frames = lag;
+    Pipeline p(g.measured.layout, po);
+    std::vector<Eigen::Vector3d> online, lagged, tr_on, tr_lag;
+    for (size_t t = 0; t < g.measured.frames.size(); ++t) {
+        const PipelineFrame& f = p.process(g.measured.frames[t]);
+        for (int i : g.face) {
+            if (t >= 20) {
+                tr_on.push_back(truth_head(g, static_cast<int>(t), i, 0));
+                online.push_back(f.stabilized.P.row(i).transpose());
+            }
+            if (f.lagged_valid && t >= 20 + lag) {
+                ASSERT_EQ(f.lagged_pose_status, PoseStatus::Jig) << t;
+                ASSERT_EQ(f.lagged_stabilized.index, static_cast<std::int64_t>(t - lag));
+                tr_lag.push_back(truth_head(g, static_cast<int>(t - lag), i, 0));
+                lagged.push_back(f.lagged_stabilized.P.row(i).transpose());
+            }
+        }
+    }
+    ASSERT_GT(lagged.size(), 1000u);
+    const double e_on = aligned_rms(online, tr_on), e_lag = aligned_rms(lagged, tr_lag);
+    std::cout << "[ measure  ] head-space face RMSE: online " << e_on << " mm, fixed lag " << lag << ": " << e_lag << " mm\n";
+    EXPECT_LT(e_lag, 0.8 * e_on);
+}
+
+// A layout that names no forehead / nose markers: after auto_stable_frames the pipeline
+// picks the markers that do not move on the head (the generated forehead rows) by their
+// head-space spread, and head space stays where it was.
+TEST(CleanPipeline, ChoosesStableMarkersOnline) {
+    GroundTruthOptions go;
+    go.spike_probability = 0;
+    go.gaps_per_marker = 0;
+    go.noisy_jig = false;
+    const GroundTruth g = make_ground_truth(go);
+    std::vector<MarkerInfo> infos;
+    for (int i = 0; i < g.measured.layout.size(); ++i) {
+        MarkerInfo m = g.measured.layout[i];
+        if (m.group == MarkerGroup::Forehead) {
+            m.group = MarkerGroup::Cheek;
+            m.name = "spot" + std::to_string(i);  // no group from the name either
+        }
+        infos.push_back(m);
+    }
+    PipelineOptions po;
+    po.filter = false;  // exact jig and stable markers stay exact
+    po.auto_stable_frames = 50;
+    Pipeline p(MarkerLayout(infos), po);
+    EXPECT_TRUE(p.stable_rows().empty());
+    double before = 0, after = 0;
+    for (size_t t = 0; t < g.measured.frames.size(); ++t) {
+        const PipelineFrame& f = p.process(g.measured.frames[t]);
+        if (t == 48) EXPECT_TRUE(p.stable_rows().empty());
+        if (t == 49) {  // the 50th posed frame completes the statistics
+            std::vector<int> chosen = p.stable_rows();
+            std::sort(chosen.begin(), chosen.end());
+            EXPECT_EQ(chosen, g.stable);
+        }
+        // The jig is exact, so head space is the reference frame's, before and after the switch.
+        for (int i : g.stable) {
+            const double e = (Eigen::Vector3d(f.stabilized.P.row(i).transpose()) - truth_head(g, static_cast<int>(t), i, 0)).norm();
+            (t < 50 ? before : after) = std::max(t < 50 ? before : after, e);
+        }
+    }
+    std::cout << "[ measure  ] auto stable rows: max head-space error " << before << " mm before, " << after << " mm after\n";
+    EXPECT_LT(after, 1e-6);
 }
 
 class VectorSource : public FrameSource {
