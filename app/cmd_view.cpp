@@ -32,6 +32,8 @@ struct ViewArgs {
     std::string audio_device = "default";
     bool no_audio = false;
     bool wireframe = false;
+    bool show_surface = false;
+    bool no_triangulation = false;
     bool json = false;
 };
 
@@ -56,6 +58,8 @@ int run_view(const ViewArgs& a) {
     vo.exit_after_frames = a.exit_after_frames;
     vo.resize_after_frames = a.resize_after_frames;
     vo.render.wireframe = a.wireframe;
+    vo.render.control_surface = a.show_surface;
+    vo.render.triangulation = !a.no_triangulation;
     std::string why;
     if (!vo.valid(&why)) throw UsageError(why);
     std::optional<std::filesystem::path> record_path;
@@ -178,6 +182,8 @@ void add_view_command(CLI::App& app, Run& run) {
         ->capture_default_str();
     sub->add_flag("--no-audio", a->no_audio, "Do not play the audio");
     sub->add_flag("--wireframe", a->wireframe, "Start with the wireframe on");
+    sub->add_flag("--show-surface", a->show_surface, "Start with the Bezier control surface drawn (key S)");
+    sub->add_flag("--no-triangulation", a->no_triangulation, "Start with the control triangulation hidden (key T)");
     sub->add_flag("--json", a->json, "Print the summary as JSON");
     sub->callback([&run, a] { run = [a] { return run_view(*a); }; });
 }

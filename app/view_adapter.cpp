@@ -53,6 +53,23 @@ std::unique_ptr<FaceDriver> FaceDriver::make(const sim::FaceRig& rig, const Mark
     MarkerLayout face_layout(face);
     d->deformer_ = deform::make_deformer(method, rig.neutral, face_layout, d->face_rest_);
     d->mesh_ = std::make_shared<Mesh>(rig.neutral);
+    const Eigen::MatrixX3i T = d->deformer_->control_triangles();
+    if (T.rows() > 0) {
+        auto tri = std::make_shared<Eigen::MatrixX3i>(T.rows(), 3);
+        Eigen::Index kept = 0;
+        for (Eigen::Index t = 0; t < T.rows(); ++t) {
+            int r[3];
+            bool ok = true;
+            for (int k = 0; k < 3; ++k) {
+                const int m = T(t, k);
+                r[k] = m >= 0 && m < static_cast<int>(d->face_rows_.size()) ? d->face_rows_[static_cast<size_t>(m)] : -1;
+                ok = ok && r[k] >= 0;
+            }
+            if (ok) tri->row(kept++) << r[0], r[1], r[2];
+        }
+        tri->conservativeResize(kept, 3);
+        d->triangles_ = std::move(tri);
+    }
     d->face_P_ = d->face_rest_;
     d->face_state_.assign(face.size(), SampleState::Measured);
     d->V_.resize(rig.neutral.vertex_count(), 3);
@@ -105,6 +122,18 @@ void FaceDriver::drive(const Positions& P, const std::vector<SampleState>& state
     pose = pose_;
 }
 
+std::shared_ptr<const std::vector<Eigen::Matrix<float, 10, 3>>> FaceDriver::control_surface() const {
+    std::vector<deform::SurfacePatch> patches = deformer_->control_surface();
+    if (patches.empty()) return nullptr;
+    auto out = std::make_shared<std::vector<Eigen::Matrix<float, 10, 3>>>(patches.size());
+    const Eigen::Matrix3d R = pose_.linear();
+    const Eigen::Vector3d t = pose_.translation();
+    for (size_t p = 0; p < patches.size(); ++p)
+        for (int k = 0; k < 10; ++k)
+            (*out)[p].row(k) = (R * patches[p].control.row(k).transpose() + t).transpose().cast<float>();
+    return out;
+}
+
 ViewStateBuilder::ViewStateBuilder(const MarkerLayout& layout, FaceDriver* face)
     : layout_(std::make_shared<MarkerLayout>(layout)), face_(face) {
     last_ = Positions::Zero(layout.size(), 3);
@@ -154,6 +183,8 @@ std::shared_ptr<viewer::ViewState> ViewStateBuilder::build(const MarkerFrame& f)
         s->mesh = face_->mesh();
         s->V = V;
         s->head_pose = pose;
+        s->control_triangles = face_->control_triangles();
+        s->surface = face_->control_surface();
     }
     return s;
 }

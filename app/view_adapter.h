@@ -40,10 +40,17 @@ public:
                Eigen::Isometry3d& pose) noexcept;
     std::shared_ptr<const Mesh> mesh() const { return mesh_; }
     int matched_markers() const { return matched_; }
+    /// The deformer's control triangulation in rows of the driving layout (triangles with a
+    /// corner the layout lacks are left out); null for deformers without one.
+    std::shared_ptr<const Eigen::MatrixX3i> control_triangles() const { return triangles_; }
+    /// The control surface of the last drive() in capture space (the pose of that frame);
+    /// null for deformers without one.
+    std::shared_ptr<const std::vector<Eigen::Matrix<float, 10, 3>>> control_surface() const;
 
 private:
     std::shared_ptr<const Mesh> mesh_;
     std::unique_ptr<deform::Deformer> deformer_;
+    std::shared_ptr<const Eigen::MatrixX3i> triangles_;
     std::vector<int> face_rows_;   // per deformer marker: row in the driving layout (-1 absent)
     Positions face_rest_;          // deformer markers at rest, mesh space
     std::vector<int> jig_rows_;    // per rig jig marker: row in the driving layout (-1 absent)

@@ -73,15 +73,22 @@ in vec3 v_normal;
 in vec3 v_view_pos;
 uniform vec3 u_color;
 uniform int u_lit;
+uniform int u_outward_ccw;  // 1: counter-clockwise triangles face out of the mesh
 out vec4 o_color;
 void main() {
     if (u_lit == 0) { o_color = vec4(u_color, 1.0); return; }
     vec3 n = normalize(v_normal);
     vec3 v = normalize(-v_view_pos);
-    if (dot(n, v) < 0.0) n = -n;  // two-sided: open meshes show their inside lit too
+    if (dot(n, v) < 0.0) n = -n;  // light whichever side is seen
     vec3 key = normalize(vec3(0.4, 0.6, 0.7));
     vec3 fill = normalize(vec3(-0.6, 0.1, 0.5));
     float d = max(dot(n, key), 0.0) * 0.75 + max(dot(n, fill), 0.0) * 0.25;
+    // The inside of an open mesh (mouth interior, eye sockets, the neck cut) is seen from
+    // its back: shade it dark so it reads as a cavity, not as more skin.
+    if (gl_FrontFacing != (u_outward_ccw == 1)) {
+        o_color = vec4(vec3(0.22, 0.07, 0.07) * (0.45 + 0.55 * d), 1.0);
+        return;
+    }
     vec3 h = normalize(key + v);
     float s = pow(max(dot(n, h), 0.0), 32.0) * 0.15;
     o_color = vec4(u_color * (0.22 + d) + vec3(s), 1.0);
@@ -208,6 +215,10 @@ bool RenderOptions::valid(std::string* why) const {
         if (why) *why = "marker radius must be ≥ 0 mm";
         return false;
     }
+    if (surface_steps < 1 || surface_steps > 32) {
+        if (why) *why = "surface steps must be 1..32";
+        return false;
+    }
     for (float c : background)
         if (!(c >= 0 && c <= 1)) {
             if (why) *why = "background colour components must be in [0, 1]";
@@ -332,6 +343,16 @@ struct Renderer::Impl {
             glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(idx.size() * sizeof(std::uint32_t)),
                          idx.data(), GL_STATIC_DRAW);
             mesh_index_count = static_cast<GLsizei>(idx.size());
+            // Which winding faces out: the area-weighted normals of an outward-wound shell
+            // point away from its centroid (sum of n · (c_f − c) > 0), for closed and open
+            // (face-like) meshes alike.
+            const Eigen::RowVector3d centroid = m.V.colwise().mean();
+            double outward = 0;
+            for (size_t t = 0; t + 2 < idx.size(); t += 3) {
+                const Eigen::RowVector3d a = m.V.row(idx[t]), b = m.V.row(idx[t + 1]), c = m.V.row(idx[t + 2]);
+                outward += (b - a).cross(c - a).dot((a + b + c) / 3.0 - centroid);
+            }
+            outward_ccw = !(outward < 0);
             uploaded_mesh = s.mesh;
             uploaded_V.reset();
             uploaded_rest = false;
@@ -380,6 +401,7 @@ struct Renderer::Impl {
         uploaded_rest = !use_V;
     }
     bool uploaded_rest = false;
+    bool outward_ccw = true;
 };
 
 Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
@@ -424,6 +446,7 @@ void Renderer::draw(const ViewState& s, const Camera& camera, int width, int hei
         glBindVertexArray(r.mesh_vao);
         GLint color = glGetUniformLocation(r.mesh_prog, "u_color");
         GLint lit = glGetUniformLocation(r.mesh_prog, "u_lit");
+        glUniform1i(glGetUniformLocation(r.mesh_prog, "u_outward_ccw"), r.outward_ccw ? 1 : 0);
         if (o.mesh) {
             glEnable(GL_POLYGON_OFFSET_FILL);
             glPolygonOffset(1.f, 1.f);
@@ -451,8 +474,44 @@ void Renderer::draw(const ViewState& s, const Camera& camera, int width, int hei
         if (!a.allFinite() || !b.allFinite()) return;
         for (const auto* p : {&a, &b}) r.lines.insert(r.lines.end(), {p->x(), p->y(), p->z(), c[0], c[1], c[2]});
     };
-    if (o.triangulation && s.layout && s.layout->triangles.rows() > 0) {
-        const auto& T = s.layout->triangles;
+    if (o.control_surface && s.surface && !s.surface->empty()) {
+        // Iso-lines of each cubic Bézier sub-patch on a barycentric grid of n steps: lines of
+        // constant u, v and w. Evaluated per frame; a few hundred patches are cheap.
+        const int n = o.surface_steps;
+        static constexpr int E[10][3] = {{3, 0, 0}, {2, 1, 0}, {2, 0, 1}, {1, 2, 0}, {1, 1, 1},
+                                         {1, 0, 2}, {0, 3, 0}, {0, 2, 1}, {0, 1, 2}, {0, 0, 3}};
+        static constexpr float C[10] = {1, 3, 3, 3, 6, 3, 1, 3, 3, 1};
+        const std::array<float, 3> colour{0.98f, 0.62f, 0.18f};
+        auto eval = [&](const Eigen::Matrix<float, 10, 3>& b, int i, int j) {
+            const float u = static_cast<float>(i) / static_cast<float>(n);
+            const float v = static_cast<float>(j) / static_cast<float>(n);
+            const float w = std::max(0.f, 1.f - u - v);
+            const float pu[4] = {1, u, u * u, u * u * u}, pv[4] = {1, v, v * v, v * v * v},
+                        pw[4] = {1, w, w * w, w * w * w};
+            Eigen::Vector3f p = Eigen::Vector3f::Zero();
+            for (int k = 0; k < 10; ++k) p += C[k] * pu[E[k][0]] * pv[E[k][1]] * pw[E[k][2]] * b.row(k).transpose();
+            return p;
+        };
+        for (const auto& b : *s.surface) {
+            if (!b.allFinite()) continue;
+            for (int i = 0; i <= n; ++i)
+                for (int j = 0; i + j <= n; ++j) {
+                    const Eigen::Vector3f p = eval(b, i, j);
+                    if (i + j + 1 <= n) {
+                        line(p, eval(b, i + 1, j), colour);  // constant v
+                        line(p, eval(b, i, j + 1), colour);  // constant u
+                        line(eval(b, i + 1, j), eval(b, i, j + 1), colour);  // constant w
+                    }
+                }
+        }
+    }
+    const Eigen::MatrixX3i* control = nullptr;
+    if (s.layout && s.layout->triangles.rows() > 0)
+        control = &s.layout->triangles;
+    else if (s.control_triangles && s.control_triangles->rows() > 0)
+        control = s.control_triangles.get();
+    if (o.triangulation && control) {
+        const auto& T = *control;
         r.edges.clear();
         for (Eigen::Index t = 0; t < T.rows(); ++t)
             for (int k = 0; k < 3; ++k) {

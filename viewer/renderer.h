@@ -34,6 +34,8 @@ struct RenderOptions {
     bool wireframe = false;     ///< mesh edges on top of (or instead of) the shading
     bool markers = true;        ///< markers as shaded spheres (occluded ones as hollow rings)
     bool triangulation = true;  ///< control triangulation edges between markers
+    bool control_surface = false;  ///< Bézier control surface as iso-lines of each cubic sub-patch
+    int surface_steps = 3;      ///< iso-lines per sub-patch edge (1..32)
     bool head_axes = true;      ///< head frame axes (x red, y green, z blue)
     float marker_radius_mm = 0; ///< 0 = chosen from the scene size
     int highlight_marker = -1;  ///< row drawn with a white halo, -1 = none

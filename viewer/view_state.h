@@ -47,6 +47,14 @@ struct ViewState {
     Positions markers;
     std::vector<SampleState> state;  ///< #markers
 
+    /// Control triangulation (#triangles × 3 rows of `markers`) to draw when the layout has
+    /// none of its own (e.g. the deformer's Delaunay triangulation); may be null.
+    std::shared_ptr<const Eigen::MatrixX3i> control_triangles;
+    /// Bézier control surface: per cubic sub-patch its 10 × 3 control points (display space,
+    /// mm; rows b300,b210,b201,b120,b111,b102,b030,b021,b012,b003 by barycentric exponents
+    /// of the sub-patch corners); may be null or empty.
+    std::shared_ptr<const std::vector<Eigen::Matrix<float, 10, 3>>> surface;
+
     /// Head frame (head space → display space), if a rigid solve exists for this frame.
     std::optional<Eigen::Isometry3d> head_pose;
 

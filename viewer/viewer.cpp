@@ -231,6 +231,7 @@ ViewerSummary Viewer::run(ViewController* controller) {
             if (ImGui::IsKeyPressed(GLFW_KEY_W, false)) ro.wireframe = !ro.wireframe;
             if (ImGui::IsKeyPressed(GLFW_KEY_M, false)) ro.mesh = !ro.mesh;
             if (ImGui::IsKeyPressed(GLFW_KEY_T, false)) ro.triangulation = !ro.triangulation;
+            if (ImGui::IsKeyPressed(GLFW_KEY_S, false)) ro.control_surface = !ro.control_surface;
             if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) camera = Camera::framing(*s);
             if (ImGui::IsKeyPressed(GLFW_KEY_ESCAPE, false)) glfwSetWindowShouldClose(m.window, GLFW_TRUE);
         }
@@ -349,7 +350,9 @@ ViewerSummary Viewer::run(ViewController* controller) {
         ImGui::Checkbox("markers", &ro.markers);
         ImGui::Checkbox("triangulation", &ro.triangulation);
         ImGui::SameLine();
-        ImGui::Checkbox("head axes", &ro.head_axes);
+        ImGui::Checkbox("surface (S)", &ro.control_surface);
+        ImGui::SameLine();
+        ImGui::Checkbox("axes", &ro.head_axes);
         ImGui::End();
 
         // Markers table and strip chart on the right.

@@ -192,6 +192,28 @@ TEST(ViewCli, NoAudioDeviceMeansSilentWithOneLine) {
     expect_face_screenshot(dir / "shot.png");  // the take still plays
 }
 
+TEST(ViewCli, ShowSurfaceDrawsTheBezierControlSurface) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("surface");
+    Take t = face_take(60, 60, -1, 0);
+    replay::write_c3d(dir / "take.c3d", t);
+    auto shot = [&](const std::string& flags, const std::string& name) {
+        auto r = test::run_command(bin() + " view " + (dir / "take.c3d").string() + " " + flags + " --screenshot " +
+                                   (dir / name).string() + " --after-frames 5");
+        EXPECT_EQ(r.exit_code, 0) << r.err;
+        return load_png(dir / name);
+    };
+    viewer::Image plain = shot("--no-triangulation", "plain.png");
+    viewer::Image surface = shot("--no-triangulation --show-surface", "surface.png");
+    ASSERT_GT(plain.width, 0);
+    ASSERT_EQ(surface.width, plain.width);
+    // The overlay's orange iso-lines appear over the face and nowhere without the flag.
+    const std::array<float, 3> orange{0.98f, 0.62f, 0.18f};
+    EXPECT_LT(test::pixels_like(plain, orange, 0.04), 20);
+    EXPECT_GT(test::pixels_like(surface, orange, 0.04), 500);
+    if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP")) fs::copy_file(dir / "surface.png", fs::path(keep) / "view_surface.png", fs::copy_options::overwrite_existing);
+}
+
 TEST(ViewCli, NoDisplayIsOneClearLine) {
     auto dir = test::temp_dir("nodisp");
     replay::write_c3d(dir / "take.c3d", face_take(60, 10));
