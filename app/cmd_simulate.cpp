@@ -53,7 +53,9 @@ void add_simulate_command(CLI::App& app, Run& run) {
     auto args = std::make_shared<SimulateArgs>();
     auto* sub = app.add_subcommand("simulate", "Generate the built-in speaking actor's corpus (C3D, WAV, TextGrid, truth)");
     sub->add_option("--out", args->options.out, "Output folder")->required();
-    sub->add_option("--sentences", args->options.sentences, "Grammar sentences to record (covering every word)")
+    sub->add_option("--sentences", args->options.sentences,
+                    "Grammar sentences to record; they contain every word of the grammar, and every diphone "
+                    "from about 35 on")
         ->capture_default_str();
     sub->add_option("--seed", args->options.seed, "Seed of sentences, styles and capture errors")->capture_default_str();
     sub->add_option("--rig", args->options.rig, "'procedural' or a folder of ARKit-named OBJs")->capture_default_str();

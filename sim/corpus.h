@@ -13,7 +13,10 @@ namespace mofrag::sim {
 /// Options of `mofrag simulate`.
 struct CorpusOptions {
     std::filesystem::path out;                    ///< output folder (created)
-    int sentences = 55;                           ///< grammar sentences to record
+    /// Grammar sentences to record (sim::choose_sentences): at least cover_size(seed).words;
+    /// from cover_size(seed).diphones on (35 for seed 1, at most 38 for seeds 1..1000) they
+    /// contain every diphone of the grammar, so every grammar sentence can be synthesised.
+    int sentences = 55;
     std::uint64_t seed = 1;
     std::string rig = "procedural";               ///< "procedural" or a rig folder
     std::optional<std::filesystem::path> layout;  ///< layout JSON for a rig folder

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <map>
 #include <random>
 #include <sstream>
 
 #include "core/error.h"
+#include "tts/festival.h"
 
 namespace mofrag::sim {
 
@@ -50,43 +52,124 @@ std::set<std::string> grammar_words() {
     return words;
 }
 
-std::vector<std::string> choose_sentences(int count, std::uint64_t seed) {
-    std::vector<std::string> all = grammar_sentences();
-    if (count <= 0 || count > static_cast<int>(all.size()))
-        throw UsageError("sentence count must be in 1.." + std::to_string(all.size()) + ", got " +
-                         std::to_string(count));
-    std::mt19937_64 rng(seed ^ 0x7F4A7C159E3779B9ull);
+std::set<std::string> diphones_of(const std::vector<std::string>& phones) {
+    std::set<std::string> out;
+    const std::string* prev = nullptr;
+    for (const auto& p : phones) {
+        if (prev && !(*prev == "pau" && p == "pau")) out.insert(*prev + "-" + p);
+        prev = &p;
+    }
+    return out;
+}
+
+const std::vector<std::vector<std::string>>& grammar_phones() {
+    static const std::vector<std::vector<std::string>> phones = [] {
+        std::vector<std::vector<std::string>> out;
+        for (const auto& s : grammar_sentences()) {
+            try {
+                out.push_back(tts::phones_for(spoken_text(s)));
+            } catch (const Error& e) {
+                throw Error("grammar sentence \"" + s + "\": " + e.what());
+            }
+        }
+        return out;
+    }();
+    return phones;
+}
+
+std::set<std::string> grammar_diphones() {
+    std::set<std::string> out;
+    for (const auto& p : grammar_phones()) out.merge(diphones_of(p));
+    return out;
+}
+
+namespace {
+
+// The greedy cover of one seed: the grammar in shuffled order, the indices (into it) of the
+// cover sentences in the order they were chosen, and how many of those cover the words.
+struct Cover {
+    std::vector<std::string> shuffled;
+    std::vector<size_t> order;
+    int word_cover = 0;
+};
+
+Cover greedy_cover(std::mt19937_64& rng) {
+    const std::vector<std::string> all = grammar_sentences();
+    const auto& phones = grammar_phones();
+    std::vector<size_t> perm(all.size());
+    for (size_t i = 0; i < perm.size(); ++i) perm[i] = i;
     // Fisher–Yates with our own index draw: std::shuffle's use of the engine is not
     // specified, and the corpus must be the same with every standard library.
-    for (size_t i = all.size() - 1; i > 0; --i) std::swap(all[i], all[static_cast<size_t>(rng() % (i + 1))]);
-    std::set<std::string> missing = grammar_words();
-    std::vector<std::string> chosen;
-    std::vector<bool> taken(all.size(), false);
-    // Greedy cover: repeatedly take the (first, in shuffled order) sentence that adds the
-    // most uncovered words.
-    while (!missing.empty()) {
+    for (size_t i = perm.size() - 1; i > 0; --i) std::swap(perm[i], perm[static_cast<size_t>(rng() % (i + 1))]);
+
+    // Words and diphones as small integers, per sentence (in shuffled order).
+    std::map<std::string, int> word_id, diphone_id;
+    std::vector<std::vector<int>> words(all.size()), diphones(all.size());
+    Cover c;
+    for (size_t i = 0; i < all.size(); ++i) {
+        const size_t g = perm[i];
+        c.shuffled.push_back(all[g]);
+        std::set<std::string> ws;
+        for (auto& w : sentence_words(all[g])) ws.insert(w);
+        for (const auto& w : ws) words[i].push_back(word_id.emplace(w, static_cast<int>(word_id.size())).first->second);
+        for (const auto& d : diphones_of(phones[g]))
+            diphones[i].push_back(diphone_id.emplace(d, static_cast<int>(diphone_id.size())).first->second);
+    }
+    std::vector<char> word_seen(word_id.size(), 0), diphone_seen(diphone_id.size(), 0), taken(all.size(), 0);
+    size_t words_left = word_id.size(), diphones_left = diphone_id.size();
+    // Words first (new words dominate, new diphones break ties), then diphones; the first
+    // sentence in shuffled order wins a tie, so the seed decides.
+    const std::int64_t word_weight = 1 << 20;
+    while (words_left > 0 || diphones_left > 0) {
         size_t best = all.size();
-        int best_gain = 0;
+        std::int64_t best_gain = 0;
         for (size_t i = 0; i < all.size(); ++i) {
             if (taken[i]) continue;
-            std::set<std::string> ws;
-            for (auto& w : sentence_words(all[i])) ws.insert(w);
-            int gain = 0;
-            for (const auto& w : ws) gain += static_cast<int>(missing.count(w));
+            std::int64_t gain = 0;
+            for (int w : words[i]) gain += word_seen[static_cast<size_t>(w)] ? 0 : word_weight;
+            for (int d : diphones[i]) gain += diphone_seen[static_cast<size_t>(d)] ? 0 : 1;
             if (gain > best_gain) best_gain = gain, best = i;
         }
-        if (best == all.size()) break;
-        taken[best] = true;
-        chosen.push_back(all[best]);
-        for (auto& w : sentence_words(all[best])) missing.erase(w);
+        if (best == all.size()) break;  // cannot happen: every item occurs in some sentence
+        taken[best] = 1;
+        c.order.push_back(best);
+        for (int w : words[best])
+            if (!word_seen[static_cast<size_t>(w)]) word_seen[static_cast<size_t>(w)] = 1, --words_left;
+        for (int d : diphones[best])
+            if (!diphone_seen[static_cast<size_t>(d)]) diphone_seen[static_cast<size_t>(d)] = 1, --diphones_left;
+        if (words_left == 0 && c.word_cover == 0) c.word_cover = static_cast<int>(c.order.size());
     }
-    if (static_cast<int>(chosen.size()) > count)
+    return c;
+}
+
+std::mt19937_64 cover_rng(std::uint64_t seed) { return std::mt19937_64(seed ^ 0x7F4A7C159E3779B9ull); }
+
+}  // namespace
+
+CoverSize cover_size(std::uint64_t seed) {
+    auto rng = cover_rng(seed);
+    const Cover c = greedy_cover(rng);
+    return {c.word_cover, static_cast<int>(c.order.size())};
+}
+
+std::vector<std::string> choose_sentences(int count, std::uint64_t seed) {
+    const int total = static_cast<int>(grammar_sentences().size());
+    if (count <= 0 || count > total)
+        throw UsageError("sentence count must be in 1.." + std::to_string(total) + ", got " + std::to_string(count));
+    auto rng = cover_rng(seed);
+    const Cover c = greedy_cover(rng);
+    if (count < c.word_cover)
         throw UsageError(std::to_string(count) + " sentences cannot cover every word of the grammar; use at least " +
-                         std::to_string(chosen.size()));
-    for (size_t i = 0; i < all.size() && static_cast<int>(chosen.size()) < count; ++i)
-        if (!taken[i]) taken[i] = true, chosen.push_back(all[i]);
+                         std::to_string(c.word_cover));
+    std::vector<std::string> out;
+    std::vector<char> taken(c.shuffled.size(), 0);
+    for (size_t k = 0; k < c.order.size() && static_cast<int>(out.size()) < count; ++k) {
+        taken[c.order[k]] = 1;
+        out.push_back(c.shuffled[c.order[k]]);
+    }
+    for (size_t i = 0; i < c.shuffled.size() && static_cast<int>(out.size()) < count; ++i)
+        if (!taken[i]) taken[i] = 1, out.push_back(c.shuffled[i]);
     // Interleave the cover sentences with the rest, so any prefix is a varied sample.
-    std::vector<std::string> out = chosen;
     for (size_t i = out.size() - 1; i > 0; --i) std::swap(out[i], out[static_cast<size_t>(rng() % (i + 1))]);
     return out;
 }

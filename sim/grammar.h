@@ -18,9 +18,35 @@ std::vector<std::string> grammar_sentences();
 /// Every word that occurs in the grammar (sorted, unique).
 std::set<std::string> grammar_words();
 
-/// `count` distinct grammar sentences chosen with `seed` so that together they contain every
-/// grammar word (needs count ≥ the size of a cover, about 12). Same seed → same list.
-/// Throws mofrag::UsageError if count is 0, above 2304, or too small to cover every word.
+/// Diphones of a phone sequence as synthesis joins them: every adjacent pair "a-b" after
+/// repeated silences ("pau pau") are merged; the pair "pau-pau" never occurs. Sorted, unique.
+std::set<std::string> diphones_of(const std::vector<std::string>& phones);
+
+/// Festival's phones (radio set of kal_diphone, "pau" at both ends, zero-length phones left
+/// out, as tts::speak gives them) of every grammar sentence, spoken as spoken_text() says,
+/// in grammar_sentences() order. Computed once per process on first use (all 2304 sentences
+/// through Festival's front end, a few seconds); thread-safe. Throws mofrag::Error if
+/// Festival cannot speak a sentence.
+const std::vector<std::vector<std::string>>& grammar_phones();
+
+/// Every diphone (diphones_of) of every grammar sentence, sorted.
+std::set<std::string> grammar_diphones();
+
+/// How many sentences choose_sentences(…, seed) needs: `words` to contain every grammar word,
+/// `diphones` to contain every grammar word and every grammar diphone (the default corpus).
+struct CoverSize {
+    int words = 0;
+    int diphones = 0;
+};
+CoverSize cover_size(std::uint64_t seed);
+
+/// `count` distinct grammar sentences chosen with `seed`: a greedy cover that first contains
+/// every grammar word (sentences adding the most unseen words, ties by unseen diphones), then
+/// every grammar diphone (sentences adding the most unseen diphones), then random others.
+/// A count between the word cover and the diphone cover gives the first `count` sentences of
+/// the cover. The list is shuffled with the seed, so any prefix is a varied sample. Same
+/// seed → same list. Throws mofrag::UsageError if count is 0, above 2304, or too small to
+/// cover every word; mofrag::Error if Festival cannot speak the grammar.
 std::vector<std::string> choose_sentences(int count, std::uint64_t seed);
 
 /// The text handed to Festival for a grammar sentence: "am" / "pm" are written "a.m." /
