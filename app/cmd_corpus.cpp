@@ -27,6 +27,11 @@ synth::UnitDatabase corpus_database_from_folder(const fs::path& dir, const std::
     for (const auto& t : folder.truth) all_truth &= t.has_value();
     const std::string use = source == "auto" ? (all_truth ? "truth" : "clean") : source;
     MarkerLayout layout = folder.layout ? *folder.layout : folder.takes.front().layout;
+    // Cleaned takes are stabilised each in the head frame of its own reference pose; they are
+    // moved into one head frame: the one the folder declares (the built-in corpus: that of
+    // truth/), else that of the first take.
+    std::map<std::string, Eigen::Vector3d> head_frame;
+    if (use == "clean") head_frame = synth::declared_jig_positions(dir);
     std::vector<synth::CorpusTake> takes;
     std::vector<Eigen::MatrixXd> truth;
     Progress bar("reading corpus", static_cast<std::int64_t>(folder.takes.size()));
@@ -44,7 +49,12 @@ synth::UnitDatabase corpus_database_from_folder(const fs::path& dir, const std::
             co.stabilize = true;
             Take in = raw;
             if (folder.layout) capture::apply_layout(in, *folder.layout);
-            motion = capture::clean(in, co).take;
+            auto cleaned = capture::clean(in, co);
+            motion = std::move(cleaned.take);
+            if (head_frame.empty()) head_frame = synth::mean_positions(motion, cleaned.report.jig);
+            if (!synth::align_to_reference(motion, head_frame))
+                std::cerr << "mofrag: warning: " << name
+                          << ": fewer than 3 jig markers in common with the corpus's head frame; left in its own\n";
         } else {
             motion = raw;
         }

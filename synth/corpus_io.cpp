@@ -1,5 +1,6 @@
 #include "synth/corpus_io.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -71,6 +72,70 @@ CorpusTake corpus_take(const std::string& name, const Take& motion, const std::v
         }
     }
     return t;
+}
+
+std::map<std::string, Eigen::Vector3d> declared_jig_positions(const fs::path& dir) {
+    std::map<std::string, Eigen::Vector3d> out;
+    const fs::path path = dir / "manifest.json";
+    if (!fs::exists(path)) return out;
+    std::ifstream in(path);
+    if (!in) throw IoError(path, "cannot open");
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(in);
+    } catch (const nlohmann::json::exception& e) {
+        throw FormatError(path, std::string("not JSON: ") + e.what());
+    }
+    if (!j.contains("layout") || !j["layout"].is_object() || !j["layout"].contains("markers") ||
+        !j["layout"]["markers"].is_array())
+        return out;
+    for (const auto& m : j["layout"]["markers"]) {
+        if (!m.is_object() || !m.contains("name") || !m["name"].is_string() || !m.contains("rest_mm")) continue;
+        const auto& r = m["rest_mm"];
+        if (!r.is_array() || r.size() != 3 || !r[0].is_number() || !r[1].is_number() || !r[2].is_number())
+            throw FormatError(path, "marker " + m["name"].get<std::string>() + ": rest_mm must be [x, y, z]");
+        out[m["name"].get<std::string>()] = Eigen::Vector3d(r[0].get<double>(), r[1].get<double>(), r[2].get<double>());
+    }
+    return out;
+}
+
+std::map<std::string, Eigen::Vector3d> mean_positions(const Take& take, const std::vector<std::string>& names) {
+    std::map<std::string, Eigen::Vector3d> out;
+    for (const auto& name : names) {
+        const auto index = take.layout.index_of(name);
+        if (!index) continue;
+        const int i = *index;
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        std::int64_t n = 0;
+        for (const auto& f : take.frames)
+            if (f.valid(i)) sum += f.P.row(i).transpose(), ++n;
+        if (n > 0) out[name] = sum / static_cast<double>(n);
+    }
+    return out;
+}
+
+std::optional<double> align_to_reference(Take& take, const std::map<std::string, Eigen::Vector3d>& reference) {
+    std::vector<std::string> names;
+    for (const auto& [name, p] : reference) names.push_back(name);
+    const auto have = mean_positions(take, names);
+    if (have.size() < 3) return std::nullopt;
+    Eigen::Matrix3Xd from(3, static_cast<Eigen::Index>(have.size())), to(3, static_cast<Eigen::Index>(have.size()));
+    Eigen::Index c = 0;
+    for (const auto& [name, p] : have) {
+        from.col(c) = p;
+        to.col(c) = reference.at(name);
+        ++c;
+    }
+    // Collinear (or coincident) points leave the rotation about their line undetermined.
+    const Eigen::Matrix3Xd centred = from.colwise() - from.rowwise().mean();
+    const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(centred);
+    if (svd.singularValues()(1) < 1e-6 * std::max(1.0, svd.singularValues()(0))) return std::nullopt;
+    const Eigen::Matrix4d T = Eigen::umeyama(from, to, /*with_scaling=*/false);
+    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+    const Eigen::RowVector3d t = T.topRightCorner<3, 1>().transpose();
+    for (auto& f : take.frames) f.P = ((f.P * R.transpose()).rowwise() + t).eval();
+    const Eigen::Matrix3Xd moved = (R * from).colwise() + T.topRightCorner<3, 1>();
+    return std::sqrt((moved - to).squaredNorm() / static_cast<double>(have.size()));
 }
 
 fs::path database_path(const fs::path& corpus_dir) { return corpus_dir / "units.mfdb"; }

@@ -1,6 +1,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,6 +33,25 @@ CorpusFolder read_corpus_folder(const std::filesystem::path& dir);
 /// position, or if the labels end more than a frame after the motion.
 CorpusTake corpus_take(const std::string& name, const Take& motion, const std::vector<PhoneSegment>& phones,
                        const std::vector<WordSegment>& words, const MarkerLayout& layout);
+
+/// Head-space positions of the jig markers that a corpus folder declares: the entries of
+/// DIR/manifest.json "layout" → "markers" that carry "rest_mm" (what `mofrag simulate` writes:
+/// the head frame of truth/NAME.c3d), by marker name, mm. Empty when DIR has no manifest or it
+/// declares none. Throws FormatError for a manifest that is not JSON.
+std::map<std::string, Eigen::Vector3d> declared_jig_positions(const std::filesystem::path& dir);
+
+/// Mean position (mm, the take's frame) of each named marker over the frames where it has a
+/// position; names the take lacks or never sees are left out.
+std::map<std::string, Eigen::Vector3d> mean_positions(const Take& take, const std::vector<std::string>& names);
+
+/// Moves a head-stabilised take rigidly (rotation and translation, no scale; every sample of
+/// every frame) so that the mean positions of the markers named in `reference` land on it in
+/// the least-squares sense. Stabilisation leaves each take in the head frame of its own
+/// reference pose; this puts every take of a corpus in one head frame, so fragments of
+/// different takes join without an offset. Returns the RMS distance (mm) of those markers'
+/// means from `reference` after the move, or std::nullopt (take unchanged) when fewer than 3
+/// non-collinear markers are shared.
+std::optional<double> align_to_reference(Take& take, const std::map<std::string, Eigen::Vector3d>& reference);
 
 /// DIR/units.mfdb: where `mofrag corpus build` stores the unit database.
 std::filesystem::path database_path(const std::filesystem::path& corpus_dir);

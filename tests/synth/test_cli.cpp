@@ -1,10 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 
 #include "replay/c3d.h"
 #include "replay/textgrid.h"
 #include "replay/wav.h"
+#include "synth/corpus_io.h"
+#include "synth/unit_database.h"
+#include "tts/festival.h"
 #include "tests/support/test_support.h"
 
 using namespace mofrag;
@@ -71,5 +76,91 @@ TEST(SynthCli, BuiltInCorpusEndToEnd) {
                           " --out " + out.string());
     if (r.exit_code != 0) {
         EXPECT_NE(r.err.find("diphone '"), std::string::npos) << r.err;
+    }
+}
+
+namespace {
+
+// A two-take built-in corpus: "exactly" and "one a.m." are in it, "exactly one" is not.
+fs::path two_take_corpus(const std::string& name) {
+    const auto dir = test::temp_dir(name);
+    {
+        std::ofstream p(dir / "prompts.txt");
+        p << "the time is now exactly two pm\nthe time is now almost one am\n";
+    }
+    const auto r = test::run_command(mofrag_cmd() + " simulate --out " + (dir / "corpus").string() + " --text " +
+                                     (dir / "prompts.txt").string() + " --seed 5");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return dir / "corpus";
+}
+
+std::vector<std::string> labelled_phones(const fs::path& textgrid) {
+    std::vector<std::string> out;
+    const auto grid = replay::read_textgrid(textgrid);
+    if (const auto* tier = grid.tier("phones"))
+        for (const auto& i : tier->intervals)
+            if (!i.label.empty()) out.push_back(i.label);
+    return out;
+}
+
+}  // namespace
+
+TEST(SynthCli, CleanedTakesLandInTheTruthHeadFrame) {
+    // corpus build --source clean cleans and stabilises the raw capture; every take must come
+    // out in the head frame of truth/NAME.c3d (the actor's motion before capture errors).
+    const auto dir = two_take_corpus("clean_frame");
+    const auto r = test::run_command(mofrag_cmd() + " corpus build " + dir.string() + " --source clean");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto db = synth::UnitDatabase::load(synth::database_path(dir));
+    ASSERT_EQ(db.take_count(), 2);
+    for (const auto& t : db.takes()) {
+        Take truth = replay::read_c3d(dir / "truth" / (t.name + ".c3d"));
+        reorder_markers(truth, db.layout());
+        const Eigen::MatrixXd T = synth::take_matrix(truth);
+        ASSERT_EQ(T.cols(), t.X.cols());
+        const auto n = std::min(T.rows(), t.X.rows());
+        ASSERT_GT(n, 100);
+        const double rms = std::sqrt((t.X.topRows(n) - T.topRows(n)).squaredNorm() / static_cast<double>(n * db.layout().size()));
+        // 0.3 mm capture noise, spikes, swaps and gaps, cleaned: well below a millimetre;
+        // a take left in its own reference pose's frame is off by several.
+        EXPECT_LT(rms, 0.5) << t.name;
+    }
+}
+
+TEST(SynthCli, MissingDiphoneIsNamedAndTheFallbackBridgesIt) {
+    const auto dir = two_take_corpus("missing_diphone");
+    auto r = test::run_command(mofrag_cmd() + " corpus build " + dir.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto out = test::temp_dir("missing_out");
+    const std::string text = "the time is now exactly one am";
+    r = test::run_command(mofrag_cmd() + " synth \"" + text + "\" --corpus " + dir.string() + " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    const auto at = r.err.find("diphone '");
+    ASSERT_NE(at, std::string::npos) << r.err;
+    const auto b = at + 9, e = r.err.find('\'', b);
+    ASSERT_NE(e, std::string::npos) << r.err;
+    const std::string named = r.err.substr(b, e - b);
+    const auto dash = named.find('-');
+    ASSERT_NE(dash, std::string::npos) << named;
+    const std::pair<std::string, std::string> pair{named.substr(0, dash), named.substr(dash + 1)};
+    // Named correctly: no take has it, Festival's phones for the text do.
+    for (const char* take : {"take_001", "take_002"}) {
+        const auto p = labelled_phones(dir / (std::string(take) + ".TextGrid"));
+        ASSERT_FALSE(p.empty()) << take;
+        for (size_t i = 1; i < p.size(); ++i) EXPECT_FALSE(p[i - 1] == pair.first && p[i] == pair.second) << take;
+    }
+    const auto target = tts::phones_for("the time is now exactly one a.m.");
+    bool in_target = false;
+    for (size_t i = 1; i < target.size(); ++i) in_target |= target[i - 1] == pair.first && target[i] == pair.second;
+    EXPECT_TRUE(in_target) << named;
+    // The documented fallback synthesises it, audio and motion of equal length.
+    for (const char* select : {"greedy", "viterbi"}) {
+        r = test::run_command(mofrag_cmd() + " synth \"" + text + "\" --corpus " + dir.string() + " --out " +
+                              out.string() + " --missing fallback --select " + select);
+        ASSERT_EQ(r.exit_code, 0) << select << ": " << r.err;
+        const Take motion = replay::read_c3d(out / "synth.c3d");
+        const Audio audio = replay::read_wav(out / "synth.wav");
+        EXPECT_LE(std::abs(motion.duration_s() - audio.duration_s()), 1.0 / motion.rate_hz) << select;
     }
 }
