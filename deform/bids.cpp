@@ -6,6 +6,8 @@
 
 #include "deform/baselines.h"
 
+#include <opencv2/flann/flann.hpp>
+
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -13,6 +15,11 @@
 namespace mofrag::deform {
 
 namespace {
+
+double smooth01(double x) {
+    x = std::clamp(x, 0.0, 1.0);
+    return x * x * (3 - 2 * x);
+}
 
 // One patch's vertices [b, e) of the sorted arrays: B(u,v) + o1 e1 + o2 e2 + o3 n with the
 // patch's 22 evaluation points broadcast, so the loop vectorises across vertices.
@@ -96,10 +103,88 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
         so3_[k] = a.offset.z();
         sidx_[k] = i;
         slot_[static_cast<size_t>(i)] = static_cast<int>(k);
-        if (a.weight < 1) blend_.push_back(i);
     }
+    setup_outside(po.falloff_start_mm, po.vertex_side);
     eval_nets_.resize(static_cast<size_t>(surface_.patch_count()));
     rigid_markers_ = rigid_rows(layout, surface_.used_markers());
+}
+
+void BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<signed char>& side) {
+    // Vertices beyond the surface's boundary (tangential offset in the boundary frame). Their
+    // nearest boundary patch changes abruptly around a convex corner of the boundary, so
+    // following it alone creases the skin there; they follow instead a smooth field: a
+    // modified-Shepard average of the displacements of the nearest vertices inside the
+    // surface (weights ((r − d)/(r d))², r the distance of the (K+1)-th: continuous as the
+    // neighbour set changes), blended in from the boundary over falloff_start_mm. A vertex
+    // of one lip never averages the other lip's vertices (the mouth is a hole in the surface).
+    constexpr int K = kShepardNeighbours;
+    const int nv = static_cast<int>(att_.size());
+    const double eps = 1e-6 * std::max(1.0, surface_.median_edge_length());
+    std::vector<int> inside;
+    for (int i = 0; i < nv; ++i) {
+        const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
+        const double tangential = std::hypot(a.offset.x(), a.offset.y());
+        if (tangential > eps || a.weight < 1) {
+            blend_.push_back(i);
+            follow_.push_back(1 - smooth01(falloff_start_mm > 0 ? tangential / falloff_start_mm : 1.0));
+        } else {
+            inside.push_back(i);
+        }
+    }
+    const int nb = static_cast<int>(blend_.size());
+    const int ni = static_cast<int>(inside.size());
+    shepard_idx_.assign(static_cast<size_t>(nb) * K, -1);
+    shepard_w_.assign(static_cast<size_t>(nb) * K, 0.0);
+    if (nb == 0 || ni == 0) return;
+    const bool sided = static_cast<int>(side.size()) == nv;
+    const int kq = std::min(sided ? 6 * (K + 1) : K + 1, ni);
+    std::vector<float> data(static_cast<size_t>(ni) * 3), query(static_cast<size_t>(nb) * 3);
+    for (int j = 0; j < ni; ++j)
+        for (int c = 0; c < 3; ++c) data[static_cast<size_t>(j) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(inside[static_cast<size_t>(j)], c));
+    for (int b = 0; b < nb; ++b)
+        for (int c = 0; c < 3; ++c) query[static_cast<size_t>(b) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(blend_[static_cast<size_t>(b)], c));
+    std::vector<int> idx(static_cast<size_t>(nb) * static_cast<size_t>(kq), -1);
+    std::vector<float> dst(static_cast<size_t>(nb) * static_cast<size_t>(kq), 0.0f);
+    cvflann::Matrix<float> dm(data.data(), static_cast<size_t>(ni), 3), qm(query.data(), static_cast<size_t>(nb), 3);
+    cvflann::KDTreeSingleIndex<cvflann::L2<float>> index(dm, cvflann::KDTreeSingleIndexParams(8));
+    index.buildIndex();
+    cvflann::Matrix<int> im(idx.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
+    cvflann::Matrix<float> dmm(dst.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
+    index.knnSearch(qm, im, dmm, kq, cvflann::SearchParams(-1, 0.0f, true));
+    for (int b = 0; b < nb; ++b) {
+        const Eigen::Vector3d x = V_rest_.row(blend_[static_cast<size_t>(b)]).transpose();
+        const int* nb_idx = &idx[static_cast<size_t>(b) * static_cast<size_t>(kq)];
+        double d[K + 1];
+        int n = 0;
+        const signed char my_side = sided ? side[static_cast<size_t>(blend_[static_cast<size_t>(b)])] : 0;
+        int pick[K + 1];
+        for (int c = 0; c < kq && n < K + 1; ++c) {
+            if (nb_idx[c] < 0) break;
+            const int j = inside[static_cast<size_t>(nb_idx[c])];
+            if (my_side != 0 && side[static_cast<size_t>(j)] == -my_side) continue;
+            pick[n] = j;
+            d[n++] = (V_rest_.row(j).transpose() - x).norm();
+        }
+        if (n == 0) continue;
+        const int used = std::min(n, K);
+        const double r = n > K ? d[K] : d[n - 1] * 1.5 + 1e-9;  // (K+1)-th distance
+        double sum = 0;
+        double w[K];
+        for (int c = 0; c < used; ++c) {
+            const double dc = std::max(d[c], 1e-9);
+            const double q = std::max(0.0, (r - dc) / (r * dc));
+            w[c] = q * q;
+            sum += w[c];
+        }
+        if (!(sum > 0)) {  // all at the cut-off radius: plain average
+            for (int c = 0; c < used; ++c) w[c] = 1;
+            sum = used;
+        }
+        for (int c = 0; c < used; ++c) {
+            shepard_idx_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = pick[c];
+            shepard_w_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = w[c] / sum;
+        }
+    }
 }
 
 std::vector<SurfacePatch> BidsDeformer::control_surface() const {
@@ -177,9 +262,21 @@ void BidsDeformer::deform(const Positions& markers, const std::vector<SampleStat
 #endif
         for (int b = 0; b < nb; ++b) {
             const int i = blend_[static_cast<size_t>(b)];
-            const double w = att_[static_cast<size_t>(i)].weight;
+            const double w = att_[static_cast<size_t>(i)].weight, f = follow_[static_cast<size_t>(b)];
             const Eigen::Vector3d rigid = R * V_rest_.row(i).transpose() + tr;
-            for (int c = 0; c < 3; ++c) out[i + c * lo] = w * out[i + c * lo] + (1 - w) * rigid[c];
+            // Displacement from the rigid motion: own boundary frame near the boundary, the
+            // smooth field of the inside vertices farther out, faded to rigid.
+            Eigen::Vector3d field = Eigen::Vector3d::Zero();
+            for (int c = 0; c < kShepardNeighbours; ++c) {
+                const int a = shepard_idx_[static_cast<size_t>(b) * kShepardNeighbours + static_cast<size_t>(c)];
+                if (a < 0) break;
+                const Eigen::Vector3d pa(out[a], out[a + lo], out[a + 2 * lo]);
+                field += shepard_w_[static_cast<size_t>(b) * kShepardNeighbours + static_cast<size_t>(c)] *
+                         (pa - (R * V_rest_.row(a).transpose() + tr));
+            }
+            const Eigen::Vector3d own(out[i] - rigid[0], out[i + lo] - rigid[1], out[i + 2 * lo] - rigid[2]);
+            const Eigen::Vector3d d = w * (f * own + (1 - f) * field);
+            for (int c = 0; c < 3; ++c) out[i + c * lo] = d.allFinite() ? rigid[c] + d[c] : vr[i + c * ld];
         }
     }
 }

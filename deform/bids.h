@@ -9,8 +9,11 @@
 
 namespace mofrag::deform {
 
-/// def(V) = w·(B'(u, v) + F'(u, v)·offset) + (1 − w)·(R V + t): B', F' the moved surface and
-/// its frame, (R, t) the rigid fit of the markers (fall-off outside the surface).
+/// def(V) = B'(u, v) + F'(u, v)·offset inside the surface: B', F' the moved surface and its
+/// frame. Beyond the boundary, def(V) = R V + t + w·(f·D_own + (1 − f)·D_field): (R, t) the
+/// rigid fit of the markers, D_own the displacement the nearest boundary frame gives, D_field
+/// a smooth (modified-Shepard) average of the nearest inside vertices' displacements, f
+/// going 1 → 0 over falloff_start and w 1 → 0 from falloff_start to falloff_end.
 class BidsDeformer : public Deformer {
 public:
     /// See make_deformer; `t` is the control triangulation to use. With a layout, its
@@ -39,7 +42,12 @@ private:
     std::vector<int> sidx_;             ///< mesh vertex of each sorted entry
     std::vector<int> slot_;             ///< sorted entry of each mesh vertex (inverse of sidx_)
     std::vector<int> patch_begin_;      ///< #patches + 1 offsets into the sorted arrays
-    std::vector<int> blend_;            ///< mesh vertices with weight < 1 (rigid fall-off)
+    static constexpr int kShepardNeighbours = 8;
+    void setup_outside(double falloff_start_mm, const std::vector<signed char>& side);
+    std::vector<int> blend_;            ///< mesh vertices beyond the surface boundary (or weight < 1)
+    std::vector<double> follow_;        ///< per blend_ entry: share of its own boundary frame (1 at the boundary)
+    std::vector<int> shepard_idx_;      ///< per blend_ entry: kShepardNeighbours inside vertices (−1 unused)
+    std::vector<double> shepard_w_;     ///< ... and their normalised weights
     BezierSurface surface_;
     Positions rest_;
     Positions current_;          ///< markers with invalid ones held
