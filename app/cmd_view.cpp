@@ -89,8 +89,11 @@ int run_view(const ViewArgs& a) {
             nlohmann::json j{{"ui_frames", s.ui_frames}, {"states_seen", s.states_seen}, {"seconds", s.seconds},
                              {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
                              {"frames_processed", runner.frames_processed()}, {"latency_mean_ms", mean},
+                             {"build_ms", runner.mean_build_ms()},
                              {"screenshot", s.screenshot_written ? a.screenshot : ""},
-                             {"recorded", runner.recorded_path()}, {"width", s.width}, {"height", s.height}};
+                             {"recorded", runner.recorded_path()}, {"width", s.width}, {"height", s.height},
+                             {"ms_per_frame", {{"upload", s.upload_ms}, {"scene", s.scene_ms}, {"panels", s.panels_ms},
+                                               {"swap", s.swap_ms}}}};
             std::cout << j.dump() << '\n';
         } else {
             std::printf("view: %lld UI frames in %.1f s (%.1f fps, %s), %lld feed frames, latency %.2f ms mean\n",
@@ -139,7 +142,9 @@ int run_view(const ViewArgs& a) {
         nlohmann::json j{{"ui_frames", s.ui_frames}, {"states_seen", s.states_seen}, {"seconds", s.seconds},
                          {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
                          {"screenshot", s.screenshot_written ? a.screenshot : ""}, {"recorded", player.recorded_path()},
-                         {"width", s.width}, {"height", s.height}};
+                         {"width", s.width}, {"height", s.height},
+                             {"ms_per_frame", {{"upload", s.upload_ms}, {"scene", s.scene_ms}, {"panels", s.panels_ms},
+                                               {"swap", s.swap_ms}}}};
         if (in.audio) {
             j["audio"] = {{"file", in.audio->string()},
                           {"device", a.audio_device},

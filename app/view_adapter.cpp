@@ -51,7 +51,12 @@ std::unique_ptr<FaceDriver> FaceDriver::make(const sim::FaceRig& rig, const Mark
         d->jig_rest_.resize(0, 3);
     }
     MarkerLayout face_layout(face);
-    d->deformer_ = deform::make_deformer(method, rig.neutral, face_layout, d->face_rest_);
+    // One thread: the viewer deforms at most 60 times a second on the producer thread, and
+    // OpenMP workers spinning between frames would take the cores the UI thread and the
+    // software rasteriser need (measured: half the UI frame rate on two cores).
+    deform::DeformOptions dopt;
+    dopt.threads = 1;
+    d->deformer_ = deform::make_deformer(method, rig.neutral, face_layout, d->face_rest_, dopt);
     d->mesh_ = std::make_shared<Mesh>(rig.neutral);
     const Eigen::MatrixX3i T = d->deformer_->control_triangles();
     if (T.rows() > 0) {

@@ -216,6 +216,10 @@ public:
     /// Latency receive → published state (ms) of every published state so far.
     std::vector<double> latencies_ms() const;
     std::int64_t frames_processed() const { return processed_.load(); }
+    /// Mean time to build one published state (face deformation included), ms.
+    double mean_build_ms() const {
+        return builds_.load() > 0 ? 1e-3 * static_cast<double>(build_us_.load()) / static_cast<double>(builds_.load()) : 0;
+    }
 
 private:
     void run();
@@ -224,6 +228,7 @@ private:
     RecordSwitch record_;
     std::atomic<bool> stop_{false};
     std::atomic<std::int64_t> processed_{0};
+    std::atomic<std::int64_t> build_us_{0}, builds_{0};
     std::thread thread_;
     mutable std::mutex mutex_;
     std::string recorded_;

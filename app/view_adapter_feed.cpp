@@ -114,7 +114,10 @@ void FeedRunner::run() {
         while (!window.empty() && window.front() < now - 1.0) window.pop_front();
         if (last_publish >= 0 && now - last_publish < 1.0 / options_.max_publish_hz) continue;
         last_publish = now;
+        const auto t_build = std::chrono::steady_clock::now();
         auto v = builder.build(pf.filtered);
+        build_us_.fetch_add(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t_build).count());
+        builds_.fetch_add(1);
         v->innovation.resize(static_cast<size_t>(layout.size()));
         for (int i = 0; i < layout.size(); ++i)
             v->innovation[static_cast<size_t>(i)] = i < pf.innovation_sigmas.size() ? pf.innovation_sigmas[i] : 0.f;

@@ -1,6 +1,7 @@
 #include "viewer/renderer.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
@@ -393,18 +394,31 @@ struct Renderer::Impl {
                 p[2] /= l;
             }
         }
+        // Storage is allocated once per topology; later frames only overwrite it.
+        const auto bytes = static_cast<GLsizeiptr>(pos.size() * sizeof(float));
+        const bool allocate = buffer_bytes != bytes;
         glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_pos);
-        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(pos.size() * sizeof(float)), pos.data(), GL_DYNAMIC_DRAW);
+        if (allocate)
+            glBufferData(GL_ARRAY_BUFFER, bytes, pos.data(), GL_DYNAMIC_DRAW);
+        else
+            glBufferSubData(GL_ARRAY_BUFFER, 0, bytes, pos.data());
         glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_nrm);
-        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(nrm.size() * sizeof(float)), nrm.data(), GL_DYNAMIC_DRAW);
+        if (allocate)
+            glBufferData(GL_ARRAY_BUFFER, bytes, nrm.data(), GL_DYNAMIC_DRAW);
+        else
+            glBufferSubData(GL_ARRAY_BUFFER, 0, bytes, nrm.data());
+        buffer_bytes = bytes;
         uploaded_V = use_V ? s.V : nullptr;
         uploaded_rest = !use_V;
     }
     bool uploaded_rest = false;
     bool outward_ccw = true;
+    double upload_ms = 0;
+    GLsizeiptr buffer_bytes = 0;  // size of the position / normal buffers' storage
 };
 
 Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
+double Renderer::last_upload_ms() const { return impl_->upload_ms; }
 Renderer::~Renderer() = default;
 
 std::optional<Eigen::Vector2f> Renderer::project(const Eigen::Vector3f& p) const {
@@ -440,7 +454,12 @@ void Renderer::draw(const ViewState& s, const Camera& camera, int width, int hei
         glUniformMatrix4fv(glGetUniformLocation(prog, "u_proj"), 1, GL_FALSE, proj.data());
     };
 
-    if (o.mesh || o.wireframe) r.upload_mesh(s);
+    r.upload_ms = 0;
+    if (o.mesh || o.wireframe) {
+        const auto t0 = std::chrono::steady_clock::now();
+        r.upload_mesh(s);
+        r.upload_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
     if ((o.mesh || o.wireframe) && r.mesh_index_count > 0) {
         set_common(r.mesh_prog);
         glBindVertexArray(r.mesh_vao);

@@ -57,6 +57,8 @@ public:
     /// Projects display-space point p (mm) to window pixels (origin top-left) for the last
     /// draw's camera and viewport; std::nullopt if behind the camera.
     std::optional<Eigen::Vector2f> project(const Eigen::Vector3f& p) const;
+    /// Wall time the last draw() spent uploading mesh positions and normals, ms (0 if none).
+    double last_upload_ms() const;
 
 private:
     struct Impl;

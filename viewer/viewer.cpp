@@ -148,6 +148,7 @@ ViewerSummary Viewer::run(ViewController* controller) {
     std::int64_t frames_with_state = 0;
     std::vector<double> frame_times;  // for the UI fps shown in the panel
     double fps_shown = 0;
+    double upload_s = 0, scene_s = 0, panels_s = 0, swap_s = 0;  // per phase, summed
     auto fps_t0 = Clock::now();
     int fps_frames = 0;
 
@@ -237,7 +238,11 @@ ViewerSummary Viewer::run(ViewController* controller) {
         }
 
         // 3-D scene under the panels.
+        const auto t_scene = Clock::now();
         m.renderer->draw(*s, camera, fb_w, fb_h, ro);
+        const auto t_panels = Clock::now();
+        upload_s += m.renderer->last_upload_ms() * 1e-3;
+        scene_s += std::chrono::duration<double>(t_panels - t_scene).count() - m.renderer->last_upload_ms() * 1e-3;
 
         // Hover label: nearest marker within 10 px of the cursor.
         if (!io.WantCaptureMouse && win_w > 0) {
@@ -409,6 +414,8 @@ ViewerSummary Viewer::run(ViewController* controller) {
         ImGui::End();
 
         ImGui::Render();
+        const auto t_swap = Clock::now();
+        panels_s += std::chrono::duration<double>(t_swap - t_panels).count();
         ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
         ++frames_with_state;
         ++summary.ui_frames;
@@ -440,6 +447,7 @@ ViewerSummary Viewer::run(ViewController* controller) {
         }
         if (o.exit_after_frames >= 0 && frames_with_state >= o.exit_after_frames) exit_now = true;
         glfwSwapBuffers(m.window);
+        swap_s += std::chrono::duration<double>(Clock::now() - t_swap).count();
         summary.width = fb_w;
         summary.height = fb_h;
 
@@ -454,6 +462,13 @@ ViewerSummary Viewer::run(ViewController* controller) {
     }
     if (recording_requested && controller && shown && shown->recording) controller->set_recording(false);
     summary.seconds = frames_with_state > 0 ? std::chrono::duration<double>(Clock::now() - t_first).count() : 0;
+    if (summary.ui_frames > 0) {
+        const double k = 1e3 / static_cast<double>(summary.ui_frames);
+        summary.upload_ms = upload_s * k;
+        summary.scene_ms = scene_s * k;
+        summary.panels_ms = panels_s * k;
+        summary.swap_ms = swap_s * k;
+    }
     if (summary.seconds > 0) {
         summary.ui_fps = static_cast<double>(summary.ui_frames) / summary.seconds;
         summary.state_fps = static_cast<double>(summary.states_seen) / summary.seconds;

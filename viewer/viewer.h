@@ -39,6 +39,10 @@ struct ViewerSummary {
     double state_fps = 0;              ///< states_seen / seconds
     int width = 0, height = 0;         ///< final framebuffer size
     std::string gl_renderer;           ///< GL_RENDERER
+    /// Mean wall time per UI frame, ms, by phase: mesh upload (positions, normals), the rest
+    /// of the scene's GL calls, building the panels, and drawing them + swapping buffers
+    /// (with a software renderer most rasterising happens in the last).
+    double upload_ms = 0, scene_ms = 0, panels_ms = 0, swap_ms = 0;
     bool screenshot_written = false;
     bool record_pressed = false;
 };

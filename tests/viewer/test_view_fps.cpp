@@ -45,7 +45,8 @@ TEST(ViewFps, IctFaceKitAt120Hz) {
     auto j = nlohmann::json::parse(r.out);
     std::cout << "[ measured ] UI " << j["ui_fps"] << " fps, states " << j["state_fps"] << " /s, feed frames "
               << j["frames_processed"] << ", latency " << j["latency_mean_ms"] << " ms mean, " << j["gl_renderer"]
-              << ", " << rig.neutral.vertex_count() << " vertices\n";
+              << ", " << rig.neutral.vertex_count() << " vertices; ms per UI frame " << j["ms_per_frame"]
+              << ", build " << j["build_ms"] << " ms per state\n";
     RecordProperty("ui_fps", std::to_string(j["ui_fps"].get<double>()));
     EXPECT_GT(j["ui_frames"].get<int>(), 0);
 }
