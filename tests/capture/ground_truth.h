@@ -63,6 +63,14 @@ inline Sinusoids random_sinusoids(std::mt19937& rng, int count, double amp, doub
 }
 }  // namespace detail
 
+/// The default motion and noise with no spikes and no occlusion gaps.
+inline GroundTruthOptions without_spikes_or_gaps() {
+    GroundTruthOptions o;
+    o.spike_probability = 0;
+    o.gaps_per_marker = 0;
+    return o;
+}
+
 /// Generates a take; deterministic for a given seed.
 inline GroundTruth make_ground_truth(const GroundTruthOptions& o = {}) {
     std::mt19937 rng(o.seed);

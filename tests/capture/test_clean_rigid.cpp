@@ -111,9 +111,7 @@ TEST(CleanRigid, NoiseFreeJigRecoversHeadFrame) {
 // (averaged reference shape, Huber refinement on the forehead markers) recovers head-frame
 // positions within 0.1 mm RMS of truth.
 TEST(CleanRigid, NoisyTakeAfterRtsRecoversHeadFrame) {
-    GroundTruthOptions go;
-    go.spike_probability = 0;
-    go.gaps_per_marker = 0;
+    GroundTruthOptions go = test::without_spikes_or_gaps();
     const GroundTruth g = make_ground_truth(go);
     Take t = g.measured;
     // The cleaner's smoother (constant acceleration); markers fixed on the head move with the
@@ -255,9 +253,7 @@ TEST(CleanPipeline, OnlineChainFiltersAndStabilizes) {
 // The fixed-lag output in head space: posed by its own fit on the smoothed markers, it is
 // closer to the head-space truth than the zero-delay stabilised output of the same frames.
 TEST(CleanPipeline, FixedLagStabilizedBeatsOnline) {
-    GroundTruthOptions go;
-    go.spike_probability = 0;
-    go.gaps_per_marker = 0;
+    GroundTruthOptions go = test::without_spikes_or_gaps();
     const GroundTruth g = make_ground_truth(go);
     PipelineOptions po;
     constexpr int lag = 8;
@@ -289,9 +285,7 @@ TEST(CleanPipeline, FixedLagStabilizedBeatsOnline) {
 // picks the markers that do not move on the head (the generated forehead rows) by their
 // head-space spread, and head space stays where it was.
 TEST(CleanPipeline, ChoosesStableMarkersOnline) {
-    GroundTruthOptions go;
-    go.spike_probability = 0;
-    go.gaps_per_marker = 0;
+    GroundTruthOptions go = test::without_spikes_or_gaps();
     go.noisy_jig = false;
     const GroundTruth g = make_ground_truth(go);
     std::vector<MarkerInfo> infos;
