@@ -39,11 +39,12 @@ int main(int argc, char** argv) {
     for (const auto& s : sim::grammar_sentences()) {
         if (static_cast<size_t>(total) >= limit) break;
         ++total;
-        // Corpus take texts are their word tiers; compare on the spoken words.
+        // Corpus take texts are their word tiers: the written words for the built-in corpus
+        // ("am"), Festival's spoken words ("a m") for others; either counts.
         const auto u = tts::speak(sim::spoken_text(s), so);
         std::string words;
         for (const auto& w : u.words) words += (words.empty() ? "" : " ") + w.label;
-        if (in_corpus.count(words)) {
+        if (in_corpus.count(s) || in_corpus.count(words)) {
             ++skipped;
             continue;
         }
