@@ -122,8 +122,19 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
     std::string why;
     if (!options.valid(&why)) throw UsageError(why);
     const FaceRig rig = rig_from_spec(options.rig, options.layout);
-    const std::vector<std::string> sentences =
-        options.text ? read_prompts(*options.text) : choose_sentences(options.sentences, options.seed);
+    // Choosing grammar sentences first runs Festival's front end over the whole grammar: the
+    // first `lead` steps of the progress.
+    std::vector<std::string> sentences;
+    int lead = 0;
+    if (options.text) {
+        sentences = read_prompts(*options.text);
+    } else {
+        lead = static_cast<int>(grammar_sentences().size());
+        grammar_phones([&](int done, int) {
+            if (progress) progress(done, lead + 2 * options.sentences);
+        });
+        sentences = choose_sentences(options.sentences, options.seed);
+    }
     const int n = static_cast<int>(sentences.size());
 
     std::error_code ec;
@@ -133,7 +144,7 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
     // Festival is one process-wide engine: speak every prompt on this thread first.
     std::vector<ActorStyle> styles(static_cast<size_t>(n));
     std::vector<tts::Utterance> spoken(static_cast<size_t>(n));
-    const int total = 2 * n;
+    const int total = lead + 2 * n;
     for (int k = 0; k < n; ++k) {
         styles[static_cast<size_t>(k)] = sample_style(options.seed * 1000003ull + static_cast<std::uint64_t>(k));
         tts::SpeakOptions so;
@@ -150,7 +161,7 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
         for (const auto& p : u.phones)
             if (!phone_target(p.label))
                 throw Error("prompt " + std::to_string(k + 1) + ": Festival phone '" + p.label + "' has no articulation target");
-        if (progress) progress(k + 1, total);
+        if (progress) progress(lead + k + 1, total);
     }
 
     // Motion and files in parallel; every take depends only on its own seed.
@@ -201,7 +212,7 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
     std::vector<std::thread> pool;
     for (int i = 0; i < threads; ++i) pool.emplace_back(worker);
     while (done.load() < n && !failed.load()) {
-        if (progress) progress(n + done.load(), total);
+        if (progress) progress(lead + n + done.load(), total);
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         if (next.load() >= n && done.load() >= n) break;
     }

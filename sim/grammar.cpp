@@ -62,15 +62,18 @@ std::set<std::string> diphones_of(const std::vector<std::string>& phones) {
     return out;
 }
 
-const std::vector<std::vector<std::string>>& grammar_phones() {
-    static const std::vector<std::vector<std::string>> phones = [] {
+const std::vector<std::vector<std::string>>& grammar_phones(const std::function<void(int, int)>& progress) {
+    static const std::vector<std::vector<std::string>> phones = [&progress] {
+        const auto all = grammar_sentences();
         std::vector<std::vector<std::string>> out;
-        for (const auto& s : grammar_sentences()) {
+        for (const auto& s : all) {
             try {
                 out.push_back(tts::phones_for(spoken_text(s)));
             } catch (const Error& e) {
                 throw Error("grammar sentence \"" + s + "\": " + e.what());
             }
+            if (progress && (out.size() % 64 == 0 || out.size() == all.size()))
+                progress(static_cast<int>(out.size()), static_cast<int>(all.size()));
         }
         return out;
     }();

@@ -1,5 +1,6 @@
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <set>
 #include <string>
 #include <vector>
@@ -26,8 +27,9 @@ std::set<std::string> diphones_of(const std::vector<std::string>& phones);
 /// out, as tts::speak gives them) of every grammar sentence, spoken as spoken_text() says,
 /// in grammar_sentences() order. Computed once per process on first use (all 2304 sentences
 /// through Festival's front end, a few seconds); thread-safe. Throws mofrag::Error if
-/// Festival cannot speak a sentence.
-const std::vector<std::vector<std::string>>& grammar_phones();
+/// Festival cannot speak a sentence. `progress(done, 2304)` is called from the calling thread
+/// while they are computed (on the first call only).
+const std::vector<std::vector<std::string>>& grammar_phones(const std::function<void(int, int)>& progress = {});
 
 /// Every diphone (diphones_of) of every grammar sentence, sorted.
 std::set<std::string> grammar_diphones();
