@@ -26,7 +26,7 @@ std::set<std::string> diphones_of(const std::vector<std::string>& phones);
 /// Festival's phones (radio set of kal_diphone, "pau" at both ends, zero-length phones left
 /// out, as tts::speak gives them) of every grammar sentence, spoken as spoken_text() says,
 /// in grammar_sentences() order. Computed once per process on first use (all 2304 sentences
-/// through Festival's front end, a few seconds); thread-safe. Throws mofrag::Error if
+/// through Festival's front end, about 4 ms each: ~10 s); thread-safe. Throws mofrag::Error if
 /// Festival cannot speak a sentence. `progress(done, 2304)` is called from the calling thread
 /// while they are computed (on the first call only).
 const std::vector<std::vector<std::string>>& grammar_phones(const std::function<void(int, int)>& progress = {});
@@ -37,8 +37,8 @@ std::set<std::string> grammar_diphones();
 /// How many sentences choose_sentences(…, seed) needs: `words` to contain every grammar word,
 /// `diphones` to contain every grammar word and every grammar diphone (the default corpus).
 struct CoverSize {
-    int words = 0;
-    int diphones = 0;
+    int words = 0;     ///< sentences until every word is in
+    int diphones = 0;  ///< sentences until every word and every diphone is in
 };
 CoverSize cover_size(std::uint64_t seed);
 

@@ -50,9 +50,27 @@ TEST(SynthCli, TextGridLongerThanTakeIsNamed) {
 }
 
 TEST(SynthCli, BuiltInCorpusEndToEnd) {
-    // A small built-in corpus, its database, one new sentence through Festival, the outputs.
+    // A small built-in corpus (every word of the grammar, not every diphone), its database,
+    // one new sentence through Festival, the outputs.
     const auto dir = test::temp_dir("corpus");
-    auto r = test::run_command(mofrag_cmd() + " simulate --out " + dir.string() + " --sentences 16 --seed 3");
+    const auto prompts = test::temp_dir("prompts") / "prompts.txt";
+    {
+        std::ofstream p(prompts);
+        for (const char* s : {"the time is now exactly five past one in the morning",
+                              "the time is now just after ten past two in the afternoon",
+                              "the time is now a little after quarter past three am",
+                              "the time is now almost twenty past four pm",
+                              "the time is now exactly twenty five past five in the morning",
+                              "the time is now almost half past six pm",
+                              "the time is now just after twenty five to seven am",
+                              "the time is now a little after twenty to eight in the afternoon",
+                              "the time is now exactly quarter to nine pm", "the time is now almost ten to ten am",
+                              "the time is now just after five to eleven in the morning",
+                              "the time is now a little after twelve pm"})
+            p << s << '\n';
+    }
+    auto r = test::run_command(mofrag_cmd() + " simulate --out " + dir.string() + " --text " + prompts.string() +
+                               " --seed 3");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     r = test::run_command(mofrag_cmd() + " corpus build " + dir.string() + " --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
