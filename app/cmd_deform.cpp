@@ -156,6 +156,7 @@ int run_deform(const DeformArgs& a) {
         warp->apply(rest, warped);
         rest = warped;
     }
+    deform::check_markers_on_mesh(mesh, rest, a.mesh);
     const auto t0 = std::chrono::steady_clock::now();
     auto d = deform::make_deformer(*method, mesh, layout, rest, options);
     const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

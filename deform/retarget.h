@@ -3,7 +3,10 @@
 // a target mesh, computed once and re-applied to every frame.
 #include <Eigen/Core>
 
+#include <string>
+
 #include "core/marker_frame.h"
+#include "core/mesh.h"
 
 namespace mofrag::deform {
 
@@ -26,5 +29,19 @@ private:
     Eigen::Matrix3d A_;               ///< affine part
     Eigen::Vector3d b_;
 };
+
+/// How well rest markers sit on a mesh.
+struct MeshFit {
+    double median_distance_mm = 0;  ///< median over markers of the distance to the nearest vertex
+    double marker_extent_mm = 0;    ///< bounding-box diagonal of the markers
+    double mesh_extent_mm = 0;      ///< bounding-box diagonal of the mesh
+};
+/// Measures `rest` (#markers × 3, finite rows only) against `mesh` (same space).
+MeshFit mesh_fit(const Mesh& mesh, const Positions& rest);
+
+/// Throws UsageError when the markers do not sit on the mesh (median distance to the nearest
+/// vertex above 10 % of the markers' extent): one line naming both extents and, when their
+/// ratio is near a power of ten, the likely unit mix-up (e.g. a mesh in cm for mm markers).
+void check_markers_on_mesh(const Mesh& mesh, const Positions& rest, const std::string& mesh_name);
 
 }  // namespace mofrag::deform

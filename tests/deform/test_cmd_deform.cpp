@@ -110,3 +110,22 @@ TEST(DeformCommand, UnknownMethodIsAUsageError) {
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("--method"), std::string::npos) << r.err;
 }
+
+// A mesh in centimetres for millimetre markers: one line that says so, exit 2, no output.
+TEST(DeformCommand, MeshInOtherUnitsIsAClearError) {
+    if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const Inputs in = write_inputs();
+    Mesh cm = in.face.mesh;
+    cm.V *= 0.1;
+    const auto mesh_cm = in.dir / "neutral_cm.obj";
+    replay::write_obj(mesh_cm, cm);
+    const auto out = in.dir / "o.pc2";
+    const auto r = test::run_command(test::mofrag_binary().string() + " deform --mesh " + mesh_cm.string() +
+                                     " --layout " + in.layout.string() + " --markers " + in.take.string() +
+                                     " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("the markers are not on the mesh"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("10× too small (in cm?)"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out));
+}
