@@ -305,7 +305,9 @@ TEST(CleanPipeline, ChoosesStableMarkersOnline) {
     double before = 0, after = 0;
     for (size_t t = 0; t < g.measured.frames.size(); ++t) {
         const PipelineFrame& f = p.process(g.measured.frames[t]);
-        if (t == 48) EXPECT_TRUE(p.stable_rows().empty());
+        if (t == 48) {
+            EXPECT_TRUE(p.stable_rows().empty());
+        }
         if (t == 49) {  // the 50th posed frame completes the statistics
             std::vector<int> chosen = p.stable_rows();
             std::sort(chosen.begin(), chosen.end());
