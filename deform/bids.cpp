@@ -65,6 +65,47 @@ void reconstruct_patch(const double* E, int b, int e, const double* __restrict U
     }
 }
 
+// Fall-off rows [b0, b1): out = rigid + w·(f·own + (1 − f)·Σ w_k D_k), rigid = R·rest + t.
+// R column-major 3×3; rest as three planes of nb; own read from out where f > 0.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+#endif
+void falloff_rows(const double* R, const double* t, int b0, int b1, int nb, const int* __restrict rows,
+                  const double* __restrict rest, const double* __restrict weight, const double* __restrict follow,
+                  const int* __restrict nbr, const double* __restrict nw, const double* __restrict disp,
+                  double* __restrict out, Eigen::Index lo) noexcept {
+    constexpr int K = 8;
+    const double* bx = rest;
+    const double* by = rest + nb;
+    const double* bz = rest + 2 * static_cast<std::ptrdiff_t>(nb);
+#pragma omp simd
+    for (int b = b0; b < b1; ++b) {
+        const double rx = R[0] * bx[b] + R[3] * by[b] + R[6] * bz[b] + t[0];
+        const double ry = R[1] * bx[b] + R[4] * by[b] + R[7] * bz[b] + t[1];
+        const double rz = R[2] * bx[b] + R[5] * by[b] + R[8] * bz[b] + t[2];
+        double fx = 0, fy = 0, fz = 0;
+        for (int c = 0; c < K; ++c) {
+            const int a = 3 * nbr[b * K + c];
+            const double wk = nw[b * K + c];
+            fx += wk * disp[a];
+            fy += wk * disp[a + 1];
+            fz += wk * disp[a + 2];
+        }
+        const int i = rows[b];
+        const double w = weight[b], f = follow[b];
+        double dx = (1 - f) * fx, dy = (1 - f) * fy, dz = (1 - f) * fz;
+        if (f > 0) {
+            dx += f * (out[i] - rx);
+            dy += f * (out[i + lo] - ry);
+            dz += f * (out[i + 2 * lo] - rz);
+        }
+        const bool ok = std::isfinite(dx) && std::isfinite(dy) && std::isfinite(dz) && w > 0;
+        out[i] = rx + (ok ? w * dx : 0.0);
+        out[i + lo] = ry + (ok ? w * dy : 0.0);
+        out[i + 2 * lo] = rz + (ok ? w * dz : 0.0);
+    }
+}
+
 }  // namespace
 
 
@@ -84,16 +125,25 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
     }
     const Eigen::MatrixX3d N = neutral.N.rows() == neutral.V.rows() ? neutral.N : vertex_normals(neutral.V, neutral.F);
     att_ = project_to_surface(surface_, neutral.V, N, po);
+    setup_outside(po.falloff_start_mm, po.vertex_side);
     const int P = surface_.patch_count();
     const int nv = static_cast<int>(att_.size());
+    // Vertices whose output needs their own surface point: all inside the surface, and those
+    // beyond it that still follow their boundary frame (fully rigid or field-only ones do not).
+    std::vector<char> on_surface(static_cast<size_t>(nv), 1);
+    for (size_t b = 0; b < blend_.size(); ++b)
+        if (att_[static_cast<size_t>(blend_[b])].weight <= 0 || follow_[b] <= 0) on_surface[static_cast<size_t>(blend_[b])] = 0;
     patch_begin_.assign(static_cast<size_t>(P) + 1, 0);
-    for (const auto& a : att_) ++patch_begin_[static_cast<size_t>(a.patch) + 1];
+    int ns = 0;
+    for (int i = 0; i < nv; ++i)
+        if (on_surface[static_cast<size_t>(i)]) ++patch_begin_[static_cast<size_t>(att_[static_cast<size_t>(i)].patch) + 1], ++ns;
     for (int p = 0; p < P; ++p) patch_begin_[static_cast<size_t>(p) + 1] += patch_begin_[static_cast<size_t>(p)];
     std::vector<int> fill(patch_begin_.begin(), patch_begin_.end() - 1);
-    for (auto* v : {&su_, &sv_, &so1_, &so2_, &so3_, &sx_, &sy_, &sz_}) v->assign(static_cast<size_t>(nv), 0.0);
-    sidx_.assign(static_cast<size_t>(nv), 0);
-    slot_.assign(static_cast<size_t>(nv), 0);
+    for (auto* v : {&su_, &sv_, &so1_, &so2_, &so3_, &sx_, &sy_, &sz_}) v->assign(static_cast<size_t>(ns), 0.0);
+    sidx_.assign(static_cast<size_t>(ns), 0);
+    slot_.assign(static_cast<size_t>(nv), -1);
     for (int i = 0; i < nv; ++i) {
+        if (!on_surface[static_cast<size_t>(i)]) continue;
         const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
         const size_t k = static_cast<size_t>(fill[static_cast<size_t>(a.patch)]++);
         su_[k] = a.u;
@@ -104,7 +154,6 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
         sidx_[k] = i;
         slot_[static_cast<size_t>(i)] = static_cast<int>(k);
     }
-    setup_outside(po.falloff_start_mm, po.vertex_side);
     eval_nets_.resize(static_cast<size_t>(surface_.patch_count()));
     rigid_markers_ = rigid_rows(layout, surface_.used_markers());
 }
@@ -185,6 +234,29 @@ void BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<sign
             shepard_w_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = w[c] / sum;
         }
     }
+    // The inside vertices used as neighbours, each displaced once per frame: slots.
+    std::vector<int> slot_of(static_cast<size_t>(nv), -1);
+    for (int& a : shepard_idx_) {
+        if (a < 0) continue;
+        int& s = slot_of[static_cast<size_t>(a)];
+        if (s < 0) {
+            s = static_cast<int>(anchor_rows_.size());
+            anchor_rows_.push_back(a);
+        }
+        a = s;
+    }
+    // Unused neighbour entries point at slot 0 with weight 0 (no branch per neighbour).
+    for (size_t e = 0; e < shepard_idx_.size(); ++e)
+        if (shepard_idx_[e] < 0) {
+            shepard_idx_[e] = 0;
+            shepard_w_[e] = 0;
+        }
+    anchor_disp_.assign(std::max<size_t>(1, anchor_rows_.size()) * 3, 0.0);
+    blend_rest_.resize(static_cast<size_t>(nb) * 3);
+    for (int b = 0; b < nb; ++b)
+        for (int c = 0; c < 3; ++c) blend_rest_[static_cast<size_t>(c) * static_cast<size_t>(nb) + static_cast<size_t>(b)] = V_rest_(blend_[static_cast<size_t>(b)], c);
+    blend_weight_.resize(static_cast<size_t>(nb));
+    for (int b = 0; b < nb; ++b) blend_weight_[static_cast<size_t>(b)] = att_[static_cast<size_t>(blend_[static_cast<size_t>(b)])].weight;
 }
 
 std::vector<SurfacePatch> BidsDeformer::control_surface() const {
@@ -251,32 +323,34 @@ void BidsDeformer::deform(const Positions& markers, const std::vector<SampleStat
 #endif
         for (int i = 0; i < nv; ++i) {
             const int k = slot[i];
+            if (k < 0) continue;  // written by the fall-off loop below
             const double x = sx[k], y = sy[k], z = sz[k];
             const bool ok = std::isfinite(x) && std::isfinite(y) && std::isfinite(z);  // never NaN out
             out[i] = ok ? x : vr[i];
             out[i + lo] = ok ? y : vr[i + ld];
             out[i + 2 * lo] = ok ? z : vr[i + 2 * ld];
         }
+        // Displacements from the rigid motion of the inside vertices the fall-off field uses.
+        const int na = static_cast<int>(anchor_rows_.size());
+        double* ad = anchor_disp_.data();
 #ifdef _OPENMP
 #pragma omp for schedule(static)
 #endif
-        for (int b = 0; b < nb; ++b) {
-            const int i = blend_[static_cast<size_t>(b)];
-            const double w = att_[static_cast<size_t>(i)].weight, f = follow_[static_cast<size_t>(b)];
-            const Eigen::Vector3d rigid = R * V_rest_.row(i).transpose() + tr;
-            // Displacement from the rigid motion: own boundary frame near the boundary, the
-            // smooth field of the inside vertices farther out, faded to rigid.
-            Eigen::Vector3d field = Eigen::Vector3d::Zero();
-            for (int c = 0; c < kShepardNeighbours; ++c) {
-                const int a = shepard_idx_[static_cast<size_t>(b) * kShepardNeighbours + static_cast<size_t>(c)];
-                if (a < 0) break;
-                const Eigen::Vector3d pa(out[a], out[a + lo], out[a + 2 * lo]);
-                field += shepard_w_[static_cast<size_t>(b) * kShepardNeighbours + static_cast<size_t>(c)] *
-                         (pa - (R * V_rest_.row(a).transpose() + tr));
-            }
-            const Eigen::Vector3d own(out[i] - rigid[0], out[i + lo] - rigid[1], out[i + 2 * lo] - rigid[2]);
-            const Eigen::Vector3d d = w * (f * own + (1 - f) * field);
-            for (int c = 0; c < 3; ++c) out[i + c * lo] = d.allFinite() ? rigid[c] + d[c] : vr[i + c * ld];
+        for (int s = 0; s < na; ++s) {
+            const int a = anchor_rows_[static_cast<size_t>(s)];
+            const Eigen::Vector3d ra = R * Eigen::Vector3d(vr[a], vr[a + ld], vr[a + 2 * ld]) + tr;
+            for (int c = 0; c < 3; ++c) ad[3 * s + c] = out[a + c * lo] - ra[c];
+        }
+        // Fall-off rows, in chunks of one SIMD-friendly loop each.
+        constexpr int kChunk = 256;
+        const int nchunks = (nb + kChunk - 1) / kChunk;
+#ifdef _OPENMP
+#pragma omp for schedule(static)
+#endif
+        for (int ch = 0; ch < nchunks; ++ch) {
+            const int b0 = ch * kChunk, b1 = std::min(nb, b0 + kChunk);
+            falloff_rows(R.data(), tr.data(), b0, b1, nb, blend_.data(), blend_rest_.data(), blend_weight_.data(),
+                         follow_.data(), shepard_idx_.data(), shepard_w_.data(), ad, out, lo);
         }
     }
 }

@@ -46,8 +46,12 @@ private:
     void setup_outside(double falloff_start_mm, const std::vector<signed char>& side);
     std::vector<int> blend_;            ///< mesh vertices beyond the surface boundary (or weight < 1)
     std::vector<double> follow_;        ///< per blend_ entry: share of its own boundary frame (1 at the boundary)
-    std::vector<int> shepard_idx_;      ///< per blend_ entry: kShepardNeighbours inside vertices (−1 unused)
+    std::vector<int> shepard_idx_;      ///< per blend_ entry: kShepardNeighbours anchor slots (−1 unused)
     std::vector<double> shepard_w_;     ///< ... and their normalised weights
+    std::vector<int> anchor_rows_;      ///< mesh rows of the inside vertices shepard_idx_ refers to (by slot)
+    std::vector<double> blend_rest_;    ///< rest x, y, z of the blend_ rows, three planes
+    std::vector<double> blend_weight_;  ///< fall-off weight of the blend_ rows
+    std::vector<double> anchor_disp_;   ///< per slot, per frame: displacement from the rigid motion (x, y, z)
     BezierSurface surface_;
     Positions rest_;
     Positions current_;          ///< markers with invalid ones held
