@@ -184,54 +184,55 @@ void BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<sign
     const int ni = static_cast<int>(inside.size());
     shepard_idx_.assign(static_cast<size_t>(nb) * K, -1);
     shepard_w_.assign(static_cast<size_t>(nb) * K, 0.0);
-    if (nb == 0 || ni == 0) return;
-    const bool sided = static_cast<int>(side.size()) == nv;
-    const int kq = std::min(sided ? 6 * (K + 1) : K + 1, ni);
-    std::vector<float> data(static_cast<size_t>(ni) * 3), query(static_cast<size_t>(nb) * 3);
-    for (int j = 0; j < ni; ++j)
-        for (int c = 0; c < 3; ++c) data[static_cast<size_t>(j) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(inside[static_cast<size_t>(j)], c));
-    for (int b = 0; b < nb; ++b)
-        for (int c = 0; c < 3; ++c) query[static_cast<size_t>(b) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(blend_[static_cast<size_t>(b)], c));
-    std::vector<int> idx(static_cast<size_t>(nb) * static_cast<size_t>(kq), -1);
-    std::vector<float> dst(static_cast<size_t>(nb) * static_cast<size_t>(kq), 0.0f);
-    cvflann::Matrix<float> dm(data.data(), static_cast<size_t>(ni), 3), qm(query.data(), static_cast<size_t>(nb), 3);
-    cvflann::KDTreeSingleIndex<cvflann::L2<float>> index(dm, cvflann::KDTreeSingleIndexParams(8));
-    index.buildIndex();
-    cvflann::Matrix<int> im(idx.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
-    cvflann::Matrix<float> dmm(dst.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
-    index.knnSearch(qm, im, dmm, kq, cvflann::SearchParams(-1, 0.0f, true));
-    for (int b = 0; b < nb; ++b) {
-        const Eigen::Vector3d x = V_rest_.row(blend_[static_cast<size_t>(b)]).transpose();
-        const int* nb_idx = &idx[static_cast<size_t>(b) * static_cast<size_t>(kq)];
-        double d[K + 1];
-        int n = 0;
-        const signed char my_side = sided ? side[static_cast<size_t>(blend_[static_cast<size_t>(b)])] : 0;
-        int pick[K + 1];
-        for (int c = 0; c < kq && n < K + 1; ++c) {
-            if (nb_idx[c] < 0) break;
-            const int j = inside[static_cast<size_t>(nb_idx[c])];
-            if (my_side != 0 && side[static_cast<size_t>(j)] == -my_side) continue;
-            pick[n] = j;
-            d[n++] = (V_rest_.row(j).transpose() - x).norm();
-        }
-        if (n == 0) continue;
-        const int used = std::min(n, K);
-        const double r = n > K ? d[K] : d[n - 1] * 1.5 + 1e-9;  // (K+1)-th distance
-        double sum = 0;
-        double w[K];
-        for (int c = 0; c < used; ++c) {
-            const double dc = std::max(d[c], 1e-9);
-            const double q = std::max(0.0, (r - dc) / (r * dc));
-            w[c] = q * q;
-            sum += w[c];
-        }
-        if (!(sum > 0)) {  // all at the cut-off radius: plain average
-            for (int c = 0; c < used; ++c) w[c] = 1;
-            sum = used;
-        }
-        for (int c = 0; c < used; ++c) {
-            shepard_idx_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = pick[c];
-            shepard_w_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = w[c] / sum;
+    if (nb > 0 && ni > 0) {  // else: no field (the rows follow their own frame or the rigid motion)
+        const bool sided = static_cast<int>(side.size()) == nv;
+        const int kq = std::min(sided ? 6 * (K + 1) : K + 1, ni);
+        std::vector<float> data(static_cast<size_t>(ni) * 3), query(static_cast<size_t>(nb) * 3);
+        for (int j = 0; j < ni; ++j)
+            for (int c = 0; c < 3; ++c) data[static_cast<size_t>(j) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(inside[static_cast<size_t>(j)], c));
+        for (int b = 0; b < nb; ++b)
+            for (int c = 0; c < 3; ++c) query[static_cast<size_t>(b) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(blend_[static_cast<size_t>(b)], c));
+        std::vector<int> idx(static_cast<size_t>(nb) * static_cast<size_t>(kq), -1);
+        std::vector<float> dst(static_cast<size_t>(nb) * static_cast<size_t>(kq), 0.0f);
+        cvflann::Matrix<float> dm(data.data(), static_cast<size_t>(ni), 3), qm(query.data(), static_cast<size_t>(nb), 3);
+        cvflann::KDTreeSingleIndex<cvflann::L2<float>> index(dm, cvflann::KDTreeSingleIndexParams(8));
+        index.buildIndex();
+        cvflann::Matrix<int> im(idx.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
+        cvflann::Matrix<float> dmm(dst.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
+        index.knnSearch(qm, im, dmm, kq, cvflann::SearchParams(-1, 0.0f, true));
+        for (int b = 0; b < nb; ++b) {
+            const Eigen::Vector3d x = V_rest_.row(blend_[static_cast<size_t>(b)]).transpose();
+            const int* nb_idx = &idx[static_cast<size_t>(b) * static_cast<size_t>(kq)];
+            double d[K + 1];
+            int n = 0;
+            const signed char my_side = sided ? side[static_cast<size_t>(blend_[static_cast<size_t>(b)])] : 0;
+            int pick[K + 1];
+            for (int c = 0; c < kq && n < K + 1; ++c) {
+                if (nb_idx[c] < 0) break;
+                const int j = inside[static_cast<size_t>(nb_idx[c])];
+                if (my_side != 0 && side[static_cast<size_t>(j)] == -my_side) continue;
+                pick[n] = j;
+                d[n++] = (V_rest_.row(j).transpose() - x).norm();
+            }
+            if (n == 0) continue;
+            const int used = std::min(n, K);
+            const double r = n > K ? d[K] : d[n - 1] * 1.5 + 1e-9;  // (K+1)-th distance
+            double sum = 0;
+            double w[K];
+            for (int c = 0; c < used; ++c) {
+                const double dc = std::max(d[c], 1e-9);
+                const double q = std::max(0.0, (r - dc) / (r * dc));
+                w[c] = q * q;
+                sum += w[c];
+            }
+            if (!(sum > 0)) {  // all at the cut-off radius: plain average
+                for (int c = 0; c < used; ++c) w[c] = 1;
+                sum = used;
+            }
+            for (int c = 0; c < used; ++c) {
+                shepard_idx_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = pick[c];
+                shepard_w_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = w[c] / sum;
+            }
         }
     }
     // The inside vertices used as neighbours, each displaced once per frame: slots.

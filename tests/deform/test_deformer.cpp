@@ -115,6 +115,23 @@ TEST(Bids, LipVerticesAttachToTheirOwnLipAndFollowIt) {
     EXPECT_LT(worst_lower, 1.0) << "lower lip did not follow the jaw";
 }
 
+// A mesh nowhere near the markers (every vertex beyond the surface, none inside): no crash,
+// and the rows follow the markers' rigid motion.
+TEST(Bids, MeshEntirelyOutsideTheSurfaceFollowsTheRigidMotion) {
+    auto f = test::synthetic_face();
+    Mesh far = f.mesh;
+    far.V.col(2).array() += 5000.0;
+    auto d = make_deformer(Method::Bids, far, f.layout, f.rest);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Eigen::RowVector3d t(3, -2, 1);
+    const Positions P = (f.rest * R.transpose()).rowwise() + t;
+    Eigen::MatrixX3d V(far.V.rows(), 3);
+    d->deform(P, all_valid(f.layout.size()), V);
+    ASSERT_TRUE(V.allFinite());
+    const Eigen::MatrixX3d expect = (far.V * R.transpose()).rowwise() + t;
+    EXPECT_LT((V - expect).cwiseAbs().maxCoeff(), 1e-6);
+}
+
 TEST(Rbf, AffineMarkerMotionIsReproducedExactly) {
     const auto f = test::synthetic_face();
     auto d = make_deformer(Method::Rbf, f.mesh, f.layout, f.rest);
