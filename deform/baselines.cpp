@@ -57,13 +57,6 @@ void rigid_fit(const Positions& rest, const Positions& current, const std::vecto
 
 namespace {
 
-double smoothstep(double a, double b, double x) {
-    if (x <= a) return 0;
-    if (x >= b) return 1;
-    const double s = (x - a) / (b - a);
-    return s * s * (3 - 2 * s);
-}
-
 double kernel(double r, int k) { return k == 1 ? r : r * r * r; }
 
 // Closest point of triangle (a, b, c) to x as barycentric coordinates (Ericson's regions).

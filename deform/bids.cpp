@@ -16,11 +16,6 @@ namespace mofrag::deform {
 
 namespace {
 
-double smooth01(double x) {
-    x = std::clamp(x, 0.0, 1.0);
-    return x * x * (3 - 2 * x);
-}
-
 // One patch's vertices [b, e) of the sorted arrays: B(u,v) + o1 e1 + o2 e2 + o3 n with the
 // patch's 22 evaluation points broadcast, so the loop vectorises across vertices.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
@@ -175,7 +170,7 @@ void BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<sign
         const double tangential = std::hypot(a.offset.x(), a.offset.y());
         if (tangential > eps || a.weight < 1) {
             blend_.push_back(i);
-            follow_.push_back(1 - smooth01(falloff_start_mm > 0 ? tangential / falloff_start_mm : 1.0));
+            follow_.push_back(1 - smoothstep(0, std::max(falloff_start_mm, 1e-12), tangential));
         } else {
             inside.push_back(i);
         }

@@ -59,14 +59,14 @@ Candidate closest_on_patch(const ControlNet& b, const Eigen::Vector3d& x, double
     return {u, v, (p - x).norm(), 0};
 }
 
+}  // namespace
+
 double smoothstep(double a, double b, double x) {
     if (x <= a) return 0;
     if (x >= b) return 1;
     const double t = (x - a) / (b - a);
     return t * t * (3 - 2 * t);
 }
-
-}  // namespace
 
 std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, const Eigen::MatrixX3d& V,
                                                   const Eigen::MatrixX3d& N, const ProjectionOptions& o) {

@@ -44,6 +44,9 @@ std::vector<signed char> lip_sides(const Mesh& mesh, const MarkerLayout& layout,
 /// +1 for control triangles with a lip_upper marker, −1 with a lip_lower one, else 0.
 std::vector<signed char> triangle_lip_sides(const Eigen::MatrixX3i& triangles, const MarkerLayout& layout);
 
+/// 0 for x ≤ a, 1 for x ≥ b, the cubic 3s² − 2s³ of s = (x − a)/(b − a) between (b > a).
+double smoothstep(double a, double b, double x);
+
 /// Projects every vertex (V: #vertices × 3 mm, N: #vertices × 3 unit normals or empty) onto
 /// the closest sub-patch: coarse nearest samples (OpenCV flann) then Gauss–Newton on
 /// ‖V − B(u, v)‖² clamped to the patch triangle; similar distances are decided by orientation
