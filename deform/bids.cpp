@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <chrono>
+#include <cstring>
 
 #include "deform/baselines.h"
 
@@ -16,93 +18,137 @@ namespace mofrag::deform {
 
 namespace {
 
-// One patch's vertices [b, e) of the sorted arrays: B(u,v) + o1 e1 + o2 e2 + o3 n with the
-// patch's 22 evaluation points broadcast, so the loop vectorises across vertices.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v3", "default")))
-#endif
-void reconstruct_patch(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
-                       const double* __restrict O1, const double* __restrict O2, const double* __restrict O3,
-                       double* __restrict X, double* __restrict Y, double* __restrict Z) noexcept {
-    const double* c0 = E;  // column-major 22 × 3
-    const double* c1 = E + 22;
-    const double* c2 = E + 44;
-#pragma omp simd
-    for (int i = b; i < e; ++i) {
-        const double l1 = U[i], l2 = Vp[i], l0 = 1 - l1 - l2;
-        const double l00 = l0 * l0, l11 = l1 * l1, l22 = l2 * l2;
-        const double w0 = l00 * l0, w1 = 3 * l00 * l1, w2 = 3 * l00 * l2, w3 = 3 * l0 * l11, w4 = 6 * l0 * l1 * l2,
-                     w5 = 3 * l0 * l22, w6 = l11 * l1, w7 = 3 * l11 * l2, w8 = 3 * l1 * l22, w9 = l22 * l2;
-        const double q0 = l00, q1 = 2 * l0 * l1, q2 = 2 * l0 * l2, q3 = l11, q4 = 2 * l1 * l2, q5 = l22;
-        // Written out per coordinate: a nested loop here keeps the compiler from vectorising.
+// The patch's point and the two derivative sums at barycentric (l0, l1, l2), from its 22
+// evaluation points (column-major 22 × 3 in c0, c1, c2). Written out per coordinate: a nested
+// loop here keeps the compiler from vectorising.
+#define MOFRAG_PATCH_SUMS(l1_, l2_)                                                                              \
+    const double l1 = (l1_), l2 = (l2_), l0 = 1 - l1 - l2;                                                   \
+    const double l00 = l0 * l0, l11 = l1 * l1, l22 = l2 * l2;                                                  \
+    const double w0 = l00 * l0, w1 = 3 * l00 * l1, w2 = 3 * l00 * l2, w3 = 3 * l0 * l11, w4 = 6 * l0 * l1 * l2, \
+                 w5 = 3 * l0 * l22, w6 = l11 * l1, w7 = 3 * l11 * l2, w8 = 3 * l1 * l22, w9 = l22 * l2;        \
+    const double q0 = l00, q1 = 2 * l0 * l1, q2 = 2 * l0 * l2, q3 = l11, q4 = 2 * l1 * l2, q5 = l22;          \
+    const double p[3] = {MOFRAG_P(c0), MOFRAG_P(c1), MOFRAG_P(c2)};                                            \
+    const double du[3] = {MOFRAG_DU(c0), MOFRAG_DU(c1), MOFRAG_DU(c2)};                                        \
+    const double dv[3] = {MOFRAG_DV(c0), MOFRAG_DV(c1), MOFRAG_DV(c2)};                                        \
+    const double n0 = du[1] * dv[2] - du[2] * dv[1], n1 = du[2] * dv[0] - du[0] * dv[2],                       \
+                 n2 = du[0] * dv[1] - du[1] * dv[0];                                                           \
+    const double nn = n0 * n0 + n1 * n1 + n2 * n2
 #define MOFRAG_P(k) (w0 * k[0] + w1 * k[1] + w2 * k[2] + w3 * k[3] + w4 * k[4] + w5 * k[5] + w6 * k[6] + \
                      w7 * k[7] + w8 * k[8] + w9 * k[9])
 #define MOFRAG_DU(k) (q0 * k[10] + q1 * k[11] + q2 * k[12] + q3 * k[13] + q4 * k[14] + q5 * k[15])
 #define MOFRAG_DV(k) (q0 * k[16] + q1 * k[17] + q2 * k[18] + q3 * k[19] + q4 * k[20] + q5 * k[21])
-        const double p[3] = {MOFRAG_P(c0), MOFRAG_P(c1), MOFRAG_P(c2)};
-        const double du[3] = {MOFRAG_DU(c0), MOFRAG_DU(c1), MOFRAG_DU(c2)};
-        const double dv[3] = {MOFRAG_DV(c0), MOFRAG_DV(c1), MOFRAG_DV(c2)};
+
+// One patch's vertices [b, e) that sit on the surface: B(u,v) + o3 n, with the patch's 22
+// evaluation points broadcast, so the loop vectorises across vertices (one square root and
+// one division each).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+void reconstruct_normal(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
+                        const double* __restrict O3, double* __restrict X, double* __restrict Y,
+                        double* __restrict Z) noexcept {
+    const double* c0 = E;
+    const double* c1 = E + 22;
+    const double* c2 = E + 44;
+#pragma omp simd
+    for (int i = b; i < e; ++i) {
+        MOFRAG_PATCH_SUMS(U[i], Vp[i]);
+        const double s = O3[i] / std::sqrt(nn + 1e-300);  // never 1/0
+        X[i] = p[0] + s * n0;
+        Y[i] = p[1] + s * n1;
+        Z[i] = p[2] + s * n2;
+    }
+}
+
+// The patch's vertices [b, e) with a tangential offset too (beyond the boundary):
+// B(u,v) + o1 e1 + o2 e2 + o3 n, e1 = du/|du|, e2 = n × e1 = (N × du)/(|N| |du|).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+void reconstruct_frame(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
+                       const double* __restrict O1, const double* __restrict O2, const double* __restrict O3,
+                       double* __restrict X, double* __restrict Y, double* __restrict Z) noexcept {
+    const double* c0 = E;
+    const double* c1 = E + 22;
+    const double* c2 = E + 44;
+#pragma omp simd
+    for (int i = b; i < e; ++i) {
+        MOFRAG_PATCH_SUMS(U[i], Vp[i]);
+        const double uu = du[0] * du[0] + du[1] * du[1] + du[2] * du[2];
+        const double ln = std::sqrt(nn + 1e-300), lu = std::sqrt(uu + 1e-300);  // never 1/0
+        const double inv = 1 / (ln * lu);
+        const double a = O1[i] * ln * inv, bb = O2[i] * inv, cc = O3[i] * lu * inv;  // o1/|du|, o2/(|N||du|), o3/|N|
+        const double f0 = n1 * du[2] - n2 * du[1], f1 = n2 * du[0] - n0 * du[2], f2 = n0 * du[1] - n1 * du[0];
+        X[i] = p[0] + a * du[0] + bb * f0 + cc * n0;
+        Y[i] = p[1] + a * du[1] + bb * f1 + cc * n1;
+        Z[i] = p[2] + a * du[2] + bb * f2 + cc * n2;
+    }
+}
+#undef MOFRAG_PATCH_SUMS
 #undef MOFRAG_P
 #undef MOFRAG_DU
 #undef MOFRAG_DV
-        double n0 = du[1] * dv[2] - du[2] * dv[1], n1 = du[2] * dv[0] - du[0] * dv[2], n2 = du[0] * dv[1] - du[1] * dv[0];
-        const double nn = n0 * n0 + n1 * n1 + n2 * n2, uu = du[0] * du[0] + du[1] * du[1] + du[2] * du[2];
-        const double in = 1 / std::sqrt(nn + 1e-300), iu = 1 / std::sqrt(uu + 1e-300);  // never 1/0
-        n0 *= in;
-        n1 *= in;
-        n2 *= in;
-        const double e0 = du[0] * iu, e1 = du[1] * iu, e2 = du[2] * iu;
-        const double f0 = n1 * e2 - n2 * e1, f1 = n2 * e0 - n0 * e2, f2 = n0 * e1 - n1 * e0;
-        const double a = O1[i], bb = O2[i], cc = O3[i];
-        X[i] = p[0] + a * e0 + bb * f0 + cc * n0;
-        Y[i] = p[1] + a * e1 + bb * f1 + cc * n1;
-        Z[i] = p[2] + a * e2 + bb * f2 + cc * n2;
+
+// x, y, z, 0 in one register (the GCC / Clang vector extension: AVX where the clone has it,
+// two SSE halves otherwise).
+typedef double V4 __attribute__((vector_size(32)));
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"  // internal: no ABI crosses this file
+inline V4 load4(const double* p) noexcept {
+    V4 r;
+    std::memcpy(&r, p, sizeof r);
+    return r;
+}
+
+// Fall-off rows [b0, b1): out = rigid + w f (own − rigid) + Σ_k w (1 − f) w_k D_k, rigid =
+// R rest + t (R columns and t in `Rt`, four doubles each); D_k the anchors' displacements.
+// One row at a time with x, y, z in one vector: the field is a short sparse sum (no gathers).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+void falloff_rows(const double* Rt, int b0, int b1, const int* __restrict rows, const double* __restrict rest,
+                  const double* __restrict own_share, const int* __restrict own_slot, const int* __restrict fb,
+                  const int* __restrict fa, const double* __restrict fw, const double* __restrict disp,
+                  const double* __restrict sx, const double* __restrict sy, const double* __restrict sz,
+                  double* __restrict out, Eigen::Index lo) noexcept {
+    const V4 c0 = load4(Rt), c1 = load4(Rt + 4), c2 = load4(Rt + 8), t = load4(Rt + 12);
+    for (int b = b0; b < b1; ++b) {
+        const V4 p = load4(rest + 4 * static_cast<std::ptrdiff_t>(b));
+        const V4 r = c0 * p[0] + c1 * p[1] + c2 * p[2] + t;
+        V4 d0 = {0, 0, 0, 0}, d1 = {0, 0, 0, 0};  // two sums: shorter dependency chains
+        int e = fb[b];
+        const int end = fb[b + 1];
+        for (; e + 1 < end; e += 2) {
+            d0 += fw[e] * load4(disp + 4 * static_cast<std::ptrdiff_t>(fa[e]));
+            d1 += fw[e + 1] * load4(disp + 4 * static_cast<std::ptrdiff_t>(fa[e + 1]));
+        }
+        if (e < end) d0 += fw[e] * load4(disp + 4 * static_cast<std::ptrdiff_t>(fa[e]));
+        V4 d = d0 + d1;
+        const int k = own_slot[b];
+        if (k >= 0) {
+            const V4 own = {sx[k], sy[k], sz[k], 0};
+            d += own_share[b] * (own - r);
+        }
+        const bool ok = std::isfinite(d[0]) && std::isfinite(d[1]) && std::isfinite(d[2]);
+        const int i = rows[b];
+        out[i] = r[0] + (ok ? d[0] : 0.0);
+        out[i + lo] = r[1] + (ok ? d[1] : 0.0);
+        out[i + 2 * lo] = r[2] + (ok ? d[2] : 0.0);
     }
 }
 
-// Fall-off rows [b0, b1): out = rigid + w·(f·own + (1 − f)·Σ w_k D_k), rigid = R·rest + t.
-// R column-major 3×3; rest as three planes of nb; own read from out where f > 0.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v3", "default")))
-#endif
-void falloff_rows(const double* R, const double* t, int b0, int b1, int nb, const int* __restrict rows,
-                  const double* __restrict rest, const double* __restrict weight, const double* __restrict follow,
-                  const int* __restrict nbr, const double* __restrict nw, const double* __restrict disp,
-                  double* __restrict out, Eigen::Index lo) noexcept {
-    constexpr int K = 8;
-    const double* bx = rest;
-    const double* by = rest + nb;
-    const double* bz = rest + 2 * static_cast<std::ptrdiff_t>(nb);
-#pragma omp simd
-    for (int b = b0; b < b1; ++b) {
-        const double rx = R[0] * bx[b] + R[3] * by[b] + R[6] * bz[b] + t[0];
-        const double ry = R[1] * bx[b] + R[4] * by[b] + R[7] * bz[b] + t[1];
-        const double rz = R[2] * bx[b] + R[5] * by[b] + R[8] * bz[b] + t[2];
-        double fx = 0, fy = 0, fz = 0;
-        for (int c = 0; c < K; ++c) {
-            const int a = 3 * nbr[b * K + c];
-            const double wk = nw[b * K + c];
-            fx += wk * disp[a];
-            fy += wk * disp[a + 1];
-            fz += wk * disp[a + 2];
-        }
-        const int i = rows[b];
-        const double w = weight[b], f = follow[b];
-        double dx = (1 - f) * fx, dy = (1 - f) * fy, dz = (1 - f) * fz;
-        if (f > 0) {
-            dx += f * (out[i] - rx);
-            dy += f * (out[i + lo] - ry);
-            dz += f * (out[i + 2 * lo] - rz);
-        }
-        const bool ok = std::isfinite(dx) && std::isfinite(dy) && std::isfinite(dz) && w > 0;
-        out[i] = rx + (ok ? w * dx : 0.0);
-        out[i + lo] = ry + (ok ? w * dy : 0.0);
-        out[i + 2 * lo] = rz + (ok ? w * dz : 0.0);
-    }
-}
+#pragma GCC diagnostic pop
 
 }  // namespace
 
+
+struct BidsDeformer::Outside {
+    std::vector<int> rows;       ///< mesh rows beyond the boundary (or weight < 1)
+    std::vector<double> follow;  ///< per row: share f of its own boundary frame (1 at the boundary)
+    std::vector<int> nbr;        ///< per row: kShepardNeighbours inside mesh rows (−1 unused)
+    std::vector<double> nw;      ///< ... and their normalised weights
+};
 
 BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
                            const DeformOptions& options, const MarkerLayout* layout)
@@ -120,40 +166,188 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
     }
     const Eigen::MatrixX3d N = neutral.N.rows() == neutral.V.rows() ? neutral.N : vertex_normals(neutral.V, neutral.F);
     att_ = project_to_surface(surface_, neutral.V, N, po);
-    setup_outside(po.falloff_start_mm, po.vertex_side);
+    const Outside outside = setup_outside(po.falloff_start_mm, po.vertex_side);
     const int P = surface_.patch_count();
     const int nv = static_cast<int>(att_.size());
+    const int nb = static_cast<int>(outside.rows.size());
+    constexpr int K = kShepardNeighbours;
+    // Shares of each fall-off row: w f of its own boundary frame, w (1 − f) of the field.
+    std::vector<double> own(static_cast<size_t>(nb)), field(static_cast<size_t>(nb));
+    std::vector<int> blend_of(static_cast<size_t>(nv), -1);
     // Vertices whose output needs their own surface point: all inside the surface, and those
     // beyond it that still follow their boundary frame (fully rigid or field-only ones do not).
     std::vector<char> on_surface(static_cast<size_t>(nv), 1);
-    for (size_t b = 0; b < blend_.size(); ++b)
-        if (att_[static_cast<size_t>(blend_[b])].weight <= 0 || follow_[b] <= 0) on_surface[static_cast<size_t>(blend_[b])] = 0;
-    patch_begin_.assign(static_cast<size_t>(P) + 1, 0);
-    int ns = 0;
-    for (int i = 0; i < nv; ++i)
-        if (on_surface[static_cast<size_t>(i)]) ++patch_begin_[static_cast<size_t>(att_[static_cast<size_t>(i)].patch) + 1], ++ns;
-    for (int p = 0; p < P; ++p) patch_begin_[static_cast<size_t>(p) + 1] += patch_begin_[static_cast<size_t>(p)];
-    std::vector<int> fill(patch_begin_.begin(), patch_begin_.end() - 1);
-    for (auto* v : {&su_, &sv_, &so1_, &so2_, &so3_, &sx_, &sy_, &sz_}) v->assign(static_cast<size_t>(ns), 0.0);
-    sidx_.assign(static_cast<size_t>(ns), 0);
-    slot_.assign(static_cast<size_t>(nv), -1);
-    for (int i = 0; i < nv; ++i) {
-        if (!on_surface[static_cast<size_t>(i)]) continue;
-        const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
-        const size_t k = static_cast<size_t>(fill[static_cast<size_t>(a.patch)]++);
-        su_[k] = a.u;
-        sv_[k] = a.v;
-        so1_[k] = a.offset.x();
-        so2_[k] = a.offset.y();
-        so3_[k] = a.offset.z();
-        sidx_[k] = i;
-        slot_[static_cast<size_t>(i)] = static_cast<int>(k);
+    for (int b = 0; b < nb; ++b) {
+        const int i = outside.rows[static_cast<size_t>(b)];
+        const double w = std::clamp(att_[static_cast<size_t>(i)].weight, 0.0, 1.0);
+        const double f = outside.follow[static_cast<size_t>(b)];
+        own[static_cast<size_t>(b)] = w * f;
+        field[static_cast<size_t>(b)] = w * (1 - f);
+        blend_of[static_cast<size_t>(i)] = b;
+        if (!(own[static_cast<size_t>(b)] > 0)) on_surface[static_cast<size_t>(i)] = 0;
     }
-    eval_nets_.resize(static_cast<size_t>(surface_.patch_count()));
+    auto field_count = [&](int b) {
+        int n = 0;
+        for (int c = 0; c < K; ++c) {
+            const size_t e = static_cast<size_t>(b) * K + static_cast<size_t>(c);
+            n += outside.nbr[e] >= 0 && field[static_cast<size_t>(b)] * outside.nw[e] > 0;
+        }
+        return n;
+    };
+    // Blocks: one per thread, split by the estimated cost of each row (a surface point, a
+    // copy, a fall-off blend and its field terms), block edges on whole cache lines (8 rows).
+#ifdef _OPENMP
+    team_ = std::max(1, threads_ > 0 ? threads_ : omp_get_max_threads());
+#else
+    team_ = 1;
+#endif
+    const int nblocks = std::clamp(team_, 1, std::max(1, nv / 256));
+    std::vector<double> prefix(static_cast<size_t>(nv) + 1, 0.0);
+    for (int i = 0; i < nv; ++i) {
+        const int b = blend_of[static_cast<size_t>(i)];
+        double c = on_surface[static_cast<size_t>(i)] ? 3.0 : 0.0;
+        c += b < 0 ? 1.0 : 2.0 + 0.6 * field_count(b);
+        prefix[static_cast<size_t>(i) + 1] = prefix[static_cast<size_t>(i)] + c;
+    }
+    std::vector<int> edges(static_cast<size_t>(nblocks) + 1, nv);
+    edges[0] = 0;
+    for (int k = 1; k < nblocks; ++k) {
+        const double target = prefix.back() * k / nblocks;
+        int i = static_cast<int>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
+        edges[static_cast<size_t>(k)] = std::clamp((i + 4) / 8 * 8, edges[static_cast<size_t>(k) - 1], nv);
+    }
+    // The fall-off rows' fixed data.
+    blend_ = outside.rows;
+    blend_rest_.resize(static_cast<size_t>(nb));
+    own_share_ = own;
+    own_slot_.assign(static_cast<size_t>(nb), -1);
+    field_begin_.assign(static_cast<size_t>(nb) + 1, 0);
+    for (int b = 0; b < nb; ++b) {
+        const int i = blend_[static_cast<size_t>(b)];
+        blend_rest_[static_cast<size_t>(b)] = Quad{{V_rest_(i, 0), V_rest_(i, 1), V_rest_(i, 2), 0}};
+        field_begin_[static_cast<size_t>(b) + 1] = field_begin_[static_cast<size_t>(b)] + field_count(b);
+    }
+    field_anchor_.assign(static_cast<size_t>(field_begin_.back()), 0);
+    field_w_.assign(static_cast<size_t>(field_begin_.back()), 0.0);
+    // Blocks for a row cost (prefix sums): equal shares, edges on whole cache lines (8 rows).
+    auto build_blocks = [&](const std::vector<double>& prefix) {
+        std::vector<int> edges(static_cast<size_t>(nblocks) + 1, nv);
+        edges[0] = 0;
+        for (int k = 1; k < nblocks; ++k) {
+            const double target = prefix.back() * k / nblocks;
+            int i = static_cast<int>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
+            edges[static_cast<size_t>(k)] = std::clamp((i + 4) / 8 * 8, edges[static_cast<size_t>(k) - 1], nv);
+        }
+        blocks_.clear();
+        blocks_.resize(static_cast<size_t>(nblocks));
+        std::vector<int> slot(static_cast<size_t>(nv), -1), anchor_of(static_cast<size_t>(nv), -1);
+        for (int k = 0; k < nblocks; ++k) {
+            Block& B = blocks_[static_cast<size_t>(k)];
+            B.r0 = edges[static_cast<size_t>(k)];
+            B.r1 = edges[static_cast<size_t>(k) + 1];
+            B.b0 = static_cast<int>(std::lower_bound(blend_.begin(), blend_.end(), B.r0) - blend_.begin());
+            B.b1 = static_cast<int>(std::lower_bound(blend_.begin(), blend_.end(), B.r1) - blend_.begin());
+            // Its field anchors, and the surface points to evaluate: its own rows' and the anchors'.
+            std::vector<int> anchors, points;
+            for (int b = B.b0; b < B.b1; ++b)
+                for (int c = 0; c < K; ++c) {
+                    const size_t e = static_cast<size_t>(b) * K + static_cast<size_t>(c);
+                    const int j = outside.nbr[e];
+                    if (j < 0 || !(field[static_cast<size_t>(b)] * outside.nw[e] > 0) || anchor_of[static_cast<size_t>(j)] >= 0) continue;
+                    anchor_of[static_cast<size_t>(j)] = 0;  // seen
+                    anchors.push_back(j);
+                }
+            for (int i = B.r0; i < B.r1; ++i)
+                if (on_surface[static_cast<size_t>(i)]) points.push_back(i);
+            for (int j : anchors)
+                if (j < B.r0 || j >= B.r1) points.push_back(j);
+            // Sorted by patch and, within a patch, those on the surface first: their tangential
+            // offset is the projection's residual (≤ 1e-9 mm, dropped), so they need only the normal.
+            auto bucket = [&](int i) {
+                const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
+                return 2 * a.patch + (std::hypot(a.offset.x(), a.offset.y()) > 1e-9 ? 1 : 0);
+            };
+            B.patch_begin.assign(2 * static_cast<size_t>(P) + 1, 0);
+            for (int i : points) ++B.patch_begin[static_cast<size_t>(bucket(i)) + 1];
+            for (int p = 0; p < 2 * P; ++p) B.patch_begin[static_cast<size_t>(p) + 1] += B.patch_begin[static_cast<size_t>(p)];
+            std::vector<int> fill(B.patch_begin.begin(), B.patch_begin.end() - 1);
+            const size_t ns = points.size();
+            for (auto* v : {&B.su, &B.sv, &B.so1, &B.so2, &B.so3, &B.sx, &B.sy, &B.sz}) v->assign(std::max<size_t>(ns, 1), 0.0);
+            for (int i : points) {
+                const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
+                const size_t e = static_cast<size_t>(fill[static_cast<size_t>(bucket(i))]++);
+                B.su[e] = a.u;
+                B.sv[e] = a.v;
+                B.so1[e] = a.offset.x();
+                B.so2[e] = a.offset.y();
+                B.so3[e] = a.offset.z();
+                slot[static_cast<size_t>(i)] = static_cast<int>(e);
+            }
+            B.gather_slot.resize(static_cast<size_t>(B.r1 - B.r0));
+            for (int i = B.r0; i < B.r1; ++i)
+                B.gather_slot[static_cast<size_t>(i - B.r0)] = blend_of[static_cast<size_t>(i)] >= 0 ? -1 : slot[static_cast<size_t>(i)];
+            // Anchors in sorted (= patch) order, so each patch displaces its own right after evaluating them.
+            std::sort(anchors.begin(), anchors.end(),
+                      [&](int x, int y) { return slot[static_cast<size_t>(x)] < slot[static_cast<size_t>(y)]; });
+            const int na = static_cast<int>(anchors.size());
+            B.anchor_slot.resize(static_cast<size_t>(na));
+            B.anchor_rest.assign(static_cast<size_t>(std::max(na, 1)), Quad{{0, 0, 0, 0}});
+            B.anchor_disp.assign(static_cast<size_t>(std::max(na, 1)), Quad{{0, 0, 0, 0}});
+            B.anchor_begin.assign(static_cast<size_t>(P) + 1, 0);
+            for (int s = 0; s < na; ++s) {
+                const int j = anchors[static_cast<size_t>(s)];
+                anchor_of[static_cast<size_t>(j)] = s;
+                B.anchor_slot[static_cast<size_t>(s)] = slot[static_cast<size_t>(j)];
+                B.anchor_rest[static_cast<size_t>(s)] = Quad{{V_rest_(j, 0), V_rest_(j, 1), V_rest_(j, 2), 0}};
+                ++B.anchor_begin[static_cast<size_t>(att_[static_cast<size_t>(j)].patch) + 1];
+            }
+            for (int p = 0; p < P; ++p) B.anchor_begin[static_cast<size_t>(p) + 1] += B.anchor_begin[static_cast<size_t>(p)];
+            // The block's fall-off rows: own point and field in block terms.
+            for (int b = B.b0; b < B.b1; ++b) {
+                const int i = blend_[static_cast<size_t>(b)];
+                if (own[static_cast<size_t>(b)] > 0) own_slot_[static_cast<size_t>(b)] = slot[static_cast<size_t>(i)];
+                int e = field_begin_[static_cast<size_t>(b)];
+                for (int c = 0; c < K; ++c) {
+                    const size_t q = static_cast<size_t>(b) * K + static_cast<size_t>(c);
+                    const int j = outside.nbr[q];
+                    const double w = field[static_cast<size_t>(b)] * outside.nw[q];
+                    if (j < 0 || !(w > 0)) continue;
+                    field_anchor_[static_cast<size_t>(e)] = anchor_of[static_cast<size_t>(j)];
+                    field_w_[static_cast<size_t>(e)] = w;
+                    ++e;
+                }
+            }
+            for (int j : anchors) anchor_of[static_cast<size_t>(j)] = -1;
+            for (int i : points) slot[static_cast<size_t>(i)] = -1;
+        }
+        for (int k = 0; k < nblocks; ++k) {
+            Block& B = blocks_[static_cast<size_t>(k)];
+            for (int p = 0; p < P; ++p)
+                if (B.patch_begin[2 * static_cast<size_t>(p) + 2] > B.patch_begin[2 * static_cast<size_t>(p)]) B.patches.push_back(p);
+        B.eval.resize(static_cast<size_t>(P));
+        if (k > 0) B.surface = std::make_unique<BezierSurface>(surface_);
+        }
+    };
+    build_blocks(prefix);
+    if (nblocks > 1) {
+        // The cost model is rough (and the machine's): time each block on the rest pose, scale
+        // its rows' costs by measured / modelled, and split again.
+        rigid_markers_ = rigid_rows(layout, surface_.used_markers());
+        const std::vector<double> modelled = block_times(4);
+        std::vector<double> scaled(prefix.size(), 0.0);
+        for (int k = 0; k < nblocks; ++k) {
+            const Block& B = blocks_[static_cast<size_t>(k)];
+            const double model = prefix[static_cast<size_t>(B.r1)] - prefix[static_cast<size_t>(B.r0)];
+            const double f = model > 0 && modelled[static_cast<size_t>(k)] > 0 ? modelled[static_cast<size_t>(k)] / model : 1.0;
+            for (int i = B.r0; i < B.r1; ++i)
+                scaled[static_cast<size_t>(i) + 1] = scaled[static_cast<size_t>(i)] + f * (prefix[static_cast<size_t>(i) + 1] - prefix[static_cast<size_t>(i)]);
+        }
+        build_blocks(scaled);
+    }
     rigid_markers_ = rigid_rows(layout, surface_.used_markers());
 }
 
-void BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<signed char>& side) {
+BidsDeformer::Outside BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<signed char>& side) const {
     // Vertices beyond the surface's boundary (tangential offset in the boundary frame). Their
     // nearest boundary patch changes abruptly around a convex corner of the boundary, so
     // following it alone creases the skin there; they follow instead a smooth field: a
@@ -162,6 +356,7 @@ void BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<sign
     // neighbour set changes), blended in from the boundary over falloff_start_mm. A vertex
     // of one lip never averages the other lip's vertices (the mouth is a hole in the surface).
     constexpr int K = kShepardNeighbours;
+    Outside out;
     const int nv = static_cast<int>(att_.size());
     const double eps = 1e-6 * std::max(1.0, surface_.median_edge_length());
     std::vector<int> inside;
@@ -169,90 +364,67 @@ void BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<sign
         const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
         const double tangential = std::hypot(a.offset.x(), a.offset.y());
         if (tangential > eps || a.weight < 1) {
-            blend_.push_back(i);
-            follow_.push_back(1 - smoothstep(0, std::max(falloff_start_mm, 1e-12), tangential));
+            out.rows.push_back(i);
+            out.follow.push_back(1 - smoothstep(0, std::max(falloff_start_mm, 1e-12), tangential));
         } else {
             inside.push_back(i);
         }
     }
-    const int nb = static_cast<int>(blend_.size());
+    const int nb = static_cast<int>(out.rows.size());
     const int ni = static_cast<int>(inside.size());
-    shepard_idx_.assign(static_cast<size_t>(nb) * K, -1);
-    shepard_w_.assign(static_cast<size_t>(nb) * K, 0.0);
-    if (nb > 0 && ni > 0) {  // else: no field (the rows follow their own frame or the rigid motion)
-        const bool sided = static_cast<int>(side.size()) == nv;
-        const int kq = std::min(sided ? 6 * (K + 1) : K + 1, ni);
-        std::vector<float> data(static_cast<size_t>(ni) * 3), query(static_cast<size_t>(nb) * 3);
-        for (int j = 0; j < ni; ++j)
-            for (int c = 0; c < 3; ++c) data[static_cast<size_t>(j) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(inside[static_cast<size_t>(j)], c));
-        for (int b = 0; b < nb; ++b)
-            for (int c = 0; c < 3; ++c) query[static_cast<size_t>(b) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(blend_[static_cast<size_t>(b)], c));
-        std::vector<int> idx(static_cast<size_t>(nb) * static_cast<size_t>(kq), -1);
-        std::vector<float> dst(static_cast<size_t>(nb) * static_cast<size_t>(kq), 0.0f);
-        cvflann::Matrix<float> dm(data.data(), static_cast<size_t>(ni), 3), qm(query.data(), static_cast<size_t>(nb), 3);
-        cvflann::KDTreeSingleIndex<cvflann::L2<float>> index(dm, cvflann::KDTreeSingleIndexParams(8));
-        index.buildIndex();
-        cvflann::Matrix<int> im(idx.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
-        cvflann::Matrix<float> dmm(dst.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
-        index.knnSearch(qm, im, dmm, kq, cvflann::SearchParams(-1, 0.0f, true));
-        for (int b = 0; b < nb; ++b) {
-            const Eigen::Vector3d x = V_rest_.row(blend_[static_cast<size_t>(b)]).transpose();
-            const int* nb_idx = &idx[static_cast<size_t>(b) * static_cast<size_t>(kq)];
-            double d[K + 1];
-            int n = 0;
-            const signed char my_side = sided ? side[static_cast<size_t>(blend_[static_cast<size_t>(b)])] : 0;
-            int pick[K + 1];
-            for (int c = 0; c < kq && n < K + 1; ++c) {
-                if (nb_idx[c] < 0) break;
-                const int j = inside[static_cast<size_t>(nb_idx[c])];
-                if (my_side != 0 && side[static_cast<size_t>(j)] == -my_side) continue;
-                pick[n] = j;
-                d[n++] = (V_rest_.row(j).transpose() - x).norm();
-            }
-            if (n == 0) continue;
-            const int used = std::min(n, K);
-            const double r = n > K ? d[K] : d[n - 1] * 1.5 + 1e-9;  // (K+1)-th distance
-            double sum = 0;
-            double w[K];
-            for (int c = 0; c < used; ++c) {
-                const double dc = std::max(d[c], 1e-9);
-                const double q = std::max(0.0, (r - dc) / (r * dc));
-                w[c] = q * q;
-                sum += w[c];
-            }
-            if (!(sum > 0)) {  // all at the cut-off radius: plain average
-                for (int c = 0; c < used; ++c) w[c] = 1;
-                sum = used;
-            }
-            for (int c = 0; c < used; ++c) {
-                shepard_idx_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = pick[c];
-                shepard_w_[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = w[c] / sum;
-            }
-        }
-    }
-    // The inside vertices used as neighbours, each displaced once per frame: slots.
-    std::vector<int> slot_of(static_cast<size_t>(nv), -1);
-    for (int& a : shepard_idx_) {
-        if (a < 0) continue;
-        int& s = slot_of[static_cast<size_t>(a)];
-        if (s < 0) {
-            s = static_cast<int>(anchor_rows_.size());
-            anchor_rows_.push_back(a);
-        }
-        a = s;
-    }
-    // Unused neighbour entries point at slot 0 with weight 0 (no branch per neighbour).
-    for (size_t e = 0; e < shepard_idx_.size(); ++e)
-        if (shepard_idx_[e] < 0) {
-            shepard_idx_[e] = 0;
-            shepard_w_[e] = 0;
-        }
-    anchor_disp_.assign(std::max<size_t>(1, anchor_rows_.size()) * 3, 0.0);
-    blend_rest_.resize(static_cast<size_t>(nb) * 3);
+    out.nbr.assign(static_cast<size_t>(nb) * K, -1);
+    out.nw.assign(static_cast<size_t>(nb) * K, 0.0);
+    if (nb == 0 || ni == 0) return out;  // no field (the rows follow their own frame or the rigid motion)
+    const bool sided = static_cast<int>(side.size()) == nv;
+    const int kq = std::min(sided ? 6 * (K + 1) : K + 1, ni);
+    std::vector<float> data(static_cast<size_t>(ni) * 3), query(static_cast<size_t>(nb) * 3);
+    for (int j = 0; j < ni; ++j)
+        for (int c = 0; c < 3; ++c) data[static_cast<size_t>(j) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(inside[static_cast<size_t>(j)], c));
     for (int b = 0; b < nb; ++b)
-        for (int c = 0; c < 3; ++c) blend_rest_[static_cast<size_t>(c) * static_cast<size_t>(nb) + static_cast<size_t>(b)] = V_rest_(blend_[static_cast<size_t>(b)], c);
-    blend_weight_.resize(static_cast<size_t>(nb));
-    for (int b = 0; b < nb; ++b) blend_weight_[static_cast<size_t>(b)] = att_[static_cast<size_t>(blend_[static_cast<size_t>(b)])].weight;
+        for (int c = 0; c < 3; ++c) query[static_cast<size_t>(b) * 3 + static_cast<size_t>(c)] = static_cast<float>(V_rest_(out.rows[static_cast<size_t>(b)], c));
+    std::vector<int> idx(static_cast<size_t>(nb) * static_cast<size_t>(kq), -1);
+    std::vector<float> dst(static_cast<size_t>(nb) * static_cast<size_t>(kq), 0.0f);
+    cvflann::Matrix<float> dm(data.data(), static_cast<size_t>(ni), 3), qm(query.data(), static_cast<size_t>(nb), 3);
+    cvflann::KDTreeSingleIndex<cvflann::L2<float>> index(dm, cvflann::KDTreeSingleIndexParams(8));
+    index.buildIndex();
+    cvflann::Matrix<int> im(idx.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
+    cvflann::Matrix<float> dmm(dst.data(), static_cast<size_t>(nb), static_cast<size_t>(kq));
+    index.knnSearch(qm, im, dmm, kq, cvflann::SearchParams(-1, 0.0f, true));
+    for (int b = 0; b < nb; ++b) {
+        const Eigen::Vector3d x = V_rest_.row(out.rows[static_cast<size_t>(b)]).transpose();
+        const int* nb_idx = &idx[static_cast<size_t>(b) * static_cast<size_t>(kq)];
+        double d[K + 1];
+        int n = 0;
+        const signed char my_side = sided ? side[static_cast<size_t>(out.rows[static_cast<size_t>(b)])] : 0;
+        int pick[K + 1];
+        for (int c = 0; c < kq && n < K + 1; ++c) {
+            if (nb_idx[c] < 0) break;
+            const int j = inside[static_cast<size_t>(nb_idx[c])];
+            if (my_side != 0 && side[static_cast<size_t>(j)] == -my_side) continue;
+            pick[n] = j;
+            d[n++] = (V_rest_.row(j).transpose() - x).norm();
+        }
+        if (n == 0) continue;
+        const int used = std::min(n, K);
+        const double r = n > K ? d[K] : d[n - 1] * 1.5 + 1e-9;  // (K+1)-th distance
+        double sum = 0;
+        double w[K];
+        for (int c = 0; c < used; ++c) {
+            const double dc = std::max(d[c], 1e-9);
+            const double q = std::max(0.0, (r - dc) / (r * dc));
+            w[c] = q * q;
+            sum += w[c];
+        }
+        if (!(sum > 0)) {  // all at the cut-off radius: plain average
+            for (int c = 0; c < used; ++c) w[c] = 1;
+            sum = used;
+        }
+        for (int c = 0; c < used; ++c) {
+            out.nbr[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = pick[c];
+            out.nw[static_cast<size_t>(b) * K + static_cast<size_t>(c)] = w[c] / sum;
+        }
+    }
+    return out;
 }
 
 std::vector<SurfacePatch> BidsDeformer::control_surface() const {
@@ -268,87 +440,123 @@ std::vector<SurfacePatch> BidsDeformer::control_surface() const {
     return out;
 }
 
-void BidsDeformer::deform(const Positions& markers, const std::vector<SampleState>& state,
-                          Eigen::MatrixX3d& V_out) noexcept {
-    hold_invalid(markers, state, current_);
-    surface_.update(current_);
+void BidsDeformer::fill_eval_nets(const BezierSurface& surface, Block& B) noexcept {
     // Per-patch evaluation nets: the points and the two derivative difference nets, so a
     // vertex needs only 22 weighted sums.
     static constexpr int I[6] = {2, 1, 1, 0, 0, 0}, J[6] = {0, 1, 0, 2, 1, 0};
-    for (int p = 0; p < surface_.patch_count(); ++p) {
-        const ControlNet& b = surface_.net(p);
-        auto& e = eval_nets_[static_cast<size_t>(p)];
-        e.topRows<10>() = b;
-        for (int k = 0; k < 6; ++k) {
-            const auto base = b.row(net_index(I[k] + 1, J[k]));
-            e.row(10 + k) = 3 * (b.row(net_index(I[k], J[k] + 1)) - base);
-            e.row(16 + k) = 3 * (b.row(net_index(I[k], J[k])) - base);
+    for (const int p : B.patches) {
+        const double* b = surface.net(p).data();  // column-major 10 × 3
+        double* e = B.eval[static_cast<size_t>(p)].data();  // column-major 22 × 3
+        for (int c = 0; c < 3; ++c) {
+            const double* bc = b + 10 * c;
+            double* ec = e + 22 * c;
+            for (int r = 0; r < 10; ++r) ec[r] = bc[r];
+            for (int k = 0; k < 6; ++k) {
+                const double base = bc[net_index(I[k] + 1, J[k])];
+                ec[10 + k] = 3 * (bc[net_index(I[k], J[k] + 1)] - base);
+                ec[16 + k] = 3 * (bc[net_index(I[k], J[k])] - base);
+            }
         }
     }
+}
+
+void BidsDeformer::deform(const Positions& markers, const std::vector<SampleState>& state,
+                          Eigen::MatrixX3d& V_out) noexcept {
+    hold_invalid(markers, state, current_);
     Eigen::Matrix3d R;
     Eigen::Vector3d tr;
     rigid_fit(rest_, current_, rigid_markers_, &R, &tr);
-    const int P = surface_.patch_count();
-    const Eigen::Matrix<double, 22, 3>* nets = eval_nets_.data();
-    const int* begin = patch_begin_.data();
+    alignas(32) double Rt[16];  // R's columns and t, four doubles each
+    for (int c = 0; c < 3; ++c) {
+        for (int r = 0; r < 3; ++r) Rt[4 * c + r] = R(r, c);
+        Rt[4 * c + 3] = 0;
+    }
+    for (int r = 0; r < 3; ++r) Rt[12 + r] = tr[r];
+    Rt[15] = 0;
     double* out = V_out.data();
     const Eigen::Index lo = V_out.rows();
-    const double* vr = V_rest_.data();
-    const Eigen::Index ld = V_rest_.rows();
-    const int* slot = slot_.data();
-    const int nv = static_cast<int>(slot_.size());
-    const double *sx = sx_.data(), *sy = sy_.data(), *sz = sz_.data();
-    const int nb = static_cast<int>(blend_.size());
-    // One parallel region: each patch evaluates its own vertices and scatters them to their
-    // mesh rows (disjoint), then the fall-off rows are blended towards the rigid head motion.
+    const int nblocks = static_cast<int>(blocks_.size());
+    // One block per thread (the same one every frame, so its data stay in that core's cache).
 #ifdef _OPENMP
-    const int nth = threads_ > 0 ? threads_ : omp_get_max_threads();
-#pragma omp parallel num_threads(nth)
-#endif
-    {
-#ifdef _OPENMP
-#pragma omp for schedule(dynamic, 4)
-#endif
-        for (int p = 0; p < P; ++p) {
-            reconstruct_patch(nets[p].data(), begin[p], begin[p + 1], su_.data(), sv_.data(), so1_.data(),
-                              so2_.data(), so3_.data(), sx_.data(), sy_.data(), sz_.data());
+    if (nblocks > 1) {
+#pragma omp parallel num_threads(nblocks)
+        {
+            // With fewer threads than asked for, each takes several blocks (they are disjoint).
+            for (int k = omp_get_thread_num(); k < nblocks; k += omp_get_num_threads())
+                run_block(blocks_[static_cast<size_t>(k)], Rt, out, lo);
         }
-        // Back to mesh order as a gather, so each thread writes its own contiguous rows.
-#ifdef _OPENMP
-#pragma omp for schedule(static)
+        return;
+    }
 #endif
-        for (int i = 0; i < nv; ++i) {
-            const int k = slot[i];
-            if (k < 0) continue;  // written by the fall-off loop below
-            const double x = sx[k], y = sy[k], z = sz[k];
-            const bool ok = std::isfinite(x) && std::isfinite(y) && std::isfinite(z);  // never NaN out
-            out[i] = ok ? x : vr[i];
-            out[i + lo] = ok ? y : vr[i + ld];
-            out[i + 2 * lo] = ok ? z : vr[i + 2 * ld];
+    for (Block& B : blocks_) run_block(B, Rt, out, lo);
+}
+
+std::vector<double> BidsDeformer::block_times(int frames) noexcept {
+    // One thread, block after block, on the rest pose (the evaluation nets and rigid motion of
+    // the identity frame): the least time of `frames` runs each, ns.
+    const Positions current = current_;
+    current_ = rest_;
+    alignas(32) const double Rt[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0};
+    Eigen::MatrixX3d V(V_rest_.rows(), 3);
+    std::vector<double> best(blocks_.size(), INFINITY);
+    for (int f = 0; f < frames; ++f)
+        for (size_t k = 0; k < blocks_.size(); ++k) {
+            const auto t0 = std::chrono::steady_clock::now();
+            run_block(blocks_[k], Rt, V.data(), V.rows());
+            best[k] = std::min(best[k], std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
         }
-        // Displacements from the rigid motion of the inside vertices the fall-off field uses.
-        const int na = static_cast<int>(anchor_rows_.size());
-        double* ad = anchor_disp_.data();
-#ifdef _OPENMP
-#pragma omp for schedule(static)
-#endif
-        for (int s = 0; s < na; ++s) {
-            const int a = anchor_rows_[static_cast<size_t>(s)];
-            const Eigen::Vector3d ra = R * Eigen::Vector3d(vr[a], vr[a + ld], vr[a + 2 * ld]) + tr;
-            for (int c = 0; c < 3; ++c) ad[3 * s + c] = out[a + c * lo] - ra[c];
-        }
-        // Fall-off rows, in chunks of one SIMD-friendly loop each.
-        constexpr int kChunk = 256;
-        const int nchunks = (nb + kChunk - 1) / kChunk;
-#ifdef _OPENMP
-#pragma omp for schedule(static)
-#endif
-        for (int ch = 0; ch < nchunks; ++ch) {
-            const int b0 = ch * kChunk, b1 = std::min(nb, b0 + kChunk);
-            falloff_rows(R.data(), tr.data(), b0, b1, nb, blend_.data(), blend_rest_.data(), blend_weight_.data(),
-                         follow_.data(), shepard_idx_.data(), shepard_w_.data(), ad, out, lo);
+    current_ = current;
+    surface_.update(current_);
+    return best;
+}
+
+void BidsDeformer::run_block(Block& B, const double* Rt, double* out, Eigen::Index lo) noexcept {
+    // The block's own copy of the moved surface (the first block's is surface_), so nothing
+    // written this frame crosses to another core.
+    BezierSurface& surface = B.surface ? *B.surface : surface_;
+    surface.update(current_);
+    fill_eval_nets(surface, B);
+    const Eigen::Matrix<double, 22, 3>* nets = B.eval.data();
+    const int* begin = B.patch_begin.data();
+    const int* abegin = B.anchor_begin.data();
+    const int* aslot = B.anchor_slot.data();
+    const double* arest = B.anchor_rest.data()->v;
+    double* adisp = B.anchor_disp.data()->v;
+    double *sx = B.sx.data(), *sy = B.sy.data(), *sz = B.sz.data();
+    // Each patch with points in the block: its surface points, then its anchors' displacements.
+    for (const int p : B.patches) {
+        reconstruct_normal(nets[p].data(), begin[2 * p], begin[2 * p + 1], B.su.data(), B.sv.data(), B.so3.data(), sx,
+                           sy, sz);
+        reconstruct_frame(nets[p].data(), begin[2 * p + 1], begin[2 * p + 2], B.su.data(), B.sv.data(), B.so1.data(),
+                          B.so2.data(), B.so3.data(), sx, sy, sz);
+        for (int s = abegin[p]; s < abegin[p + 1]; ++s) {
+            const int k = aslot[s];
+            const double* q = arest + 4 * s;
+            double* d = adisp + 4 * s;
+            const double dx = sx[k] - (Rt[0] * q[0] + Rt[4] * q[1] + Rt[8] * q[2] + Rt[12]);
+            const double dy = sy[k] - (Rt[1] * q[0] + Rt[5] * q[1] + Rt[9] * q[2] + Rt[13]);
+            const double dz = sz[k] - (Rt[2] * q[0] + Rt[6] * q[1] + Rt[10] * q[2] + Rt[14]);
+            const bool ok = std::isfinite(dx) && std::isfinite(dy) && std::isfinite(dz);
+            d[0] = ok ? dx : 0.0;
+            d[1] = ok ? dy : 0.0;
+            d[2] = ok ? dz : 0.0;
         }
     }
+    // The block's inside rows into mesh order, then its fall-off rows.
+    const double* vr = V_rest_.data();
+    const Eigen::Index ld = V_rest_.rows();
+    const int* gslot = B.gather_slot.data();
+    for (int i = B.r0; i < B.r1; ++i) {
+        const int k = gslot[i - B.r0];
+        if (k < 0) continue;  // a fall-off row: written below
+        const double x = sx[k], y = sy[k], z = sz[k];
+        const bool ok = std::isfinite(x) && std::isfinite(y) && std::isfinite(z);  // never NaN out
+        out[i] = ok ? x : vr[i];
+        out[i + lo] = ok ? y : vr[i + ld];
+        out[i + 2 * lo] = ok ? z : vr[i + 2 * ld];
+    }
+    falloff_rows(Rt, B.b0, B.b1, blend_.data(), blend_rest_.data()->v, own_share_.data(), own_slot_.data(),
+                 field_begin_.data(), field_anchor_.data(), field_w_.data(), adisp, sx, sy, sz, out, lo);
 }
 
 }  // namespace mofrag::deform

@@ -1,6 +1,7 @@
 #pragma once
 // The BIDs deformer (§5.2): control surface + rest attachment + per-frame reconstruction.
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "deform/bezier_surface.h"
@@ -35,29 +36,56 @@ public:
     const std::vector<SurfaceAttachment>& attachments() const { return att_; }
 
 private:
-    // Per-frame data, vertices sorted by patch so each patch is one SIMD loop with its net
-    // broadcast: structure of arrays, sorted order.
-    std::vector<double> su_, sv_, so1_, so2_, so3_;
-    std::vector<double> sx_, sy_, sz_;  ///< reconstructed positions, sorted order
-    std::vector<int> sidx_;             ///< mesh vertex of each sorted entry
-    std::vector<int> slot_;             ///< sorted entry of each mesh vertex (inverse of sidx_)
-    std::vector<int> patch_begin_;      ///< #patches + 1 offsets into the sorted arrays
+    /// Four doubles, 32-byte aligned: x, y, z and padding, one vector load.
+    struct alignas(32) Quad {
+        double v[4];
+    };
+    /// The per-frame work of one contiguous block of mesh rows, done by one thread from the
+    /// frame's markers alone (its own copy of the moved surface and of the evaluation nets):
+    /// no barrier and no cache line written by two threads. Any number of blocks gives the
+    /// same bits. Surface points are sorted by patch and, within a patch, those on the
+    /// surface first (structure of arrays, so each patch is one SIMD loop with its net
+    /// broadcast); they are the block's rows that need their own point plus the field anchors
+    /// of its fall-off rows that lie in other blocks (evaluated twice).
+    struct Block {
+        int r0 = 0, r1 = 0;                     ///< mesh rows [r0, r1)
+        int b0 = 0, b1 = 0;                     ///< its fall-off rows [b0, b1) (indices into blend_)
+        std::vector<double> su, sv, so1, so2, so3;  ///< sorted: patch parameters and offsets
+        std::vector<double> sx, sy, sz;         ///< sorted: reconstructed positions
+        std::vector<int> patch_begin;           ///< 2 #patches + 1 offsets: per patch, on the surface, then off it
+        std::vector<int> gather_slot;           ///< per row of the block: its sorted entry, or −1 (a fall-off row)
+        /// Anchors (inside vertices the block's fields use), grouped by patch (#patches + 1
+        /// offsets): sorted entry and rest position; their displacement from the rigid head
+        /// motion is computed once per frame, right after their patch.
+        std::vector<int> anchor_begin, anchor_slot;
+        std::vector<Quad> anchor_rest, anchor_disp;
+        std::vector<int> patches;               ///< the patches with points in the block
+        std::vector<Eigen::Matrix<double, 22, 3>> eval;  ///< per patch (those of `patches`): 10 points, 6 d/du, 6 d/dv
+        std::unique_ptr<BezierSurface> surface; ///< the moved surface (none for the first block: surface_)
+    };
+    std::vector<Block> blocks_;
+    int team_ = 1;                              ///< threads the blocks are made for
+    std::vector<double> block_times(int frames) noexcept;  ///< per block, ns (see .cpp)
+    static void fill_eval_nets(const BezierSurface& surface, Block& B) noexcept;
     static constexpr int kShepardNeighbours = 8;
-    void setup_outside(double falloff_start_mm, const std::vector<signed char>& side);
-    std::vector<int> blend_;            ///< mesh vertices beyond the surface boundary (or weight < 1)
-    std::vector<double> follow_;        ///< per blend_ entry: share of its own boundary frame (1 at the boundary)
-    std::vector<int> shepard_idx_;      ///< per blend_ entry: kShepardNeighbours anchor slots (−1 unused)
-    std::vector<double> shepard_w_;     ///< ... and their normalised weights
-    std::vector<int> anchor_rows_;      ///< mesh rows of the inside vertices shepard_idx_ refers to (by slot)
-    std::vector<double> blend_rest_;    ///< rest x, y, z of the blend_ rows, three planes
-    std::vector<double> blend_weight_;  ///< fall-off weight of the blend_ rows
-    std::vector<double> anchor_disp_;   ///< per slot, per frame: displacement from the rigid motion (x, y, z)
+    /// Fall-off rows (beyond the surface's boundary, or weight < 1), in mesh order, for each:
+    /// the mesh row, its rest position, the share w·f of its own boundary frame and that
+    /// point's sorted entry in its block (−1 when the share is 0), and its field: block anchors
+    /// with weights w·(1 − f)·w_k (compressed rows; none for rigid rows).
+    std::vector<int> blend_;
+    std::vector<Quad> blend_rest_;
+    std::vector<double> own_share_;
+    std::vector<int> own_slot_;
+    std::vector<int> field_begin_, field_anchor_;
+    std::vector<double> field_w_;
+    void run_block(Block& k, const double* Rt, double* out, Eigen::Index lo) noexcept;
+    struct Outside;  // set-up scratch (setup_outside → constructor)
+    Outside setup_outside(double falloff_start_mm, const std::vector<signed char>& side) const;
     BezierSurface surface_;
     Positions rest_;
     Positions current_;          ///< markers with invalid ones held
     Eigen::MatrixX3d V_rest_;
     std::vector<SurfaceAttachment> att_;
-    std::vector<Eigen::Matrix<double, 22, 3>> eval_nets_;  ///< per patch: 10 points, 6 d/du, 6 d/dv
     std::vector<int> rigid_markers_;
     int threads_ = 0;
 };

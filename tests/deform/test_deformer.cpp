@@ -115,6 +115,51 @@ TEST(Bids, LipVerticesAttachToTheirOwnLipAndFollowIt) {
     EXPECT_LT(worst_lower, 1.0) << "lower lip did not follow the jaw";
 }
 
+// The per-thread blocks (each with its own copy of the surface, field anchors evaluated in
+// every block that uses them) change nothing: any thread count gives the same bits, on a
+// mesh with vertices inside the surface, in the fall-off band and fully rigid.
+TEST(Bids, EveryThreadCountGivesBitIdenticalOutput) {
+    auto f = test::synthetic_face();
+    {  // and a second copy of the cap far behind it: rigid rows
+        const Eigen::Index nv = f.mesh.V.rows(), nf = f.mesh.F.rows();
+        Mesh m;
+        m.V.resize(2 * nv, 3);
+        m.V << f.mesh.V, f.mesh.V.rowwise() + Eigen::RowVector3d(0, 0, -400);
+        m.F.resize(2 * nf, 3);
+        m.F << f.mesh.F, f.mesh.F.array() + static_cast<int>(nv);
+        f.mesh = m;
+    }
+    int inside = 0, band = 0, rigid = 0;
+    {
+        const BidsDeformer probe(f.mesh, control_triangulation(f.layout, f.rest), f.rest, DeformOptions{}, &f.layout);
+        for (const SurfaceAttachment& a : probe.attachments()) {
+            const bool off = std::hypot(a.offset.x(), a.offset.y()) > 1e-6;
+            (a.weight <= 0 ? rigid : off ? band : inside) += 1;
+        }
+    }
+    ASSERT_GT(inside, 100);
+    ASSERT_GT(band, 100);
+    ASSERT_GT(rigid, 100);
+    const int n = f.layout.size();
+    Positions P = f.rest;
+    for (int i = 0; i < n; ++i) P.row(i) += test::smooth_motion(f.rest.row(i).transpose()).transpose();
+    std::vector<SampleState> state = all_valid(n);
+    state[3] = SampleState::Occluded;
+    std::vector<Eigen::MatrixX3d> out;
+    for (const int threads : {1, 2, 3, 5}) {
+        DeformOptions o;
+        o.threads = threads;
+        auto d = make_deformer(Method::Bids, f.mesh, f.layout, f.rest, o);
+        Eigen::MatrixX3d V(f.mesh.V.rows(), 3);
+        d->deform(P, all_valid(n), V);
+        d->deform(P * 1.01, state, V);  // a second frame, one marker held
+        ASSERT_TRUE(V.allFinite());
+        out.push_back(V);
+    }
+    for (size_t k = 1; k < out.size(); ++k) EXPECT_EQ((out[k] - out[0]).cwiseAbs().maxCoeff(), 0.0) << "run " << k;
+    EXPECT_GT((out[0] - f.mesh.V).cwiseAbs().maxCoeff(), 1.0);  // it did move
+}
+
 // A mesh nowhere near the markers (every vertex beyond the surface, none inside): no crash,
 // and the rows follow the markers' rigid motion.
 TEST(Bids, MeshEntirelyOutsideTheSurfaceFollowsTheRigidMotion) {
