@@ -45,7 +45,8 @@ int run_serve(const ServeArgs& a) {
     std::fflush(stdout);
     while (!capture::stop_requested()) {
         if (server.wait(0.2)) {
-            server.wait(0.5);  // let queued frames reach the clients
+            // Every queued frame reaches its client before the connections close.
+            if (!server.drain(5.0)) std::fprintf(stderr, "mofrag: serve: a client did not take the last frames within 5 s\n");
             break;
         }
     }

@@ -145,6 +145,7 @@ struct ViconServer::Conn {
     int pending_pulls = 0;
     std::uint64_t credit = 0;
     std::int64_t last_n = -1;  // tick of the newest frame queued for this client
+    std::size_t in_flight = 0;  // frames taken from the queue and not yet written
     std::atomic<bool> exited{false};
 
     void wake() const {
@@ -373,6 +374,7 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
             std::lock_guard lock(c->m);
             to_send.assign(c->queue.begin(), c->queue.end());
             c->queue.clear();
+            c->in_flight = to_send.size();
             control.swap(c->control);
         }
         for (const auto& bytes : control) {
@@ -384,6 +386,10 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
             if (!send_all(c->fd, f->bytes.data(), f->bytes.size(), 10000))
                 return finish(stopping_.load() ? "" : "disconnected while sending");
             ++counters_->sent;
+        }
+        if (!to_send.empty()) {
+            std::lock_guard lock(c->m);
+            c->in_flight = 0;
         }
         to_send.clear();
     }
@@ -460,6 +466,25 @@ bool ViconServer::wait(double timeout_s) {
     else
         finished_cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), done);
     return finished_.load();
+}
+
+bool ViconServer::drain(double timeout_s) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                              std::chrono::duration<double>(std::max(0.0, timeout_s)));
+    for (;;) {
+        bool left = false;
+        {
+            std::lock_guard lock(mutex_);
+            for (auto& c : conns_) {
+                if (c->exited.load()) continue;
+                std::lock_guard cl(c->m);
+                left = left || !c->queue.empty() || c->in_flight > 0;
+            }
+        }
+        if (!left) return true;
+        if (std::chrono::steady_clock::now() >= until) return false;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
 }
 
 void ViconServer::stop() {

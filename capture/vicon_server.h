@@ -90,6 +90,9 @@ public:
     /// Blocks until the script has been sent (never with loop) or stop() is called.
     /// Returns true if the script finished.
     bool wait(double timeout_s = -1);
+    /// Blocks until every frame queued for a connected client has been written to its socket
+    /// (or that client has gone), at most timeout_s. Returns true if nothing is left.
+    bool drain(double timeout_s);
     /// True once the last frame of a non-looping script was handed out.
     bool finished() const { return finished_.load(); }
     /// Closes every connection and joins every thread. Safe to call twice.
