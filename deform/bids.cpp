@@ -195,7 +195,7 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
         return n;
     };
     // Blocks: one per thread, split by the estimated cost of each row (a surface point, a
-    // copy, a fall-off blend and its field terms), block edges on whole cache lines (8 rows).
+    // copy, a fall-off blend and its field terms).
 #ifdef _OPENMP
     team_ = std::max(1, threads_ > 0 ? threads_ : omp_get_max_threads());
 #else
@@ -208,13 +208,6 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
         double c = on_surface[static_cast<size_t>(i)] ? 3.0 : 0.0;
         c += b < 0 ? 1.0 : 2.0 + 0.6 * field_count(b);
         prefix[static_cast<size_t>(i) + 1] = prefix[static_cast<size_t>(i)] + c;
-    }
-    std::vector<int> edges(static_cast<size_t>(nblocks) + 1, nv);
-    edges[0] = 0;
-    for (int k = 1; k < nblocks; ++k) {
-        const double target = prefix.back() * k / nblocks;
-        int i = static_cast<int>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
-        edges[static_cast<size_t>(k)] = std::clamp((i + 4) / 8 * 8, edges[static_cast<size_t>(k) - 1], nv);
     }
     // The fall-off rows' fixed data.
     blend_ = outside.rows;
@@ -324,14 +317,14 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
             Block& B = blocks_[static_cast<size_t>(k)];
             for (int p = 0; p < P; ++p)
                 if (B.patch_begin[2 * static_cast<size_t>(p) + 2] > B.patch_begin[2 * static_cast<size_t>(p)]) B.patches.push_back(p);
-        B.eval.resize(static_cast<size_t>(P));
-        if (k > 0) B.surface = std::make_unique<BezierSurface>(surface_);
+            B.eval.resize(static_cast<size_t>(P));
+            if (k > 0) B.surface = std::make_unique<BezierSurface>(surface_);
         }
     };
     build_blocks(prefix);
     if (nblocks > 1) {
-        // The cost model is rough (and the machine's): time each block on the rest pose, scale
-        // its rows' costs by measured / modelled, and split again.
+        // The cost model is rough and the real costs depend on the machine: time each block
+        // on the rest pose, scale its rows' costs by measured / modelled, and split again.
         rigid_markers_ = rigid_rows(layout, surface_.used_markers());
         const std::vector<double> modelled = block_times(4);
         std::vector<double> scaled(prefix.size(), 0.0);
