@@ -41,15 +41,18 @@ namespace {
 // One patch's vertices [b, e) that sit on the surface: B(u,v) + o3 n, with the patch's 22
 // evaluation points broadcast, so the loop vectorises across vertices (one square root and
 // one division each).
+// The hot kernels are built for AVX-512, AVX2 and baseline x86-64, picked at load time.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#define MOFRAG_KERNEL_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define MOFRAG_KERNEL_CLONES
 #endif
+
+MOFRAG_KERNEL_CLONES
 void reconstruct_normal(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
                         const double* __restrict O3, double* __restrict X, double* __restrict Y,
                         double* __restrict Z) noexcept {
-    const double* c0 = E;
-    const double* c1 = E + 22;
-    const double* c2 = E + 44;
+    const double *c0 = E, *c1 = E + 22, *c2 = E + 44;  // column-major 22 × 3
 #pragma omp simd
     for (int i = b; i < e; ++i) {
         MOFRAG_PATCH_SUMS(U[i], Vp[i]);
@@ -62,15 +65,11 @@ void reconstruct_normal(const double* E, int b, int e, const double* __restrict 
 
 // The patch's vertices [b, e) with a tangential offset too (beyond the boundary):
 // B(u,v) + o1 e1 + o2 e2 + o3 n, e1 = du/|du|, e2 = n × e1 = (N × du)/(|N| |du|).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#endif
+MOFRAG_KERNEL_CLONES
 void reconstruct_frame(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
                        const double* __restrict O1, const double* __restrict O2, const double* __restrict O3,
                        double* __restrict X, double* __restrict Y, double* __restrict Z) noexcept {
-    const double* c0 = E;
-    const double* c1 = E + 22;
-    const double* c2 = E + 44;
+    const double *c0 = E, *c1 = E + 22, *c2 = E + 44;  // column-major 22 × 3
 #pragma omp simd
     for (int i = b; i < e; ++i) {
         MOFRAG_PATCH_SUMS(U[i], Vp[i]);
@@ -104,9 +103,7 @@ inline V4 load4(const double* p) noexcept {
 // Fall-off rows [b0, b1): out = rigid + w f (own − rigid) + Σ_k w (1 − f) w_k D_k, rigid =
 // R rest + t (R columns and t in `Rt`, four doubles each); D_k the anchors' displacements.
 // One row at a time with x, y, z in one vector: the field is a short sparse sum (no gathers).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#endif
+MOFRAG_KERNEL_CLONES
 void falloff_rows(const double* Rt, int b0, int b1, const int* __restrict rows, const double* __restrict rest,
                   const double* __restrict own_share, const int* __restrict own_slot, const int* __restrict fb,
                   const int* __restrict fa, const double* __restrict fw, const double* __restrict disp,
