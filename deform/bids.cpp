@@ -194,11 +194,11 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
     // Blocks: one per thread, split by the estimated cost of each row (a surface point, a
     // copy, a fall-off blend and its field terms).
 #ifdef _OPENMP
-    team_ = std::max(1, threads_ > 0 ? threads_ : omp_get_max_threads());
+    const int team = threads_ > 0 ? threads_ : omp_get_max_threads();
 #else
-    team_ = 1;
+    const int team = 1;
 #endif
-    const int nblocks = std::clamp(team_, 1, std::max(1, nv / 256));
+    const int nblocks = std::clamp(team, 1, std::max(1, nv / 256));
     std::vector<double> prefix(static_cast<size_t>(nv) + 1, 0.0);
     for (int i = 0; i < nv; ++i) {
         const int b = blend_of[static_cast<size_t>(i)];
@@ -318,11 +318,11 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
             if (k > 0) B.surface = std::make_unique<BezierSurface>(surface_);
         }
     };
+    rigid_markers_ = rigid_rows(layout, surface_.used_markers());
     build_blocks(prefix);
     if (nblocks > 1) {
         // The cost model is rough and the real costs depend on the machine: time each block
         // on the rest pose, scale its rows' costs by measured / modelled, and split again.
-        rigid_markers_ = rigid_rows(layout, surface_.used_markers());
         const std::vector<double> modelled = block_times(4);
         std::vector<double> scaled(prefix.size(), 0.0);
         for (int k = 0; k < nblocks; ++k) {
@@ -334,7 +334,6 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
         }
         build_blocks(scaled);
     }
-    rigid_markers_ = rigid_rows(layout, surface_.used_markers());
 }
 
 BidsDeformer::Outside BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<signed char>& side) const {
@@ -481,11 +480,9 @@ void BidsDeformer::deform(const Positions& markers, const std::vector<SampleStat
     for (Block& B : blocks_) run_block(B, Rt, out, lo);
 }
 
-std::vector<double> BidsDeformer::block_times(int frames) noexcept {
-    // One thread, block after block, on the rest pose (the evaluation nets and rigid motion of
-    // the identity frame): the least time of `frames` runs each, ns.
-    const Positions current = current_;
-    current_ = rest_;
+std::vector<double> BidsDeformer::block_times(int frames) {
+    // One thread, block after block, on the rest pose (current_ at set-up; the rigid motion
+    // of the identity frame): the least time of `frames` runs each, ns.
     alignas(32) const double Rt[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0};
     Eigen::MatrixX3d V(V_rest_.rows(), 3);
     std::vector<double> best(blocks_.size(), INFINITY);
@@ -495,8 +492,6 @@ std::vector<double> BidsDeformer::block_times(int frames) noexcept {
             run_block(blocks_[k], Rt, V.data(), V.rows());
             best[k] = std::min(best[k], std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
         }
-    current_ = current;
-    surface_.update(current_);
     return best;
 }
 

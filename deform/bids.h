@@ -64,8 +64,7 @@ private:
         std::unique_ptr<BezierSurface> surface; ///< the moved surface (none for the first block: surface_)
     };
     std::vector<Block> blocks_;
-    int team_ = 1;                              ///< threads the blocks are made for
-    std::vector<double> block_times(int frames) noexcept;  ///< per block, ns (see .cpp)
+    std::vector<double> block_times(int frames);  ///< per block, ns (set-up only; see .cpp)
     static void fill_eval_nets(const BezierSurface& surface, Block& B) noexcept;
     static constexpr int kShepardNeighbours = 8;
     /// Fall-off rows (beyond the surface's boundary, or weight < 1), in mesh order, for each:
@@ -78,7 +77,7 @@ private:
     std::vector<int> own_slot_;
     std::vector<int> field_begin_, field_anchor_;
     std::vector<double> field_w_;
-    void run_block(Block& k, const double* Rt, double* out, Eigen::Index lo) noexcept;
+    void run_block(Block& B, const double* Rt, double* out, Eigen::Index lo) noexcept;
     struct Outside;  // set-up scratch (setup_outside → constructor)
     Outside setup_outside(double falloff_start_mm, const std::vector<signed char>& side) const;
     BezierSurface surface_;
