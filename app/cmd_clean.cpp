@@ -4,7 +4,7 @@
 #include <sstream>
 
 #include "app/commands.h"
-#include "capture/clean.h"
+#include "clean/clean.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "replay/layout_json.h"
@@ -30,12 +30,12 @@ std::vector<std::string> split_names(const std::string& s) {
 }
 
 int run_clean(const CleanArgs& a) {
-    capture::CleanOptions o;
-    const auto filter = capture::filter_mode_from_name(a.filter);
+    clean::CleanOptions o;
+    const auto filter = clean::filter_mode_from_name(a.filter);
     if (!filter) throw UsageError("--filter must be kalman, rts or none, not '" + a.filter + "'");
-    const auto fill = capture::fill_method_from_name(a.fill);
+    const auto fill = clean::fill_method_from_name(a.fill);
     if (!fill) throw UsageError("--fill must be auto, dct, pca or none, not '" + a.fill + "'");
-    capture::set_filter_defaults(o, *filter);
+    clean::set_filter_defaults(o, *filter);
     o.fill.method = *fill;
     o.fill.max_gap = a.max_gap;
     o.stabilize = a.stabilize;
@@ -59,12 +59,12 @@ int run_clean(const CleanArgs& a) {
         }
     }
     Progress progress("cleaning", 4);
-    capture::CleanResult r = capture::clean(take, o, &progress);
+    clean::CleanResult r = clean::clean(take, o, &progress);
     progress.finish();
     r.report.warnings.insert(r.report.warnings.begin(), warnings.begin(), warnings.end());
     replay::write_take(a.out, r.take);
     if (a.json) {
-        std::cout << capture::clean_report_json(r.report) << '\n';
+        std::cout << clean::clean_report_json(r.report) << '\n';
         return 0;
     }
     for (const auto& w : r.report.warnings) std::fprintf(stderr, "mofrag: warning: %s\n", w.c_str());

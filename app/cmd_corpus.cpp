@@ -3,7 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
-#include "capture/clean.h"
+#include "clean/clean.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "synth/corpus_io.h"
@@ -45,11 +45,11 @@ synth::UnitDatabase corpus_database_from_folder(const fs::path& dir, const std::
             if (!folder.truth[k]) throw UsageError("--source truth: " + (dir / "truth" / (name + ".c3d")).string() + " is missing");
             motion = *folder.truth[k];
         } else if (use == "clean") {
-            capture::CleanOptions co;
+            clean::CleanOptions co;
             co.stabilize = true;
             Take in = raw;
             if (folder.layout) capture::apply_layout(in, *folder.layout);
-            auto cleaned = capture::clean(in, co);
+            auto cleaned = clean::clean(in, co);
             motion = std::move(cleaned.take);
             if (head_frame.empty()) head_frame = synth::mean_positions(motion, cleaned.report.jig);
             if (!synth::align_to_reference(motion, head_frame))

@@ -4,7 +4,7 @@
 #include <ctime>
 
 #include "capture/recorder.h"
-#include "capture/rigid_removal.h"
+#include "clean/rigid_removal.h"
 #include "core/error.h"
 #include "viewer/audio_player.h"
 
@@ -106,7 +106,7 @@ void FaceDriver::drive(const Positions& P, const std::vector<SampleState>& state
             }
         }
         Eigen::Isometry3d T;
-        if (visible >= 3 && capture::weighted_rigid_fit(a_, b_, w_.data(), &T)) pose_ = T;  // else hold
+        if (visible >= 3 && clean::weighted_rigid_fit(a_, b_, w_.data(), &T)) pose_ = T;  // else hold
     }
     const Eigen::Isometry3d inv = pose_.inverse();
     for (size_t k = 0; k < face_rows_.size(); ++k) {

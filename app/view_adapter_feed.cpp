@@ -2,7 +2,7 @@
 #include <deque>
 
 #include "app/view_adapter.h"
-#include "capture/pipeline.h"
+#include "clean/pipeline.h"
 #include "capture/vicon_client.h"
 #include "core/clock.h"
 #include "core/error.h"
@@ -56,8 +56,8 @@ void FeedRunner::run() {
     while (!stop_ && !first) first = client.next();
     if (!first) return;
     MarkerLayout layout = client.layout();
-    capture::PipelineOptions po;
-    capture::Pipeline pipeline(layout, po, &clock);
+    clean::PipelineOptions po;
+    clean::Pipeline pipeline(layout, po, &clock);
     std::unique_ptr<FaceDriver> face;
     std::string face_note;
     if (options_.rig != "none") {
@@ -102,7 +102,7 @@ void FeedRunner::run() {
             for (int i = 0; i < f->size(); ++i) g.set(i, f->P.row(i).transpose(), f->state[static_cast<size_t>(i)]);
             f = std::move(g);
         }
-        const capture::PipelineFrame& pf = pipeline.process(*f);
+        const clean::PipelineFrame& pf = pipeline.process(*f);
         processed_.fetch_add(1);
         try {
             record_.on_frame(pf.raw, layout, client.rate_hz());

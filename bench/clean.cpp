@@ -2,12 +2,12 @@
 // on 73 markers of generated facial data at 100 Hz, one core.
 #include <benchmark/benchmark.h>
 
-#include "capture/kalman_filter.h"
-#include "capture/pipeline.h"
-#include "tests/capture/ground_truth.h"
+#include "clean/kalman_filter.h"
+#include "clean/pipeline.h"
+#include "tests/clean/ground_truth.h"
 
 using namespace mofrag;
-using namespace mofrag::capture;
+using namespace mofrag::clean;
 
 namespace {
 

@@ -13,13 +13,13 @@
 #include <random>
 #include <string>
 
-#include "capture/clean.h"
-#include "capture/gap_fill.h"
-#include "capture/rigid_removal.h"
+#include "clean/clean.h"
+#include "clean/gap_fill.h"
+#include "clean/rigid_removal.h"
 #include "replay/c3d.h"
 
 using namespace mofrag;
-using namespace mofrag::capture;
+using namespace mofrag::clean;
 
 namespace {
 

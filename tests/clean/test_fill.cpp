@@ -5,12 +5,12 @@
 #include <iostream>
 #include <random>
 
-#include "capture/clean.h"
-#include "capture/gap_fill.h"
+#include "clean/clean.h"
+#include "clean/gap_fill.h"
 #include "core/error.h"
-#include "tests/capture/ground_truth.h"
+#include "tests/clean/ground_truth.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 namespace {
 
 using test::GroundTruth;
@@ -247,14 +247,14 @@ TEST(CleanBadInput, LayoutNamingMissingMarkers) {
 }
 
 }  // namespace
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean
 
 // ---- real data and the command line ---------------------------------------------------
 
 #include "replay/c3d.h"
 #include "tests/support/test_support.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 namespace {
 
 TEST(CleanRealData, FacialSingTakeCleansAndStabilizes) {
@@ -329,4 +329,4 @@ TEST(CleanCli, CleanWritesTakeAndJson) {
 }
 
 }  // namespace
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -17,7 +17,7 @@
 #include "core/marker_frame.h"
 #include "core/take.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 /// How the pose of a frame was obtained.
 enum class PoseStatus : std::uint8_t {
@@ -133,4 +133,4 @@ struct StabilizeReport {
 /// expressed in head space in place. Throws UsageError when no frame has ≥ min_jig jig markers.
 StabilizeReport stabilize_take(Take& take, const RigidOptions& options);
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -21,7 +21,7 @@
 
 #include "core/take.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 /// Gap-filling method.
 enum class FillMethod : std::uint8_t { None, Dct, Pca, Auto };
@@ -126,4 +126,4 @@ private:
     std::vector<Eigen::Isometry3d> pose_;                         // T: head → capture
 };
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

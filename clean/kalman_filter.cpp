@@ -1,10 +1,10 @@
-#include "capture/kalman_filter.h"
+#include "clean/kalman_filter.h"
 
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 bool KalmanOptions::valid(std::string* why) const {
     auto fail = [&](const char* m) {
@@ -447,4 +447,4 @@ OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rt
     return stats;
 }
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -15,7 +15,7 @@
 #include "core/marker_frame.h"
 #include "core/take.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 /// Motion model of a marker.
 enum class MotionModel : std::uint8_t {
@@ -184,4 +184,4 @@ struct OfflineFilterStats {
 OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rts = true,
                                const std::vector<int>& rows = {});
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -1,4 +1,4 @@
-#include "capture/gap_fill.h"
+#include "clean/gap_fill.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -6,9 +6,9 @@
 #include <cmath>
 #include <limits>
 
-#include "capture/rigid_removal.h"
+#include "clean/rigid_removal.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 const char* fill_method_name(FillMethod m) {
     switch (m) {
@@ -434,4 +434,4 @@ GapFillReport fill_gaps(Take& take, const GapFillOptions& options) {
     return rep;
 }
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

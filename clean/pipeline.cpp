@@ -1,4 +1,4 @@
-#include "capture/pipeline.h"
+#include "clean/pipeline.h"
 
 #include <algorithm>
 #include <chrono>
@@ -7,7 +7,7 @@
 
 #include "core/error.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 bool PipelineOptions::valid(std::string* why) const {
     if (filter && !kalman.valid(why)) return false;
@@ -302,4 +302,4 @@ PipelineSummary Pipeline::run(FrameSource& source) {
     return s;
 }
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

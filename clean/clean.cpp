@@ -1,4 +1,4 @@
-#include "capture/clean.h"
+#include "clean/clean.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "core/error.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 const char* filter_mode_name(FilterMode m) {
     switch (m) {
@@ -303,4 +303,4 @@ std::string clean_report_json(const CleanReport& r, int indent) {
     return j.dump(indent);
 }
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -1,15 +1,15 @@
 // Kalman filter, gate, online gap prediction and the offline RTS smoother against generated
-// ground truth (tests/capture/ground_truth.h).
+// ground truth (tests/clean/ground_truth.h).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <iostream>
 
-#include "capture/clean.h"
-#include "capture/kalman_filter.h"
-#include "tests/capture/ground_truth.h"
+#include "clean/clean.h"
+#include "clean/kalman_filter.h"
+#include "tests/clean/ground_truth.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 namespace {
 
 using test::GroundTruth;
@@ -263,4 +263,4 @@ TEST(CleanFilter, NanMeasurementIsOcclusion) {
 }
 
 }  // namespace
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -9,7 +9,7 @@
 // source's layout grows.
 //
 // Frames: `raw` and `filtered` are in capture space, `stabilized` in head space (capture
-// space at the rigid reference frame; see capture/rigid_removal.h). All positions mm.
+// space at the rigid reference frame; see clean/rigid_removal.h). All positions mm.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <atomic>
@@ -18,14 +18,14 @@
 #include <string>
 #include <vector>
 
-#include "capture/kalman_filter.h"
-#include "capture/rigid_removal.h"
+#include "clean/kalman_filter.h"
+#include "clean/rigid_removal.h"
 #include "core/clock.h"
 #include "core/frame_source.h"
 #include "core/marker_frame.h"
 #include "core/marker_layout.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 /// Settings of the online chain.
 struct PipelineOptions {
@@ -159,4 +159,4 @@ private:
     std::atomic<bool> stop_{false};
 };
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -5,13 +5,13 @@
 #include <string>
 #include <vector>
 
-#include "capture/gap_fill.h"
-#include "capture/kalman_filter.h"
-#include "capture/rigid_removal.h"
+#include "clean/gap_fill.h"
+#include "clean/kalman_filter.h"
+#include "clean/rigid_removal.h"
 #include "core/progress.h"
 #include "core/take.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 /// Temporal filter of the offline cleaner.
 enum class FilterMode : std::uint8_t {
@@ -105,4 +105,4 @@ std::vector<int> resolve_jig_rows(const Take& take, const std::vector<std::strin
 /// The report as JSON (one object; per-marker entries, stage totals, rigid-fit summary).
 std::string clean_report_json(const CleanReport& report, int indent = 2);
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

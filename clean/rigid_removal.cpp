@@ -1,4 +1,4 @@
-#include "capture/rigid_removal.h"
+#include "clean/rigid_removal.h"
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
@@ -9,7 +9,7 @@
 
 #include "core/error.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 
 const char* pose_status_name(PoseStatus s) {
     switch (s) {
@@ -502,4 +502,4 @@ StabilizeReport stabilize_take(Take& take, const RigidOptions& options) {
     return rep;
 }
 
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -6,14 +6,14 @@
 #include <iostream>
 #include <random>
 
-#include "capture/clean.h"
-#include "capture/kalman_filter.h"
-#include "capture/pipeline.h"
-#include "capture/rigid_removal.h"
+#include "clean/clean.h"
+#include "clean/kalman_filter.h"
+#include "clean/pipeline.h"
+#include "clean/rigid_removal.h"
 #include "core/error.h"
-#include "tests/capture/ground_truth.h"
+#include "tests/clean/ground_truth.h"
 
-namespace mofrag::capture {
+namespace mofrag::clean {
 namespace {
 
 using test::GroundTruth;
@@ -385,4 +385,4 @@ TEST(CleanPipeline, GrowsAndScreensNan) {
 }
 
 }  // namespace
-}  // namespace mofrag::capture
+}  // namespace mofrag::clean

@@ -1,0 +1,1 @@
+mofrag_module(clean PUBLIC mofrag::core)
