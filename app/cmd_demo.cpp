@@ -11,11 +11,13 @@
 #include <unistd.h>
 
 #include "app/commands.h"
-#include "app/view_adapter_render.h"
-#include "capture/vicon_server.h"
+#include "live/faces.h"
+#include "live/loopback.h"
+#include "live/tracks.h"
 #include "core/error.h"
 #include "replay/take_io.h"
 #include "sim/grammar.h"
+#include "viewer/video.h"
 
 namespace mofrag::app {
 
@@ -113,20 +115,156 @@ fs::path first_take(const fs::path& corpus) {
     return takes.front();
 }
 
+// What the steps share: the folders, the sentence chosen, the JSON extras, the results so far.
+struct Demo {
+    const DemoArgs& args;
+    fs::path out, corpus, synth_dir, video, logs;
+    std::string sentence;
+    nlohmann::json extra = nlohmann::json::object();
+    std::vector<Step> steps;
+    bool ok(const std::string& name) const {
+        for (const auto& s : steps)
+            if (s.name == name) return s.status == "ok" || s.status == "cached";
+        return false;
+    }
+};
+
+// Runs `mofrag ARGS` as a step (skipped when this build lacks the subcommand).
+void self_step(Step& st, const std::string& sub, const std::vector<std::string>& tokens,
+               const std::vector<std::string>& args, const fs::path& log) {
+    if (!supports(sub, tokens, &st.detail)) {
+        st.status = "skipped";
+        return;
+    }
+    std::string last;
+    const int rc = run_self(args, log, &last);
+    st.detail = last;
+    if (rc != 0) st.status = unavailable(last) ? "skipped" : "failed";
+}
+
+void corpus_step(Demo& d, Step& st) {
+    if (fs::exists(d.corpus / "manifest.json")) {
+        st.status = "cached";
+        st.detail = d.corpus.string();
+        return;
+    }
+    self_step(st, "simulate", {"--out"}, {"simulate", "--out", d.corpus.string()}, d.logs / "simulate.log");
+    if (st.status == "ok") st.detail = d.corpus.string();
+}
+
+void database_step(Demo& d, Step& st) {
+    if (!d.ok("corpus")) {
+        st.status = "skipped";
+        st.detail = "no corpus";
+        return;
+    }
+    self_step(st, "corpus", {"build"}, {"corpus", "build", d.corpus.string()}, d.logs / "corpus_build.log");
+}
+
+// A sentence of the grammar the corpus was not recorded with (the demo's point).
+std::string unseen_sentence(const fs::path& corpus) {
+    const std::string preferred = "the time is now almost twenty five past seven in the afternoon";
+    if (!corpus_contains(corpus, preferred)) return preferred;
+    for (const auto& s : sim::grammar_sentences())
+        if (!corpus_contains(corpus, s)) return s;
+    return preferred;
+}
+
+void synth_step(Demo& d, Step& st) {
+    if (!d.ok("unit-db")) {
+        st.status = "skipped";
+        st.detail = "no unit database";
+        return;
+    }
+    if (d.sentence.empty()) d.sentence = unseen_sentence(d.corpus);
+    d.extra["sentence"] = d.sentence;
+    fs::remove_all(d.synth_dir);
+    self_step(st, "synth", {"--corpus", "--out"},
+              {"synth", d.sentence, "--corpus", d.corpus.string(), "--out", d.synth_dir.string()},
+              d.logs / "synth.log");
+    if (st.status == "ok") st.detail = "\"" + d.sentence + "\" -> " + d.synth_dir.string();
+}
+
+void render_step(Demo& d, Step& st) {
+    live::RenderRequest r;
+    if (d.ok("synth")) {
+        r.input = d.synth_dir;
+    } else if (d.ok("corpus")) {
+        r.input = first_take(d.corpus);  // shown for what it is: a corpus take, not a synthesis
+        st.detail = "synthesis unavailable; rendering corpus take " + r.input.filename().string() + ": ";
+    } else {
+        st.status = "skipped";
+        st.detail = "nothing to render (no corpus)";
+        return;
+    }
+    live::RenderInputs in = live::prepare_render(r);
+    viewer::VideoJob job;
+    job.main = in.main.get();
+    job.audio = in.audio;
+    job.audio_s = in.audio_s;
+    job.out = d.video;
+    std::sscanf(d.args.size.c_str(), "%dx%d", &job.width, &job.height);
+    const viewer::VideoSummary s = viewer::render_video(job);
+    st.detail += d.video.string() + " (" + std::to_string(s.frames) + " frames, " +
+                 (in.audio ? "with audio" : "no audio") + (in.note.empty() ? "" : ", markers only: " + in.note) + ")";
+    d.extra["video"] = d.video.string();
+    d.extra["video_frames"] = s.frames;
+    d.extra["video_s"] = s.duration_s;
+    d.extra["audio_s"] = in.audio_s;
+}
+
+void feed_step(Demo& d, Step& st) {
+    if (!d.ok("corpus")) {
+        st.status = "skipped";
+        st.detail = "no corpus take to serve";
+        return;
+    }
+    const Take take = replay::read_take(first_take(d.corpus));
+    live::PlayerOptions po;
+    po.face = live::load_face("procedural", std::nullopt, std::nullopt);
+    const live::LoopbackReport r = live::run_loopback(take, po, d.args.feed_seconds);
+    const live::LatencySummary& lat = r.published;
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "%lld frames through the pipeline at %.0f Hz; receive->face latency mean %.2f ms, median %.2f, "
+                  "p99 %.2f, max %.2f",
+                  static_cast<long long>(r.run.frames), take.rate_hz, lat.mean_ms, lat.p50_ms, lat.p99_ms, lat.max_ms);
+    st.detail = buf;
+    d.extra["feed_frames"] = r.run.frames;
+    d.extra["latency_ms"] = {{"mean", lat.mean_ms}, {"median", lat.p50_ms}, {"p99", lat.p99_ms}, {"max", lat.max_ms}};
+    d.extra["run"] = live::to_json(r.run);
+}
+
+void print_demo(const Demo& d, double total) {
+    if (d.args.json) {
+        nlohmann::json j = d.extra;
+        j["out"] = d.out.string();
+        j["seconds"] = total;
+        j["steps"] = nlohmann::json::array();
+        for (const auto& s : d.steps)
+            j["steps"].push_back({{"name", s.name}, {"status", s.status}, {"detail", s.detail}, {"seconds", s.seconds}});
+        std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+        return;
+    }
+    std::printf("mofrag demo: %.1f s total, everything under %s (logs in %s)\n", total, d.out.string().c_str(),
+                d.logs.string().c_str());
+    for (const auto& s : d.steps)
+        std::printf("  %-8s %-7s %6.1f s  %s\n", s.name.c_str(), s.status.c_str(), s.seconds, s.detail.c_str());
+}
+
 int run_demo(const DemoArgs& a) {
     const auto t_all = std::chrono::steady_clock::now();
-    const fs::path out = a.out;
-    const fs::path corpus = out / "corpus";
-    const fs::path synth_dir = out / "synth";
-    const fs::path video = out / "demo.mp4";
-    const fs::path logs = out / "logs";
-    fs::create_directories(logs);
-    std::vector<Step> steps;
-    nlohmann::json extra;
-    auto timed = [&](Step& st, const std::function<void(Step&)>& body) {
+    Demo d{a, a.out, fs::path(a.out) / "corpus", fs::path(a.out) / "synth", fs::path(a.out) / "demo.mp4",
+           fs::path(a.out) / "logs", a.sentence, nlohmann::json::object(), {}};
+    fs::create_directories(d.logs);
+    const std::vector<std::pair<std::string, void (*)(Demo&, Step&)>> plan = {
+        {"corpus", corpus_step}, {"unit-db", database_step}, {"synth", synth_step},
+        {"render", render_step}, {"feed", feed_step}};
+    for (const auto& [name, body] : plan) {
+        Step st(name);
         const auto t0 = std::chrono::steady_clock::now();
         try {
-            body(st);
+            body(d, st);
         } catch (const std::exception& e) {
             st.status = "failed";
             st.detail = e.what();
@@ -134,180 +272,11 @@ int run_demo(const DemoArgs& a) {
         st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::fprintf(stderr, "demo: %-8s %-7s %6.1f s  %s\n", st.name.c_str(), st.status.c_str(), st.seconds,
                      st.detail.c_str());
-        steps.push_back(st);
-    };
-    auto ok = [&](const std::string& name) {
-        for (const auto& s : steps)
-            if (s.name == name) return s.status == "ok" || s.status == "cached";
-        return false;
-    };
-
-    Step corpus_step("corpus");
-    timed(corpus_step, [&](Step& st) {
-        if (fs::exists(corpus / "manifest.json")) {
-            st.status = "cached";
-            st.detail = corpus.string();
-            return;
-        }
-        std::string last;
-        if (!supports("simulate", {"--out"}, &st.detail)) {
-            st.status = "skipped";
-            return;
-        }
-        int rc = run_self({"simulate", "--out", corpus.string()}, logs / "simulate.log", &last);
-        if (rc != 0) {
-            st.status = unavailable(last) ? "skipped" : "failed";
-            st.detail = last;
-            return;
-        }
-        st.detail = corpus.string();
-    });
-
-    Step db_step("unit-db");
-    timed(db_step, [&](Step& st) {
-        if (!ok("corpus")) {
-            st.status = "skipped";
-            st.detail = "no corpus";
-            return;
-        }
-        std::string last;
-        if (!supports("corpus", {"build"}, &st.detail)) {
-            st.status = "skipped";
-            return;
-        }
-        int rc = run_self({"corpus", "build", corpus.string()}, logs / "corpus_build.log", &last);
-        if (rc != 0) {
-            st.status = unavailable(last) ? "skipped" : "failed";
-            st.detail = last;
-            return;
-        }
-        st.detail = last;
-    });
-
-    std::string sentence = a.sentence;
-    Step synth_step("synth");
-    timed(synth_step, [&](Step& st) {
-        if (!ok("unit-db")) {
-            st.status = "skipped";
-            st.detail = "no unit database";
-            return;
-        }
-        if (!supports("synth", {"--corpus", "--out"}, &st.detail)) {
-            st.status = "skipped";
-            return;
-        }
-        if (sentence.empty()) {
-            const std::string preferred = "the time is now almost twenty five past seven in the afternoon";
-            if (!corpus_contains(corpus, preferred)) {
-                sentence = preferred;
-            } else {
-                for (const auto& s : sim::grammar_sentences())
-                    if (!corpus_contains(corpus, s)) {
-                        sentence = s;
-                        break;
-                    }
-            }
-        }
-        extra["sentence"] = sentence;
-        fs::remove_all(synth_dir);
-        std::string last;
-        int rc = run_self({"synth", sentence, "--corpus", corpus.string(), "--out", synth_dir.string()},
-                          logs / "synth.log", &last);
-        if (rc != 0) {
-            st.status = unavailable(last) ? "skipped" : "failed";
-            st.detail = last;
-            return;
-        }
-        st.detail = "\"" + sentence + "\" -> " + synth_dir.string();
-    });
-
-    Step render_step("render");
-    timed(render_step, [&](Step& st) {
-        fs::path input;
-        if (ok("synth")) {
-            input = synth_dir;
-        } else if (ok("corpus")) {
-            input = first_take(corpus);  // shown for what it is: a corpus take, not a synthesis
-            st.detail = "synthesis unavailable; rendering corpus take " + input.filename().string() + ": ";
-        } else {
-            st.status = "skipped";
-            st.detail = "nothing to render (no corpus)";
-            return;
-        }
-        ViewInput in = load_view_input(input);
-        std::string note;
-        auto face = face_for(in.take.layout, "procedural", std::nullopt, std::nullopt, deform::Method::Bids, &note);
-        RenderJob job;
-        job.main = &in;
-        job.main_face = face.get();
-        job.out = video;
-        std::sscanf(a.size.c_str(), "%dx%d", &job.width, &job.height);
-        RenderSummary s = render_video(job);
-        st.detail += video.string() + " (" + std::to_string(s.frames) + " frames, " +
-                     (s.audio ? "with audio" : "no audio") + (face ? "" : ", markers only: " + note) + ")";
-        extra["video"] = video.string();
-        extra["video_frames"] = s.frames;
-        extra["video_s"] = s.duration_s;
-        extra["audio_s"] = s.audio_s;
-    });
-
-    Step feed_step("feed");
-    timed(feed_step, [&](Step& st) {
-        if (!ok("corpus")) {
-            st.status = "skipped";
-            st.detail = "no corpus take to serve";
-            return;
-        }
-        Take take = replay::read_take(first_take(corpus));
-        capture::ServerOptions so;
-        so.port = 0;
-        so.loop = true;
-        so.log = [](const std::string&) {};
-        capture::ViconServer server(capture::take_script(take, "face"), so);
-        server.start();
-        FeedRunner::Options fo;
-        fo.port = server.port();
-        std::int64_t states = 0;
-        FeedRunner runner(fo, [&states](std::shared_ptr<const viewer::ViewState>) { ++states; });
-        runner.start();
-        std::this_thread::sleep_for(std::chrono::duration<double>(a.feed_seconds));
-        runner.stop();
-        server.stop();
-        auto lat = runner.latencies_ms();
-        if (lat.empty()) throw Error("no frames arrived over the loopback feed");
-        std::sort(lat.begin(), lat.end());
-        auto pct = [&](double p) { return lat[static_cast<size_t>(p * static_cast<double>(lat.size() - 1))]; };
-        double mean = 0;
-        for (double l : lat) mean += l;
-        mean /= static_cast<double>(lat.size());
-        char buf[256];
-        std::snprintf(buf, sizeof buf,
-                      "%lld frames through the pipeline at %.0f Hz; receive->face latency mean %.2f ms, median %.2f, "
-                      "p95 %.2f, max %.2f",
-                      static_cast<long long>(runner.frames_processed()), take.rate_hz, mean, pct(0.5), pct(0.95),
-                      lat.back());
-        st.detail = buf;
-        extra["feed_frames"] = runner.frames_processed();
-        extra["latency_ms"] = {{"mean", mean}, {"median", pct(0.5)}, {"p95", pct(0.95)}, {"max", lat.back()}};
-    });
-
-    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count();
-    bool any_failed = false;
-    for (const auto& s : steps) any_failed = any_failed || s.status == "failed";
-    if (a.json) {
-        nlohmann::json j = extra;
-        j["out"] = out.string();
-        j["seconds"] = total;
-        j["steps"] = nlohmann::json::array();
-        for (const auto& s : steps)
-            j["steps"].push_back({{"name", s.name}, {"status", s.status}, {"detail", s.detail}, {"seconds", s.seconds}});
-        std::cout << j.dump(2) << '\n';
-    } else {
-        std::printf("mofrag demo: %.1f s total, everything under %s (logs in %s)\n", total, out.string().c_str(),
-                    logs.string().c_str());
-        for (const auto& s : steps)
-            std::printf("  %-8s %-7s %6.1f s  %s\n", s.name.c_str(), s.status.c_str(), s.seconds, s.detail.c_str());
+        d.steps.push_back(st);
     }
+    print_demo(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count());
+    bool any_failed = false;
+    for (const auto& s : d.steps) any_failed = any_failed || s.status == "failed";
     return any_failed ? 1 : 0;
 }
 

@@ -6,11 +6,8 @@
 #include "app/commands.h"
 #include "core/error.h"
 #include "core/progress.h"
-#include "deform/deformer.h"
-#include "replay/layout_json.h"
-#include "replay/obj.h"
-#include "replay/pc2.h"
-#include "sim/face_rig.h"
+#include "live/faces.h"
+#include "live/offline.h"
 #include "synth/corpus_io.h"
 #include "synth/synthesize.h"
 #include "tts/festival.h"
@@ -31,80 +28,6 @@ struct SynthArgs {
     std::string mesh, layout, rig;
     bool json = false;
 };
-
-// A face to drive: mesh plus the markers bound to it and their rest positions.
-struct Face {
-    Mesh mesh;
-    MarkerLayout layout;
-    Positions rest;
-};
-
-Face load_face(const SynthArgs& a) {
-    Face f;
-    std::vector<MarkerInfo> markers;
-    std::vector<Eigen::RowVector3d> rest;
-    if (!a.rig.empty()) {
-        if (a.rig != "procedural") throw UsageError("--rig supports 'procedural' (use --mesh/--layout for other faces)");
-        const auto rig = sim::procedural_rig();
-        f.mesh = rig.neutral;
-        int jig = 0;
-        for (const auto& m : rig.layout.markers()) {
-            if (m.vertex) {
-                markers.push_back(m);
-                rest.push_back(rig.neutral.V.row(*m.vertex));
-            } else if (m.group == MarkerGroup::Jig && jig < rig.jig_rest.rows()) {
-                markers.push_back(m);
-                rest.push_back(rig.jig_rest.row(jig++));
-            }
-        }
-    } else {
-        if (a.layout.empty()) throw UsageError("--mesh needs --layout LAYOUT.json (markers bound to mesh vertices)");
-        f.mesh = replay::read_obj(a.mesh);
-        const auto layout = replay::read_layout_json(a.layout);
-        for (const auto& m : layout.markers()) {
-            if (!m.vertex) continue;
-            if (*m.vertex < 0 || *m.vertex >= f.mesh.vertex_count())
-                throw FormatError(a.layout, "marker " + m.name + " is bound to vertex " + std::to_string(*m.vertex) +
-                                                ", the mesh has " + std::to_string(f.mesh.vertex_count()));
-            markers.push_back(m);
-            rest.push_back(f.mesh.V.row(*m.vertex));
-        }
-    }
-    f.layout = MarkerLayout(markers);
-    f.rest.resize(static_cast<Eigen::Index>(rest.size()), 3);
-    for (size_t i = 0; i < rest.size(); ++i) f.rest.row(static_cast<Eigen::Index>(i)) = rest[i];
-    return f;
-}
-
-// Writes STEM.pc2: the face driven by the synthesised markers (by name).
-fs::path write_face(const Face& face, const synth::SynthResult& r, const fs::path& out_dir, const std::string& stem) {
-    const auto map = name_mapping(r.take.layout, face.layout);
-    std::vector<MarkerInfo> used;
-    std::vector<int> rows, src;
-    for (int i = 0; i < face.layout.size(); ++i)
-        if (map[static_cast<size_t>(i)] >= 0) {
-            used.push_back(face.layout[i]);
-            rows.push_back(i);
-            src.push_back(map[static_cast<size_t>(i)]);
-        }
-    if (used.size() < 3) throw Error("the corpus markers and the face share fewer than 3 marker names");
-    Positions rest(static_cast<Eigen::Index>(rows.size()), 3);
-    for (size_t k = 0; k < rows.size(); ++k) rest.row(static_cast<Eigen::Index>(k)) = face.rest.row(rows[k]);
-    const MarkerLayout layout(used);
-    auto deformer = deform::make_deformer(deform::Method::Bids, face.mesh, layout, rest);
-    const fs::path path = out_dir / (stem + ".pc2");
-    replay::Pc2Writer pc2(path, face.mesh.vertex_count());
-    Eigen::MatrixX3d V(face.mesh.vertex_count(), 3);
-    Positions P(static_cast<Eigen::Index>(src.size()), 3);
-    std::vector<SampleState> state(src.size(), SampleState::Measured);
-    for (const auto& frame : r.take.frames) {
-        for (size_t k = 0; k < src.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = frame.P.row(src[k]);
-        deformer->deform(P, state, V);
-        pc2.write(V);
-    }
-    pc2.close();
-    return path;
-}
 
 int run_synth(const SynthArgs& a) {
     std::vector<std::string> texts;
@@ -137,8 +60,11 @@ int run_synth(const SynthArgs& a) {
     so.duration_stretch = a.stretch;
     if (!so.valid(&why)) throw UsageError(why);
     const auto db = corpus_database(a.corpus);
-    std::optional<Face> face;
-    if (!a.mesh.empty() || !a.rig.empty()) face = load_face(a);
+    std::shared_ptr<const deform::FaceBinding> face;
+    if (!a.rig.empty() && a.rig != "procedural") throw UsageError("--rig supports 'procedural' (use --mesh/--layout for other faces)");
+    if (!a.mesh.empty() || !a.rig.empty())
+        face = live::load_face(a.rig.empty() ? "none" : a.rig, a.mesh.empty() ? std::nullopt : std::optional<fs::path>(a.mesh),
+                               a.layout.empty() ? std::nullopt : std::optional<fs::path>(a.layout));
     nlohmann::json outputs = nlohmann::json::array();
     Progress bar("synthesising", static_cast<std::int64_t>(texts.size()));
     for (size_t i = 0; i < texts.size(); ++i) {
@@ -156,7 +82,11 @@ int run_synth(const SynthArgs& a) {
                          {"textgrid", files.textgrid.string()}, {"units_json", files.units_json.string()},
                          {"frames", r.take.frame_count()}, {"duration_s", r.take.duration_s()},
                          {"units", r.units.size()}, {"joins", r.join_times_s.size()}};
-        if (face) j["pc2"] = write_face(*face, r, a.out, stem).string();
+        if (face) {
+            const fs::path pc2 = fs::path(a.out) / (stem + ".pc2");
+            live::write_face_pc2(r.take, face, pc2);
+            j["pc2"] = pc2.string();
+        }
         outputs.push_back(j);
         if (!a.json)
             std::cout << files.c3d.string() << ": " << r.take.frame_count() << " frames, " << r.take.duration_s()

@@ -4,9 +4,11 @@
 #include <iostream>
 
 #include "app/commands.h"
-#include "app/view_adapter.h"
 #include "capture/vicon_client.h"
 #include "core/error.h"
+#include "live/faces.h"
+#include "live/player.h"
+#include "live/sources.h"
 #include "replay/wav.h"
 #include "viewer/audio_player.h"
 #include "viewer/viewer.h"
@@ -16,42 +18,21 @@ namespace mofrag::app {
 namespace {
 
 struct ViewArgs {
-    std::string input;
-    std::string feed;
-    std::string rig = "procedural";
-    std::string mesh, layout;
-    std::string method = "bids";
-    std::string size = "1280x800";
-    std::string screenshot;
-    std::int64_t after_frames = 30;
-    std::int64_t record_after_frames = -1;
-    std::int64_t exit_after_frames = -1;
-    std::int64_t resize_after_frames = -1;
-    std::string record_dir = ".";
-    std::string record;
-    std::string audio_device = "default";
-    bool no_audio = false;
-    bool wireframe = false;
-    bool show_surface = false;
-    bool no_triangulation = false;
-    bool json = false;
+    std::string input, feed, rig = "procedural", mesh, layout, method = "bids", size = "1280x800";
+    std::string screenshot, record_dir = ".", record, audio_device = "default";
+    std::int64_t after_frames = 30, record_after_frames = -1, exit_after_frames = -1, resize_after_frames = -1;
+    bool no_audio = false, wireframe = false, show_surface = false, no_triangulation = false, json = false;
 };
 
-std::pair<int, int> parse_size(const std::string& s) {
+viewer::ViewerOptions viewer_options(const ViewArgs& a) {
+    viewer::ViewerOptions vo;
     int w = 0, h = 0;
     char x = 0;
-    if (std::sscanf(s.c_str(), "%d%c%d", &w, &x, &h) != 3 || (x != 'x' && x != 'X') || w < 64 || h < 64 ||
+    if (std::sscanf(a.size.c_str(), "%d%c%d", &w, &x, &h) != 3 || (x != 'x' && x != 'X') || w < 64 || h < 64 ||
         w > 8192 || h > 8192)
-        throw UsageError("--size must be WIDTHxHEIGHT with 64..8192 pixels, got '" + s + "'");
-    return {w, h};
-}
-
-int run_view(const ViewArgs& a) {
-    if (a.input.empty() == a.feed.empty()) throw UsageError("view needs exactly one of INPUT or --feed HOST[:PORT]");
-    auto method = deform::method_from_name(a.method);
-    if (!method) throw UsageError("--method must be bids, rbf or linear");
-    viewer::ViewerOptions vo;
-    std::tie(vo.width, vo.height) = parse_size(a.size);
+        throw UsageError("--size must be WIDTHxHEIGHT with 64..8192 pixels, got '" + a.size + "'");
+    vo.width = w;
+    vo.height = h;
     vo.screenshot = a.screenshot;
     vo.screenshot_after_frames = a.after_frames;
     vo.record_after_frames = a.record_after_frames;
@@ -62,104 +43,108 @@ int run_view(const ViewArgs& a) {
     vo.render.triangulation = !a.no_triangulation;
     std::string why;
     if (!vo.valid(&why)) throw UsageError(why);
-    std::optional<std::filesystem::path> record_path;
-    if (!a.record.empty()) record_path = a.record;
+    return vo;
+}
 
-    if (!a.feed.empty()) {
-        auto [host, port] = capture::parse_feed_address(a.feed);
-        vo.title = "mofrag view - feed " + a.feed;
-        vo.first_state_timeout_s = 30;
-        viewer::Viewer v(vo);  // fails early (no display) before connecting
-        FeedRunner::Options fo;
-        fo.host = host;
-        fo.port = port;
-        fo.rig = a.mesh.empty() ? a.rig : "none";
-        fo.method = *method;
-        fo.record_dir = a.record_dir;
-        fo.record_path = record_path;
-        FeedRunner runner(fo, [&v](std::shared_ptr<const viewer::ViewState> s) { v.publish(std::move(s)); });
-        runner.start();
-        viewer::ViewerSummary s = v.run(&runner);
-        runner.stop();
-        auto lat = runner.latencies_ms();
-        double mean = 0;
-        for (double l : lat) mean += l;
-        if (!lat.empty()) mean /= static_cast<double>(lat.size());
-        if (a.json) {
-            nlohmann::json j{{"ui_frames", s.ui_frames}, {"states_seen", s.states_seen}, {"seconds", s.seconds},
-                             {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
-                             {"frames_processed", runner.frames_processed()}, {"latency_mean_ms", mean},
-                             {"build_ms", runner.mean_build_ms()},
-                             {"screenshot", s.screenshot_written ? a.screenshot : ""},
-                             {"recorded", runner.recorded_path()}, {"width", s.width}, {"height", s.height},
-                             {"ms_per_frame", {{"upload", s.upload_ms}, {"scene", s.scene_ms}, {"panels", s.panels_ms},
-                                               {"swap", s.swap_ms}}}};
-            std::cout << j.dump() << '\n';
-        } else {
-            std::printf("view: %lld UI frames in %.1f s (%.1f fps, %s), %lld feed frames, latency %.2f ms mean\n",
-                        static_cast<long long>(s.ui_frames), s.seconds, s.ui_fps, s.gl_renderer.c_str(),
-                        static_cast<long long>(runner.frames_processed()), mean);
-            if (s.screenshot_written) std::printf("screenshot: %s\n", a.screenshot.c_str());
-            if (!runner.recorded_path().empty()) std::printf("recorded: %s\n", runner.recorded_path().c_str());
-        }
-        return 0;
-    }
-
-    ViewInput in = load_view_input(a.input);
-    vo.title = "mofrag view - " + in.source;
-    viewer::Viewer v(vo);
-    std::string note;
+live::PlayerOptions player_options(const ViewArgs& a, const std::string& source) {
+    live::PlayerOptions po;
+    const auto method = deform::method_from_name(a.method);
+    if (!method) throw UsageError("--method must be bids, rbf or linear");
+    po.engine.method = *method;
     std::optional<std::filesystem::path> mesh, layout;
     if (!a.mesh.empty()) mesh = a.mesh;
     if (!a.layout.empty()) layout = a.layout;
-    auto face = face_for(in.take.layout, a.rig, mesh, layout, *method, &note);
-    if (!face && !note.empty()) std::fprintf(stderr, "mofrag: view: markers only (%s)\n", note.c_str());
-    // The audio plays where a device opens; otherwise the take plays silently, said once.
-    std::unique_ptr<viewer::AudioPlayer> audio;
-    std::string audio_line, audio_error;
-    if (in.audio && !a.no_audio) {
-        try {
-            viewer::AudioOptions ao;
-            ao.device = a.audio_device;
-            audio = std::make_unique<viewer::AudioPlayer>(replay::read_wav(*in.audio), ao);
-            audio_line = "audio: " + in.audio->filename().string() + " on ALSA '" + a.audio_device + "'";
-        } catch (const std::exception& e) {
-            audio_error = e.what();
-            std::fprintf(stderr, "mofrag: view: audio off, playing silently (%s)\n", audio_error.c_str());
-            audio_line = "audio off: " + audio_error;
-        }
-    } else if (in.audio) {
-        audio_line = "audio off (--no-audio)";
-    }
-    TakePlayer player(std::move(in.take), in.source, std::move(face),
-                      [&v](std::shared_ptr<const viewer::ViewState> s) { v.publish(std::move(s)); }, a.record_dir,
-                      record_path);
-    player.set_audio(audio.get(), audio_line);
-    player.start();
-    viewer::ViewerSummary s = v.run(&player);
-    player.stop();
+    po.face = live::load_face(a.rig, mesh, layout);
+    po.record_dir = a.record_dir;
+    if (!a.record.empty()) po.record_path = a.record;
+    po.source = source;
+    return po;
+}
+
+// The one summary of a monitor session (take or feed), as JSON or a line.
+void print_summary(const ViewArgs& a, const viewer::ViewerSummary& s, const live::Player& p, nlohmann::json extra) {
+    const live::LatencySummary lat = p.publish_latency();
     if (a.json) {
         nlohmann::json j{{"ui_frames", s.ui_frames}, {"states_seen", s.states_seen}, {"seconds", s.seconds},
                          {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
-                         {"screenshot", s.screenshot_written ? a.screenshot : ""}, {"recorded", player.recorded_path()},
-                         {"width", s.width}, {"height", s.height},
-                             {"ms_per_frame", {{"upload", s.upload_ms}, {"scene", s.scene_ms}, {"panels", s.panels_ms},
-                                               {"swap", s.swap_ms}}}};
-        if (in.audio) {
-            j["audio"] = {{"file", in.audio->string()},
-                          {"device", a.audio_device},
-                          {"playing", audio != nullptr},
-                          {"error", audio_error},
-                          {"position_s", audio ? audio->position_s() : 0.0},
-                          {"written_s", audio ? audio->written_s() : 0.0}};
-        }
-        std::cout << j.dump() << '\n';
-    } else {
-        std::printf("view: %lld UI frames in %.1f s (%.1f fps, %s)\n", static_cast<long long>(s.ui_frames), s.seconds,
-                    s.ui_fps, s.gl_renderer.c_str());
-        if (s.screenshot_written) std::printf("screenshot: %s\n", a.screenshot.c_str());
-        if (!player.recorded_path().empty()) std::printf("recorded: %s\n", player.recorded_path().c_str());
+                         {"frames_processed", p.frames_processed()}, {"latency_mean_ms", lat.mean_ms},
+                         {"latency_p50_ms", lat.p50_ms}, {"latency_p99_ms", lat.p99_ms},
+                         {"build_ms", p.mean_build_ms()}, {"screenshot", s.screenshot_written ? a.screenshot : ""},
+                         {"recorded", p.recorded_path()}, {"width", s.width}, {"height", s.height},
+                         {"face", p.face_note().empty()}, {"run", live::to_json(p.report())},
+                         {"ms_per_frame", {{"upload", s.upload_ms}, {"scene", s.scene_ms}, {"panels", s.panels_ms},
+                                           {"swap", s.swap_ms}}}};
+        j.update(extra);
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+        return;
     }
+    std::printf("view: %lld UI frames in %.1f s (%.1f fps, %s), %lld frames through the pipeline, latency %.2f ms "
+                "mean, %.2f p99\n",
+                static_cast<long long>(s.ui_frames), s.seconds, s.ui_fps, s.gl_renderer.c_str(),
+                static_cast<long long>(p.frames_processed()), lat.mean_ms, lat.p99_ms);
+    if (s.screenshot_written) std::printf("screenshot: %s\n", a.screenshot.c_str());
+    if (!p.recorded_path().empty()) std::printf("recorded: %s\n", p.recorded_path().c_str());
+}
+
+// The sound of a take, where a device opens (else silence, said once).
+struct TakeAudio {
+    std::unique_ptr<viewer::AudioPlayer> player;
+    std::string line, error;
+};
+TakeAudio open_audio(const ViewArgs& a, const std::optional<std::filesystem::path>& wav) {
+    TakeAudio t;
+    if (!wav) return t;
+    if (a.no_audio) {
+        t.line = "audio off (--no-audio)";
+        return t;
+    }
+    try {
+        viewer::AudioOptions ao;
+        ao.device = a.audio_device;
+        t.player = std::make_unique<viewer::AudioPlayer>(replay::read_wav(*wav), ao);
+        t.line = "audio: " + wav->filename().string() + " on ALSA '" + a.audio_device + "'";
+    } catch (const std::exception& e) {
+        t.error = e.what();
+        std::fprintf(stderr, "mofrag: view: audio off, playing silently (%s)\n", t.error.c_str());
+        t.line = "audio off: " + t.error;
+    }
+    return t;
+}
+
+int run_view(const ViewArgs& a) {
+    if (a.input.empty() == a.feed.empty()) throw UsageError("view needs exactly one of INPUT or --feed HOST[:PORT]");
+    viewer::ViewerOptions vo = viewer_options(a);
+    if (!a.feed.empty()) {
+        auto [host, port] = capture::parse_feed_address(a.feed);
+        live::PlayerOptions po = player_options(a, "feed " + a.feed);
+        vo.title = "mofrag view - feed " + a.feed;
+        vo.first_state_timeout_s = 30;
+        viewer::Viewer v(vo);  // fails early (no display) before connecting
+        live::Player player(host, port, po, [&v](std::shared_ptr<const ViewState> s) { v.publish(std::move(s)); });
+        player.start();
+        const viewer::ViewerSummary s = v.run(&player);
+        player.stop();
+        print_summary(a, s, player, nlohmann::json::object());
+        return 0;
+    }
+    live::TakeInput in = live::load_take_input(a.input);
+    live::PlayerOptions po = player_options(a, in.path.string());
+    vo.title = "mofrag view - " + in.path.string();
+    viewer::Viewer v(vo);
+    TakeAudio audio = open_audio(a, in.audio);
+    live::Player player(std::move(in.take), po, [&v](std::shared_ptr<const ViewState> s) { v.publish(std::move(s)); },
+                        audio.player.get(), audio.line);
+    if (!player.face_note().empty()) std::fprintf(stderr, "mofrag: view: markers only (%s)\n", player.face_note().c_str());
+    player.start();
+    const viewer::ViewerSummary s = v.run(&player);
+    player.stop();
+    nlohmann::json extra = nlohmann::json::object();
+    if (in.audio)
+        extra["audio"] = {{"file", in.audio->string()},         {"device", a.audio_device},
+                          {"playing", audio.player != nullptr}, {"error", audio.error},
+                          {"position_s", audio.player ? audio.player->position_s() : 0.0},
+                          {"written_s", audio.player ? audio.player->written_s() : 0.0}};
+    print_summary(a, s, player, extra);
     return 0;
 }
 

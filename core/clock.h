@@ -36,4 +36,15 @@ private:
     std::atomic<double> t_;
 };
 
+/// A playback position that can be started, stopped, moved and sped up: what a take plays
+/// along (the audio device's clock when there is sound, else wall time). Source seconds.
+class PlaybackClock {
+public:
+    virtual ~PlaybackClock() = default;
+    virtual void set_playing(bool playing) noexcept = 0;
+    virtual void seek(double t_s) noexcept = 0;
+    virtual void set_speed(double speed) noexcept = 0;
+    virtual double position_s() const noexcept = 0;
+};
+
 }  // namespace mofrag

@@ -1,4 +1,5 @@
 #pragma once
+#include "core/clock.h"
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -23,7 +24,7 @@ struct AudioOptions {
 /// the sample actually being heard; a device that consumes without pacing (ALSA's "null")
 /// is paced by the clock alone. All member functions are thread-safe and never block on the
 /// device.
-class AudioPlayer {
+class AudioPlayer final : public PlaybackClock {
 public:
     /// Opens `options.device` for `audio` (mono or interleaved multi-channel float samples,
     /// written as 16-bit PCM at audio.sample_rate). Starts paused at 0. Throws mofrag::Error
@@ -35,14 +36,14 @@ public:
     AudioPlayer& operator=(const AudioPlayer&) = delete;
 
     /// Starts or stops the clock (and the sound) at the current position.
-    void set_playing(bool playing) noexcept;
+    void set_playing(bool playing) noexcept override;
     bool playing() const noexcept;
     /// Moves the clock to `t_s` source seconds (clamped to ≥ 0), keeping play / pause.
-    void seek(double t_s) noexcept;
+    void seek(double t_s) noexcept override;
     /// Clock rate relative to real time (0.05..16); the sound is resampled (pitch follows).
-    void set_speed(double speed) noexcept;
+    void set_speed(double speed) noexcept override;
     /// Playback clock, source seconds: the sample being heard now.
-    double position_s() const noexcept;
+    double position_s() const noexcept override;
     /// Length of the clip, s.
     double duration_s() const noexcept;
     /// True once the clock has passed the end of the clip.

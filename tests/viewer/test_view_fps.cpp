@@ -44,7 +44,7 @@ TEST(ViewFps, IctFaceKitAt120Hz) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     auto j = nlohmann::json::parse(r.out);
     std::cout << "[ measured ] UI " << j["ui_fps"] << " fps, states " << j["state_fps"] << " /s, feed frames "
-              << j["frames_processed"] << ", latency " << j["latency_mean_ms"] << " ms mean, " << j["gl_renderer"]
+              << j["frames_processed"] << ", latency " << j["latency_mean_ms"] << " ms mean, p50 " << j["latency_p50_ms"] << ", p99 " << j["latency_p99_ms"] << ", " << j["gl_renderer"]
               << ", " << rig.neutral.vertex_count() << " vertices; ms per UI frame " << j["ms_per_frame"]
               << ", build " << j["build_ms"] << " ms per state\n";
     RecordProperty("ui_fps", std::to_string(j["ui_fps"].get<double>()));

@@ -1,0 +1,54 @@
+#pragma once
+// Offline runs of the live path over a whole take: the same engine, unpaced.
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "core/take.h"
+#include "deform/face_binding.h"
+#include "live/engine.h"
+#include "live/stats.h"
+
+namespace mofrag::live {
+
+/// Engine settings for markers that are already clean and in head space (a synthesis
+/// output, a cleaned corpus take): no filter, no stabilisation.
+EngineOptions clean_input_options();
+
+/// Drives `face` with every frame of `take` (unpaced) and writes the mesh per frame to the
+/// PC2 point cache `out` (mesh space, mm). Returns the run's statistics. Throws UsageError
+/// (no face, a face the take does not drive), IoError.
+RunReport write_face_pc2(const Take& take, std::shared_ptr<const deform::FaceBinding> face,
+                         const std::filesystem::path& out, const EngineOptions& options = clean_input_options());
+
+/// `mofrag deform`: a mesh driven by the raw markers of a take (no cleaning: the take is in
+/// the mesh's space at its neutral frame, or retargeted onto it).
+struct DeformJob {
+    std::filesystem::path mesh;     ///< NEUTRAL.obj
+    std::filesystem::path layout;   ///< layout JSON: the markers that drive it
+    std::filesystem::path markers;  ///< the take
+    deform::Method method = deform::Method::Bids;
+    std::int64_t neutral_frame = 0; ///< take frame whose markers match the mesh at rest
+    std::optional<std::filesystem::path> retarget;  ///< TARGET_POINTS.json (see README)
+    std::filesystem::path out;      ///< OUT.pc2, or a folder for one OBJ per frame
+    std::optional<std::filesystem::path> surface_out;  ///< control surface JSON
+    std::vector<std::int64_t> surface_frames;           ///< frames added to surface_out
+    int threads = 0;                ///< 0: every core
+};
+
+/// What `deform` did.
+struct DeformSummary {
+    std::int64_t frames = 0;
+    int vertices = 0, markers = 0;
+    std::int64_t control_triangles = 0;
+    bool retargeted = false;
+    std::int64_t held_samples = 0;  ///< marker samples without a position (held)
+    double setup_s = 0;             ///< deformer set-up, s
+    double deform_ms_per_frame = 0;
+};
+
+/// Runs a DeformJob through the engine. Throws UsageError / FormatError / IoError.
+DeformSummary deform_take(const DeformJob& job);
+
+}  // namespace mofrag::live

@@ -1,0 +1,283 @@
+#include "live/player.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "live/faces.h"
+#include "live/sources.h"
+
+namespace mofrag::live {
+
+void WallPlayback::set_playing(bool playing) noexcept {
+    std::lock_guard lock(mutex_);
+    if (playing == playing_) return;
+    const double now = clock_->now_s();
+    if (playing_) base_s_ += (now - since_) * speed_;
+    since_ = now;
+    playing_ = playing;
+}
+
+void WallPlayback::seek(double t_s) noexcept {
+    std::lock_guard lock(mutex_);
+    base_s_ = std::max(0.0, t_s);
+    since_ = clock_->now_s();
+}
+
+void WallPlayback::set_speed(double speed) noexcept {
+    std::lock_guard lock(mutex_);
+    const double now = clock_->now_s();
+    if (playing_) base_s_ += (now - since_) * speed_;
+    since_ = now;
+    speed_ = speed;
+}
+
+double WallPlayback::position_s() const noexcept {
+    std::lock_guard lock(mutex_);
+    return playing_ ? base_s_ + (clock_->now_s() - since_) * speed_ : base_s_;
+}
+
+namespace {
+
+// The playback position as a clock, for pacing a take source.
+class PlaybackTime final : public Clock {
+public:
+    explicit PlaybackTime(const PlaybackClock& p) : p_(p) {}
+    double now_s() const override { return p_.position_s(); }
+
+private:
+    const PlaybackClock& p_;
+};
+
+}  // namespace
+
+Player::Player(Take take, PlayerOptions options, Publish publish, PlaybackClock* audio, std::string audio_line)
+    : options_(std::move(options)),
+      publish_(std::move(publish)),
+      wall_(&clock_),
+      playback_(audio ? audio : &wall_),
+      audio_line_(std::move(audio_line)),
+      record_(options_.record_dir, options_.record_path) {
+    if (take.frames.empty()) throw Error(options_.source + ": the take has no frames");
+    if (!(take.rate_hz > 0)) take.rate_hz = 60;
+    engine_ = make_engine(take.layout, take.rate_hz, options_.engine, options_.face, &clock_, &face_note_);
+    take_ = std::move(take);
+}
+
+Player::Player(std::string host, int port, PlayerOptions options, Publish publish)
+    : options_(std::move(options)),
+      publish_(std::move(publish)),
+      wall_(&clock_),
+      host_(std::move(host)),
+      port_(port),
+      record_(options_.record_dir, options_.record_path) {}
+
+Player::~Player() { stop(); }
+
+void Player::start() {
+    stop_ = false;
+    thread_ = std::thread([this] { take_ ? run_take() : run_feed(); });
+}
+
+void Player::stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+}
+
+void Player::step(int frames) {
+    playing_ = false;
+    step_.fetch_add(frames);
+}
+
+void Player::set_speed(double speed) { speed_.store(std::clamp(speed, 0.05, 16.0)); }
+
+void Player::seek(std::int64_t position) { seek_to_.store(std::max<std::int64_t>(0, position)); }
+
+RunReport Player::report() const { return stats_.report(); }
+
+LatencySummary Player::publish_latency() const { return view_ ? view_->latency() : LatencySummary{}; }
+
+double Player::mean_build_ms() const { return view_ ? view_->mean_build_ms() : 0; }
+
+std::string Player::face_note() const {
+    std::lock_guard lock(mutex_);
+    return face_note_;
+}
+
+void Player::add_sinks(Engine& engine, ViewSink& view) {
+    engine.add_sink(&stats_);
+    engine.add_sink(&record_);
+    engine.add_sink(&view);
+    stats_.begin(engine);
+    record_.begin(engine);
+    view.begin(engine);
+}
+
+void Player::run_take() {
+    Engine& engine = *engine_;
+    const Take& take = *take_;
+    const std::int64_t n = take.frame_count();
+    const double rate = take.rate_hz;
+    PlaybackTime timeline(*playback_);
+    Pacing pacing;
+    pacing.paced = true;
+    pacing.clock = &timeline;
+    pacing.origin_s = 0;  // row 0 is due at playback second 0
+    pacing.stamp_clock = &clock_;
+    TakeSource source(take, pacing);
+    std::int64_t shown = -1;
+    bool playing = playing_.load();
+    double speed = speed_.load();
+    playback_->set_speed(speed);
+    playback_->seek(0);
+    playback_->set_playing(playing);
+    auto decorate = [&](ViewState& v) {
+        v.feed.source = options_.source;
+        v.feed.received = stats_.report().frames;
+        v.frame_count = n;
+        v.position = std::max<std::int64_t>(0, source.position() - 1);
+        v.rate_hz = rate;
+        v.playing = playing_.load();
+        v.speed = speed_.load();
+        v.recording = record_.recording();
+        v.record_path = record_.path();
+        v.recorded_frames = record_.frames();
+        v.audio = audio_line_;
+    };
+    view_ = std::make_unique<ViewSink>(publish_, options_.publish_hz, decorate);
+    add_sinks(engine, *view_);
+    auto jump = [&](std::int64_t row) {
+        row = std::clamp<std::int64_t>(row, 0, n - 1);
+        playback_->seek(static_cast<double>(row) / rate);
+        if (row != shown + 1) engine.reset();  // a jump: the filters start again
+        source.seek(row);
+        view_->force_next();
+    };
+    while (!stop_) {
+        const std::int64_t s = seek_to_.exchange(-1);
+        if (s >= 0) jump(s);
+        const int st = step_.exchange(0);
+        if (st != 0) jump(std::max<std::int64_t>(0, shown) + st);
+        if (playing != playing_.load() || speed != speed_.load()) {
+            playing = playing_.load();
+            speed = speed_.load();
+            playback_->set_speed(speed);
+            playback_->set_playing(playing);
+            view_->force_next();
+            if (shown >= 0 && !playing) {
+                // Same frame, new controls: republish so that the buttons follow.
+                if (auto last = view_->last()) {
+                    auto v = std::make_shared<ViewState>(*last);
+                    decorate(*v);
+                    publish_(v);
+                }
+            }
+        }
+        std::optional<MarkerFrame> f;
+        if (playing || st != 0 || s >= 0) {
+            if (!playing && source.position() < n) {
+                // Paused: step/seek hands out exactly the frame jumped to.
+                const MarkerFrame& src = take.frames[static_cast<size_t>(source.position())];
+                MarkerFrame g = src;
+                g.source_time_s = static_cast<double>(src.index) / rate;
+                g.receive_time_s = clock_.now_s();
+                source.seek(source.position() + 1);
+                f = std::move(g);
+            } else {
+                f = source.next();
+            }
+        } else {
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+        if (f) {
+            engine.process(*f);
+            processed_.fetch_add(1);
+            shown = source.position() - 1;
+            continue;
+        }
+        if (source.finished() && playing) {
+            if (options_.loop) {
+                playback_->seek(0);
+                source.seek(0);
+                engine.reset();
+                stats_.reset();
+                view_->reset_statistics();
+                shown = -1;
+            } else {
+                playing_ = false;
+                playing = false;
+                playback_->set_playing(false);
+            }
+        }
+    }
+    record_.end();
+}
+
+void Player::run_feed() {
+    auto client = open_feed(host_, port_, &clock_, nullptr, [](const std::string&) {});
+    std::string source = "feed ";  // appended piecewise: operator+ chains trip a GCC 12 -Wrestrict false positive
+    source.append(host_).append(":").append(std::to_string(port_));
+    while (!stop_ && !client->wait_ready(0.2)) {
+    }
+    if (stop_) return;
+    // The first frame fixes the layout the face and the chain are built for.
+    std::optional<MarkerFrame> first;
+    while (!stop_ && !first) first = client->next();
+    if (!first) return;
+    {
+        std::string note;
+        engine_ = make_engine(client->layout(), client->rate_hz(), options_.engine, options_.face, &clock_, &note);
+        std::lock_guard lock(mutex_);
+        face_note_ = note;
+    }
+    Engine& engine = *engine_;
+    const std::uint64_t connects0 = 1;
+    const std::string note = face_note();
+    auto decorate = [&](ViewState& v) {
+        const capture::ClientStats cs = client->stats();
+        v.feed.source = source;
+        v.feed.live = true;
+        v.feed.connected = client->connected();
+        v.feed.nominal_rate_hz = client->rate_hz();
+        v.feed.received = static_cast<std::int64_t>(cs.frames);
+        v.feed.dropped = static_cast<std::int64_t>(cs.dropped);
+        v.feed.reconnects = cs.connects > connects0 ? static_cast<std::int64_t>(cs.connects - connects0) : 0;
+        v.recording = record_.recording();
+        v.record_path = record_.path();
+        v.recorded_frames = record_.frames();
+        if (!note.empty()) v.status = "markers only: " + note;
+    };
+    view_ = std::make_unique<ViewSink>(publish_, options_.publish_hz, decorate);
+    add_sinks(engine, *view_);
+    // Frames queued while the face was being set up are processed but left out of the
+    // latency figures: they measure the set-up, not the live path.
+    const double ready = clock_.now_s();
+    stats_.count_latency_from(ready);
+    view_->count_latency_from(ready);
+    std::optional<MarkerFrame> pending = std::move(first);
+    bool shown_connected = true;
+    while (!stop_) {
+        std::optional<MarkerFrame> f = pending ? std::move(pending) : client->next();
+        pending.reset();
+        if (!f) {
+            if (client->finished()) break;
+            auto last = view_->last();
+            if (last && shown_connected != client->connected()) {
+                auto v = std::make_shared<ViewState>(*last);  // show the drop while it lasts
+                shown_connected = client->connected();
+                v->feed.connected = shown_connected;
+                v->status = shown_connected ? "" : "feed lost, reconnecting";
+                publish_(v);
+            }
+            continue;
+        }
+        shown_connected = true;
+        engine.process(*f);
+        processed_.fetch_add(1);
+    }
+    record_.end();
+    client->stop();
+}
+
+}  // namespace mofrag::live

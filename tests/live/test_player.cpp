@@ -1,0 +1,125 @@
+// The monitor's live path without a window: a take with play / pause / seek / step, and a
+// loopback feed whose published face follows the markers.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <mutex>
+#include <thread>
+
+#include "capture/vicon_server.h"
+#include "live/faces.h"
+#include "live/loopback.h"
+#include "live/player.h"
+#include "tests/live/fixture.h"
+#include "tests/support/test_support.h"
+
+using namespace mofrag;
+namespace fs = std::filesystem;
+
+namespace {
+const sim::FaceRig& rig() {
+    static const sim::FaceRig r = sim::procedural_rig();
+    return r;
+}
+std::shared_ptr<const deform::FaceBinding> face() {
+    static const auto f = std::make_shared<const deform::FaceBinding>(live::rig_binding(rig()));
+    return f;
+}
+
+// The newest published state, waited for until `pred` holds (or 10 s).
+struct Latest {
+    std::mutex m;
+    std::shared_ptr<const ViewState> s;
+    std::int64_t count = 0;
+    void set(std::shared_ptr<const ViewState> v) {
+        std::lock_guard lock(m);
+        s = std::move(v);
+        ++count;
+    }
+    template <class P>
+    std::shared_ptr<const ViewState> wait(P pred) {
+        for (int k = 0; k < 1000; ++k) {
+            {
+                std::lock_guard lock(m);
+                if (s && pred(*s)) return s;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+        std::lock_guard lock(m);
+        return nullptr;
+    }
+};
+}  // namespace
+
+TEST(LivePlayer, TakePlaysPausesSeeksAndSteps) {
+    const test::RigTake rt = test::rig_take(rig(), 600);  // 5 s
+    Latest latest;
+    live::PlayerOptions po;
+    po.face = face();
+    po.source = "generated";
+    live::Player player(rt.take, po, [&](std::shared_ptr<const ViewState> s) { latest.set(std::move(s)); });
+    EXPECT_TRUE(player.face_note().empty()) << player.face_note();
+    player.start();
+    ASSERT_TRUE(latest.wait([](const ViewState& s) { return s.position > 30; })) << "did not play";
+    player.set_playing(false);
+    ASSERT_TRUE(latest.wait([](const ViewState& s) { return !s.playing; }));
+    player.seek(400);
+    auto s = latest.wait([](const ViewState& v) { return v.position == 400; });
+    ASSERT_TRUE(s) << "seek while paused did not show frame 400";
+    EXPECT_EQ(s->frame_index, rt.take.frames[400].index);
+    EXPECT_EQ(s->frame_count, 600);
+    ASSERT_TRUE(s->mesh && s->V);
+    player.step(3);
+    ASSERT_TRUE(latest.wait([](const ViewState& v) { return v.position == 403; }));
+    player.step(-10);
+    ASSERT_TRUE(latest.wait([](const ViewState& v) { return v.position == 393; }));
+    player.stop();
+    EXPECT_GT(player.frames_processed(), 30);
+}
+
+TEST(LivePlayer, LoopbackFeedDrivesTheFaceWithTheMarkers) {
+    const test::RigTake rt = test::rig_take(rig(), 360, 120, false);
+    capture::ServerOptions so;
+    so.port = 0;
+    so.loop = true;
+    so.log = [](const std::string&) {};
+    capture::ViconServer server(capture::take_script(rt.take, "face"), so);
+    server.start();
+    Latest latest;
+    live::PlayerOptions po;
+    po.face = face();
+    live::Player player("127.0.0.1", server.port(), po, [&](std::shared_ptr<const ViewState> s) { latest.set(std::move(s)); });
+    player.start();
+    // Two published states far apart in the jaw cycle: the lower-lip vertices move with the
+    // lower-lip marker, in capture space.
+    const int lip = rig().layout.indices_in(MarkerGroup::LipLower).at(0);
+    const int v = *rig().layout[lip].vertex;
+    auto a = latest.wait([](const ViewState& s) { return s.V != nullptr && s.feed.received > 10; });
+    ASSERT_TRUE(a);
+    auto b = latest.wait([&](const ViewState& s) {
+        return s.V && (s.markers.row(lip) - a->markers.row(lip)).norm() > 3;
+    });
+    player.stop();
+    server.stop();
+    ASSERT_TRUE(b) << "the lower lip never moved 3 mm";
+    auto placed = [&](const ViewState& s) {
+        return Eigen::Vector3d(*s.mesh_pose * Eigen::Vector3d(s.V->row(v).cast<double>().transpose()));
+    };
+    EXPECT_LT((placed(*a) - Eigen::Vector3d(a->markers.row(lip).transpose())).norm(), 1.5);
+    EXPECT_LT((placed(*b) - Eigen::Vector3d(b->markers.row(lip).transpose())).norm(), 1.5);
+    EXPECT_GT((placed(*b) - placed(*a)).norm(), 2.5);
+    EXPECT_TRUE(b->feed.live);
+}
+
+TEST(LivePlayer, LoopbackRunMeasuresTheLivePath) {
+    const test::RigTake rt = test::rig_take(rig(), 240, 120, true);
+    live::PlayerOptions po;
+    po.face = face();
+    const live::LoopbackReport r = live::run_loopback(rt.take, po, 1.5);
+    EXPECT_TRUE(r.face_note.empty()) << r.face_note;
+    EXPECT_GT(r.run.frames, 100);
+    EXPECT_GT(r.states, 10);
+    EXPECT_GT(r.published.count, 10);
+    EXPECT_GT(r.published.p99_ms, 0);
+    EXPECT_GE(r.published.p99_ms, r.published.p50_ms);
+}
