@@ -1,6 +1,5 @@
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -9,11 +8,8 @@
 
 #include "app/commands.h"
 #include "app/feed_args.h"
-#include "capture/feed_monitor.h"
+#include "capture/feed_record.h"
 #include "capture/feed_stop.h"
-#include "capture/recorder.h"
-#include "capture/session_log.h"
-#include "capture/vicon_client.h"
 #include "core/error.h"
 
 namespace mofrag::app {
@@ -27,69 +23,44 @@ struct RecordArgs : FeedArgs {
 };
 
 int run_record(const RecordArgs& a) {
-    capture::ClientOptions o = client_options(a, 0.1);
-    if (a.out.empty()) throw UsageError("--out is required");
+    capture::FeedRecordOptions o;
+    o.client = client_options(a, 0.1);
+    o.out = a.out;
+    o.raw = a.raw;
+    o.feed = a.feed;
+    o.frames = a.frames;
+    o.seconds = a.seconds;
+    o.idle_s = a.idle_s;
+    o.progress = isatty(2) != 0;
     capture::install_stop_signals();
-    std::unique_ptr<capture::SessionLogWriter> raw;
-    if (!a.raw.empty()) {
-        raw = std::make_unique<capture::SessionLogWriter>(a.raw, a.feed);
-        o.session_log = raw.get();
-    }
-    capture::Recorder recorder(a.out);
-    capture::FeedMonitor monitor;
-    capture::ViconClient client(o);
-    client.start();
-    const bool live = isatty(2) != 0;
-    using clock = std::chrono::steady_clock;
-    const auto t0 = clock::now();
-    auto last_frame = t0, last_print = t0;
-    std::int64_t count = 0;
-    auto since = [&](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
-    while (!capture::stop_requested()) {
-        if (a.seconds > 0 && since(t0) >= a.seconds) break;
-        if (a.idle_s > 0 && since(last_frame) >= a.idle_s) break;
-        auto f = client.next();
-        if (f) {
-            recorder.append(*f, client.layout(), client.rate_hz());
-            monitor.add(*f, client.layout());
-            last_frame = clock::now();
-            ++count;
-        } else if (client.finished()) {
-            break;
-        }
-        recorder.tick(since(t0));
-        if (a.frames > 0 && count >= a.frames) break;
-        if (live && since(last_print) >= 1.0) {
-            last_print = clock::now();
-            std::fprintf(stderr, "\rrecording: %s", capture::summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
-        }
-    }
-    client.stop();
-    // Frames still queued in the client were received: keep them (unless a frame limit says no).
-    while (a.frames == 0 || count < a.frames) {
-        auto f = client.next();
-        if (!f) break;
-        recorder.append(*f, client.layout(), client.rate_hz());
-        monitor.add(*f, client.layout());
-        ++count;
-    }
-    recorder.close();
-    if (live) std::fprintf(stderr, "\n");
-    const auto s = monitor.summary(client.stats(), client.rate_hz());
-    const auto& r = recorder.stats();
+    const auto s = capture::record_feed(o);
+    const auto& r = s.file;
     if (a.json) {
-        auto j = nlohmann::json::parse(capture::summary_json(s));
+        auto j = nlohmann::json::parse(capture::summary_json(s.feed));
         j["out"] = a.out;
         j["file_frames"] = r.frames;
         j["gap_frames"] = r.gap_frames;
         j["skipped"] = r.skipped;
-        if (raw) j["raw_records"] = raw->records();
+        j["segments"] = r.segments;
+        j["outage_frames"] = r.outage_frames;
+        if (s.raw) {
+            j["raw_records"] = s.raw_records;
+            j["raw_failures"] = s.raw_failures;
+        }
         std::cout << j.dump() << '\n';
     } else {
         std::cout << "mofrag record: " << a.out << ": " << r.frames << " frames (" << r.gap_frames
-                  << " gap frames written occluded); " << capture::summary_line(s) << '\n';
+                  << " gap frames written occluded";
+        if (r.segments > 1)
+            std::cout << "; " << r.segments << " segments, " << r.outage_frames << " outage frames occluded";
+        std::cout << "); " << capture::summary_line(s.feed) << '\n';
     }
-    if (!recorder.is_open() && r.frames == 0) {
+    if (s.raw_failures > 0) {
+        std::fprintf(stderr, "mofrag: %s: cannot write the raw session log: %s; recording stopped\n", a.raw.c_str(),
+                     s.raw_error.empty() ? "write failed" : s.raw_error.c_str());
+        return 1;
+    }
+    if (r.frames == 0) {
         std::fprintf(stderr, "mofrag: record: no frames received from %s\n", a.feed.c_str());
         return 1;
     }

@@ -4,12 +4,10 @@
 #include <string>
 
 #include "app/commands.h"
+#include "capture/feed_record.h"
 #include "capture/feed_stop.h"
-#include "capture/recorder.h"
 #include "capture/session_log.h"
-#include "capture/vicon_frames.h"
 #include "capture/vicon_server.h"
-#include "capture/vicon_wire.h"
 #include "core/error.h"
 
 namespace mofrag::app {
@@ -24,58 +22,47 @@ struct ReplayArgs {
     bool json = false;
 };
 
-// The frame packets of a session, with their receive times.
-std::vector<capture::TimedPacket> frame_packets(const capture::SessionLog& log, std::int64_t* bad) {
-    std::vector<capture::TimedPacket> out;
-    capture::wire::ServerPacket p;
-    for (const auto& r : log.records) {
-        if (r.kind != capture::LogRecordKind::Packet) continue;
-        const auto st = capture::wire::decode_server_packet(r.bytes.data(), r.bytes.size(), p);
-        if (!st.ok()) {
-            ++*bad;
-            continue;
-        }
-        if (!p.frame_id) continue;  // ObjectEnums, ping echoes
-        out.push_back({r.time_s, r.bytes});
-    }
-    return out;
-}
-
 int run_replay(const ReplayArgs& a) {
     if (a.serve == !a.out.empty()) throw UsageError("give exactly one of --serve or --out");
-    const auto log = capture::read_session_log(a.session);
+    capture::SessionLogReadOptions ro;
+    ro.resync = true;  // a damaged stretch costs its own records, not the rest of the log
+    const auto log = capture::read_session_log(a.session, ro);
     if (log.truncated)
         std::fprintf(stderr, "mofrag: warning: %s: last record cut short (recording was killed); skipped\n",
                      a.session.c_str());
-    std::int64_t bad = 0;
-    auto packets = frame_packets(log, &bad);
-    if (bad > 0) std::fprintf(stderr, "mofrag: warning: %s: %lld malformed packets skipped\n", a.session.c_str(),
-                              static_cast<long long>(bad));
-    if (packets.empty()) throw FormatError(a.session, "the session log holds no frame packets");
+    if (log.damaged_stretches > 0)
+        std::fprintf(stderr,
+                     "mofrag: warning: %s: byte %lld: damaged records: skipped %llu bytes in %llu damaged stretch%s, "
+                     "kept %zu records\n",
+                     a.session.c_str(), static_cast<long long>(log.first_damage_offset),
+                     static_cast<unsigned long long>(log.skipped_bytes),
+                     static_cast<unsigned long long>(log.damaged_stretches), log.damaged_stretches == 1 ? "" : "es",
+                     log.records.size());
     if (!a.out.empty()) {
-        capture::FrameAssembler assembler;
-        capture::Recorder recorder(a.out);
-        capture::wire::ServerPacket p;
-        MarkerFrame f;
-        for (const auto& tp : packets) {
-            capture::wire::decode_server_packet(tp.bytes.data(), tp.bytes.size(), p);
-            if (!assembler.assemble(p, tp.time_s, f)) continue;
-            recorder.append(f, assembler.layout(), assembler.rate_hz());
-        }
-        recorder.close();
-        const auto& r = recorder.stats();
+        const auto c = capture::convert_session_log(log, a.out, a.session);
+        if (c.malformed_packets > 0)
+            std::fprintf(stderr, "mofrag: warning: %s: %lld malformed packets skipped\n", a.session.c_str(),
+                         static_cast<long long>(c.malformed_packets));
+        const auto& r = c.file;
         if (a.json)
             std::cout << nlohmann::json{{"out", a.out}, {"frames", r.frames}, {"gap_frames", r.gap_frames},
-                                        {"skipped", r.skipped}, {"markers", assembler.layout().size()},
-                                        {"rate_hz", assembler.rate_hz()}}
+                                        {"skipped", r.skipped}, {"segments", r.segments},
+                                        {"outage_frames", r.outage_frames}, {"markers", c.markers},
+                                        {"rate_hz", c.rate_hz}, {"skipped_bytes", log.skipped_bytes},
+                                        {"damaged_stretches", log.damaged_stretches}}
                              .dump()
                       << '\n';
         else
             std::cout << "mofrag replay: " << a.out << ": " << r.frames << " frames (" << r.gap_frames
-                      << " gap frames occluded, " << r.skipped << " repeated skipped), "
-                      << assembler.layout().size() << " markers at " << assembler.rate_hz() << " Hz\n";
+                      << " gap frames occluded, " << r.skipped << " repeated skipped), " << c.markers
+                      << " markers at " << c.rate_hz << " Hz\n";
         return 0;
     }
+    std::int64_t bad = 0;
+    auto packets = capture::session_frame_packets(log, &bad);
+    if (bad > 0) std::fprintf(stderr, "mofrag: warning: %s: %lld malformed packets skipped\n", a.session.c_str(),
+                              static_cast<long long>(bad));
+    if (packets.empty()) throw FormatError(a.session, "the session log holds no frame packets");
     std::string why;
     if (!a.options.valid(&why)) throw UsageError(why);
     const std::size_t n = packets.size();
@@ -87,7 +74,7 @@ int run_replay(const ReplayArgs& a) {
     std::fflush(stdout);
     while (!capture::stop_requested()) {
         if (server.wait(0.2)) {
-            server.wait(0.5);
+            if (!server.drain(5.0)) std::fprintf(stderr, "mofrag: replay: a client did not take the last frames within 5 s\n");
             break;
         }
     }
@@ -112,6 +99,9 @@ void add_replay_command(CLI::App& app, Run& run) {
     sub->add_option("--port", a->options.port, "TCP port for --serve (0: any free port, printed)")->capture_default_str();
     sub->add_option("--host", a->options.host, "address to bind for --serve")->capture_default_str();
     sub->add_flag("--loop", a->options.loop, "with --serve: restart at the end");
+    sub->add_flag("--wait-client", a->options.wait_client, "with --serve: start when the first client asks for frames");
+    sub->add_option("--max-clients", a->options.max_clients, "with --serve: refuse connections past this many")
+        ->capture_default_str();
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([a, &run] { run = [a] { return run_replay(*a); }; });
 }

@@ -17,6 +17,7 @@ struct ServeArgs {
     std::string take;
     capture::ServerOptions options;
     double rate_hz = 0;
+    bool restamp = false;
     std::string subject;
     bool json = false;
 };
@@ -25,6 +26,7 @@ int run_serve(const ServeArgs& a) {
     std::string why;
     if (!a.options.valid(&why)) throw UsageError(why);
     if (a.rate_hz < 0) throw UsageError("--rate must be > 0");
+    if (a.restamp && !(a.rate_hz > 0)) throw UsageError("--restamp needs --rate");
     Take take = replay::read_c3d(a.take);
     std::string subject = a.subject;
     if (subject.empty()) {
@@ -35,13 +37,17 @@ int run_serve(const ServeArgs& a) {
     const std::int64_t frames = take.frame_count();
     const int markers = take.marker_count();
     const double rate = a.rate_hz > 0 ? a.rate_hz : take.rate_hz;
+    // --rate sets the pace; the rate clients are told (and record) stays the take's own
+    // unless --restamp says otherwise.
+    const double announced = a.restamp ? a.rate_hz : (take.rate_hz > 0 ? take.rate_hz : rate);
     capture::install_stop_signals();
-    capture::ViconServer server(capture::take_script(std::move(take), subject, a.rate_hz), a.options);
+    capture::ViconServer server(capture::take_script(std::move(take), subject, a.rate_hz, announced), a.options);
     server.start();
     // The first line names the bound port (so --port 0 can be used by scripts and tests).
-    std::printf("mofrag serve: listening on %s:%d (subject %s, %d markers, %lld frames at %g Hz%s)\n",
+    std::printf("mofrag serve: listening on %s:%d (subject %s, %d markers, %lld frames at %g Hz, announced as %g Hz%s%s)\n",
                 a.options.host.c_str(), server.port(), subject.c_str(), markers, static_cast<long long>(frames),
-                rate, a.options.loop ? ", looping" : "");
+                rate, announced, a.options.loop ? ", looping" : "",
+                a.options.wait_client ? ", starting with the first client" : "");
     std::fflush(stdout);
     while (!capture::stop_requested()) {
         if (server.wait(0.2)) {
@@ -61,7 +67,12 @@ int run_serve(const ServeArgs& a) {
                             {"queue_overflows", s.queue_overflows},
                             {"malformed_requests", s.malformed_requests},
                             {"forced_disconnects", s.forced_disconnects},
-                            {"pings_echoed", s.pings_echoed}};
+                            {"pings_echoed", s.pings_echoed},
+                            {"clients_refused", s.clients_refused},
+                            {"idle_timeouts", s.idle_timeouts},
+                            {"request_timeouts", s.request_timeouts},
+                            {"stalled", s.stalled},
+                            {"accept_errors", s.accept_errors}};
         std::cout << j.dump() << '\n';
     } else {
         std::printf("mofrag serve: %llu frames scheduled, %llu dropped (--drop), %llu packets sent to %llu clients, "
@@ -84,7 +95,15 @@ void add_serve_command(CLI::App& app, Run& run) {
     sub->add_option("take", a->take, "C3D take to serve")->required();
     sub->add_option("--port", a->options.port, "TCP port (0: any free port, printed)")->capture_default_str();
     sub->add_option("--host", a->options.host, "address to bind (default loopback only)")->capture_default_str();
-    sub->add_option("--rate", a->rate_hz, "frame rate, Hz (default: the take's)");
+    sub->add_option("--rate", a->rate_hz, "pace, frames per second (default: the take's rate)");
+    sub->add_flag("--restamp", a->restamp, "announce --rate as the feed's frame rate (default: the take's own rate)");
+    sub->add_flag("--wait-client", a->options.wait_client, "start the take when the first client asks for frames");
+    sub->add_option("--max-clients", a->options.max_clients, "refuse connections past this many")->capture_default_str();
+    sub->add_option("--idle-timeout", a->options.idle_timeout_s, "drop a client silent this long, s (0: never)")
+        ->capture_default_str();
+    sub->add_option("--request-timeout", a->options.request_timeout_s,
+                    "drop a client whose request stays unfinished this long, s (0: never)")
+        ->capture_default_str();
     sub->add_flag("--loop", a->options.loop, "restart at the end (frame numbers keep rising)");
     sub->add_option("--subject", a->subject, "subject name (default: the file's stem)");
     sub->add_option("--drop", a->options.drop_probability, "drop frames with this probability");

@@ -100,6 +100,9 @@ std::string summary_json(const FeedSummary& s) {
     j["connects"] = s.client.connects;
     j["disconnects"] = s.client.disconnects;
     j["reconnect_gaps"] = s.client.gaps;
+    j["restarts"] = s.client.restarts;
+    j["segments"] = s.frames > 0 ? s.client.restarts + 1 : 0;
+    j["outage_s"] = s.client.outage_s;
     j["queue_overflows"] = s.client.queue_overflows;
     j["packets"] = s.client.packets;
     j["bytes"] = s.client.bytes;

@@ -16,6 +16,8 @@ void install_stop_signals() {
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
     std::signal(SIGPIPE, SIG_IGN);
+    // Past a file size limit, write(2) then fails with EFBIG and is reported, not a kill.
+    std::signal(SIGXFSZ, SIG_IGN);
 }
 
 bool stop_requested() { return g_stop != 0; }

@@ -3,7 +3,7 @@
 
 namespace mofrag::capture {
 
-/// Installs handlers for SIGINT and SIGTERM that set a flag (and ignores SIGPIPE).
+/// Installs handlers for SIGINT and SIGTERM that set a flag (and ignores SIGPIPE, SIGXFSZ).
 void install_stop_signals();
 /// True once SIGINT or SIGTERM arrived.
 bool stop_requested();

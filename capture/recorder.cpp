@@ -1,6 +1,13 @@
 #include "capture/recorder.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <system_error>
 
 #include "core/error.h"
 
@@ -18,25 +25,69 @@ bool RecorderOptions::valid(std::string* why) const {
     return true;
 }
 
+void check_output_writable(const std::filesystem::path& path) {
+    namespace fs = std::filesystem;
+    if (path.empty()) throw IoError(path, "no output file name");
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) throw IoError(path, "is a folder, not a file");
+    const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+    const auto st = fs::status(dir, ec);
+    if (!fs::exists(st)) throw IoError(path, "cannot write: folder " + dir.string() + " does not exist");
+    if (!fs::is_directory(st)) throw IoError(path, "cannot write: " + dir.string() + " is not a folder");
+    const bool existed = fs::exists(path, ec);
+    // Opening is the only test that sees permissions, read-only mounts and quotas alike.
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) throw IoError(path, std::string("cannot write: ") + std::strerror(errno));
+    ::close(fd);
+    if (!existed) ::unlink(path.c_str());
+}
+
 Recorder::Recorder(std::filesystem::path path, RecorderOptions options)
     : path_(std::move(path)), options_(options) {
     std::string why;
     if (!options_.valid(&why)) throw UsageError(why);
+    check_output_writable(path_);
 }
 
-void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz) {
+void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz, bool new_segment) {
     if (!writer_.is_open()) {
         if (!(rate_hz > 0) || !std::isfinite(rate_hz)) rate_hz = 100;  // unknown: keep the data anyway
         markers_ = layout.size();
+        rate_hz_ = rate_hz;
         writer_.open(path_, layout, rate_hz, frame.timecode, frame.index);
         next_index_ = frame.index;
+        offset_ = 0;
         scratch_ = MarkerFrame(markers_);
+        stats_.segments = 1;
+    } else if (new_segment) {
+        // The outage is known only by the clock: fill it at the file's rate, so the new
+        // segment lands where its receive time puts it.
+        const double outage = std::max(0.0, frame.receive_time_s - last_receive_s_);
+        const double slots = std::round(outage * rate_hz_) - 1;
+        std::int64_t fill = std::isfinite(slots) && slots > 0 ? static_cast<std::int64_t>(slots) : 0;
+        if (fill > options_.max_gap_frames) {
+            stats_.unfilled += fill;
+            fill = 0;
+        }
+        MarkerFrame empty(markers_);
+        for (std::int64_t i = 0; i < fill; ++i) {
+            empty.index = next_index_ + i;
+            writer_.append(empty);
+        }
+        stats_.outage_frames += fill;
+        stats_.frames += fill;
+        stats_.outage_s += outage;
+        ++stats_.segments;
+        next_index_ += fill;
+        offset_ = next_index_ - frame.index;
     }
-    if (frame.index < next_index_) {
+    last_receive_s_ = frame.receive_time_s;
+    const std::int64_t index = frame.index + offset_;  // file frame number
+    if (index < next_index_) {
         ++stats_.skipped;  // never duplicated: the slot is already on disk
         return;
     }
-    const std::int64_t gap = frame.index - next_index_;
+    const std::int64_t gap = index - next_index_;
     if (gap > options_.max_gap_frames) {
         stats_.unfilled += gap;
     } else {
@@ -49,12 +100,12 @@ void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, doub
             ++stats_.frames;
         }
     }
-    next_index_ = frame.index + 1;
-    if (frame.size() == markers_) {
+    next_index_ = index + 1;
+    if (frame.size() == markers_) {  // the writer stores frames in order; their index is not read
         writer_.append(frame);
     } else {
         // The feed's layout grew (new markers appended): keep the rows the file has.
-        scratch_.index = frame.index;
+        scratch_.index = index;
         scratch_.timecode = frame.timecode;
         for (int i = 0; i < markers_; ++i) {
             if (i < frame.size()) {

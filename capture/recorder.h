@@ -1,6 +1,8 @@
 #pragma once
 // Records a live MarkerFrame stream to C3D as it arrives: frames land at their frame number,
 // frames never received become occluded frames (gaps), repeated or older frames are skipped.
+// A source that restarts its numbering (a restarted server) starts a new segment: its frames
+// follow on in the file after occluded frames covering the outage at the file's rate.
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -26,15 +28,27 @@ struct RecorderStats {
     std::int64_t gap_frames = 0;   ///< occluded frames written for frame numbers never received
     std::int64_t skipped = 0;      ///< duplicate / older frames not written
     std::int64_t unfilled = 0;     ///< frames of gaps longer than max_gap_frames, not written
+    std::int64_t segments = 0;     ///< runs of source numbering in the file (1 + restarts)
+    std::int64_t outage_frames = 0;  ///< occluded frames written for outages between segments
+    double outage_s = 0;           ///< receive-time length of those outages, s
 };
+
+/// Throws IoError (path and why: missing folder, not a folder, permission, read-only) unless
+/// `path` can be created or overwritten as a file. Leaves no file behind that was not there.
+void check_output_writable(const std::filesystem::path& path);
 
 /// Appends frames to a streaming C3D writer. Not thread-safe: use from one thread.
 class Recorder {
 public:
+    /// Checks that `path` is writable (check_output_writable); the file itself is created at
+    /// the first frame. Throws IoError, UsageError (options).
     Recorder(std::filesystem::path path, RecorderOptions options = {});
     /// Opens the file on the first frame: `layout` and `rate_hz` (> 0) fix the C3D's labels
-    /// and rate; the first frame's number becomes the C3D first frame. Throws IoError.
-    void append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz);
+    /// and rate; the first frame's number becomes the C3D first frame. `new_segment`: the
+    /// source restarted its numbering (ViconClient::restarted()): the frame goes after the
+    /// last one written plus round(outage × rate) − 1 occluded frames, outage being the
+    /// receive-time step (frame.receive_time_s, s) since the last frame. Throws IoError.
+    void append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz, bool new_segment = false);
     /// Flushes if flush_every_s passed since the last flush (call on idle timeouts too).
     void tick(double now_s);
     /// Flushes and finalises the file. Safe to call twice.
@@ -48,7 +62,10 @@ private:
     replay::C3dStreamWriter writer_;
     RecorderStats stats_;
     int markers_ = 0;
-    std::int64_t next_index_ = 0;
+    double rate_hz_ = 0;
+    std::int64_t offset_ = 0;      // file frame number − source frame number (this segment)
+    std::int64_t next_index_ = 0;  // next file frame number
+    double last_receive_s_ = 0;
     double last_flush_s_ = -1;
     MarkerFrame scratch_;
 };

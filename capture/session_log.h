@@ -34,6 +34,20 @@ struct SessionLog {
     std::string feed;         ///< address the client connected to
     std::vector<LogRecord> records;
     bool truncated = false;   ///< the last record was cut short (a killed writer) and skipped
+    /// Damage skipped by a resynchronising read (SessionLogReadOptions::resync): stretches of
+    /// bytes between whole records that did not parse as records, their total length, and
+    /// the offset of the first one (-1: none).
+    std::uint64_t damaged_stretches = 0;
+    std::uint64_t skipped_bytes = 0;
+    std::int64_t first_damage_offset = -1;
+};
+
+/// How to read a session log.
+struct SessionLogReadOptions {
+    /// false (strict): a damaged record throws FormatError. true: skip to the next valid
+    /// record tag (one whose header is sane and which is followed by another sane record or
+    /// the end of the file) and count what was skipped in SessionLog.
+    bool resync = false;
 };
 
 /// Appends records to a session log. Thread-safe (one lock per record).
@@ -44,21 +58,32 @@ public:
     ~SessionLogWriter();
     SessionLogWriter(const SessionLogWriter&) = delete;
     SessionLogWriter& operator=(const SessionLogWriter&) = delete;
-    /// Appends one record; never throws (a failed write is counted in failures()).
+    /// Appends one record; never throws. A failed write is counted in failures(); the file
+    /// is cut back to its last whole record and nothing more is written (so the log stays a
+    /// clean prefix of the session), every later append counting as a failure too.
     void append(LogRecordKind kind, double time_s, const std::uint8_t* data, std::size_t size) noexcept;
-    std::uint64_t records() const { return records_; }
-    std::uint64_t failures() const { return failures_; }
+    std::uint64_t records() const;
+    std::uint64_t failures() const;
+    /// Why the first failed append failed ("" while none has).
+    std::string error() const;
 
 private:
     int fd_ = -1;
+    std::filesystem::path path_;
     std::vector<std::uint8_t> buffer_;
     std::uint64_t records_ = 0, failures_ = 0;
+    std::uint64_t size_ = 0;  // bytes of whole records and header on disk
+    std::string error_;
     struct Lock;
     Lock* lock_;
 };
 
-/// Reads a session log. A cut-short final record sets `truncated` (lenient); anything else
-/// malformed throws FormatError with the byte offset. Throws IoError if unreadable.
-SessionLog read_session_log(const std::filesystem::path& path);
+/// Reads a session log. A cut-short final record sets `truncated` (lenient); other damage
+/// throws FormatError with the byte offset, or is skipped and counted with options.resync.
+/// Throws IoError if unreadable.
+SessionLog read_session_log(const std::filesystem::path& path, const SessionLogReadOptions& options = {});
+/// The same from bytes in memory; `name` is the path given in errors.
+SessionLog read_session_log_bytes(const std::uint8_t* data, std::size_t size, const std::string& name,
+                                  const SessionLogReadOptions& options = {});
 
 }  // namespace mofrag::capture

@@ -370,9 +370,12 @@ void ViconClient::accept_frame(MarkerFrame& frame) {
     rate_ = assembler_.rate_hz();
     if (assembler_.layout().size() != shared_layout_.size()) shared_layout_ = assembler_.layout();
     const std::int64_t idx = frame.index;
+    bool restart = false;
     if (last_index_ >= 0) {
+        if (reconnected_) stats_.outage_s += std::max(0.0, frame.receive_time_s - last_receive_s_);
         if (idx == last_index_) {
             ++stats_.duplicates;
+            reconnected_ = false;
             return;
         }
         if (idx < last_index_) {
@@ -380,9 +383,11 @@ void ViconClient::accept_frame(MarkerFrame& frame) {
                 ++stats_.out_of_order;
                 return;
             }
-            // A restarted source numbers from the start again: a new sequence.
+            // A restarted source numbers from the start again: a new segment, every frame kept.
+            restart = true;
+            ++stats_.restarts;
             log("frame numbers restarted after a reconnect (" + std::to_string(last_index_) + " → " +
-                std::to_string(idx) + ")");
+                std::to_string(idx) + "): new segment");
         } else if (idx > last_index_ + 1) {
             stats_.dropped += static_cast<std::uint64_t>(idx - last_index_ - 1);
             gaps_.push_back(FrameGap{last_index_, idx, reconnected_});
@@ -391,12 +396,16 @@ void ViconClient::accept_frame(MarkerFrame& frame) {
     }
     reconnected_ = false;
     last_index_ = idx;
+    last_receive_s_ = frame.receive_time_s;
     ++stats_.frames;
     if (static_cast<int>(queue_.size()) >= options_.queue_frames) {
+        const bool lost_restart = queue_.front().restart;
         queue_.pop_front();
+        if (lost_restart && !queue_.empty()) queue_.front().restart = true;  // the boundary stays
+        else if (lost_restart) restart = true;
         ++stats_.queue_overflows;
     }
-    queue_.push_back(frame);
+    queue_.push_back(Queued{frame, restart});
     ready_.store(true);
     cv_.notify_all();
 }
@@ -417,7 +426,8 @@ std::optional<MarkerFrame> ViconClient::next() {
     cv_.wait_for(lock, std::chrono::duration<double>(options_.next_timeout_s),
                  [this] { return !queue_.empty() || ended_.load(); });
     if (queue_.empty()) return std::nullopt;
-    MarkerFrame f = std::move(queue_.front());
+    MarkerFrame f = std::move(queue_.front().frame);
+    restarted_ = queue_.front().restart;
     queue_.pop_front();
     if (layout_.size() != shared_layout_.size()) layout_ = shared_layout_;
     return f;

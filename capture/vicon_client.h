@@ -67,6 +67,8 @@ struct ClientStats {
     std::uint64_t malformed = 0;         ///< packets that failed to decode (connection dropped)
     std::uint64_t queue_overflows = 0;   ///< frames dropped because next() was not called
     std::uint64_t gaps = 0;              ///< reconnects that left a gap in frame numbers
+    std::uint64_t restarts = 0;          ///< reconnects after which the source numbered from lower again
+    double outage_s = 0;                 ///< summed receive-time steps across reconnects, s
     double ping_rtt_ms = 0;              ///< last measured round trip, ms (0 if none)
 };
 
@@ -96,6 +98,9 @@ public:
     double rate_hz() const override;
     /// Next frame, waiting up to options.next_timeout_s; std::nullopt on timeout or end.
     std::optional<MarkerFrame> next() override;
+    /// True if the frame last returned by next() starts a new segment: after a reconnect the
+    /// source numbered its frames from below the last one received (a restarted server).
+    bool restarted() const { return restarted_; }
     /// True once stopped (or disconnected without reconnect) and every frame was handed out.
     bool finished() const override;
 
@@ -118,14 +123,20 @@ private:
     int wake_pipe_[2] = {-1, -1};
     mutable std::mutex mutex_;  // guards queue_, stats_, gaps_, rate_, shared_layout_
     std::condition_variable cv_;
-    std::deque<MarkerFrame> queue_;
+    struct Queued {
+        MarkerFrame frame;
+        bool restart = false;
+    };
+    std::deque<Queued> queue_;
     ClientStats stats_;
     std::vector<FrameGap> gaps_;
     double rate_ = 0;
     MarkerLayout shared_layout_;  // copy of the assembler's layout for the consumer thread
     MarkerLayout layout_;         // consumer-side layout (updated in next())
     std::int64_t last_index_ = -1;  // newest frame number accepted (receive thread)
+    double last_receive_s_ = 0;     // its receive time
     bool reconnected_ = false;
+    bool restarted_ = false;        // consumer side: see restarted()
     FrameAssembler assembler_;
     double log_window_s_ = 0;
     int log_in_window_ = 0;

@@ -17,6 +17,7 @@
 #include <cstring>
 #include <deque>
 #include <random>
+#include <system_error>
 
 #include "capture/vicon_frames.h"
 #include "capture/vicon_wire.h"
@@ -30,8 +31,8 @@ using SteadyTime = std::chrono::steady_clock::time_point;
 
 class TakeScript final : public FeedScript {
 public:
-    TakeScript(Take take, const std::string& subject, double rate_hz)
-        : take_(std::move(take)), rate_hz_(rate_hz), encoder_(take_, subject, rate_hz) {}
+    TakeScript(Take take, const std::string& subject, double rate_hz, double announce_rate_hz)
+        : take_(std::move(take)), rate_hz_(rate_hz), encoder_(take_, subject, announce_rate_hz) {}
     std::int64_t frame_count() const override { return take_.frame_count(); }
     double due_s(std::int64_t k) const override { return static_cast<double>(k) / rate_hz_; }
     double pass_s() const override { return static_cast<double>(take_.frame_count()) / rate_hz_; }
@@ -72,8 +73,11 @@ std::string peer_name(const sockaddr_in& a) {
     return std::string(buf) + ":" + std::to_string(ntohs(a.sin_port));
 }
 
-// Writes all of `n` bytes; false on error or when no progress is possible for `timeout_ms`.
-bool send_all(int fd, const std::uint8_t* p, std::size_t n, int timeout_ms) {
+enum class Sent { Ok, Stalled, Closed };
+
+// Writes all of `n` bytes: Stalled when no progress was possible for `timeout_ms` (a client
+// that does not read), Closed on a socket error (the client went away).
+Sent send_all(int fd, const std::uint8_t* p, std::size_t n, int timeout_ms) {
     while (n > 0) {
         const ssize_t w = ::send(fd, p, n, MSG_NOSIGNAL | MSG_DONTWAIT);
         if (w > 0) {
@@ -85,21 +89,34 @@ bool send_all(int fd, const std::uint8_t* p, std::size_t n, int timeout_ms) {
         if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
             pollfd pf{fd, POLLOUT, 0};
             const int r = ::poll(&pf, 1, timeout_ms);
-            if (r <= 0 || (pf.revents & (POLLERR | POLLHUP | POLLNVAL))) return false;
+            if (r < 0 && errno == EINTR) continue;
+            if (r == 0) return Sent::Stalled;
+            if (r < 0 || (pf.revents & (POLLERR | POLLHUP | POLLNVAL))) return Sent::Closed;
             continue;
         }
-        return false;
+        return Sent::Closed;
     }
-    return true;
+    return Sent::Ok;
 }
+
+double steady_s() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// Out of descriptors or memory: accepting again at once would only fail again.
+bool resource_error(int e) { return e == EMFILE || e == ENFILE || e == ENOBUFS || e == ENOMEM; }
 
 }  // namespace
 
-std::unique_ptr<FeedScript> take_script(Take take, const std::string& subject, double rate_hz) {
+std::unique_ptr<FeedScript> take_script(Take take, const std::string& subject, double rate_hz,
+                                        double announce_rate_hz) {
     if (take.frame_count() <= 0) throw UsageError("cannot serve a take with no frames");
     const double rate = rate_hz > 0 ? rate_hz : take.rate_hz;
     if (!(rate > 0) || !std::isfinite(rate)) throw UsageError("the take has no frame rate: give --rate");
-    return std::make_unique<TakeScript>(std::move(take), subject, rate);
+    if (announce_rate_hz < 0 || !std::isfinite(announce_rate_hz)) throw UsageError("announced rate must be > 0");
+    double announce = announce_rate_hz > 0 ? announce_rate_hz : take.rate_hz;
+    if (!(announce > 0) || !std::isfinite(announce)) announce = rate;
+    return std::make_unique<TakeScript>(std::move(take), subject, rate, announce);
 }
 
 std::unique_ptr<FeedScript> packet_script(std::vector<TimedPacket> packets) {
@@ -119,7 +136,11 @@ bool ServerOptions::valid(std::string* why) const {
     if (!(disconnect_every_s >= 0) || !std::isfinite(disconnect_every_s))
         return bad("disconnect-every must be ≥ 0 s");
     if (queue_frames < 1 || queue_frames > 100000) return bad("queue bound must be in 1..100000 frames");
-    if (max_request_bytes < 64) return bad("max request size must be ≥ 64 bytes");
+    if (max_request_bytes < 64 || max_request_bytes > (1u << 20)) return bad("max request size must be in 64..1048576 bytes");
+    if (max_clients < 1 || max_clients > 100000) return bad("max clients must be in 1..100000");
+    if (!(idle_timeout_s >= 0) || !std::isfinite(idle_timeout_s)) return bad("idle timeout must be ≥ 0 s");
+    if (!(request_timeout_s >= 0) || !std::isfinite(request_timeout_s)) return bad("request timeout must be ≥ 0 s");
+    if (!(send_timeout_s > 0 && send_timeout_s <= 3600)) return bad("send timeout must be in (0, 3600] s");
     return true;
 }
 
@@ -130,7 +151,8 @@ struct ViconServer::Frame {
 
 struct ViconServer::Counters {
     std::atomic<std::uint64_t> accepted{0}, active{0}, scheduled{0}, dropped{0}, sent{0}, overflows{0},
-        malformed{0}, forced{0}, pings{0}, pulls{0}, credits{0};
+        malformed{0}, forced{0}, pings{0}, pulls{0}, credits{0}, refused{0}, idle{0}, request_timeouts{0},
+        stalled{0}, accept_errors{0};
 };
 
 struct ViconServer::Conn {
@@ -236,34 +258,91 @@ void ViconServer::start() {
 }
 
 void ViconServer::accept_loop() {
+    double backoff_s = 0;       // > 0 while accept() fails for lack of resources
+    bool starved_logged = false;
     while (!stopping_.load()) {
         pollfd pf[2] = {{listen_fd_, POLLIN, 0}, {stop_pipe_[0], POLLIN, 0}};
-        const int r = ::poll(pf, 2, 200);
+        // While starved, wait out the back-off without looking at the listening socket (it
+        // stays readable, and accept() would fail again at once).
+        const int r = backoff_s > 0 ? ::poll(pf + 1, 1, static_cast<int>(backoff_s * 1000)) : ::poll(pf, 2, 200);
         reap();
-        if (r <= 0) continue;
+        if (r < 0) continue;
         if (pf[1].revents) break;
-        if (!(pf[0].revents & POLLIN)) continue;
+        if (backoff_s > 0 && r == 0) {
+            // Try again below; the back-off grows while the failures last.
+        } else if (r <= 0 || !(pf[0].revents & POLLIN)) {
+            continue;
+        }
         sockaddr_in peer{};
         socklen_t len = sizeof peer;
         const int fd = ::accept4(listen_fd_, reinterpret_cast<sockaddr*>(&peer), &len, SOCK_CLOEXEC);
-        if (fd < 0) continue;
+        auto starved = [&](int e) {
+            ++counters_->accept_errors;
+            backoff_s = backoff_s > 0 ? std::min(backoff_s * 2, 1.0) : 0.05;
+            if (!starved_logged) {
+                starved_logged = true;
+                log(std::string("cannot accept connections: ") + std::strerror(e) + " (" +
+                    std::to_string(counters_->active.load()) + " clients connected); backing off");
+            }
+        };
+        if (fd < 0) {
+            const int e = errno;
+            if (resource_error(e)) starved(e);
+            continue;
+        }
+        const int wake = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+        if (wake < 0) {
+            const int e = errno;
+            ::close(fd);
+            starved(e);
+            continue;
+        }
+        if (backoff_s > 0) {
+            backoff_s = 0;
+            if (starved_logged) log("accepting connections again");
+            starved_logged = false;
+        }
+        const std::string name = peer_name(peer);
+        std::size_t live = 0;
+        {
+            std::lock_guard lock(mutex_);
+            for (const auto& c : conns_) live += c->exited.load() ? 0 : 1;
+        }
+        if (live >= static_cast<std::size_t>(options_.max_clients)) {
+            ::close(fd);
+            ::close(wake);
+            ++counters_->refused;
+            // One line per 5 s at most, whatever the connection storm.
+            const double now = steady_s();
+            if (now - refused_logged_s_ >= 5.0) {
+                log("refused " + name + ": " + std::to_string(options_.max_clients) + " clients connected (max clients)" +
+                    (refused_unlogged_ > 0 ? "; " + std::to_string(refused_unlogged_) + " more refused before" : ""));
+                refused_logged_s_ = now;
+                refused_unlogged_ = 0;
+            } else {
+                ++refused_unlogged_;
+            }
+            continue;
+        }
         int one = 1;
         ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
         auto c = std::make_shared<Conn>();
         c->fd = fd;
-        c->wake_fd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
-        c->peer = peer_name(peer);
-        if (c->wake_fd < 0) {
-            ::close(fd);
-            continue;
-        }
+        c->wake_fd = wake;
+        c->peer = name;
         ++counters_->accepted;
         ++counters_->active;
         {
             std::lock_guard lock(mutex_);
             conns_.push_back(c);
         }
-        c->thread = std::thread([this, c] { conn_loop(c); });
+        try {
+            c->thread = std::thread([this, c] { conn_loop(c); });
+        } catch (const std::system_error& e) {
+            // No thread to serve it: reap() closes it like any connection that ended.
+            c->exited.store(true);
+            starved(EAGAIN);
+        }
     }
 }
 
@@ -293,17 +372,19 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
         if (!why.empty()) log(c->peer + ": " + why);
         c->exited.store(true);
     };
+    const int send_ms = static_cast<int>(options_.send_timeout_s * 1000);
     std::vector<std::uint8_t> out;
     encode_object_enums_packet(out);
-    if (!send_all(c->fd, out.data(), out.size(), 5000)) return finish("could not send ObjectEnums");
+    if (send_all(c->fd, out.data(), out.size(), send_ms) != Sent::Ok) return finish("could not send ObjectEnums");
 
-    std::vector<std::uint8_t> rx;
-    rx.reserve(4096);
+    // Requests are tiny: one buffer of the largest allowed request, allocated once.
+    std::vector<std::uint8_t> rx(wire::kHeaderBytes + options_.max_request_bytes);
     std::size_t rx_used = 0;
     wire::ClientPacket req;
     std::vector<std::shared_ptr<const Frame>> to_send;
     std::vector<std::vector<std::uint8_t>> control;
-    std::uint8_t chunk[4096];
+    double last_activity = steady_s();  // bytes received or frames sent
+    double partial_since = 0;            // when the oldest unparsed request byte arrived
 
     while (!stopping_.load()) {
         pollfd pf[2] = {{c->fd, POLLIN, 0}, {c->wake_fd, POLLIN, 0}};
@@ -313,17 +394,21 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
             std::uint64_t v = 0;
             [[maybe_unused]] auto rr = ::read(c->wake_fd, &v, sizeof v);
         }
+        const double now = steady_s();
         if (pf[0].revents & (POLLIN | POLLHUP | POLLERR)) {
-            const ssize_t n = ::recv(c->fd, chunk, sizeof chunk, MSG_DONTWAIT);
+            // Never more than the buffer holds: a whole request always fits (longer ones are
+            // rejected from their header).
+            const ssize_t n = ::recv(c->fd, rx.data() + rx_used, rx.size() - rx_used, MSG_DONTWAIT);
             if (n == 0) return finish("");  // orderly close by the client
             if (n < 0 && errno != EAGAIN && errno != EINTR) return finish("");
             if (n > 0) {
-                rx.resize(rx_used + static_cast<std::size_t>(n));
-                std::memcpy(rx.data() + rx_used, chunk, static_cast<std::size_t>(n));
+                if (rx_used == 0) partial_since = now;
                 rx_used += static_cast<std::size_t>(n);
+                last_activity = now;
             }
             // Parse every whole packet in the buffer.
             std::size_t off = 0;
+            bool any = false;
             while (rx_used - off >= wire::kHeaderBytes) {
                 std::uint32_t len = 0;
                 const auto st = wire::packet_length(rx.data() + off,
@@ -339,6 +424,7 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
                     return finish("dropped: malformed request: " + ds.message());
                 }
                 off += wire::kHeaderBytes + len;
+                any = true;
                 std::shared_ptr<const Frame> latest;
                 {
                     std::lock_guard lock(mutex_);
@@ -368,7 +454,24 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
             if (off > 0) {
                 std::memmove(rx.data(), rx.data() + off, rx_used - off);
                 rx_used -= off;
+                partial_since = now;  // what is left arrived with the last read
             }
+            if (any && options_.wait_client && !started_.load()) {
+                // The first client has said what it wants: the script starts now, frame 0 for it.
+                std::lock_guard lock(mutex_);
+                started_.store(true);
+                finished_cv_.notify_all();
+            }
+        }
+        if (options_.request_timeout_s > 0 && rx_used > 0 && now - partial_since > options_.request_timeout_s) {
+            ++counters_->request_timeouts;
+            return finish("dropped: partial request unfinished after " + std::to_string(options_.request_timeout_s) +
+                          " s");
+        }
+        if (options_.idle_timeout_s > 0 && now - last_activity > options_.idle_timeout_s) {
+            ++counters_->idle;
+            return finish("dropped: idle (nothing sent or asked for " + std::to_string(options_.idle_timeout_s) +
+                          " s)");
         }
         {
             std::lock_guard lock(c->m);
@@ -377,17 +480,27 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
             c->in_flight = to_send.size();
             control.swap(c->control);
         }
+        auto failed = [&](Sent how) {
+            if (stopping_.load()) return finish("");
+            if (how == Sent::Stalled) {
+                ++counters_->stalled;
+                return finish("dropped: stalled (took nothing for " + std::to_string(options_.send_timeout_s) + " s)");
+            }
+            return finish("disconnected while sending");
+        };
         for (const auto& bytes : control) {
-            if (!send_all(c->fd, bytes.data(), bytes.size(), 10000)) return finish("dropped: stalled (send timeout)");
+            const Sent how = send_all(c->fd, bytes.data(), bytes.size(), send_ms);
+            if (how != Sent::Ok) return failed(how);
             ++counters_->pings;
         }
         control.clear();
         for (const auto& f : to_send) {
-            if (!send_all(c->fd, f->bytes.data(), f->bytes.size(), 10000))
-                return finish(stopping_.load() ? "" : "disconnected while sending");
+            const Sent how = send_all(c->fd, f->bytes.data(), f->bytes.size(), send_ms);
+            if (how != Sent::Ok) return failed(how);
             ++counters_->sent;
         }
         if (!to_send.empty()) {
+            last_activity = steady_s();
             std::lock_guard lock(c->m);
             c->in_flight = 0;
         }
@@ -398,6 +511,11 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
 
 void ViconServer::schedule_loop() {
     using clock = std::chrono::steady_clock;
+    if (options_.wait_client) {
+        std::unique_lock lock(mutex_);
+        finished_cv_.wait(lock, [this] { return started_.load() || stopping_.load(); });
+    }
+    started_.store(true);
     const SteadyTime t0 = clock::now();
     std::mt19937_64 rng(options_.seed);
     std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -536,6 +654,11 @@ ServerStats ViconServer::stats() const {
     s.pings_echoed = k.pings;
     s.pull_requests = k.pulls;
     s.prefetch_credits = k.credits;
+    s.clients_refused = k.refused;
+    s.idle_timeouts = k.idle;
+    s.request_timeouts = k.request_timeouts;
+    s.stalled = k.stalled;
+    s.accept_errors = k.accept_errors;
     return s;
 }
 

@@ -29,8 +29,12 @@ public:
     virtual void packet(std::int64_t n, std::vector<std::uint8_t>& out) = 0;
 };
 
-/// A take served at `rate_hz` (0: the take's own rate) as subject `subject`.
-std::unique_ptr<FeedScript> take_script(Take take, const std::string& subject, double rate_hz = 0);
+/// A take served at `rate_hz` (0: the take's own rate) as subject `subject`. The frame rate
+/// announced to clients (StreamInfo, what a recording is stamped with) is `announce_rate_hz`,
+/// 0: the take's own rate, whatever pace it is served at (so `--rate` plays a take faster or
+/// slower without restamping it); a take with no rate announces the pace.
+std::unique_ptr<FeedScript> take_script(Take take, const std::string& subject, double rate_hz = 0,
+                                        double announce_rate_hz = 0);
 
 /// One packet of a recorded session with the time it was received (seconds, any origin).
 struct TimedPacket {
@@ -50,7 +54,12 @@ struct ServerOptions {
     double disconnect_every_s = 0;     ///< fault injection: close every connection this often
     int queue_frames = 16;             ///< per-client queue bound; the oldest frame is dropped
     std::uint64_t seed = 1;            ///< for drop and jitter
-    std::size_t max_request_bytes = 1 << 20;  ///< longer client packets drop the connection
+    std::size_t max_request_bytes = 4096;  ///< longer client packets drop the connection (requests are tiny)
+    int max_clients = 64;              ///< connections beyond this are refused (closed at once, logged)
+    double idle_timeout_s = 30;        ///< drop a client that neither sent nor was sent anything this long (0: never)
+    double request_timeout_s = 5;      ///< drop a client whose partial request is older than this (0: never)
+    double send_timeout_s = 10;        ///< drop a client ("stalled") that takes no bytes for this long
+    bool wait_client = false;          ///< start the script when the first client sends its first request
     /// Receives log lines (malformed requests, disconnects); default: stderr, rate-limited.
     std::function<void(const std::string&)> log;
     /// Called by the scheduler thread after frame tick n is handed to the clients, with the
@@ -72,6 +81,11 @@ struct ServerStats {
     std::uint64_t pings_echoed = 0;
     std::uint64_t pull_requests = 0;
     std::uint64_t prefetch_credits = 0;
+    std::uint64_t clients_refused = 0;     ///< closed at once: max_clients were connected
+    std::uint64_t idle_timeouts = 0;       ///< dropped by idle_timeout_s
+    std::uint64_t request_timeouts = 0;    ///< dropped by request_timeout_s (partial request)
+    std::uint64_t stalled = 0;             ///< dropped by send_timeout_s (not reading)
+    std::uint64_t accept_errors = 0;       ///< accept failures for lack of resources (EMFILE, ...)
 };
 
 /// The server. start() binds and returns; frames flow on background threads until stop().
@@ -95,6 +109,8 @@ public:
     bool drain(double timeout_s);
     /// True once the last frame of a non-looping script was handed out.
     bool finished() const { return finished_.load(); }
+    /// True once the script runs (at start(), or at the first request with wait_client).
+    bool started() const { return started_.load(); }
     /// Closes every connection and joins every thread. Safe to call twice.
     void stop();
     ServerStats stats() const;
@@ -115,6 +131,7 @@ private:
     int port_ = 0;
     std::atomic<bool> stopping_{false};
     std::atomic<bool> finished_{false};
+    std::atomic<bool> started_{false};
     std::thread accept_thread_, schedule_thread_;
     mutable std::mutex mutex_;  // guards conns_, latest_, finished wait
     std::condition_variable finished_cv_;
@@ -125,6 +142,8 @@ private:
     std::mutex log_mutex_;
     double log_window_s_ = 0;
     int log_in_window_ = 0;
+    double refused_logged_s_ = -1e9;  // accept thread only
+    std::uint64_t refused_unlogged_ = 0;
 };
 
 }  // namespace mofrag::capture

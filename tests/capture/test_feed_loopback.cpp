@@ -107,7 +107,8 @@ class FeedModes : public ::testing::TestWithParam<StreamMode> {};
 TEST_P(FeedModes, ReceivesTheTakeExactly) {
     const std::int64_t frames = 240;
     ServerOptions so = server_options();
-    // The take says 25 Hz (timecode counts at that rate); it is served at 400 Hz to stay fast.
+    // The take says 25 Hz (timecode counts at that rate); it is served at 400 Hz to stay fast
+    // and announced at its own rate.
     ViconServer server(take_script(generated_take(frames), "Face", 400), so);
     ClientOptions co = client_options(0, GetParam());
     server.start();
@@ -122,7 +123,7 @@ TEST_P(FeedModes, ReceivesTheTakeExactly) {
     ASSERT_GT(got.size(), 100u);
     ASSERT_EQ(layout.size(), kLabelled);  // "*9" goes to the unlabelled set
     for (int i = 0; i < kLabelled; ++i) EXPECT_EQ(layout[i].name, std::string("M").append(std::to_string(i)));
-    EXPECT_NEAR(client.rate_hz(), 400.0, 1e-6);
+    EXPECT_NEAR(client.rate_hz(), 25.0, 1e-6);  // the take's own rate, whatever the pace
     const auto s = client.stats();
     EXPECT_EQ(s.duplicates, 0u);
     EXPECT_EQ(s.out_of_order, 0u);

@@ -1,0 +1,143 @@
+#include "capture/feed_record.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+
+#include "capture/feed_stop.h"
+#include "capture/vicon_frames.h"
+#include "capture/vicon_wire.h"
+#include "core/error.h"
+
+namespace mofrag::capture {
+
+bool FeedRecordOptions::valid(std::string* why) const {
+    auto bad = [why](const char* m) {
+        if (why) *why = m;
+        return false;
+    };
+    if (out.empty()) return bad("--out is required");
+    if (frames < 0 || !(seconds >= 0) || !(idle_s >= 0)) return bad("--frames, --seconds and --idle must be ≥ 0");
+    if (!raw.empty() && raw == out) return bad("--raw and --out must be different files");
+    return client.valid(why);
+}
+
+FeedRecordSummary record_feed(const FeedRecordOptions& options) {
+    std::string why;
+    if (!options.valid(&why)) throw UsageError(why);
+    // Both outputs are checked before anything connects: an unwritable path is the error the
+    // user must see, not "no frames received".
+    check_output_writable(options.out);
+    if (!options.raw.empty()) check_output_writable(options.raw);
+    ClientOptions co = options.client;
+    std::unique_ptr<SessionLogWriter> raw;
+    if (!options.raw.empty()) {
+        raw = std::make_unique<SessionLogWriter>(options.raw, options.feed);
+        co.session_log = raw.get();
+    }
+    Recorder recorder(options.out);
+    FeedMonitor monitor;
+    ViconClient client(co);
+    client.start();
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    auto last_frame = t0, last_print = t0;
+    std::int64_t count = 0;
+    auto since = [&](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
+    auto raw_failed = [&] { return raw && raw->failures() > 0; };
+    auto take = [&](const MarkerFrame& f) {
+        recorder.append(f, client.layout(), client.rate_hz(), client.restarted());
+        monitor.add(f, client.layout());
+        ++count;
+    };
+    while (!stop_requested() && !raw_failed()) {
+        if (options.seconds > 0 && since(t0) >= options.seconds) break;
+        if (options.idle_s > 0 && since(last_frame) >= options.idle_s) break;
+        auto f = client.next();
+        if (f) {
+            take(*f);
+            last_frame = clock::now();
+        } else if (client.finished()) {
+            break;
+        }
+        recorder.tick(since(t0));
+        if (options.frames > 0 && count >= options.frames) break;
+        if (options.progress && since(last_print) >= 1.0) {
+            last_print = clock::now();
+            std::fprintf(stderr, "\rrecording: %s", summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
+        }
+    }
+    client.stop();
+    // Frames still queued in the client were received: keep them (unless a frame limit says no).
+    while (!raw_failed() && (options.frames == 0 || count < options.frames)) {
+        auto f = client.next();
+        if (!f) break;
+        take(*f);
+    }
+    recorder.close();
+    if (options.progress) std::fprintf(stderr, "\n");
+    FeedRecordSummary s;
+    s.feed = monitor.summary(client.stats(), client.rate_hz());
+    s.file = recorder.stats();
+    if (raw) {
+        s.raw = true;
+        s.raw_records = raw->records();
+        s.raw_failures = raw->failures();
+        s.raw_error = raw->error();
+    }
+    return s;
+}
+
+std::vector<TimedPacket> session_frame_packets(const SessionLog& log, std::int64_t* malformed) {
+    std::vector<TimedPacket> out;
+    wire::ServerPacket p;
+    for (const auto& r : log.records) {
+        if (r.kind != LogRecordKind::Packet) continue;
+        const auto st = wire::decode_server_packet(r.bytes.data(), r.bytes.size(), p);
+        if (!st.ok()) {
+            ++*malformed;
+            continue;
+        }
+        if (!p.frame_id) continue;  // ObjectEnums, ping echoes
+        out.push_back({r.time_s, r.bytes});
+    }
+    return out;
+}
+
+SessionConvertSummary convert_session_log(const SessionLog& log, const std::filesystem::path& out,
+                                          const std::string& name) {
+    SessionConvertSummary s;
+    FrameAssembler assembler;
+    Recorder recorder(out);
+    wire::ServerPacket p;
+    MarkerFrame f;
+    bool reconnected = false, any = false;
+    std::int64_t last = -1;
+    for (const auto& r : log.records) {
+        if (r.kind == LogRecordKind::Connected) {
+            reconnected = any;
+            continue;
+        }
+        if (r.kind != LogRecordKind::Packet) continue;
+        if (!wire::decode_server_packet(r.bytes.data(), r.bytes.size(), p).ok()) {
+            ++s.malformed_packets;
+            continue;
+        }
+        if (!assembler.assemble(p, r.time_s, f)) continue;
+        // As the live client does: lower numbers right after a reconnect are a restarted source.
+        const bool restart = reconnected && last >= 0 && f.index < last;
+        if (f.index != last) reconnected = false;
+        recorder.append(f, assembler.layout(), assembler.rate_hz(), restart);
+        last = restart ? f.index : std::max(last, f.index);
+        any = true;
+    }
+    if (!any) throw FormatError(name, "the session log holds no frame packets");
+    recorder.close();
+    s.file = recorder.stats();
+    s.markers = assembler.layout().size();
+    s.rate_hz = assembler.rate_hz();
+    return s;
+}
+
+}  // namespace mofrag::capture

@@ -1,0 +1,63 @@
+#pragma once
+// The recording session behind `mofrag record`: a ViconClient feeding a Recorder (C3D) and,
+// optionally, a raw session log, until a frame count, a time limit, an idle spell, the end
+// of the feed or SIGINT / SIGTERM. Also the conversion of a session log back to C3D.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "capture/feed_monitor.h"
+#include "capture/recorder.h"
+#include "capture/session_log.h"
+#include "capture/vicon_client.h"
+#include "capture/vicon_server.h"
+
+namespace mofrag::capture {
+
+/// What to record and when to stop.
+struct FeedRecordOptions {
+    ClientOptions client;              ///< where from (session_log and log are set here)
+    std::filesystem::path out;         ///< C3D file to write
+    std::filesystem::path raw;         ///< raw session log (.mfl); empty: none
+    std::string feed;                  ///< feed address written into the raw log's header
+    std::int64_t frames = 0;           ///< stop after this many frames (0: no limit)
+    double seconds = 0;                ///< stop after this long, s (0: no limit)
+    double idle_s = 0;                 ///< stop when no frame came for this long, s (0: never)
+    bool progress = false;             ///< a live status line on stderr
+    bool valid(std::string* why) const;
+};
+
+/// How a recording went.
+struct FeedRecordSummary {
+    FeedSummary feed;                  ///< what the client saw
+    RecorderStats file;                ///< what went into the C3D
+    bool raw = false;                  ///< a raw log was written
+    std::uint64_t raw_records = 0;
+    std::uint64_t raw_failures = 0;    ///< records that could not be written (the log stops there)
+    std::string raw_error;             ///< why the first one failed ("" if none)
+};
+
+/// Records until a stop condition. Both outputs are checked before connecting (IoError with
+/// the path and why). A raw-log write failure stops the recording at once: the C3D is
+/// finalised, the summary says so (raw_failures > 0). Throws IoError, UsageError.
+FeedRecordSummary record_feed(const FeedRecordOptions& options);
+
+/// What converting a session log gave.
+struct SessionConvertSummary {
+    RecorderStats file;
+    std::int64_t malformed_packets = 0;  ///< logged packets that did not decode (skipped)
+    int markers = 0;
+    double rate_hz = 0;
+};
+
+/// The frame packets of a session (ObjectEnums and ping echoes left out) with their receive
+/// times; packets that do not decode are counted in *malformed and skipped.
+std::vector<TimedPacket> session_frame_packets(const SessionLog& log, std::int64_t* malformed);
+
+/// Writes the frames of a session log to a C3D take as `record` would have: gaps occluded,
+/// a numbering restart after a Connected record starts a new segment. Throws IoError,
+/// FormatError (no frame packets).
+SessionConvertSummary convert_session_log(const SessionLog& log, const std::filesystem::path& out,
+                                          const std::string& name);
+
+}  // namespace mofrag::capture

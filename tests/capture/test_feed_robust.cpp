@@ -1,0 +1,584 @@
+// Feed robustness: a server restarted mid-recording, damaged session logs, raw logs that
+// cannot be written, unwritable outputs, server bounds (client cap, partial and oversized
+// requests, descriptor exhaustion, stalled readers), --wait-client and --rate.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "capture/recorder.h"
+#include "capture/session_log.h"
+#include "capture/vicon_client.h"
+#include "capture/vicon_frames.h"
+#include "capture/vicon_server.h"
+#include "core/error.h"
+#include "replay/c3d.h"
+#include "tests/support/test_support.h"
+
+namespace mofrag::capture {
+namespace {
+
+constexpr int kMarkers = 6;
+
+// Marker i of take frame k (0-based) is at (i, k, -i k / 2) mm, occluded where (k + i) % 7 == 0:
+// every frame has measured markers, so an all-occluded frame in a recording is a gap.
+Take ramp_take(std::int64_t frames, double rate) {
+    std::vector<std::string> names;
+    for (int i = 0; i < kMarkers; ++i) names.push_back(std::string("P").append(std::to_string(i)));
+    Take t;
+    t.layout = MarkerLayout::from_names(names);
+    t.rate_hz = rate;
+    for (std::int64_t k = 0; k < frames; ++k) {
+        MarkerFrame f(kMarkers);
+        f.index = k + 1;
+        for (int i = 0; i < kMarkers; ++i)
+            if ((k + i) % 7 != 0) f.set(i, Eigen::Vector3d(i, static_cast<double>(k), -0.5 * i * static_cast<double>(k)));
+        t.frames.push_back(f);
+    }
+    return t;
+}
+
+// The take frame a recorded frame holds (from its own data, checked in full), or -1 if it
+// is an all-occluded frame.
+std::int64_t take_frame_of(const MarkerFrame& f) {
+    std::int64_t k = -1;
+    for (int i = 0; i < f.size(); ++i)
+        if (f.valid(i)) k = std::llround(f.P(i, 1));
+    if (k < 0) return -1;
+    for (int i = 0; i < kMarkers; ++i) {
+        EXPECT_EQ(f.valid(i), (k + i) % 7 != 0) << "take frame " << k << " marker " << i;
+        if (f.valid(i)) {
+            EXPECT_NEAR(f.P(i, 0), i, 1e-3);
+            EXPECT_NEAR(f.P(i, 2), -0.5 * i * static_cast<double>(k), 1e-2);
+        }
+    }
+    return k;
+}
+
+ServerOptions quiet_server(int port = 0) {
+    ServerOptions o;
+    o.port = port;
+    o.log = [](const std::string&) {};
+    return o;
+}
+
+replay::C3dReadOptions lenient() {
+    replay::C3dReadOptions o;
+    o.warn = [](const std::string&) {};
+    return o;
+}
+
+pid_t spawn(const std::vector<std::string>& args, const std::filesystem::path& out, const std::filesystem::path& err,
+            rlim_t fsize_limit = RLIM_INFINITY) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(o, 1);
+        dup2(e, 2);
+        if (fsize_limit != RLIM_INFINITY) {
+            ::signal(SIGXFSZ, SIG_IGN);  // writes past the limit then fail with EFBIG
+            rlimit r{fsize_limit, fsize_limit};
+            ::setrlimit(RLIMIT_FSIZE, &r);
+        }
+        std::vector<char*> argv;
+        for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+        argv.push_back(nullptr);
+        execv(argv[0], argv.data());
+        _exit(127);
+    }
+    return pid;
+}
+
+int wait_exit(pid_t pid) {
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+int raw_connect(int port, int rcvbuf = 0) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (rcvbuf > 0) ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+        ::close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+// Reads until EOF or `timeout_s`; returns the bytes read, or -1 if the peer did not close.
+long read_to_eof(int fd, double timeout_s) {
+    timeval tv{0, 100000};
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    long total = 0;
+    char buf[4096];
+    while (std::chrono::steady_clock::now() < until) {
+        const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+        if (n == 0) return total;
+        if (n > 0) total += n;
+        if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) return total;
+    }
+    return -1;
+}
+
+int free_port() {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    socklen_t len = sizeof a;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    ::close(fd);
+    return ntohs(a.sin_port);
+}
+
+// --- 1. a server restarted on the same port mid-recording --------------------------------
+
+TEST(FeedRestart, RecordKeepsEveryFrameOfBothServersAndMarksTheOutage) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("feedrestart");
+    // First server: a long take, stopped mid-way. Both wait for the client, so the client
+    // has each one's frames from take frame 0 on.
+    ServerOptions so = quiet_server();
+    so.wait_client = true;
+    auto a = std::make_unique<ViconServer>(take_script(ramp_take(5000, 200), "Rig"), so);
+    a->start();
+    const int port = a->port();
+    const auto out = dir / "restart.c3d";
+    const pid_t pid = spawn({bin.string(), "record", "--feed", "127.0.0.1:" + std::to_string(port), "--out",
+                             out.string(), "--idle", "2", "--json"},
+                            dir / "out.json", dir / "err.txt");
+    for (int i = 0; i < 200 && !a->started(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_TRUE(a->started());
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    a->stop();
+    const auto sent_a = a->stats().packets_sent;
+    a.reset();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    // The restarted server numbers from the take's first frame again.
+    ServerOptions so2 = quiet_server(port);
+    so2.wait_client = true;
+    const std::int64_t frames_b = 300;
+    ViconServer b(take_script(ramp_take(frames_b, 200), "Rig"), so2);
+    b.start();
+    ASSERT_TRUE(b.wait(20));
+    ASSERT_TRUE(b.drain(5));
+    const int code = wait_exit(pid);
+    b.stop();
+    ASSERT_EQ(code, 0) << test::read_file(dir / "err.txt");
+    ASSERT_GT(sent_a, 20u);
+
+    const auto j = nlohmann::json::parse(test::read_file(dir / "out.json"));
+    EXPECT_EQ(j["segments"].get<int>(), 2);
+    EXPECT_GT(j["outage_s"].get<double>(), 0);
+    const Take back = replay::read_c3d(out, lenient());
+    EXPECT_NEAR(back.rate_hz, 200, 1e-6);
+    // The file: take frames 0.. of the first server, ≥ 1 occluded outage frame, then every
+    // frame of the restarted server, 0..frames_b-1, in order.
+    std::vector<std::int64_t> ks;
+    for (const auto& f : back.frames) ks.push_back(take_frame_of(f));
+    std::size_t at = 0;
+    while (at < ks.size() && ks[at] >= 0 && ks[at] == static_cast<std::int64_t>(at)) ++at;
+    const std::size_t first_segment = at;
+    EXPECT_GT(first_segment, 20u);
+    EXPECT_LE(first_segment, sent_a);
+    std::size_t outage = 0;
+    while (at < ks.size() && ks[at] < 0) ++at, ++outage;
+    EXPECT_GE(outage, 1u) << "the outage must be marked";
+    EXPECT_EQ(static_cast<std::int64_t>(outage), j["outage_frames"].get<std::int64_t>());
+    for (std::int64_t k = 0; k < frames_b; ++k, ++at) {
+        ASSERT_LT(at, ks.size()) << "second segment ends early at take frame " << k;
+        ASSERT_EQ(ks[at], k) << "file frame " << at;
+    }
+    EXPECT_EQ(at, ks.size());
+    EXPECT_EQ(j["file_frames"].get<std::size_t>(), ks.size());
+}
+
+// --- 2. a damaged record in the middle of a session log ----------------------------------
+
+// A session log of `n` frame packets of ramp_take, 1/200 s apart; byte offsets of each record.
+std::vector<std::size_t> write_log(const std::filesystem::path& path, int n) {
+    const Take take = ramp_take(n, 200);
+    TakeFrameEncoder enc(take, "Rig", 200);
+    std::vector<std::size_t> offsets;
+    SessionLogWriter w(path, "127.0.0.1:801");
+    std::size_t off = 8 + 4 + 4 + 8 + 4 + std::strlen("127.0.0.1:801");
+    const std::string where = "127.0.0.1:801";
+    offsets.push_back(off);
+    w.append(LogRecordKind::Connected, 0, reinterpret_cast<const std::uint8_t*>(where.data()), where.size());
+    off += 17 + where.size();
+    std::vector<std::uint8_t> p;
+    for (int k = 0; k < n; ++k) {
+        p.clear();
+        enc.encode(k, p);
+        offsets.push_back(off);
+        w.append(LogRecordKind::Packet, 0.01 + k / 200.0, p.data(), p.size());
+        off += 17 + p.size();
+    }
+    offsets.push_back(off);  // end
+    EXPECT_EQ(std::filesystem::file_size(path), off);
+    return offsets;
+}
+
+TEST(SessionLogResync, ADamagedRecordIsSkippedAndTheRestKept) {
+    const auto dir = test::temp_dir("mflresync");
+    const auto path = dir / "s.mfl";
+    const int n = 100;
+    const auto offsets = write_log(path, n);
+    // Damage the tag of packet record 50 (record 51 after the Connected one) and its length
+    // and time: nothing of it can be trusted.
+    std::string bytes = test::read_file(path);
+    const std::size_t bad = offsets[51];
+    for (std::size_t i = 0; i < 17; ++i) bytes[bad + i] = static_cast<char>(0xA5);
+    test::write_file(path, bytes);
+
+    EXPECT_THROW(read_session_log(path), FormatError);  // strict by default
+    SessionLogReadOptions ro;
+    ro.resync = true;
+    const SessionLog log = read_session_log(path, ro);
+    EXPECT_FALSE(log.truncated);
+    EXPECT_EQ(log.records.size(), static_cast<std::size_t>(n));  // n + 1 written, one damaged
+    EXPECT_EQ(log.damaged_stretches, 1u);
+    EXPECT_EQ(log.skipped_bytes, offsets[52] - offsets[51]);
+    EXPECT_EQ(log.first_damage_offset, static_cast<std::int64_t>(bad));
+    // Times of the kept packets: all but packet 50's.
+    std::vector<double> times;
+    for (const auto& r : log.records)
+        if (r.kind == LogRecordKind::Packet) times.push_back(r.time_s);
+    ASSERT_EQ(times.size(), static_cast<std::size_t>(n - 1));
+    for (int k = 0, i = 0; k < n; ++k) {
+        if (k == 50) continue;
+        EXPECT_DOUBLE_EQ(times[static_cast<std::size_t>(i++)], 0.01 + k / 200.0);
+    }
+
+    // Damage in the length field only (a record claiming to run past the end of the file).
+    write_log(path, n);
+    std::string b2 = test::read_file(path);
+    const std::uint32_t huge = 200u << 20;
+    std::memcpy(b2.data() + offsets[31] + 13, &huge, 4);
+    test::write_file(path, b2);
+    const SessionLog log2 = read_session_log(path, ro);
+    EXPECT_FALSE(log2.truncated);
+    EXPECT_EQ(log2.records.size(), static_cast<std::size_t>(n));
+    EXPECT_EQ(log2.skipped_bytes, offsets[32] - offsets[31]);
+}
+
+TEST(SessionLogResync, ReplayConvertsWhatIsLeftAndSaysWhatWasSkipped) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("mflreplay");
+    const auto path = dir / "s.mfl";
+    const int n = 100;
+    const auto offsets = write_log(path, n);
+    std::string bytes = test::read_file(path);
+    bytes[offsets[41]] = 'X';  // one bad record tag
+    test::write_file(path, bytes);
+    const auto out = dir / "s.c3d";
+    const auto r = test::run_command(bin.string() + " replay '" + path.string() + "' --out '" + out.string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find(std::to_string(offsets[42] - offsets[41]) + " bytes"), std::string::npos) << r.err;
+    const Take back = replay::read_c3d(out, lenient());
+    ASSERT_EQ(back.frame_count(), n);  // the lost packet's frame is an occluded gap
+    EXPECT_EQ(back.first_frame, 1);
+    for (int k = 0; k < n; ++k) EXPECT_EQ(take_frame_of(back.frames[static_cast<std::size_t>(k)]), k == 40 ? -1 : k);
+}
+
+// --- 3. the raw log cannot be written -----------------------------------------------------
+
+TEST(RecordRaw, AFileSizeLimitFailsTheRecordingLoudly) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    ServerOptions so = quiet_server();
+    so.loop = true;
+    ViconServer server(take_script(ramp_take(400, 1000), "Rig"), so);
+    server.start();
+    const auto dir = test::temp_dir("rawlimit");
+    // Raw packets are several times larger than C3D frames: the limit stops the raw log only.
+    const pid_t pid = spawn({bin.string(), "record", "--feed", "127.0.0.1:" + std::to_string(server.port()), "--out",
+                             (dir / "t.c3d").string(), "--raw", (dir / "t.mfl").string(), "--frames", "1200"},
+                            dir / "out.txt", dir / "err.txt", 150000);
+    const int code = wait_exit(pid);
+    server.stop();
+    const std::string err = test::read_file(dir / "err.txt");
+    EXPECT_EQ(code, 1) << err;
+    EXPECT_NE(err.find("t.mfl"), std::string::npos) << err;
+    // What was written is whole records.
+    const SessionLog log = read_session_log(dir / "t.mfl");
+    EXPECT_FALSE(log.truncated);
+    EXPECT_GT(log.records.size(), 10u);
+}
+
+// --- 4. an output that cannot be written is reported before connecting ------------------------
+
+TEST(RecordOutputs, AMissingFolderIsReportedBeforeConnecting) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("recout");
+    const std::string feed = "127.0.0.1:" + std::to_string(free_port());  // nobody listens
+    for (const std::string& opts : {"--out '" + (dir / "no/such/t.c3d").string() + "'",
+                                   "--out '" + (dir / "t.c3d").string() + "' --raw '" + (dir / "nope/t.mfl").string() + "'"}) {
+        const auto r = test::run_command(bin.string() + " record --feed " + feed + " " + opts + " --seconds 2");
+        EXPECT_EQ(r.exit_code, 1) << opts;
+        EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+        EXPECT_EQ(r.err.find("no frames received"), std::string::npos) << r.err;
+        EXPECT_FALSE(std::filesystem::exists(dir / "t.c3d"));
+    }
+}
+
+// --- 5. server bounds ----------------------------------------------------------------------
+
+TEST(ServerBounds, ClientsPastTheCapAreRefusedWithOneLogLine) {
+    std::mutex m;
+    std::vector<std::string> lines;
+    ServerOptions so = quiet_server();
+    so.loop = true;
+    so.log = [&](const std::string& l) {
+        std::lock_guard lock(m);
+        lines.push_back(l);
+    };
+    ViconServer server(take_script(ramp_take(50, 100), "Rig"), so);
+    server.start();
+    // The default cap (64) is served: each connection gets its ObjectEnums packet.
+    std::vector<int> held;
+    for (int i = 0; i < 64; ++i) {
+        held.push_back(raw_connect(server.port()));
+        ASSERT_GE(held.back(), 0);
+        char hdr[8];
+        timeval tv{3, 0};
+        ::setsockopt(held.back(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+        ASSERT_EQ(::recv(held.back(), hdr, sizeof hdr, MSG_WAITALL), 8) << "client " << i;
+    }
+    // The next ones are closed at once, with no data.
+    for (int i = 0; i < 10; ++i) {
+        const int fd = raw_connect(server.port());
+        ASSERT_GE(fd, 0);
+        EXPECT_EQ(read_to_eof(fd, 3), 0) << "refused client " << i;
+        ::close(fd);
+    }
+    for (int fd : held) ::close(fd);
+    {
+        std::lock_guard lock(m);
+        int refused = 0;
+        for (const auto& l : lines) refused += l.find("refused") != std::string::npos ? 1 : 0;
+        EXPECT_EQ(refused, 1);  // rate-limited
+    }
+    // Once they are gone a client is served again.
+    ClientOptions co;
+    co.port = server.port();
+    co.log = [](const std::string&) {};
+    co.next_timeout_s = 3;
+    ViconClient client(co);
+    client.start();
+    EXPECT_TRUE(client.next().has_value());
+    client.stop();
+    server.stop();
+}
+
+TEST(ServerBounds, OversizedAndUnfinishedRequestsAreDropped) {
+    ViconServer server(take_script(ramp_take(50, 100), "Rig"), [] {
+        ServerOptions o = quiet_server();
+        o.loop = true;
+        return o;
+    }());
+    server.start();
+    // A request announcing 100 kB (real requests are tens of bytes): dropped at its header.
+    const int big = raw_connect(server.port());
+    const std::uint8_t hdr[] = {0x01, 0x00, 0x2B, 0x1A, 0xA0, 0x86, 0x01, 0x00};  // length 100000
+    ASSERT_EQ(::send(big, hdr, sizeof hdr, MSG_NOSIGNAL), 8);
+    EXPECT_GE(read_to_eof(big, 3), 0) << "an oversized request must drop the connection";
+    ::close(big);
+    // A slow client that never finishes its request: dropped by the request timeout (5 s).
+    const int slow = raw_connect(server.port());
+    const std::uint8_t part[] = {0x01, 0x00, 0x2B, 0x1A, 40, 0, 0, 0, 0x12, 0x86};
+    ASSERT_EQ(::send(slow, part, sizeof part, MSG_NOSIGNAL), static_cast<ssize_t>(sizeof part));
+    EXPECT_GE(read_to_eof(slow, 12), 0) << "a request left unfinished must drop the connection";
+    ::close(slow);
+    server.stop();
+}
+
+TEST(ServerBounds, IdleAndStalledClientsAreDroppedAndNamed) {
+    std::mutex m;
+    std::vector<std::string> lines;
+    ServerOptions so = quiet_server();
+    so.loop = true;
+    so.idle_timeout_s = 0.5;
+    so.send_timeout_s = 0.5;
+    so.log = [&](const std::string& l) {
+        std::lock_guard lock(m);
+        lines.push_back(l);
+    };
+    // Big packets at a high rate fill a non-reader's socket buffers quickly.
+    Take big = ramp_take(200, 2000);
+    ViconServer server(take_script(big, "Rig"), so);
+    server.start();
+    const int idle = raw_connect(server.port());  // never asks for anything
+    const int stall = raw_connect(server.port(), 2048);
+    wire::ClientPacket req;
+    req.streaming = true;
+    std::vector<std::uint8_t> push;
+    wire::encode_client_packet(req, push);
+    ASSERT_EQ(::send(stall, push.data(), push.size(), 0), static_cast<ssize_t>(push.size()));
+    EXPECT_GE(read_to_eof(idle, 10), 0);
+    for (int i = 0; i < 300 && server.stats().stalled == 0; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const auto s = server.stats();
+    ::close(idle);
+    ::close(stall);
+    server.stop();
+    EXPECT_EQ(s.idle_timeouts, 1u);
+    EXPECT_EQ(s.stalled, 1u);
+    std::lock_guard lock(m);
+    int stalled = 0, disconnected = 0;
+    for (const auto& l : lines) {
+        stalled += l.find("stalled") != std::string::npos ? 1 : 0;
+        disconnected += l.find("disconnected") != std::string::npos ? 1 : 0;
+    }
+    std::string all;
+    for (const auto& l : lines) all += l + "\n";
+    EXPECT_EQ(stalled, 1) << all;
+    EXPECT_EQ(disconnected, 0) << all;
+}
+
+TEST(ServerBounds, OutOfDescriptorsIsLoggedOnceAndTheServerRecovers) {
+    std::mutex m;
+    std::vector<std::string> lines;
+    ServerOptions so = quiet_server();
+    so.loop = true;
+    so.log = [&](const std::string& l) {
+        std::lock_guard lock(m);
+        lines.push_back(l);
+    };
+    ViconServer server(take_script(ramp_take(50, 100), "Rig"), so);
+    server.start();
+    // Sockets made first; then every other descriptor is taken but three: room for one
+    // connection (socket + eventfd) and no more.
+    std::vector<int> fds;
+    for (int i = 0; i < 12; ++i) fds.push_back(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
+    rlimit old{};
+    ::getrlimit(RLIMIT_NOFILE, &old);
+    rlimit low = old;
+    low.rlim_cur = 512;
+    ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &low), 0);
+    std::vector<int> fill;
+    for (int fd; (fd = ::dup(0)) >= 0;) fill.push_back(fd);
+    ASSERT_GE(fill.size(), 3u);
+    for (int i = 0; i < 3; ++i) {
+        ::close(fill.back());
+        fill.pop_back();
+    }
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(server.port()));
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    for (int fd : fds) ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    for (int fd : fds) ::close(fd);
+    for (int fd : fill) ::close(fd);
+    ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &old), 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    ClientOptions co;
+    co.port = server.port();
+    co.log = [](const std::string&) {};
+    co.next_timeout_s = 3;
+    ViconClient client(co);
+    client.start();
+    EXPECT_TRUE(client.next().has_value()) << "the server must accept again";
+    client.stop();
+    server.stop();
+    std::lock_guard lock(m);
+    int starved = 0;
+    std::string all;
+    for (const auto& l : lines) {
+        starved += l.find("cannot accept") != std::string::npos ? 1 : 0;
+        all += l + "\n";
+    }
+    EXPECT_EQ(starved, 1) << all;
+}
+
+// --- 6. serve --wait-client, --rate -------------------------------------------------------------
+
+struct Served {
+    pid_t pid = -1;
+    int port = 0;
+};
+
+Served serve(const std::vector<std::string>& extra, const std::filesystem::path& dir) {
+    const auto bin = test::mofrag_binary();
+    const auto take = dir / "t.c3d";
+    replay::write_c3d(take, ramp_take(300, 100));
+    std::vector<std::string> args = {bin.string(), "serve", take.string(), "--port", "0"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    Served s;
+    s.pid = spawn(args, dir / "serve.txt", dir / "serve.err");
+    for (int i = 0; i < 100 && s.port == 0; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        std::ifstream in(dir / "serve.txt");
+        std::string line;
+        if (std::getline(in, line)) {
+            const auto at = line.find("127.0.0.1:");
+            if (at != std::string::npos) s.port = std::atoi(line.c_str() + at + 10);
+        }
+    }
+    return s;
+}
+
+TEST(ServeCli, RateChangesThePaceNotTheRecordedRate) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    for (const bool restamp : {false, true}) {
+        const auto dir = test::temp_dir("serverate");
+        std::vector<std::string> extra = {"--rate", "400", "--loop"};
+        if (restamp) extra.push_back("--restamp");
+        const Served s = serve(extra, dir);
+        ASSERT_GT(s.port, 0) << test::read_file(dir / "serve.err");
+        const auto out = dir / "r.c3d";
+        const auto r = test::run_command(bin.string() + " record --feed 127.0.0.1:" + std::to_string(s.port) +
+                                         " --out '" + out.string() + "' --frames 200");
+        ::kill(s.pid, SIGTERM);
+        wait_exit(s.pid);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const Take back = replay::read_c3d(out, lenient());
+        EXPECT_NEAR(back.rate_hz, restamp ? 400 : 100, 1e-3) << (restamp ? "--restamp" : "the take's own rate");
+    }
+}
+
+TEST(ServeCli, WaitClientStartsTheTakeForTheFirstClient) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("servewait");
+    const Served s = serve({"--rate", "400", "--wait-client"}, dir);
+    ASSERT_GT(s.port, 0) << test::read_file(dir / "serve.err");
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // > the take's 0.75 s
+    const auto out = dir / "w.c3d";
+    const auto r = test::run_command(bin.string() + " record --feed 127.0.0.1:" + std::to_string(s.port) + " --out '" +
+                                     out.string() + "' --idle 1");
+    EXPECT_EQ(wait_exit(s.pid), 0);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const Take back = replay::read_c3d(out, lenient());
+    ASSERT_EQ(back.frame_count(), 300);
+    EXPECT_EQ(back.first_frame, 1);
+    for (int k = 0; k < 300; ++k) EXPECT_EQ(take_frame_of(back.frames[static_cast<std::size_t>(k)]), k);
+}
+
+}  // namespace
+}  // namespace mofrag::capture
