@@ -189,8 +189,6 @@ TEST(FeedRestart, RecordKeepsEveryFrameOfBothServersAndMarksTheOutage) {
     ASSERT_GT(sent_a, 20u);
 
     const auto j = nlohmann::json::parse(test::read_file(dir / "out.json"));
-    EXPECT_EQ(j["segments"].get<int>(), 2);
-    EXPECT_GT(j["outage_s"].get<double>(), 0);
     const Take back = replay::read_c3d(out, lenient());
     EXPECT_NEAR(back.rate_hz, 200, 1e-6);
     // The file: take frames 0.. of the first server, ≥ 1 occluded outage frame, then every
@@ -205,13 +203,15 @@ TEST(FeedRestart, RecordKeepsEveryFrameOfBothServersAndMarksTheOutage) {
     std::size_t outage = 0;
     while (at < ks.size() && ks[at] < 0) ++at, ++outage;
     EXPECT_GE(outage, 1u) << "the outage must be marked";
-    EXPECT_EQ(static_cast<std::int64_t>(outage), j["outage_frames"].get<std::int64_t>());
     for (std::int64_t k = 0; k < frames_b; ++k, ++at) {
         ASSERT_LT(at, ks.size()) << "second segment ends early at take frame " << k;
         ASSERT_EQ(ks[at], k) << "file frame " << at;
     }
     EXPECT_EQ(at, ks.size());
-    EXPECT_EQ(j["file_frames"].get<std::size_t>(), ks.size());
+    EXPECT_EQ(j.value("file_frames", std::size_t{0}), ks.size());
+    EXPECT_EQ(j.value("outage_frames", std::int64_t{-1}), static_cast<std::int64_t>(outage));
+    EXPECT_EQ(j.value("segments", 0), 2);
+    EXPECT_GT(j.value("outage_s", 0.0), 0);
 }
 
 // --- 2. a damaged record in the middle of a session log ----------------------------------
