@@ -484,6 +484,10 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
             if (stopping_.load()) return finish("");
             if (how == Sent::Stalled) {
                 ++counters_->stalled;
+                // Reset rather than close: a FIN would wait behind the unread data, and the
+                // kernel would hold this client's full buffers for minutes.
+                const linger abort{1, 0};
+                ::setsockopt(c->fd, SOL_SOCKET, SO_LINGER, &abort, sizeof abort);
                 return finish("dropped: stalled (took nothing for " + std::to_string(options_.send_timeout_s) + " s)");
             }
             return finish("disconnected while sending");
