@@ -202,6 +202,7 @@ TEST(FeedLoopback, DropsAreCountedAndRecordedAsGaps) {
     ServerOptions so = server_options();
     so.drop_probability = 0.1;
     so.seed = 12345;
+    so.queue_frames = 100000;  // a starved machine must not turn queue overflows into "drops"
     std::mutex m;
     std::set<std::int64_t> sent_ticks;
     so.on_frame = [&](std::int64_t n, double, double) {
@@ -371,7 +372,10 @@ TEST(FeedLoopback, ReconnectsAfterForcedDisconnectAndMarksTheGap) {
 
 TEST(FeedLoopback, SessionLogReplaysTheSameFrames) {
     const auto dir = test::temp_dir("feedlog");
-    ViconServer server(take_script(generated_take(120), "Face", 500), server_options());
+    // Queues that cannot overflow: the test compares every frame, even on a starved machine.
+    ServerOptions roomy = server_options();
+    roomy.queue_frames = 100000;
+    ViconServer server(take_script(generated_take(120), "Face", 500), roomy);
     server.start();
     std::vector<MarkerFrame> live;
     {
@@ -423,7 +427,7 @@ TEST(FeedLoopback, SessionLogReplaysTheSameFrames) {
             packets.push_back({r.time_s, r.bytes});
         }
     }
-    ViconServer again(packet_script(packets), server_options());
+    ViconServer again(packet_script(packets), roomy);
     again.start();
     ViconClient c2(client_options(again.port(), StreamMode::ServerPush));
     c2.start();
