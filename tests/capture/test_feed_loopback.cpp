@@ -107,7 +107,8 @@ class FeedModes : public ::testing::TestWithParam<StreamMode> {};
 TEST_P(FeedModes, ReceivesTheTakeExactly) {
     const std::int64_t frames = 240;
     ServerOptions so = server_options();
-    // The take says 25 Hz (timecode counts at that rate); it is served at 400 Hz to stay fast.
+    // The take says 25 Hz (timecode counts at that rate); it is served at 400 Hz to stay fast
+    // and announced at its own rate.
     ViconServer server(take_script(generated_take(frames), "Face", 400), so);
     ClientOptions co = client_options(0, GetParam());
     server.start();
@@ -122,7 +123,7 @@ TEST_P(FeedModes, ReceivesTheTakeExactly) {
     ASSERT_GT(got.size(), 100u);
     ASSERT_EQ(layout.size(), kLabelled);  // "*9" goes to the unlabelled set
     for (int i = 0; i < kLabelled; ++i) EXPECT_EQ(layout[i].name, std::string("M").append(std::to_string(i)));
-    EXPECT_NEAR(client.rate_hz(), 400.0, 1e-6);
+    EXPECT_NEAR(client.rate_hz(), 25.0, 1e-6);  // the take's own rate, whatever the pace
     const auto s = client.stats();
     EXPECT_EQ(s.duplicates, 0u);
     EXPECT_EQ(s.out_of_order, 0u);
@@ -201,6 +202,7 @@ TEST(FeedLoopback, DropsAreCountedAndRecordedAsGaps) {
     ServerOptions so = server_options();
     so.drop_probability = 0.1;
     so.seed = 12345;
+    so.queue_frames = 100000;  // a starved machine must not turn queue overflows into "drops"
     std::mutex m;
     std::set<std::int64_t> sent_ticks;
     so.on_frame = [&](std::int64_t n, double, double) {
@@ -370,7 +372,10 @@ TEST(FeedLoopback, ReconnectsAfterForcedDisconnectAndMarksTheGap) {
 
 TEST(FeedLoopback, SessionLogReplaysTheSameFrames) {
     const auto dir = test::temp_dir("feedlog");
-    ViconServer server(take_script(generated_take(120), "Face", 500), server_options());
+    // Queues that cannot overflow: the test compares every frame, even on a starved machine.
+    ServerOptions roomy = server_options();
+    roomy.queue_frames = 100000;
+    ViconServer server(take_script(generated_take(120), "Face", 500), roomy);
     server.start();
     std::vector<MarkerFrame> live;
     {
@@ -422,7 +427,7 @@ TEST(FeedLoopback, SessionLogReplaysTheSameFrames) {
             packets.push_back({r.time_s, r.bytes});
         }
     }
-    ViconServer again(packet_script(packets), server_options());
+    ViconServer again(packet_script(packets), roomy);
     again.start();
     ViconClient c2(client_options(again.port(), StreamMode::ServerPush));
     c2.start();
