@@ -1,27 +1,14 @@
 #include <nlohmann/json.hpp>
 
-#include <algorithm>
-#include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <sstream>
-#include <sys/wait.h>
-#include <thread>
-#include <unistd.h>
 
 #include "app/commands.h"
-#include "live/faces.h"
-#include "live/loopback.h"
-#include "live/tracks.h"
 #include "core/error.h"
-#include "replay/take_io.h"
-#include "sim/grammar.h"
+#include "live/demo.h"
 #include "viewer/video.h"
 
 namespace mofrag::app {
-
-namespace fs = std::filesystem;
 
 namespace {
 
@@ -33,251 +20,48 @@ struct DemoArgs {
     bool json = false;
 };
 
-// Status of one step, as printed and in the JSON summary.
-struct Step {
-    explicit Step(std::string n) : name(std::move(n)) {}
-    std::string name;
-    std::string status = "ok";  // ok | cached | skipped | failed
-    std::string detail;
-    double seconds = 0;
-};
-
-std::string shell_quote(const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-}
-
-fs::path self_exe() {
-    std::error_code ec;
-    fs::path p = fs::read_symlink("/proc/self/exe", ec);
-    return ec ? fs::path("mofrag") : p;
-}
-
-// Runs another mofrag subcommand as a child (its own log file): the demo exercises exactly
-// the commands a user would type. Returns the exit code; the log's last line in *last.
-int run_self(const std::vector<std::string>& args, const fs::path& log, std::string* last) {
-    std::string cmd = shell_quote(self_exe().string());
-    for (const auto& a : args) cmd += " " + shell_quote(a);
-    cmd += " > " + shell_quote(log.string()) + " 2>&1";
-    int rc = std::system(cmd.c_str());
-    int code = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
-    std::ifstream in(log);
-    std::string line, prev;
-    while (std::getline(in, line))
-        if (!line.empty()) prev = line;
-    if (last) *last = prev;
-    return code;
-}
-
-// True if `mofrag SUB --help` mentions every token (an option or nested subcommand the demo
-// uses): a subcommand that has not landed in this build yet has none of them.
-bool supports(const std::string& sub, const std::vector<std::string>& tokens, std::string* why) {
-    std::string cmd = shell_quote(self_exe().string()) + " " + sub + " --help 2>&1";
-    FILE* p = ::popen(cmd.c_str(), "r");
-    std::string help;
-    if (p) {
-        char buf[4096];
-        size_t n;
-        while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) help.append(buf, n);
-        ::pclose(p);
-    }
-    for (const auto& t : tokens)
-        if (help.find(t) == std::string::npos) {
-            if (why) *why = "'mofrag " + sub + "' is not available in this build yet (no " + t + ")";
-            return false;
-        }
-    return true;
-}
-
-bool unavailable(const std::string& message) { return message.find("not available in this build") != std::string::npos; }
-
-std::string read_text(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-// Sentences the corpus was recorded with, from its TextGrid word tiers being awkward to
-// parse here: the manifest lists the prompts, so a plain text search is enough.
-bool corpus_contains(const fs::path& corpus, const std::string& sentence) {
-    std::string manifest = read_text(corpus / "manifest.json");
-    return manifest.find("\"" + sentence + "\"") != std::string::npos;
-}
-
-fs::path first_take(const fs::path& corpus) {
-    std::vector<fs::path> takes;
-    for (const auto& e : fs::directory_iterator(corpus))
-        if (e.is_regular_file() && e.path().extension() == ".c3d") takes.push_back(e.path());
-    std::sort(takes.begin(), takes.end());
-    if (takes.empty()) throw Error(corpus.string() + ": no takes in the corpus");
-    return takes.front();
-}
-
-// What the steps share: the folders, the sentence chosen, the JSON extras, the results so far.
-struct Demo {
-    const DemoArgs& args;
-    fs::path out, corpus, synth_dir, video, logs;
-    std::string sentence;
-    nlohmann::json extra = nlohmann::json::object();
-    std::vector<Step> steps;
-    bool ok(const std::string& name) const {
-        for (const auto& s : steps)
-            if (s.name == name) return s.status == "ok" || s.status == "cached";
-        return false;
-    }
-};
-
-// Runs `mofrag ARGS` as a step (skipped when this build lacks the subcommand).
-void self_step(Step& st, const std::string& sub, const std::vector<std::string>& tokens,
-               const std::vector<std::string>& args, const fs::path& log) {
-    if (!supports(sub, tokens, &st.detail)) {
-        st.status = "skipped";
-        return;
-    }
-    std::string last;
-    const int rc = run_self(args, log, &last);
-    st.detail = last;
-    if (rc != 0) st.status = unavailable(last) ? "skipped" : "failed";
-}
-
-void corpus_step(Demo& d, Step& st) {
-    if (fs::exists(d.corpus / "manifest.json")) {
-        st.status = "cached";
-        st.detail = d.corpus.string();
-        return;
-    }
-    self_step(st, "simulate", {"--out"}, {"simulate", "--out", d.corpus.string()}, d.logs / "simulate.log");
-    if (st.status == "ok") st.detail = d.corpus.string();
-}
-
-void database_step(Demo& d, Step& st) {
-    if (!d.ok("corpus")) {
-        st.status = "skipped";
-        st.detail = "no corpus";
-        return;
-    }
-    self_step(st, "corpus", {"build"}, {"corpus", "build", d.corpus.string()}, d.logs / "corpus_build.log");
-}
-
-// A sentence of the grammar the corpus was not recorded with (the demo's point).
-std::string unseen_sentence(const fs::path& corpus) {
-    const std::string preferred = "the time is now almost twenty five past seven in the afternoon";
-    if (!corpus_contains(corpus, preferred)) return preferred;
-    for (const auto& s : sim::grammar_sentences())
-        if (!corpus_contains(corpus, s)) return s;
-    return preferred;
-}
-
-void synth_step(Demo& d, Step& st) {
-    if (!d.ok("unit-db")) {
-        st.status = "skipped";
-        st.detail = "no unit database";
-        return;
-    }
-    if (d.sentence.empty()) d.sentence = unseen_sentence(d.corpus);
-    d.extra["sentence"] = d.sentence;
-    fs::remove_all(d.synth_dir);
-    self_step(st, "synth", {"--corpus", "--out"},
-              {"synth", d.sentence, "--corpus", d.corpus.string(), "--out", d.synth_dir.string()},
-              d.logs / "synth.log");
-    if (st.status == "ok") st.detail = "\"" + d.sentence + "\" -> " + d.synth_dir.string();
-}
-
-void render_step(Demo& d, Step& st) {
-    live::RenderRequest r;
-    if (d.ok("synth")) {
-        r.input = d.synth_dir;
-    } else if (d.ok("corpus")) {
-        r.input = first_take(d.corpus);  // shown for what it is: a corpus take, not a synthesis
-        st.detail = "synthesis unavailable; rendering corpus take " + r.input.filename().string() + ": ";
-    } else {
-        st.status = "skipped";
-        st.detail = "nothing to render (no corpus)";
-        return;
-    }
-    live::RenderInputs in = live::prepare_render(r);
-    viewer::VideoJob job;
-    job.main = in.main.get();
-    job.audio = in.audio;
-    job.audio_s = in.audio_s;
-    job.out = d.video;
-    std::sscanf(d.args.size.c_str(), "%dx%d", &job.width, &job.height);
-    const viewer::VideoSummary s = viewer::render_video(job);
-    st.detail += d.video.string() + " (" + std::to_string(s.frames) + " frames, " +
-                 (in.audio ? "with audio" : "no audio") + (in.note.empty() ? "" : ", markers only: " + in.note) + ")";
-    d.extra["video"] = d.video.string();
-    d.extra["video_frames"] = s.frames;
-    d.extra["video_s"] = s.duration_s;
-    d.extra["audio_s"] = in.audio_s;
-}
-
-void feed_step(Demo& d, Step& st) {
-    if (!d.ok("corpus")) {
-        st.status = "skipped";
-        st.detail = "no corpus take to serve";
-        return;
-    }
-    const Take take = replay::read_take(first_take(d.corpus));
-    live::PlayerOptions po;
-    po.face = live::load_face("procedural", std::nullopt, std::nullopt);
-    const live::LoopbackReport r = live::run_loopback(take, po, d.args.feed_seconds);
-    const live::LatencySummary& lat = r.published;
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "%lld frames through the pipeline at %.0f Hz; receive->face latency mean %.2f ms, median %.2f, "
-                  "p99 %.2f, max %.2f",
-                  static_cast<long long>(r.run.frames), take.rate_hz, lat.mean_ms, lat.p50_ms, lat.p99_ms, lat.max_ms);
-    st.detail = buf;
-    d.extra["feed_frames"] = r.run.frames;
-    d.extra["latency_ms"] = {{"mean", lat.mean_ms}, {"median", lat.p50_ms}, {"p99", lat.p99_ms}, {"max", lat.max_ms}};
-    d.extra["run"] = live::to_json(r.run);
-}
-
-void print_demo(const Demo& d, double total) {
-    if (d.args.json) {
-        nlohmann::json j = d.extra;
-        j["out"] = d.out.string();
-        j["seconds"] = total;
-        j["steps"] = nlohmann::json::array();
-        for (const auto& s : d.steps)
-            j["steps"].push_back({{"name", s.name}, {"status", s.status}, {"detail", s.detail}, {"seconds", s.seconds}});
-        std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
-        return;
-    }
-    std::printf("mofrag demo: %.1f s total, everything under %s (logs in %s)\n", total, d.out.string().c_str(),
-                d.logs.string().c_str());
-    for (const auto& s : d.steps)
-        std::printf("  %-8s %-7s %6.1f s  %s\n", s.name.c_str(), s.status.c_str(), s.seconds, s.detail.c_str());
-}
-
 int run_demo(const DemoArgs& a) {
-    const auto t_all = std::chrono::steady_clock::now();
-    Demo d{a, a.out, fs::path(a.out) / "corpus", fs::path(a.out) / "synth", fs::path(a.out) / "demo.mp4",
-           fs::path(a.out) / "logs", a.sentence, nlohmann::json::object(), {}};
-    fs::create_directories(d.logs);
-    const std::vector<std::pair<std::string, void (*)(Demo&, Step&)>> plan = {
-        {"corpus", corpus_step}, {"unit-db", database_step}, {"synth", synth_step},
-        {"render", render_step}, {"feed", feed_step}};
-    for (const auto& [name, body] : plan) {
-        Step st(name);
-        const auto t0 = std::chrono::steady_clock::now();
-        try {
-            body(d, st);
-        } catch (const std::exception& e) {
-            st.status = "failed";
-            st.detail = e.what();
-        }
-        st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    viewer::VideoJob job;
+    if (std::sscanf(a.size.c_str(), "%dx%d", &job.width, &job.height) != 2) throw UsageError("--size must be WIDTHxHEIGHT");
+    // The render step draws with the viewer's off-screen renderer, which the live path cannot see.
+    auto render = [job](const live::RenderRequest& r, const std::filesystem::path& video, nlohmann::json& extra) mutable {
+        live::RenderInputs in = live::prepare_render(r);
+        job.main = in.main.get();
+        job.audio = in.audio;
+        job.audio_s = in.audio_s;
+        job.out = video;
+        const viewer::VideoSummary s = viewer::render_video(job);
+        extra["video"] = video.string();
+        extra["video_frames"] = s.frames;
+        extra["video_s"] = s.duration_s;
+        extra["audio_s"] = in.audio_s;
+        return video.string() + " (" + std::to_string(s.frames) + " frames, " + (in.audio ? "with audio" : "no audio") +
+               (in.note.empty() ? "" : ", markers only: " + in.note) + ")";
+    };
+    auto progress = [](const live::DemoStep& st) {
         std::fprintf(stderr, "demo: %-8s %-7s %6.1f s  %s\n", st.name.c_str(), st.status.c_str(), st.seconds,
                      st.detail.c_str());
-        d.steps.push_back(st);
+    };
+    live::DemoOptions o;
+    o.out = a.out;
+    o.sentence = a.sentence;
+    o.feed_seconds = a.feed_seconds;
+    const live::DemoReport r = live::run_demo(o, render, progress);
+    if (a.json) {
+        nlohmann::json j = r.extra;
+        j["out"] = a.out;
+        j["seconds"] = r.seconds;
+        j["steps"] = nlohmann::json::array();
+        for (const auto& s : r.steps)
+            j["steps"].push_back({{"name", s.name}, {"status", s.status}, {"detail", s.detail}, {"seconds", s.seconds}});
+        std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+    } else {
+        std::printf("mofrag demo: %.1f s total, everything under %s (logs in %s)\n", r.seconds, a.out.c_str(),
+                    r.logs.string().c_str());
+        for (const auto& s : r.steps)
+            std::printf("  %-8s %-7s %6.1f s  %s\n", s.name.c_str(), s.status.c_str(), s.seconds, s.detail.c_str());
     }
-    print_demo(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - t_all).count());
-    bool any_failed = false;
-    for (const auto& s : d.steps) any_failed = any_failed || s.status == "failed";
-    return any_failed ? 1 : 0;
+    return r.failed() ? 1 : 0;
 }
 
 }  // namespace
