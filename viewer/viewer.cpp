@@ -129,351 +129,471 @@ void Viewer::publish(std::shared_ptr<const ViewState> state) noexcept { impl_->l
 
 void Viewer::close() noexcept { impl_->close_requested = true; }
 
-ViewerSummary Viewer::run(ViewController* controller) {
-    Impl& m = *impl_;
-    const ViewerOptions& o = m.options;
-    ViewerSummary summary;
-    summary.gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-    RenderOptions ro = o.render;
-    Camera camera;
-    bool framed = false;
-    std::shared_ptr<const ViewState> shown;
-    StripChart chart;
-    int selected = o.select_marker;
-    bool auto_select = selected < 0;
-    bool recording_requested = false;
-    float speed = 1.f;
-    const auto t_start = Clock::now();
-    Clock::time_point t_first{};
-    std::int64_t frames_with_state = 0;
-    std::vector<double> frame_times;  // for the UI fps shown in the panel
-    double fps_shown = 0;
-    double upload_s = 0, scene_s = 0, panels_s = 0, swap_s = 0;  // per phase, summed
-    auto fps_t0 = Clock::now();
-    int fps_frames = 0;
+namespace {
 
-    while (!glfwWindowShouldClose(m.window) && !m.close_requested) {
+constexpr ImGuiWindowFlags kFixedPanel =
+    ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse;
+constexpr float kLeftPanelWidth = 330.f;
+constexpr float kRightPanelWidth = 300.f;
+
+double seconds_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+std::string marker_name(const ViewState& s, int i, const std::string& fallback) {
+    return s.layout && i < s.layout->size() ? (*s.layout)[i].name : fallback;
+}
+
+// Framebuffer (pixels) and window (screen coordinates) sizes of one frame; they differ on
+// high-DPI screens.
+struct FrameSize {
+    int fb_w = 0, fb_h = 0, win_w = 0, win_h = 0;
+};
+
+// One run() of the monitor: what it keeps between frames, and one function per step of a
+// frame (input, scene, each panel, scripted hooks, timing).
+class UiLoop {
+public:
+    UiLoop(GLFWwindow* window, Renderer& renderer, const ViewerOptions& options, ViewController* controller)
+        : window_(window), renderer_(renderer), o_(options), controller_(controller), ro_(options.render),
+          selected_(options.select_marker), auto_select_(selected_ < 0) {}
+
+    ViewerSummary run(const std::atomic<std::shared_ptr<const ViewState>>& latest, const std::atomic<bool>& close);
+
+private:
+    void wait_for_first_state();
+    void adopt(const std::shared_ptr<const ViewState>& s);
+    void follow_selection(const ViewState& s);
+    FrameSize frame_size() const;
+    bool draw_frame(const ViewState& s, const FrameSize& fs);
+    void camera_input(const ImGuiIO& io);
+    void key_input(const ViewState& s);
+    Clock::time_point draw_scene(const ViewState& s, const FrameSize& fs);
+    void hover_label(const ViewState& s, const FrameSize& fs, const ImGuiIO& io);
+    void capture_panel(const ViewState& s, const FrameSize& fs);
+    void feed_status(const ViewState& s, const FrameSize& fs);
+    void recording_controls(const ViewState& s);
+    void playback_controls(const ViewState& s);
+    void display_toggles();
+    void markers_panel(const ViewState& s, const FrameSize& fs);
+    void selected_marker_panel(const ViewState& s, const FrameSize& fs);
+    bool scripted_hooks(const FrameSize& fs);
+    void write_screenshot(const FrameSize& fs);
+    void count_fps();
+    ViewerSummary finish();
+
+    GLFWwindow* window_;
+    Renderer& renderer_;
+    const ViewerOptions& o_;
+    ViewController* controller_;
+    ViewerSummary summary_;
+    RenderOptions ro_;
+    Camera camera_;
+    bool framed_ = false;
+    std::shared_ptr<const ViewState> shown_;
+    StripChart chart_;
+    int selected_;
+    bool auto_select_;
+    bool recording_requested_ = false;
+    Clock::time_point t_start_ = Clock::now();
+    Clock::time_point t_first_{};
+    std::int64_t frames_with_state_ = 0;
+    double upload_s_ = 0, scene_s_ = 0, panels_s_ = 0, swap_s_ = 0;  // per phase, summed
+    double fps_shown_ = 0;  // UI frame rate shown in the panel
+    Clock::time_point fps_t0_ = Clock::now();
+    int fps_frames_ = 0;
+};
+
+ViewerSummary UiLoop::run(const std::atomic<std::shared_ptr<const ViewState>>& latest, const std::atomic<bool>& close) {
+    summary_.gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    while (!glfwWindowShouldClose(window_) && !close) {
         glfwPollEvents();
-        std::shared_ptr<const ViewState> s = m.latest.load();
+        std::shared_ptr<const ViewState> s = latest.load();
         if (!s) {
-            if (o.first_state_timeout_s > 0 &&
-                std::chrono::duration<double>(Clock::now() - t_start).count() > o.first_state_timeout_s)
-                throw Error("no frames arrived within " + std::to_string(static_cast<int>(o.first_state_timeout_s)) +
-                            " s");
-            std::this_thread::sleep_for(std::chrono::milliseconds(5));
-            // keep the window responsive while waiting
-            int w = 0, h = 0;
-            glfwGetFramebufferSize(m.window, &w, &h);
-            glViewport(0, 0, w, h);
-            glClearColor(ro.background[0], ro.background[1], ro.background[2], 1);
-            glClear(GL_COLOR_BUFFER_BIT);
-            glfwSwapBuffers(m.window);
+            wait_for_first_state();
             continue;
         }
-        if (frames_with_state == 0) t_first = Clock::now();
-        if (s != shown) {
-            ++summary.states_seen;
-            shown = s;
-        }
-        if (!framed) {
-            camera = Camera::framing(*s);
-            framed = true;
-        }
-        if (auto_select) {  // follow the first occluded marker so the chart shows the gap
-            for (int i = 0; i < s->marker_count() && i < static_cast<int>(s->state.size()); ++i)
-                if (s->state[static_cast<size_t>(i)] == SampleState::Occluded) {
-                    selected = i;
-                    auto_select = false;
-                    break;
-                }
-            if (auto_select && selected < 0 && s->marker_count() > 0) selected = 0;
-        }
-        if (selected >= s->marker_count()) selected = s->marker_count() > 0 ? 0 : -1;
-        if (chart.marker != selected) chart.reset(selected);
-        chart.add(*s);
-        ro.highlight_marker = selected;
-
-        int fb_w = 0, fb_h = 0, win_w = 0, win_h = 0;
-        glfwGetFramebufferSize(m.window, &fb_w, &fb_h);
-        glfwGetWindowSize(m.window, &win_w, &win_h);
-        if (fb_w <= 0 || fb_h <= 0) {  // minimised
+        adopt(s);
+        const FrameSize fs = frame_size();
+        if (fs.fb_w <= 0 || fs.fb_h <= 0) {  // minimised
             std::this_thread::sleep_for(std::chrono::milliseconds(10));
             continue;
         }
+        if (draw_frame(*s, fs)) break;
+    }
+    if (recording_requested_ && controller_ && shown_ && shown_->recording) controller_->set_recording(false);
+    return finish();
+}
 
-        ImGui_ImplOpenGL3_NewFrame();
-        ImGui_ImplGlfw_NewFrame();
-        ImGui::NewFrame();
-        ImGuiIO& io = ImGui::GetIO();
+void UiLoop::wait_for_first_state() {
+    if (o_.first_state_timeout_s > 0 && seconds_between(t_start_, Clock::now()) > o_.first_state_timeout_s)
+        throw Error("no frames arrived within " + std::to_string(static_cast<int>(o_.first_state_timeout_s)) + " s");
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    // keep the window responsive while waiting
+    int w = 0, h = 0;
+    glfwGetFramebufferSize(window_, &w, &h);
+    glViewport(0, 0, w, h);
+    glClearColor(ro_.background[0], ro_.background[1], ro_.background[2], 1);
+    glClear(GL_COLOR_BUFFER_BIT);
+    glfwSwapBuffers(window_);
+}
 
-        // Camera: left drag orbits, right drag pans, wheel zooms.
-        if (!io.WantCaptureMouse) {
-            if (ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
-                camera.yaw_deg -= io.MouseDelta.x * 0.4f;
-                camera.pitch_deg = std::clamp(camera.pitch_deg + io.MouseDelta.y * 0.4f, -89.f, 89.f);
+// Takes the newest state for this frame: counts it, frames the camera on the first one and
+// keeps the selection and its strip chart in step.
+void UiLoop::adopt(const std::shared_ptr<const ViewState>& s) {
+    if (frames_with_state_ == 0) t_first_ = Clock::now();
+    if (s != shown_) {
+        ++summary_.states_seen;
+        shown_ = s;
+    }
+    if (!framed_) {
+        camera_ = Camera::framing(*s);
+        framed_ = true;
+    }
+    follow_selection(*s);
+    if (chart_.marker != selected_) chart_.reset(selected_);
+    chart_.add(*s);
+    ro_.highlight_marker = selected_;
+}
+
+void UiLoop::follow_selection(const ViewState& s) {
+    if (auto_select_) {  // follow the first occluded marker so the chart shows the gap
+        for (int i = 0; i < s.marker_count() && i < static_cast<int>(s.state.size()); ++i)
+            if (s.state[static_cast<size_t>(i)] == SampleState::Occluded) {
+                selected_ = i;
+                auto_select_ = false;
+                break;
             }
-            if (ImGui::IsMouseDragging(ImGuiMouseButton_Right)) {
-                Eigen::Matrix4f v = camera.view();
-                Eigen::Vector3f right = v.block<1, 3>(0, 0).transpose(), up = v.block<1, 3>(1, 0).transpose();
-                float k = camera.distance_mm * 0.0015f;
-                camera.target += (-io.MouseDelta.x * right + io.MouseDelta.y * up) * k;
-            }
-            if (io.MouseWheel != 0) camera.distance_mm *= std::pow(0.9f, io.MouseWheel);
+        if (auto_select_ && selected_ < 0 && s.marker_count() > 0) selected_ = 0;
+    }
+    if (selected_ >= s.marker_count()) selected_ = s.marker_count() > 0 ? 0 : -1;
+}
+
+FrameSize UiLoop::frame_size() const {
+    FrameSize fs;
+    glfwGetFramebufferSize(window_, &fs.fb_w, &fs.fb_h);
+    glfwGetWindowSize(window_, &fs.win_w, &fs.win_h);
+    return fs;
+}
+
+// Returns true when a scripted exit fired.
+bool UiLoop::draw_frame(const ViewState& s, const FrameSize& fs) {
+    ImGui_ImplOpenGL3_NewFrame();
+    ImGui_ImplGlfw_NewFrame();
+    ImGui::NewFrame();
+    const ImGuiIO& io = ImGui::GetIO();
+    if (!io.WantCaptureMouse) camera_input(io);
+    if (!io.WantCaptureKeyboard) key_input(s);
+
+    const Clock::time_point t_panels = draw_scene(s, fs);
+    if (!io.WantCaptureMouse && fs.win_w > 0) hover_label(s, fs, io);
+    capture_panel(s, fs);
+    markers_panel(s, fs);
+    selected_marker_panel(s, fs);
+
+    ImGui::Render();
+    const auto t_swap = Clock::now();
+    panels_s_ += seconds_between(t_panels, t_swap);
+    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    ++frames_with_state_;
+    ++summary_.ui_frames;
+    const bool exit_now = scripted_hooks(fs);
+    glfwSwapBuffers(window_);
+    swap_s_ += seconds_between(t_swap, Clock::now());
+    summary_.width = fs.fb_w;
+    summary_.height = fs.fb_h;
+    count_fps();
+    return exit_now;
+}
+
+// Left drag orbits, right drag pans, wheel zooms.
+void UiLoop::camera_input(const ImGuiIO& io) {
+    if (ImGui::IsMouseDragging(ImGuiMouseButton_Left)) {
+        camera_.yaw_deg -= io.MouseDelta.x * 0.4f;
+        camera_.pitch_deg = std::clamp(camera_.pitch_deg + io.MouseDelta.y * 0.4f, -89.f, 89.f);
+    }
+    if (ImGui::IsMouseDragging(ImGuiMouseButton_Right)) {
+        Eigen::Matrix4f v = camera_.view();
+        Eigen::Vector3f right = v.block<1, 3>(0, 0).transpose(), up = v.block<1, 3>(1, 0).transpose();
+        float k = camera_.distance_mm * 0.0015f;
+        camera_.target += (-io.MouseDelta.x * right + io.MouseDelta.y * up) * k;
+    }
+    if (io.MouseWheel != 0) camera_.distance_mm *= std::pow(0.9f, io.MouseWheel);
+}
+
+void UiLoop::key_input(const ViewState& s) {
+    if (ImGui::IsKeyPressed(GLFW_KEY_SPACE) && controller_) controller_->set_playing(!s.playing);
+    if (ImGui::IsKeyPressed(GLFW_KEY_RIGHT) && controller_) controller_->step(1);
+    if (ImGui::IsKeyPressed(GLFW_KEY_LEFT) && controller_) controller_->step(-1);
+    if (ImGui::IsKeyPressed(GLFW_KEY_R, false) && controller_) {
+        recording_requested_ = !s.recording;
+        controller_->set_recording(recording_requested_);
+        summary_.record_pressed = true;
+    }
+    if (ImGui::IsKeyPressed(GLFW_KEY_W, false)) ro_.wireframe = !ro_.wireframe;
+    if (ImGui::IsKeyPressed(GLFW_KEY_M, false)) ro_.mesh = !ro_.mesh;
+    if (ImGui::IsKeyPressed(GLFW_KEY_T, false)) ro_.triangulation = !ro_.triangulation;
+    if (ImGui::IsKeyPressed(GLFW_KEY_S, false)) ro_.control_surface = !ro_.control_surface;
+    if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) camera_ = Camera::framing(s);
+    if (ImGui::IsKeyPressed(GLFW_KEY_ESCAPE, false)) glfwSetWindowShouldClose(window_, GLFW_TRUE);
+}
+
+// The 3-D scene under the panels; returns when it finished (the panels' phase starts).
+Clock::time_point UiLoop::draw_scene(const ViewState& s, const FrameSize& fs) {
+    const auto t_scene = Clock::now();
+    renderer_.draw(s, camera_, fs.fb_w, fs.fb_h, ro_);
+    const auto t_done = Clock::now();
+    upload_s_ += renderer_.last_upload_ms() * 1e-3;
+    scene_s_ += seconds_between(t_scene, t_done) - renderer_.last_upload_ms() * 1e-3;
+    return t_done;
+}
+
+// Nearest marker within 10 px of the cursor: a tooltip, and a click selects it.
+void UiLoop::hover_label(const ViewState& s, const FrameSize& fs, const ImGuiIO& io) {
+    const float sx = static_cast<float>(fs.fb_w) / static_cast<float>(fs.win_w);
+    int best = -1;
+    float best_d = 10.f * sx;
+    for (int i = 0; i < s.marker_count(); ++i) {
+        auto p = renderer_.project(s.markers.row(i).transpose().cast<float>());
+        if (!p) continue;
+        float d = std::hypot(p->x() - io.MousePos.x * sx, p->y() - io.MousePos.y * sx);
+        if (d < best_d) {
+            best_d = d;
+            best = i;
         }
-        if (!io.WantCaptureKeyboard) {
-            if (ImGui::IsKeyPressed(GLFW_KEY_SPACE) && controller) controller->set_playing(!s->playing);
-            if (ImGui::IsKeyPressed(GLFW_KEY_RIGHT) && controller) controller->step(1);
-            if (ImGui::IsKeyPressed(GLFW_KEY_LEFT) && controller) controller->step(-1);
-            if (ImGui::IsKeyPressed(GLFW_KEY_R, false) && controller) {
-                recording_requested = !s->recording;
-                controller->set_recording(recording_requested);
-                summary.record_pressed = true;
-            }
-            if (ImGui::IsKeyPressed(GLFW_KEY_W, false)) ro.wireframe = !ro.wireframe;
-            if (ImGui::IsKeyPressed(GLFW_KEY_M, false)) ro.mesh = !ro.mesh;
-            if (ImGui::IsKeyPressed(GLFW_KEY_T, false)) ro.triangulation = !ro.triangulation;
-            if (ImGui::IsKeyPressed(GLFW_KEY_S, false)) ro.control_surface = !ro.control_surface;
-            if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) camera = Camera::framing(*s);
-            if (ImGui::IsKeyPressed(GLFW_KEY_ESCAPE, false)) glfwSetWindowShouldClose(m.window, GLFW_TRUE);
-        }
+    }
+    if (best < 0) return;
+    ImGui::BeginTooltip();
+    const std::string name = marker_name(s, best, "marker " + std::to_string(best));
+    const SampleState st = s.state[static_cast<size_t>(best)];
+    ImGui::TextColored(im_color(st), "%s", name.c_str());
+    ImGui::Text("%s  (%.1f, %.1f, %.1f) mm", state_name(st), s.markers(best, 0), s.markers(best, 1),
+                s.markers(best, 2));
+    ImGui::EndTooltip();
+    if (ImGui::IsMouseClicked(ImGuiMouseButton_Left)) selected_ = best;
+}
 
-        // 3-D scene under the panels.
-        const auto t_scene = Clock::now();
-        m.renderer->draw(*s, camera, fb_w, fb_h, ro);
-        const auto t_panels = Clock::now();
-        upload_s += m.renderer->last_upload_ms() * 1e-3;
-        scene_s += std::chrono::duration<double>(t_panels - t_scene).count() - m.renderer->last_upload_ms() * 1e-3;
+// Left panel: feed health, recording, playback and display toggles.
+void UiLoop::capture_panel(const ViewState& s, const FrameSize& fs) {
+    ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_Always);
+    ImGui::SetNextWindowSize(ImVec2(kLeftPanelWidth, 0), ImGuiCond_Always);
+    ImGui::Begin("Capture", nullptr, kFixedPanel);
+    feed_status(s, fs);
+    ImGui::Separator();
+    recording_controls(s);
+    if (s.frame_count > 0 && controller_) {  // files only
+        ImGui::Separator();
+        playback_controls(s);
+    }
+    ImGui::Separator();
+    display_toggles();
+    ImGui::End();
+}
 
-        // Hover label: nearest marker within 10 px of the cursor.
-        if (!io.WantCaptureMouse && win_w > 0) {
-            const float sx = static_cast<float>(fb_w) / static_cast<float>(win_w);
-            int best = -1;
-            float best_d = 10.f * sx;
-            for (int i = 0; i < s->marker_count(); ++i) {
-                auto p = m.renderer->project(s->markers.row(i).transpose().cast<float>());
-                if (!p) continue;
-                float d = std::hypot(p->x() - io.MousePos.x * sx, p->y() - io.MousePos.y * sx);
-                if (d < best_d) {
-                    best_d = d;
-                    best = i;
-                }
-            }
-            if (best >= 0) {
-                ImGui::BeginTooltip();
-                const std::string name = s->layout && best < s->layout->size() ? (*s->layout)[best].name
-                                                                                : "marker " + std::to_string(best);
-                ImGui::TextColored(im_color(s->state[static_cast<size_t>(best)]), "%s", name.c_str());
-                ImGui::Text("%s  (%.1f, %.1f, %.1f) mm", state_name(s->state[static_cast<size_t>(best)]),
-                            s->markers(best, 0), s->markers(best, 1), s->markers(best, 2));
-                ImGui::EndTooltip();
-                if (ImGui::IsMouseClicked(ImGuiMouseButton_Left)) selected = best;
-            }
-        }
-
-        // Panels.
-        const float panel_w = 330.f;
-        ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_Always);
-        ImGui::SetNextWindowSize(ImVec2(panel_w, 0), ImGuiCond_Always);
-        ImGui::Begin("Capture", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
-        const FeedStats& f = s->feed;
-        ImGui::TextWrapped("%s", f.source.c_str());
-        if (f.live) {
-            if (f.connected)
-                ImGui::TextColored(ImVec4(0.3f, 0.9f, 0.3f, 1), "connected");
-            else
-                ImGui::TextColored(ImVec4(1, 0.3f, 0.2f, 1), "DISCONNECTED - reconnecting");
-            if (f.reconnects > 0) {
-                ImGui::SameLine();
-                ImGui::Text("(%lld reconnects)", static_cast<long long>(f.reconnects));
-            }
-        }
-        ImGui::Text("feed rate  %6.1f Hz (nominal %.0f)", f.rate_hz, f.nominal_rate_hz);
-        ImGui::Text("latency    %6.2f ms (max %.2f)", f.latency_ms, f.latency_max_ms);
-        ImGui::Text("received   %lld   dropped %lld", static_cast<long long>(f.received),
-                    static_cast<long long>(f.dropped));
-        ImGui::Text("UI         %6.1f fps  %dx%d", fps_shown, fb_w, fb_h);
-        ImGui::Text("frame %lld   t = %.3f s", static_cast<long long>(s->frame_index), s->time_s);
-        if (s->rigid_residual_mm > 0)
-            ImGui::Text("rigid-fit residual %.3f mm", s->rigid_residual_mm);
+void UiLoop::feed_status(const ViewState& s, const FrameSize& fs) {
+    const FeedStats& f = s.feed;
+    ImGui::TextWrapped("%s", f.source.c_str());
+    if (f.live) {
+        if (f.connected)
+            ImGui::TextColored(ImVec4(0.3f, 0.9f, 0.3f, 1), "connected");
         else
-            ImGui::TextDisabled("rigid-fit residual: none");
-        int counts[5] = {};
-        for (auto st : s->state) counts[static_cast<int>(st)]++;
-        ImGui::TextColored(im_color(SampleState::Measured), "%d meas", counts[1]);
-        ImGui::SameLine();
-        ImGui::TextColored(im_color(SampleState::Predicted), "%d pred", counts[2]);
-        ImGui::SameLine();
-        ImGui::TextColored(im_color(SampleState::Filled), "%d fill", counts[3]);
-        ImGui::SameLine();
-        ImGui::TextColored(im_color(SampleState::Rejected), "%d rej", counts[4]);
-        ImGui::SameLine();
-        ImGui::TextColored(im_color(SampleState::Occluded), "%d occl", counts[0]);
-        if (!s->status.empty()) ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", s->status.c_str());
-        if (!s->audio.empty()) ImGui::TextWrapped("%s", s->audio.c_str());
-
-        ImGui::Separator();
-        // Recording.
-        if (controller) {
-            if (ImGui::Button(s->recording ? "Stop (R)" : "Record (R)")) {
-                controller->set_recording(!s->recording);
-                summary.record_pressed = true;
-            }
+            ImGui::TextColored(ImVec4(1, 0.3f, 0.2f, 1), "DISCONNECTED - reconnecting");
+        if (f.reconnects > 0) {
             ImGui::SameLine();
+            ImGui::Text("(%lld reconnects)", static_cast<long long>(f.reconnects));
         }
-        if (s->recording) {
-            ImGui::TextColored(ImVec4(1, 0.15f, 0.15f, 1), "REC");
-            ImGui::SameLine();
-            ImGui::Text("%lld frames", static_cast<long long>(s->recorded_frames));
-        } else {
-            ImGui::TextDisabled("not recording");
-        }
-        if (!s->record_path.empty()) ImGui::TextWrapped("%s", s->record_path.c_str());
-
-        // Playback (files only).
-        if (s->frame_count > 0 && controller) {
-            ImGui::Separator();
-            if (ImGui::Button(s->playing ? "Pause" : "Play")) controller->set_playing(!s->playing);
-            ImGui::SameLine();
-            if (ImGui::Button("<")) controller->step(-1);
-            ImGui::SameLine();
-            if (ImGui::Button(">")) controller->step(1);
-            ImGui::SameLine();
-            ImGui::SetNextItemWidth(110);
-            speed = static_cast<float>(s->speed);
-            if (ImGui::SliderFloat("speed", &speed, 0.1f, 4.f, "%.2fx")) controller->set_speed(speed);
-            long long pos = s->position, lo = 0, hi = std::max<long long>(0, s->frame_count - 1);
-            ImGui::SetNextItemWidth(panel_w - 20);
-            if (ImGui::SliderScalar("##timeline", ImGuiDataType_S64, &pos, &lo, &hi, "frame %lld"))
-                controller->seek(pos);
-        }
-
-        ImGui::Separator();
-        ImGui::Checkbox("mesh", &ro.mesh);
-        ImGui::SameLine();
-        ImGui::Checkbox("wire", &ro.wireframe);
-        ImGui::SameLine();
-        ImGui::Checkbox("markers", &ro.markers);
-        ImGui::Checkbox("triangulation", &ro.triangulation);
-        ImGui::SameLine();
-        ImGui::Checkbox("surface (S)", &ro.control_surface);
-        ImGui::SameLine();
-        ImGui::Checkbox("axes", &ro.head_axes);
-        ImGui::End();
-
-        // Markers table and strip chart on the right.
-        const float right_w = 300.f;
-        ImGui::SetNextWindowPos(ImVec2(static_cast<float>(win_w) - right_w - 8, 8), ImGuiCond_Always);
-        ImGui::SetNextWindowSize(ImVec2(right_w, static_cast<float>(win_h) * 0.55f), ImGuiCond_Always);
-        ImGui::Begin("Markers", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
-        if (ImGui::BeginTable("markers", 4, ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_SizingStretchProp)) {
-            ImGui::TableSetupScrollFreeze(0, 1);
-            ImGui::TableSetupColumn("marker");
-            ImGui::TableSetupColumn("state");
-            ImGui::TableSetupColumn("occl %");
-            ImGui::TableSetupColumn("innov sd");
-            ImGui::TableHeadersRow();
-            for (int i = 0; i < s->marker_count() && i < static_cast<int>(s->state.size()); ++i) {
-                ImGui::TableNextRow();
-                ImGui::TableNextColumn();
-                const std::string name = s->layout && i < s->layout->size() ? (*s->layout)[i].name : std::to_string(i);
-                if (ImGui::Selectable(name.c_str(), selected == i, ImGuiSelectableFlags_SpanAllColumns)) selected = i;
-                ImGui::TableNextColumn();
-                ImGui::TextColored(im_color(s->state[static_cast<size_t>(i)]), "%s", state_name(s->state[static_cast<size_t>(i)]));
-                ImGui::TableNextColumn();
-                if (i < static_cast<int>(s->occlusion_pct.size()))
-                    ImGui::Text("%.1f", s->occlusion_pct[static_cast<size_t>(i)]);
-                ImGui::TableNextColumn();
-                if (i < static_cast<int>(s->innovation.size()))
-                    ImGui::Text("%.2f", s->innovation[static_cast<size_t>(i)]);
-            }
-            ImGui::EndTable();
-        }
-        ImGui::End();
-
-        ImGui::SetNextWindowPos(ImVec2(static_cast<float>(win_w) - right_w - 8, static_cast<float>(win_h) * 0.55f + 16),
-                                ImGuiCond_Always);
-        ImGui::SetNextWindowSize(ImVec2(right_w, 0), ImGuiCond_Always);
-        ImGui::Begin("Selected marker", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
-        if (selected >= 0 && selected < s->marker_count()) {
-            const std::string name = s->layout && selected < s->layout->size() ? (*s->layout)[selected].name
-                                                                                : std::to_string(selected);
-            ImGui::TextColored(im_color(s->state[static_cast<size_t>(selected)]), "%s: %s", name.c_str(),
-                               state_name(s->state[static_cast<size_t>(selected)]));
-            const char* axis[] = {"x", "y", "z"};
-            const std::vector<float>* data[] = {&chart.x, &chart.y, &chart.z};
-            for (int k = 0; k < 3; ++k) {
-                const auto& d = *data[k];
-                char overlay[64];
-                std::snprintf(overlay, sizeof overlay, "%s %.1f mm", axis[k], d.empty() ? 0.f : d.back());
-                ImGui::PlotLines(axis[k], d.data(), static_cast<int>(d.size()), 0, overlay, FLT_MAX, FLT_MAX,
-                                 ImVec2(right_w - 40, 48));
-            }
-        } else {
-            ImGui::TextDisabled("no marker selected");
-        }
-        ImGui::End();
-
-        ImGui::Render();
-        const auto t_swap = Clock::now();
-        panels_s += std::chrono::duration<double>(t_swap - t_panels).count();
-        ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
-        ++frames_with_state;
-        ++summary.ui_frames;
-
-        // Scripted hooks, counted in frames drawn with a state.
-        if (o.record_after_frames >= 0 && frames_with_state == o.record_after_frames + 1 && controller) {
-            controller->set_recording(true);
-            recording_requested = true;
-            summary.record_pressed = true;
-        }
-        if (o.resize_after_frames >= 0 && frames_with_state == o.resize_after_frames + 1)
-            glfwSetWindowSize(m.window, o.resize_width, o.resize_height);
-        bool exit_now = false;
-        if (!o.screenshot.empty() && frames_with_state == o.screenshot_after_frames + 1) {
-            Image img;
-            img.width = fb_w;
-            img.height = fb_h;
-            std::vector<std::uint8_t> raw(static_cast<size_t>(fb_w) * fb_h * 3);
-            glPixelStorei(GL_PACK_ALIGNMENT, 1);
-            glReadBuffer(GL_BACK);
-            glReadPixels(0, 0, fb_w, fb_h, GL_RGB, GL_UNSIGNED_BYTE, raw.data());
-            img.rgb.resize(raw.size());
-            const size_t row = static_cast<size_t>(fb_w) * 3;
-            for (int y = 0; y < fb_h; ++y)
-                std::copy_n(&raw[static_cast<size_t>(fb_h - 1 - y) * row], row, &img.rgb[static_cast<size_t>(y) * row]);
-            write_png(o.screenshot, img);
-            summary.screenshot_written = true;
-            if (!o.keep_open) exit_now = true;
-        }
-        if (o.exit_after_frames >= 0 && frames_with_state >= o.exit_after_frames) exit_now = true;
-        glfwSwapBuffers(m.window);
-        swap_s += std::chrono::duration<double>(Clock::now() - t_swap).count();
-        summary.width = fb_w;
-        summary.height = fb_h;
-
-        ++fps_frames;
-        double dt = std::chrono::duration<double>(Clock::now() - fps_t0).count();
-        if (dt >= 0.5) {
-            fps_shown = fps_frames / dt;
-            fps_frames = 0;
-            fps_t0 = Clock::now();
-        }
-        if (exit_now) break;
     }
-    if (recording_requested && controller && shown && shown->recording) controller->set_recording(false);
-    summary.seconds = frames_with_state > 0 ? std::chrono::duration<double>(Clock::now() - t_first).count() : 0;
-    if (summary.ui_frames > 0) {
-        const double k = 1e3 / static_cast<double>(summary.ui_frames);
-        summary.upload_ms = upload_s * k;
-        summary.scene_ms = scene_s * k;
-        summary.panels_ms = panels_s * k;
-        summary.swap_ms = swap_s * k;
+    ImGui::Text("feed rate  %6.1f Hz (nominal %.0f)", f.rate_hz, f.nominal_rate_hz);
+    ImGui::Text("latency    %6.2f ms (max %.2f)", f.latency_ms, f.latency_max_ms);
+    ImGui::Text("received   %lld   dropped %lld", static_cast<long long>(f.received), static_cast<long long>(f.dropped));
+    ImGui::Text("UI         %6.1f fps  %dx%d", fps_shown_, fs.fb_w, fs.fb_h);
+    ImGui::Text("frame %lld   t = %.3f s", static_cast<long long>(s.frame_index), s.time_s);
+    if (s.rigid_residual_mm > 0)
+        ImGui::Text("rigid-fit residual %.3f mm", s.rigid_residual_mm);
+    else
+        ImGui::TextDisabled("rigid-fit residual: none");
+    int counts[5] = {};
+    for (auto st : s.state) counts[static_cast<int>(st)]++;
+    ImGui::TextColored(im_color(SampleState::Measured), "%d meas", counts[1]);
+    ImGui::SameLine();
+    ImGui::TextColored(im_color(SampleState::Predicted), "%d pred", counts[2]);
+    ImGui::SameLine();
+    ImGui::TextColored(im_color(SampleState::Filled), "%d fill", counts[3]);
+    ImGui::SameLine();
+    ImGui::TextColored(im_color(SampleState::Rejected), "%d rej", counts[4]);
+    ImGui::SameLine();
+    ImGui::TextColored(im_color(SampleState::Occluded), "%d occl", counts[0]);
+    if (!s.status.empty()) ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", s.status.c_str());
+    if (!s.audio.empty()) ImGui::TextWrapped("%s", s.audio.c_str());
+}
+
+void UiLoop::recording_controls(const ViewState& s) {
+    if (controller_) {
+        if (ImGui::Button(s.recording ? "Stop (R)" : "Record (R)")) {
+            controller_->set_recording(!s.recording);
+            summary_.record_pressed = true;
+        }
+        ImGui::SameLine();
     }
-    if (summary.seconds > 0) {
-        summary.ui_fps = static_cast<double>(summary.ui_frames) / summary.seconds;
-        summary.state_fps = static_cast<double>(summary.states_seen) / summary.seconds;
+    if (s.recording) {
+        ImGui::TextColored(ImVec4(1, 0.15f, 0.15f, 1), "REC");
+        ImGui::SameLine();
+        ImGui::Text("%lld frames", static_cast<long long>(s.recorded_frames));
+    } else {
+        ImGui::TextDisabled("not recording");
     }
-    return summary;
+    if (!s.record_path.empty()) ImGui::TextWrapped("%s", s.record_path.c_str());
+}
+
+void UiLoop::playback_controls(const ViewState& s) {
+    if (ImGui::Button(s.playing ? "Pause" : "Play")) controller_->set_playing(!s.playing);
+    ImGui::SameLine();
+    if (ImGui::Button("<")) controller_->step(-1);
+    ImGui::SameLine();
+    if (ImGui::Button(">")) controller_->step(1);
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(110);
+    float speed = static_cast<float>(s.speed);
+    if (ImGui::SliderFloat("speed", &speed, 0.1f, 4.f, "%.2fx")) controller_->set_speed(speed);
+    long long pos = s.position, lo = 0, hi = std::max<long long>(0, s.frame_count - 1);
+    ImGui::SetNextItemWidth(kLeftPanelWidth - 20);
+    if (ImGui::SliderScalar("##timeline", ImGuiDataType_S64, &pos, &lo, &hi, "frame %lld")) controller_->seek(pos);
+}
+
+void UiLoop::display_toggles() {
+    ImGui::Checkbox("mesh", &ro_.mesh);
+    ImGui::SameLine();
+    ImGui::Checkbox("wire", &ro_.wireframe);
+    ImGui::SameLine();
+    ImGui::Checkbox("markers", &ro_.markers);
+    ImGui::Checkbox("triangulation", &ro_.triangulation);
+    ImGui::SameLine();
+    ImGui::Checkbox("surface (S)", &ro_.control_surface);
+    ImGui::SameLine();
+    ImGui::Checkbox("axes", &ro_.head_axes);
+}
+
+// Right, top: one row per marker (state, occlusion, innovation); a click selects.
+void UiLoop::markers_panel(const ViewState& s, const FrameSize& fs) {
+    ImGui::SetNextWindowPos(ImVec2(static_cast<float>(fs.win_w) - kRightPanelWidth - 8, 8), ImGuiCond_Always);
+    ImGui::SetNextWindowSize(ImVec2(kRightPanelWidth, static_cast<float>(fs.win_h) * 0.55f), ImGuiCond_Always);
+    ImGui::Begin("Markers", nullptr, kFixedPanel);
+    if (ImGui::BeginTable("markers", 4, ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_SizingStretchProp)) {
+        ImGui::TableSetupScrollFreeze(0, 1);
+        ImGui::TableSetupColumn("marker");
+        ImGui::TableSetupColumn("state");
+        ImGui::TableSetupColumn("occl %");
+        ImGui::TableSetupColumn("innov sd");
+        ImGui::TableHeadersRow();
+        for (int i = 0; i < s.marker_count() && i < static_cast<int>(s.state.size()); ++i) {
+            const auto row = static_cast<size_t>(i);
+            ImGui::TableNextRow();
+            ImGui::TableNextColumn();
+            const std::string name = marker_name(s, i, std::to_string(i));
+            if (ImGui::Selectable(name.c_str(), selected_ == i, ImGuiSelectableFlags_SpanAllColumns)) selected_ = i;
+            ImGui::TableNextColumn();
+            ImGui::TextColored(im_color(s.state[row]), "%s", state_name(s.state[row]));
+            ImGui::TableNextColumn();
+            if (row < s.occlusion_pct.size()) ImGui::Text("%.1f", s.occlusion_pct[row]);
+            ImGui::TableNextColumn();
+            if (row < s.innovation.size()) ImGui::Text("%.2f", s.innovation[row]);
+        }
+        ImGui::EndTable();
+    }
+    ImGui::End();
+}
+
+// Right, below the table: strip charts of the selected marker's coordinates.
+void UiLoop::selected_marker_panel(const ViewState& s, const FrameSize& fs) {
+    ImGui::SetNextWindowPos(ImVec2(static_cast<float>(fs.win_w) - kRightPanelWidth - 8, static_cast<float>(fs.win_h) * 0.55f + 16),
+                            ImGuiCond_Always);
+    ImGui::SetNextWindowSize(ImVec2(kRightPanelWidth, 0), ImGuiCond_Always);
+    ImGui::Begin("Selected marker", nullptr, kFixedPanel);
+    if (selected_ >= 0 && selected_ < s.marker_count()) {
+        const std::string name = marker_name(s, selected_, std::to_string(selected_));
+        const SampleState st = s.state[static_cast<size_t>(selected_)];
+        ImGui::TextColored(im_color(st), "%s: %s", name.c_str(), state_name(st));
+        const char* axis[] = {"x", "y", "z"};
+        const std::vector<float>* data[] = {&chart_.x, &chart_.y, &chart_.z};
+        for (int k = 0; k < 3; ++k) {
+            const auto& d = *data[k];
+            char overlay[64];
+            std::snprintf(overlay, sizeof overlay, "%s %.1f mm", axis[k], d.empty() ? 0.f : d.back());
+            ImGui::PlotLines(axis[k], d.data(), static_cast<int>(d.size()), 0, overlay, FLT_MAX, FLT_MAX,
+                             ImVec2(kRightPanelWidth - 40, 48));
+        }
+    } else {
+        ImGui::TextDisabled("no marker selected");
+    }
+    ImGui::End();
+}
+
+// Scripted record / resize / screenshot / exit, counted in frames drawn with a state.
+// Returns true when the loop should end after this frame.
+bool UiLoop::scripted_hooks(const FrameSize& fs) {
+    if (o_.record_after_frames >= 0 && frames_with_state_ == o_.record_after_frames + 1 && controller_) {
+        controller_->set_recording(true);
+        recording_requested_ = true;
+        summary_.record_pressed = true;
+    }
+    if (o_.resize_after_frames >= 0 && frames_with_state_ == o_.resize_after_frames + 1)
+        glfwSetWindowSize(window_, o_.resize_width, o_.resize_height);
+    bool exit_now = false;
+    if (!o_.screenshot.empty() && frames_with_state_ == o_.screenshot_after_frames + 1) {
+        write_screenshot(fs);
+        summary_.screenshot_written = true;
+        if (!o_.keep_open) exit_now = true;
+    }
+    if (o_.exit_after_frames >= 0 && frames_with_state_ >= o_.exit_after_frames) exit_now = true;
+    return exit_now;
+}
+
+// The back buffer as drawn (scene and panels), before the swap.
+void UiLoop::write_screenshot(const FrameSize& fs) {
+    Image img;
+    img.width = fs.fb_w;
+    img.height = fs.fb_h;
+    std::vector<std::uint8_t> raw(static_cast<size_t>(fs.fb_w) * fs.fb_h * 3);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glReadBuffer(GL_BACK);
+    glReadPixels(0, 0, fs.fb_w, fs.fb_h, GL_RGB, GL_UNSIGNED_BYTE, raw.data());
+    img.rgb.resize(raw.size());
+    const size_t row = static_cast<size_t>(fs.fb_w) * 3;
+    for (int y = 0; y < fs.fb_h; ++y)  // GL rows start at the bottom
+        std::copy_n(&raw[static_cast<size_t>(fs.fb_h - 1 - y) * row], row, &img.rgb[static_cast<size_t>(y) * row]);
+    write_png(o_.screenshot, img);
+}
+
+// UI frame rate for the panel, over windows of at least half a second.
+void UiLoop::count_fps() {
+    ++fps_frames_;
+    const double dt = seconds_between(fps_t0_, Clock::now());
+    if (dt >= 0.5) {
+        fps_shown_ = fps_frames_ / dt;
+        fps_frames_ = 0;
+        fps_t0_ = Clock::now();
+    }
+}
+
+ViewerSummary UiLoop::finish() {
+    summary_.seconds = frames_with_state_ > 0 ? seconds_between(t_first_, Clock::now()) : 0;
+    if (summary_.ui_frames > 0) {
+        const double k = 1e3 / static_cast<double>(summary_.ui_frames);
+        summary_.upload_ms = upload_s_ * k;
+        summary_.scene_ms = scene_s_ * k;
+        summary_.panels_ms = panels_s_ * k;
+        summary_.swap_ms = swap_s_ * k;
+    }
+    if (summary_.seconds > 0) {
+        summary_.ui_fps = static_cast<double>(summary_.ui_frames) / summary_.seconds;
+        summary_.state_fps = static_cast<double>(summary_.states_seen) / summary_.seconds;
+    }
+    return summary_;
+}
+
+}  // namespace
+
+ViewerSummary Viewer::run(ViewController* controller) {
+    UiLoop loop(impl_->window, *impl_->renderer, impl_->options, controller);
+    return loop.run(impl_->latest, impl_->close_requested);
 }
 
 }  // namespace mofrag::viewer
