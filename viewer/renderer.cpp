@@ -183,12 +183,15 @@ struct Bounds {
     float size() const { return empty() ? 0.f : (hi - lo).maxCoeff(); }
 };
 
+// Mesh vertices go through the mesh pose one by one: the box of a rotated mesh is not the
+// rotated box of the mesh.
 Bounds scene_bounds(const ViewState& s) {
     Bounds b;
+    auto add_vertex = [&](const Eigen::Vector3d& p) { b.add((s.mesh_pose ? *s.mesh_pose * p : p).cast<float>()); };
     if (s.V) {
-        for (Eigen::Index i = 0; i < s.V->rows(); ++i) b.add(s.V->row(i).transpose());
+        for (Eigen::Index i = 0; i < s.V->rows(); ++i) add_vertex(s.V->row(i).transpose().cast<double>());
     } else if (s.mesh) {
-        for (Eigen::Index i = 0; i < s.mesh->V.rows(); ++i) b.add(s.mesh->V.row(i).transpose().cast<float>());
+        for (Eigen::Index i = 0; i < s.mesh->V.rows(); ++i) add_vertex(s.mesh->V.row(i).transpose());
     }
     for (int i = 0; i < s.marker_count(); ++i)
         if (i < static_cast<int>(s.state.size()) && s.state[static_cast<size_t>(i)] != SampleState::Occluded)
@@ -265,6 +268,10 @@ struct Renderer::Impl {
     GLsizei mesh_index_count = 0;
     std::shared_ptr<const Mesh> uploaded_mesh;
     std::shared_ptr<const Eigen::MatrixX3f> uploaded_V;
+    bool uploaded_rest = false;
+    bool outward_ccw = true;
+    double upload_ms = 0;
+    GLsizeiptr buffer_bytes = 0;  // size of the position / normal buffers' storage
     std::vector<float> pos, nrm, points, lines;
     std::vector<std::pair<int, int>> edges;
     Eigen::Matrix4f view_proj = Eigen::Matrix4f::Identity();
@@ -319,7 +326,8 @@ struct Renderer::Impl {
         glDeleteProgram(line_prog);
     }
 
-    // Uploads topology when the mesh changes and positions + normals when V changes.
+    // Uploads topology when the mesh changes and positions + normals when V changes. Both
+    // stay in mesh space: the mesh pose is applied when drawing.
     void upload_mesh(const ViewState& s) {
         if (!s.mesh || s.mesh->F.rows() == 0) {
             mesh_index_count = 0;
@@ -328,45 +336,68 @@ struct Renderer::Impl {
             return;
         }
         const Mesh& m = *s.mesh;
-        const int n = m.vertex_count();
-        const bool use_V = s.V && s.V->rows() == n;
-        if (uploaded_mesh != s.mesh) {
-            std::vector<std::uint32_t> idx;
-            idx.reserve(static_cast<size_t>(m.F.rows()) * 3);
-            for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-                bool ok = true;
-                for (int k = 0; k < 3; ++k) ok = ok && m.F(f, k) >= 0 && m.F(f, k) < n;
-                if (!ok) continue;  // a broken face is skipped, not drawn out of bounds
-                for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(m.F(f, k)));
-            }
-            glBindVertexArray(mesh_vao);
-            glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mesh_ibo);
-            glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(idx.size() * sizeof(std::uint32_t)),
-                         idx.data(), GL_STATIC_DRAW);
-            mesh_index_count = static_cast<GLsizei>(idx.size());
-            // Which winding faces out: the area-weighted normals of an outward-wound shell
-            // point away from its centroid (sum of n · (c_f − c) > 0), for closed and open
-            // (face-like) meshes alike.
-            const Eigen::RowVector3d centroid = m.V.colwise().mean();
-            double outward = 0;
-            for (size_t t = 0; t + 2 < idx.size(); t += 3) {
-                const Eigen::RowVector3d a = m.V.row(idx[t]), b = m.V.row(idx[t + 1]), c = m.V.row(idx[t + 2]);
-                outward += (b - a).cross(c - a).dot((a + b + c) / 3.0 - centroid);
-            }
-            outward_ccw = !(outward < 0);
-            uploaded_mesh = s.mesh;
-            uploaded_V.reset();
-            uploaded_rest = false;
-            pos.assign(static_cast<size_t>(n) * 3, 0.f);
-            nrm.assign(static_cast<size_t>(n) * 3, 0.f);
-        } else if ((use_V && uploaded_V == s.V) || (!use_V && uploaded_rest)) {
+        const bool use_V = s.V && s.V->rows() == m.vertex_count();
+        if (uploaded_mesh != s.mesh)
+            upload_topology(s.mesh);
+        else if ((use_V && uploaded_V == s.V) || (!use_V && uploaded_rest))
             return;
-        }
-        for (int i = 0; i < n; ++i)
+        for (int i = 0; i < m.vertex_count(); ++i)
             for (int k = 0; k < 3; ++k)
                 pos[static_cast<size_t>(3 * i + k)] = use_V ? (*s.V)(i, k) : static_cast<float>(m.V(i, k));
-        // Area-weighted normals from the current positions (the cross product's length is
-        // twice the area), recomputed per frame because the face deforms.
+        vertex_normals(m);
+        // Storage is allocated once per topology; later frames only overwrite it.
+        const auto bytes = static_cast<GLsizeiptr>(pos.size() * sizeof(float));
+        const bool allocate = buffer_bytes != bytes;
+        for (auto [vbo, data] : {std::pair{mesh_vbo_pos, pos.data()}, std::pair{mesh_vbo_nrm, nrm.data()}}) {
+            glBindBuffer(GL_ARRAY_BUFFER, vbo);
+            if (allocate)
+                glBufferData(GL_ARRAY_BUFFER, bytes, data, GL_DYNAMIC_DRAW);
+            else
+                glBufferSubData(GL_ARRAY_BUFFER, 0, bytes, data);
+        }
+        buffer_bytes = bytes;
+        uploaded_V = use_V ? s.V : nullptr;
+        uploaded_rest = !use_V;
+    }
+
+    // Index buffer of the valid faces, and which winding faces out of the rest shape.
+    void upload_topology(const std::shared_ptr<const Mesh>& mesh) {
+        const Mesh& m = *mesh;
+        const int n = m.vertex_count();
+        std::vector<std::uint32_t> idx;
+        idx.reserve(static_cast<size_t>(m.F.rows()) * 3);
+        for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+            bool ok = true;
+            for (int k = 0; k < 3; ++k) ok = ok && m.F(f, k) >= 0 && m.F(f, k) < n;
+            if (!ok) continue;  // a broken face is skipped, not drawn out of bounds
+            for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(m.F(f, k)));
+        }
+        glBindVertexArray(mesh_vao);
+        glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mesh_ibo);
+        glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(idx.size() * sizeof(std::uint32_t)), idx.data(),
+                     GL_STATIC_DRAW);
+        mesh_index_count = static_cast<GLsizei>(idx.size());
+        // Which winding faces out: the area-weighted normals of an outward-wound shell
+        // point away from its centroid (sum of n · (c_f − c) > 0), for closed and open
+        // (face-like) meshes alike.
+        const Eigen::RowVector3d centroid = m.V.colwise().mean();
+        double outward = 0;
+        for (size_t t = 0; t + 2 < idx.size(); t += 3) {
+            const Eigen::RowVector3d a = m.V.row(idx[t]), b = m.V.row(idx[t + 1]), c = m.V.row(idx[t + 2]);
+            outward += (b - a).cross(c - a).dot((a + b + c) / 3.0 - centroid);
+        }
+        outward_ccw = !(outward < 0);
+        uploaded_mesh = mesh;
+        uploaded_V.reset();
+        uploaded_rest = false;
+        pos.assign(static_cast<size_t>(n) * 3, 0.f);
+        nrm.assign(static_cast<size_t>(n) * 3, 0.f);
+    }
+
+    // Area-weighted normals from the current positions `pos` (the cross product's length is
+    // twice the area), recomputed per frame because the face deforms.
+    void vertex_normals(const Mesh& m) {
+        const int n = m.vertex_count();
         std::fill(nrm.begin(), nrm.end(), 0.f);
         for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
             int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
@@ -394,85 +425,31 @@ struct Renderer::Impl {
                 p[2] /= l;
             }
         }
-        // Storage is allocated once per topology; later frames only overwrite it.
-        const auto bytes = static_cast<GLsizeiptr>(pos.size() * sizeof(float));
-        const bool allocate = buffer_bytes != bytes;
-        glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_pos);
-        if (allocate)
-            glBufferData(GL_ARRAY_BUFFER, bytes, pos.data(), GL_DYNAMIC_DRAW);
-        else
-            glBufferSubData(GL_ARRAY_BUFFER, 0, bytes, pos.data());
-        glBindBuffer(GL_ARRAY_BUFFER, mesh_vbo_nrm);
-        if (allocate)
-            glBufferData(GL_ARRAY_BUFFER, bytes, nrm.data(), GL_DYNAMIC_DRAW);
-        else
-            glBufferSubData(GL_ARRAY_BUFFER, 0, bytes, nrm.data());
-        buffer_bytes = bytes;
-        uploaded_V = use_V ? s.V : nullptr;
-        uploaded_rest = !use_V;
     }
-    bool uploaded_rest = false;
-    bool outward_ccw = true;
-    double upload_ms = 0;
-    GLsizeiptr buffer_bytes = 0;  // size of the position / normal buffers' storage
-};
 
-Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
-double Renderer::last_upload_ms() const { return impl_->upload_ms; }
-Renderer::~Renderer() = default;
-
-std::optional<Eigen::Vector2f> Renderer::project(const Eigen::Vector3f& p) const {
-    Eigen::Vector4f c = impl_->view_proj * Eigen::Vector4f(p.x(), p.y(), p.z(), 1.f);
-    if (c.w() <= 1e-6f) return std::nullopt;
-    Eigen::Vector2f ndc(c.x() / c.w(), c.y() / c.w());
-    return Eigen::Vector2f((ndc.x() * 0.5f + 0.5f) * static_cast<float>(impl_->width),
-                           (1.f - (ndc.y() * 0.5f + 0.5f)) * static_cast<float>(impl_->height));
-}
-
-void Renderer::draw(const ViewState& s, const Camera& camera, int width, int height, const RenderOptions& o) {
-    Impl& r = *impl_;
-    r.width = std::max(width, 1);
-    r.height = std::max(height, 1);
-    glViewport(0, 0, r.width, r.height);
-    glClearColor(o.background[0], o.background[1], o.background[2], 1.f);
-    glClearDepth(1.0);
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LEQUAL);
-    glDisable(GL_BLEND);
-    glDisable(GL_CULL_FACE);
-    glDisable(GL_SCISSOR_TEST);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-
-    const Eigen::Matrix4f view = camera.view();
-    const Eigen::Matrix4f proj = camera.projection(static_cast<float>(r.width) / static_cast<float>(r.height));
-    r.view_proj = proj * view;
-    const float scene = std::max(scene_bounds(s).size(), 1.f);
-
-    auto set_common = [&](GLuint prog) {
+    void use_program(GLuint prog, const Eigen::Matrix4f& model_view, const Eigen::Matrix4f& proj) const {
         glUseProgram(prog);
-        glUniformMatrix4fv(glGetUniformLocation(prog, "u_view"), 1, GL_FALSE, view.data());
+        glUniformMatrix4fv(glGetUniformLocation(prog, "u_view"), 1, GL_FALSE, model_view.data());
         glUniformMatrix4fv(glGetUniformLocation(prog, "u_proj"), 1, GL_FALSE, proj.data());
-    };
-
-    r.upload_ms = 0;
-    if (o.mesh || o.wireframe) {
-        const auto t0 = std::chrono::steady_clock::now();
-        r.upload_mesh(s);
-        r.upload_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
-    if ((o.mesh || o.wireframe) && r.mesh_index_count > 0) {
-        set_common(r.mesh_prog);
-        glBindVertexArray(r.mesh_vao);
-        GLint color = glGetUniformLocation(r.mesh_prog, "u_color");
-        GLint lit = glGetUniformLocation(r.mesh_prog, "u_lit");
-        glUniform1i(glGetUniformLocation(r.mesh_prog, "u_outward_ccw"), r.outward_ccw ? 1 : 0);
+
+    // Shaded and / or wireframe mesh; `model_view` carries the mesh pose. The shaders take
+    // it as their view matrix: a rigid pose keeps lengths, so the normals need no
+    // inverse-transpose, and a mirroring pose swaps which winding faces out.
+    void draw_mesh(const RenderOptions& o, const Eigen::Matrix4f& model_view, const Eigen::Matrix4f& proj,
+                   bool mirrored) {
+        use_program(mesh_prog, model_view, proj);
+        glBindVertexArray(mesh_vao);
+        GLint color = glGetUniformLocation(mesh_prog, "u_color");
+        GLint lit = glGetUniformLocation(mesh_prog, "u_lit");
+        glUniform1i(glGetUniformLocation(mesh_prog, "u_outward_ccw"), outward_ccw != mirrored ? 1 : 0);
         if (o.mesh) {
             glEnable(GL_POLYGON_OFFSET_FILL);
             glPolygonOffset(1.f, 1.f);
             glUniform3f(color, 0.80f, 0.66f, 0.58f);
             glUniform1i(lit, 1);
             glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
-            glDrawElements(GL_TRIANGLES, r.mesh_index_count, GL_UNSIGNED_INT, nullptr);
+            glDrawElements(GL_TRIANGLES, mesh_index_count, GL_UNSIGNED_INT, nullptr);
             glDisable(GL_POLYGON_OFFSET_FILL);
         }
         if (o.wireframe) {
@@ -480,23 +457,20 @@ void Renderer::draw(const ViewState& s, const Camera& camera, int width, int hei
             if (!o.mesh) glUniform3f(color, 0.75f, 0.75f, 0.78f);
             glUniform1i(lit, 0);
             glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
-            glDrawElements(GL_TRIANGLES, r.mesh_index_count, GL_UNSIGNED_INT, nullptr);
+            glDrawElements(GL_TRIANGLES, mesh_index_count, GL_UNSIGNED_INT, nullptr);
             glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
         }
     }
 
-    const int nm = std::min<int>(s.marker_count(), static_cast<int>(s.state.size()));
-    auto marker = [&](int i) -> Eigen::Vector3f { return s.markers.row(i).transpose().cast<float>(); };
-
-    r.lines.clear();
-    auto line = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b, const std::array<float, 3>& c) {
+    void add_line(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const std::array<float, 3>& c) {
         if (!a.allFinite() || !b.allFinite()) return;
-        for (const auto* p : {&a, &b}) r.lines.insert(r.lines.end(), {p->x(), p->y(), p->z(), c[0], c[1], c[2]});
-    };
-    if (o.control_surface && s.surface && !s.surface->empty()) {
-        // Iso-lines of each cubic Bézier sub-patch on a barycentric grid of n steps: lines of
-        // constant u, v and w. Evaluated per frame; a few hundred patches are cheap.
-        const int n = o.surface_steps;
+        for (const auto* p : {&a, &b}) lines.insert(lines.end(), {p->x(), p->y(), p->z(), c[0], c[1], c[2]});
+    }
+
+    // Iso-lines of each cubic Bézier sub-patch on a barycentric grid of n steps: lines of
+    // constant u, v and w, in the patches' own (mesh) space. Evaluated per frame; a few
+    // hundred patches are cheap.
+    void add_surface_lines(const std::vector<Eigen::Matrix<float, 10, 3>>& surface, int n) {
         static constexpr int E[10][3] = {{3, 0, 0}, {2, 1, 0}, {2, 0, 1}, {1, 2, 0}, {1, 1, 1},
                                          {1, 0, 2}, {0, 3, 0}, {0, 2, 1}, {0, 1, 2}, {0, 0, 3}};
         static constexpr float C[10] = {1, 3, 3, 3, 6, 3, 1, 3, 3, 1};
@@ -511,85 +485,163 @@ void Renderer::draw(const ViewState& s, const Camera& camera, int width, int hei
             for (int k = 0; k < 10; ++k) p += C[k] * pu[E[k][0]] * pv[E[k][1]] * pw[E[k][2]] * b.row(k).transpose();
             return p;
         };
-        for (const auto& b : *s.surface) {
+        for (const auto& b : surface) {
             if (!b.allFinite()) continue;
             for (int i = 0; i <= n; ++i)
                 for (int j = 0; i + j <= n; ++j) {
                     const Eigen::Vector3f p = eval(b, i, j);
                     if (i + j + 1 <= n) {
-                        line(p, eval(b, i + 1, j), colour);  // constant v
-                        line(p, eval(b, i, j + 1), colour);  // constant u
-                        line(eval(b, i + 1, j), eval(b, i, j + 1), colour);  // constant w
+                        add_line(p, eval(b, i + 1, j), colour);  // constant v
+                        add_line(p, eval(b, i, j + 1), colour);  // constant u
+                        add_line(eval(b, i + 1, j), eval(b, i, j + 1), colour);  // constant w
                     }
                 }
         }
     }
+
+    // Edges of the control triangulation between the first `nm` markers (display space).
+    void add_control_edges(const ViewState& s, const Eigen::MatrixX3i& T, int nm) {
+        edges.clear();
+        for (Eigen::Index t = 0; t < T.rows(); ++t)
+            for (int k = 0; k < 3; ++k) {
+                int a = T(t, k), b = T(t, (k + 1) % 3);
+                if (a < 0 || b < 0 || a >= nm || b >= nm || a == b) continue;
+                edges.emplace_back(std::min(a, b), std::max(a, b));
+            }
+        std::sort(edges.begin(), edges.end());
+        edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+        for (auto [a, b] : edges) {
+            bool ok = s.state[static_cast<size_t>(a)] != SampleState::Occluded &&
+                      s.state[static_cast<size_t>(b)] != SampleState::Occluded;
+            add_line(s.markers.row(a).transpose().cast<float>(), s.markers.row(b).transpose().cast<float>(),
+                     ok ? std::array<float, 3>{0.55f, 0.80f, 0.95f} : std::array<float, 3>{0.45f, 0.30f, 0.30f});
+        }
+    }
+
+    void add_head_axes(const Eigen::Isometry3d& head, float len) {
+        Eigen::Vector3f origin = head.translation().cast<float>();
+        Eigen::Matrix3f R = head.linear().cast<float>();
+        add_line(origin, origin + len * R.col(0), {1.f, 0.2f, 0.2f});
+        add_line(origin, origin + len * R.col(1), {0.2f, 1.f, 0.2f});
+        add_line(origin, origin + len * R.col(2), {0.3f, 0.5f, 1.f});
+    }
+
+    // `lines` holds the surface's vertices (mesh space, drawn with `surface_view`) first and
+    // then the display-space ones (drawn with `view`).
+    void draw_lines(size_t surface_floats, const Eigen::Matrix4f& surface_view, const Eigen::Matrix4f& view,
+                    const Eigen::Matrix4f& proj) {
+        if (lines.empty()) return;
+        // Control edges are chords under a curved skin: draw them over the mesh so the
+        // operator always sees the triangulation.
+        glDisable(GL_DEPTH_TEST);
+        glBindVertexArray(line_vao);
+        glBindBuffer(GL_ARRAY_BUFFER, line_vbo);
+        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(lines.size() * sizeof(float)), lines.data(),
+                     GL_STREAM_DRAW);
+        const auto surface_vertices = static_cast<GLsizei>(surface_floats / 6);
+        const auto all_vertices = static_cast<GLsizei>(lines.size() / 6);
+        if (surface_vertices > 0) {
+            use_program(line_prog, surface_view, proj);
+            glDrawArrays(GL_LINES, 0, surface_vertices);
+        }
+        if (all_vertices > surface_vertices) {
+            use_program(line_prog, view, proj);
+            glDrawArrays(GL_LINES, surface_vertices, all_vertices - surface_vertices);
+        }
+        glEnable(GL_DEPTH_TEST);
+    }
+
+    void draw_markers(const ViewState& s, int nm, const RenderOptions& o, float scene, const Eigen::Matrix4f& view,
+                      const Eigen::Matrix4f& proj) {
+        points.clear();
+        for (int i = 0; i < nm; ++i) {
+            Eigen::Vector3f p = s.markers.row(i).transpose().cast<float>();
+            if (!p.allFinite()) continue;
+            SampleState st = s.state[static_cast<size_t>(i)];
+            auto c = state_color(st);
+            float kind = st == SampleState::Occluded ? 1.f : 0.f;
+            if (i == o.highlight_marker) points.insert(points.end(), {p.x(), p.y(), p.z(), 1.f, 1.f, 1.f, 2.f});
+            points.insert(points.end(), {p.x(), p.y(), p.z(), c[0], c[1], c[2], kind});
+        }
+        use_program(point_prog, view, proj);
+        float radius = o.marker_radius_mm > 0 ? o.marker_radius_mm : 0.012f * scene;
+        glUniform1f(glGetUniformLocation(point_prog, "u_radius"), radius);
+        glUniform1f(glGetUniformLocation(point_prog, "u_viewport_h"), static_cast<float>(height));
+        glEnable(GL_PROGRAM_POINT_SIZE);
+        glBindVertexArray(point_vao);
+        glBindBuffer(GL_ARRAY_BUFFER, point_vbo);
+        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(points.size() * sizeof(float)), points.data(),
+                     GL_STREAM_DRAW);
+        glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(points.size() / 7));
+    }
+};
+
+Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
+double Renderer::last_upload_ms() const { return impl_->upload_ms; }
+Renderer::~Renderer() = default;
+
+std::optional<Eigen::Vector2f> Renderer::project(const Eigen::Vector3f& p) const {
+    Eigen::Vector4f c = impl_->view_proj * Eigen::Vector4f(p.x(), p.y(), p.z(), 1.f);
+    if (c.w() <= 1e-6f) return std::nullopt;
+    Eigen::Vector2f ndc(c.x() / c.w(), c.y() / c.w());
+    return Eigen::Vector2f((ndc.x() * 0.5f + 0.5f) * static_cast<float>(impl_->width),
+                           (1.f - (ndc.y() * 0.5f + 0.5f)) * static_cast<float>(impl_->height));
+}
+
+namespace {
+
+void clear_viewport(int width, int height, const RenderOptions& o) {
+    glViewport(0, 0, width, height);
+    glClearColor(o.background[0], o.background[1], o.background[2], 1.f);
+    glClearDepth(1.0);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LEQUAL);
+    glDisable(GL_BLEND);
+    glDisable(GL_CULL_FACE);
+    glDisable(GL_SCISSOR_TEST);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+}
+
+}  // namespace
+
+void Renderer::draw(const ViewState& s, const Camera& camera, int width, int height, const RenderOptions& o) {
+    Impl& r = *impl_;
+    r.width = std::max(width, 1);
+    r.height = std::max(height, 1);
+    clear_viewport(r.width, r.height, o);
+
+    const Eigen::Matrix4f view = camera.view();
+    const Eigen::Matrix4f proj = camera.projection(static_cast<float>(r.width) / static_cast<float>(r.height));
+    r.view_proj = proj * view;
+    // Mesh space → eye space, composed in double so that a pose a metre away from the
+    // origin costs no more float precision than pre-transformed vertices would.
+    const Eigen::Matrix4f mesh_view =
+        s.mesh_pose ? Eigen::Matrix4f((view.cast<double>() * s.mesh_pose->matrix()).cast<float>()) : view;
+    const bool mirrored = s.mesh_pose && s.mesh_pose->linear().determinant() < 0;
+    const float scene = std::max(scene_bounds(s).size(), 1.f);
+
+    r.upload_ms = 0;
+    if (o.mesh || o.wireframe) {
+        const auto t0 = std::chrono::steady_clock::now();
+        r.upload_mesh(s);
+        r.upload_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        if (r.mesh_index_count > 0) r.draw_mesh(o, mesh_view, proj, mirrored);
+    }
+
+    const int nm = std::min<int>(s.marker_count(), static_cast<int>(s.state.size()));
+    r.lines.clear();
+    if (o.control_surface && s.surface && !s.surface->empty()) r.add_surface_lines(*s.surface, o.surface_steps);
+    const size_t surface_floats = r.lines.size();
     const Eigen::MatrixX3i* control = nullptr;
     if (s.layout && s.layout->triangles.rows() > 0)
         control = &s.layout->triangles;
     else if (s.control_triangles && s.control_triangles->rows() > 0)
         control = s.control_triangles.get();
-    if (o.triangulation && control) {
-        const auto& T = *control;
-        r.edges.clear();
-        for (Eigen::Index t = 0; t < T.rows(); ++t)
-            for (int k = 0; k < 3; ++k) {
-                int a = T(t, k), b = T(t, (k + 1) % 3);
-                if (a < 0 || b < 0 || a >= nm || b >= nm || a == b) continue;
-                r.edges.emplace_back(std::min(a, b), std::max(a, b));
-            }
-        std::sort(r.edges.begin(), r.edges.end());
-        r.edges.erase(std::unique(r.edges.begin(), r.edges.end()), r.edges.end());
-        for (auto [a, b] : r.edges) {
-            bool ok = s.state[static_cast<size_t>(a)] != SampleState::Occluded &&
-                      s.state[static_cast<size_t>(b)] != SampleState::Occluded;
-            line(marker(a), marker(b), ok ? std::array<float, 3>{0.55f, 0.80f, 0.95f}
-                                           : std::array<float, 3>{0.45f, 0.30f, 0.30f});
-        }
-    }
-    if (o.head_axes && s.head_pose) {
-        const float len = 0.18f * scene;
-        Eigen::Vector3f origin = s.head_pose->translation().cast<float>();
-        Eigen::Matrix3f R = s.head_pose->linear().cast<float>();
-        line(origin, origin + len * R.col(0), {1.f, 0.2f, 0.2f});
-        line(origin, origin + len * R.col(1), {0.2f, 1.f, 0.2f});
-        line(origin, origin + len * R.col(2), {0.3f, 0.5f, 1.f});
-    }
-    if (!r.lines.empty()) {
-        set_common(r.line_prog);
-        // Control edges are chords under a curved skin: draw them over the mesh so the
-        // operator always sees the triangulation.
-        glDisable(GL_DEPTH_TEST);
-        glBindVertexArray(r.line_vao);
-        glBindBuffer(GL_ARRAY_BUFFER, r.line_vbo);
-        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(r.lines.size() * sizeof(float)), r.lines.data(),
-                     GL_STREAM_DRAW);
-        glDrawArrays(GL_LINES, 0, static_cast<GLsizei>(r.lines.size() / 6));
-        glEnable(GL_DEPTH_TEST);
-    }
+    if (o.triangulation && control) r.add_control_edges(s, *control, nm);
+    if (o.head_axes && s.head_pose) r.add_head_axes(*s.head_pose, 0.18f * scene);
+    r.draw_lines(surface_floats, mesh_view, view, proj);
 
-    if (o.markers && nm > 0) {
-        r.points.clear();
-        for (int i = 0; i < nm; ++i) {
-            Eigen::Vector3f p = marker(i);
-            if (!p.allFinite()) continue;
-            SampleState st = s.state[static_cast<size_t>(i)];
-            auto c = state_color(st);
-            float kind = st == SampleState::Occluded ? 1.f : 0.f;
-            if (i == o.highlight_marker) r.points.insert(r.points.end(), {p.x(), p.y(), p.z(), 1.f, 1.f, 1.f, 2.f});
-            r.points.insert(r.points.end(), {p.x(), p.y(), p.z(), c[0], c[1], c[2], kind});
-        }
-        set_common(r.point_prog);
-        float radius = o.marker_radius_mm > 0 ? o.marker_radius_mm : 0.012f * scene;
-        glUniform1f(glGetUniformLocation(r.point_prog, "u_radius"), radius);
-        glUniform1f(glGetUniformLocation(r.point_prog, "u_viewport_h"), static_cast<float>(r.height));
-        glEnable(GL_PROGRAM_POINT_SIZE);
-        glBindVertexArray(r.point_vao);
-        glBindBuffer(GL_ARRAY_BUFFER, r.point_vbo);
-        glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(r.points.size() * sizeof(float)), r.points.data(),
-                     GL_STREAM_DRAW);
-        glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(r.points.size() / 7));
-    }
+    if (o.markers && nm > 0) r.draw_markers(s, nm, o, scene, view, proj);
     glBindVertexArray(0);
     glUseProgram(0);
 }

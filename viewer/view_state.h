@@ -30,7 +30,9 @@ struct FeedStats {
 /// Everything the viewer draws for one instant. Immutable once published: the producer
 /// builds a new one per frame and hands it over as std::shared_ptr<const ViewState>.
 /// All positions are in one display space (mm); the producer decides which (capture space
-/// for raw takes, head or mesh space once stabilised / deformed).
+/// for raw takes, head or mesh space once stabilised / deformed). The mesh and the control
+/// surface may instead stay in mesh space with `mesh_pose` placing them (markers, head pose
+/// and control triangulation are always display space).
 struct ViewState {
     std::int64_t frame_index = 0;   ///< source frame number
     double time_s = 0;              ///< source time of this frame, s
@@ -39,6 +41,7 @@ struct ViewState {
     std::shared_ptr<const Mesh> mesh;
     /// Current vertex positions, #vertices × 3, mm; null = draw mesh->V.
     std::shared_ptr<const Eigen::MatrixX3f> V;
+    std::optional<Eigen::Isometry3d> mesh_pose;  ///< mesh space → display space, applied to V (or mesh->V) and to surface; none = identity
 
     /// Marker names, groups and control triangulation; may be null.
     std::shared_ptr<const MarkerLayout> layout;
@@ -50,9 +53,10 @@ struct ViewState {
     /// Control triangulation (#triangles × 3 rows of `markers`) to draw when the layout has
     /// none of its own (e.g. the deformer's Delaunay triangulation); may be null.
     std::shared_ptr<const Eigen::MatrixX3i> control_triangles;
-    /// Bézier control surface: per cubic sub-patch its 10 × 3 control points (display space,
-    /// mm; rows b300,b210,b201,b120,b111,b102,b030,b021,b012,b003 by barycentric exponents
-    /// of the sub-patch corners); may be null or empty.
+    /// Bézier control surface: per cubic sub-patch its 10 × 3 control points (mm, in the
+    /// mesh's space: display space, or mesh space when mesh_pose is set; rows
+    /// b300,b210,b201,b120,b111,b102,b030,b021,b012,b003 by barycentric exponents of the
+    /// sub-patch corners); may be null or empty.
     std::shared_ptr<const std::vector<Eigen::Matrix<float, 10, 3>>> surface;
 
     /// Head frame (head space → display space), if a rigid solve exists for this frame.

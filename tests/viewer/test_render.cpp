@@ -204,3 +204,130 @@ TEST(OffscreenRender, ControlSurfaceOverlayDrawsWhereThePatchIs) {
     }
     EXPECT_GT(row_hits, 0);
 }
+
+namespace {
+
+// 35° about an oblique axis and about 1.1 m of translation: mesh space → display space.
+Eigen::Isometry3d far_pose() {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(35.0 * M_PI / 180.0, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix();
+    T.translation() << 620, -480, 750;
+    return T;
+}
+
+// One flat cubic patch per control triangle, lifted 3 mm off the corners' plane in its
+// middle (b111), in the same space as `P`.
+std::vector<Eigen::Matrix<float, 10, 3>> patches_over(const Positions& P, const Eigen::MatrixX3i& T) {
+    const int E[10][3] = {{3, 0, 0}, {2, 1, 0}, {2, 0, 1}, {1, 2, 0}, {1, 1, 1},
+                          {1, 0, 2}, {0, 3, 0}, {0, 2, 1}, {0, 1, 2}, {0, 0, 3}};
+    std::vector<Eigen::Matrix<float, 10, 3>> out;
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+        const Eigen::Vector3d c0 = P.row(T(t, 0)), c1 = P.row(T(t, 1)), c2 = P.row(T(t, 2));
+        const Eigen::Vector3d lift = 3.0 * (c1 - c0).cross(c2 - c0).normalized();
+        Eigen::Matrix<float, 10, 3> b;
+        for (int k = 0; k < 10; ++k)
+            b.row(k) = ((E[k][0] * c0 + E[k][1] * c1 + E[k][2] * c2) / 3.0 + (k == 4 ? lift : Eigen::Vector3d::Zero()))
+                           .transpose()
+                           .cast<float>();
+        out.push_back(b);
+    }
+    return out;
+}
+
+// The ellipsoid scene with a deformed V and a control surface, built in mesh space.
+// `posed`: V and the surface stay in mesh space and mesh_pose places them. `baked`: the same
+// V and surface transformed on the CPU (double precision), no pose. Markers and the head
+// pose are display space in both.
+struct PosedAndBaked {
+    viewer::ViewState posed, baked;
+};
+
+PosedAndBaked posed_and_baked(const Eigen::Isometry3d& pose) {
+    ViewState s = test::ellipsoid_scene();
+    const Positions mesh_markers = s.markers;
+    Eigen::MatrixX3d V = s.mesh->V;
+    for (Eigen::Index i = 0; i < V.rows(); ++i)  // a smile-like bulge, so that V is not the rest shape
+        V(i, 2) += 6.0 * std::exp(-((V(i, 0) * V(i, 0)) / 900.0 + ((V(i, 1) + 40) * (V(i, 1) + 40)) / 200.0));
+    const auto surface = patches_over(mesh_markers, s.layout->triangles);
+
+    PosedAndBaked out{s, s};
+    for (Eigen::Index i = 0; i < s.markers.rows(); ++i)
+        out.posed.markers.row(i) = (pose * Eigen::Vector3d(mesh_markers.row(i))).transpose();
+    out.baked.markers = out.posed.markers;
+    out.posed.head_pose = out.baked.head_pose = pose;
+
+    out.posed.V = std::make_shared<Eigen::MatrixX3f>(V.cast<float>());
+    out.posed.surface = std::make_shared<std::vector<Eigen::Matrix<float, 10, 3>>>(surface);
+    out.posed.mesh_pose = pose;
+
+    Eigen::MatrixX3d baked_V(V.rows(), 3);
+    for (Eigen::Index i = 0; i < V.rows(); ++i) baked_V.row(i) = (pose * Eigen::Vector3d(V.row(i))).transpose();
+    out.baked.V = std::make_shared<Eigen::MatrixX3f>(baked_V.cast<float>());
+    auto baked_surface = surface;
+    for (auto& b : baked_surface)
+        for (int k = 0; k < 10; ++k) b.row(k) = (pose * b.row(k).transpose().cast<double>()).cast<float>().transpose();
+    out.baked.surface = std::make_shared<std::vector<Eigen::Matrix<float, 10, 3>>>(baked_surface);
+    return out;
+}
+
+struct ImageDifference {
+    double mean = 0;    ///< mean over pixels of the largest channel difference, 0..255
+    int over = 0;       ///< pixels whose largest channel difference exceeds the threshold
+};
+
+ImageDifference difference(const Image& a, const Image& b, int threshold) {
+    ImageDifference d;
+    for (int y = 0; y < a.height; ++y)
+        for (int x = 0; x < a.width; ++x) {
+            int m = 0;
+            for (int k = 0; k < 3; ++k) m = std::max(m, std::abs(a.pixel(x, y)[k] - b.pixel(x, y)[k]));
+            d.mean += m;
+            d.over += m > threshold;
+        }
+    d.mean /= static_cast<double>(a.width) * a.height;
+    return d;
+}
+
+}  // namespace
+
+TEST(MeshPose, FramingMatchesPreTransformedVertices) {
+    const PosedAndBaked p = posed_and_baked(far_pose());
+    const Camera posed = Camera::framing(p.posed), baked = Camera::framing(p.baked);
+    EXPECT_LT((posed.target - baked.target).norm(), 0.01f);
+    EXPECT_NEAR(posed.distance_mm, baked.distance_mm, 0.01f);
+    // Without the pose the box would be the mesh-space one, a metre away.
+    EXPECT_GT((posed.target - Camera::framing(test::ellipsoid_scene()).target).norm(), 900.f);
+}
+
+TEST(OffscreenRender, MeshPoseMatchesPreTransformedVertices) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const PosedAndBaked p = posed_and_baked(far_pose());
+    OffscreenRenderer r(320, 240);
+    RenderOptions o;
+    o.control_surface = true;
+    o.wireframe = true;
+    // Each framed on its own state (framing follows the pose), then one oblique view for both.
+    Camera oblique = Camera::framing(p.baked);
+    oblique.yaw_deg = 40;
+    oblique.pitch_deg = 20;
+    const std::pair<Camera, Camera> views[] = {{Camera::framing(p.posed), Camera::framing(p.baked)}, {oblique, oblique}};
+    for (const auto& [posed_camera, c] : views) {
+        const Image posed = r.render(p.posed, posed_camera, o);
+        const Image baked = r.render(p.baked, c, o);
+        if (const char* dump = std::getenv("MOFRAG_VIEWER_DUMP")) {
+            const std::string tag = std::to_string(static_cast<int>(c.yaw_deg));
+            write_png(std::string(dump) + "/pose_posed_" + tag + ".png", posed);
+            write_png(std::string(dump) + "/pose_baked_" + tag + ".png", baked);
+        }
+        // The scene fills the view: shaded skin and the orange surface iso-lines are there.
+        EXPECT_GT(test::grey_variance(baked, 100, 60, 220, 180), 20.0);
+        EXPECT_GT(test::pixels_like(baked, {0.98f, 0.62f, 0.18f}, 0.04), 100);
+        const ImageDifference d = difference(posed, baked, 40);
+        EXPECT_LT(d.mean, 0.1) << "yaw " << c.yaw_deg;
+        EXPECT_LT(d.over, 20) << "yaw " << c.yaw_deg;  // a few edge pixels of 76 800 may round the other way
+        // The comparison can tell: the same state drawn without its pose is far off.
+        ViewState unposed = p.posed;
+        unposed.mesh_pose.reset();
+        EXPECT_GT(difference(r.render(unposed, c, o), baked, 40).over, 2000) << "yaw " << c.yaw_deg;
+    }
+}
