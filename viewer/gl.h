@@ -1,6 +1,8 @@
 #pragma once
-// OpenGL 3.3 core entry points. Mesa's and GLVND's libGL export every core function, so
-// the prototypes are linked directly instead of going through a loader library.
+// OpenGL 3.3 core entry points. The prototypes are linked directly instead of going through
+// a loader library: GLVND's libOpenGL / libGL export every core function, and each call goes
+// through libGLdispatch to the vendor library of the context current on the thread, whether
+// GLX (the GLFW window) or EGL (the surfaceless off-screen context) made it current.
 #ifndef GL_GLEXT_PROTOTYPES
 #define GL_GLEXT_PROTOTYPES 1
 #endif

@@ -24,7 +24,7 @@ std::string display_hint() {
     const char* x = std::getenv("DISPLAY");
     const char* w = std::getenv("WAYLAND_DISPLAY");
     if ((!x || !*x) && (!w || !*w))
-        return "no display: DISPLAY is not set (run under `xvfb-run -a` for off-screen use)";
+        return "no display: DISPLAY is not set (the monitor window needs X11 or Wayland; `xvfb-run -a` gives a virtual one)";
     return "cannot open the display " + std::string(x && *x ? x : w) + ": " + g_last_error;
 }
 }  // namespace

@@ -5,10 +5,11 @@
 #include <GLFW/glfw3.h>
 #include <stb_image_write.h>
 
+#include <cstdlib>
 #include <cstring>
 
 #include "core/error.h"
-#include "viewer/gl.h"
+#include "viewer/egl_context.h"
 #include "viewer/glfw_context.h"
 
 namespace mofrag::viewer {
@@ -37,79 +38,151 @@ bool display_available(std::string* why) {
     }
 }
 
+namespace {
+
+bool display_set() {
+    const char* x = std::getenv("DISPLAY");
+    const char* w = std::getenv("WAYLAND_DISPLAY");
+    return (x && *x) || (w && *w);
+}
+
+}  // namespace
+
 struct OffscreenRenderer::Impl {
+    // Exactly one of the two holds the context.
     GLFWwindow* window = nullptr;
+    std::unique_ptr<detail::EglContext> egl;
     int width = 0, height = 0;
     GLuint msaa_fbo = 0, msaa_color = 0, msaa_depth = 0, fbo = 0, color = 0;
     std::unique_ptr<Renderer> renderer;
     std::vector<std::uint8_t> flipped;
+
+    void make_current() {
+        if (window)
+            glfwMakeContextCurrent(window);
+        else
+            egl->make_current();
+    }
+    void open_context();
+    void close_context();
+    bool make_framebuffers();
+    void delete_framebuffers();
 };
+
+// A hidden GLFW window where a display can be opened (the same GLX / Wayland path as the
+// monitor), otherwise EGL's surfaceless platform, which needs no window system at all.
+void OffscreenRenderer::Impl::open_context() {
+    std::string why_not_glfw;
+    if (display_set()) {
+        try {
+            detail::acquire_glfw();
+            try {
+                window = detail::create_gl_window(64, 64, "mofrag render", false);
+            } catch (...) {
+                detail::release_glfw();
+                throw;
+            }
+            glfwMakeContextCurrent(window);
+            return;
+        } catch (const Error& e) {
+            why_not_glfw = e.what();
+        }
+    }
+    try {
+        egl = std::make_unique<detail::EglContext>();
+    } catch (const Error& e) {
+        if (why_not_glfw.empty()) throw Error(std::string("no display and no EGL for off-screen OpenGL: ") + e.what());
+        throw Error("no OpenGL context for off-screen rendering: " + why_not_glfw + "; " + e.what());
+    }
+}
+
+void OffscreenRenderer::Impl::close_context() {
+    if (window) {
+        glfwDestroyWindow(window);
+        window = nullptr;
+        detail::release_glfw();
+    }
+    egl.reset();
+}
+
+// A 4× (or the driver's maximum) multisampled target, resolved into a single-sample one
+// that is read back. False if the driver cannot make them.
+bool OffscreenRenderer::Impl::make_framebuffers() {
+    GLint max_samples = 0;
+    glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
+    const GLsizei samples = std::min<GLint>(4, max_samples);
+    glGenRenderbuffers(1, &msaa_color);
+    glBindRenderbuffer(GL_RENDERBUFFER, msaa_color);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, width, height);
+    glGenRenderbuffers(1, &msaa_depth);
+    glBindRenderbuffer(GL_RENDERBUFFER, msaa_depth);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, width, height);
+    glGenFramebuffers(1, &msaa_fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, msaa_color);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, msaa_depth);
+    const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+    glGenRenderbuffers(1, &color);
+    glBindRenderbuffer(GL_RENDERBUFFER, color);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
+    glGenFramebuffers(1, &fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color);
+    const GLenum status2 = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+    return status == GL_FRAMEBUFFER_COMPLETE && status2 == GL_FRAMEBUFFER_COMPLETE;
+}
+
+void OffscreenRenderer::Impl::delete_framebuffers() {
+    GLuint fbos[] = {msaa_fbo, fbo};
+    glDeleteFramebuffers(2, fbos);
+    GLuint rbs[] = {msaa_color, msaa_depth, color};
+    glDeleteRenderbuffers(3, rbs);
+}
 
 OffscreenRenderer::OffscreenRenderer(int width, int height) : impl_(std::make_unique<Impl>()) {
     if (width < 1 || height < 1 || width > 8192 || height > 8192)
         throw UsageError("image size " + std::to_string(width) + "x" + std::to_string(height) +
                          " is out of range (1..8192)");
-    detail::acquire_glfw();
     Impl& m = *impl_;
     m.width = width;
     m.height = height;
-    try {
-        m.window = detail::create_gl_window(64, 64, "mofrag render", false);
-    } catch (...) {
-        detail::release_glfw();
-        throw;
-    }
-    glfwMakeContextCurrent(m.window);
-    GLint max_samples = 0;
-    glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
-    const GLsizei samples = std::min<GLint>(4, max_samples);
-    glGenRenderbuffers(1, &m.msaa_color);
-    glBindRenderbuffer(GL_RENDERBUFFER, m.msaa_color);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, width, height);
-    glGenRenderbuffers(1, &m.msaa_depth);
-    glBindRenderbuffer(GL_RENDERBUFFER, m.msaa_depth);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, width, height);
-    glGenFramebuffers(1, &m.msaa_fbo);
-    glBindFramebuffer(GL_FRAMEBUFFER, m.msaa_fbo);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, m.msaa_color);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, m.msaa_depth);
-    GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
-    glGenRenderbuffers(1, &m.color);
-    glBindRenderbuffer(GL_RENDERBUFFER, m.color);
-    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
-    glGenFramebuffers(1, &m.fbo);
-    glBindFramebuffer(GL_FRAMEBUFFER, m.fbo);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, m.color);
-    GLenum status2 = glCheckFramebufferStatus(GL_FRAMEBUFFER);
-    if (status != GL_FRAMEBUFFER_COMPLETE || status2 != GL_FRAMEBUFFER_COMPLETE) {
-        glfwDestroyWindow(m.window);
-        detail::release_glfw();
+    m.open_context();
+    if (!m.make_framebuffers()) {
+        m.delete_framebuffers();
+        m.close_context();
         throw Error("the OpenGL driver cannot make a " + std::to_string(width) + "x" + std::to_string(height) +
                     " off-screen framebuffer");
     }
-    m.renderer = std::make_unique<Renderer>();
+    try {
+        m.renderer = std::make_unique<Renderer>();
+    } catch (...) {
+        m.delete_framebuffers();
+        m.close_context();
+        throw;
+    }
 }
 
 OffscreenRenderer::~OffscreenRenderer() {
     Impl& m = *impl_;
-    glfwMakeContextCurrent(m.window);
+    try {
+        m.make_current();
+    } catch (const Error&) {  // nothing left to release into; the context goes anyway
+    }
     m.renderer.reset();
-    GLuint fbos[] = {m.msaa_fbo, m.fbo};
-    glDeleteFramebuffers(2, fbos);
-    GLuint rbs[] = {m.msaa_color, m.msaa_depth, m.color};
-    glDeleteRenderbuffers(3, rbs);
-    glfwDestroyWindow(m.window);
-    detail::release_glfw();
+    m.delete_framebuffers();
+    m.close_context();
 }
 
 int OffscreenRenderer::width() const { return impl_->width; }
 int OffscreenRenderer::height() const { return impl_->height; }
 
 std::string OffscreenRenderer::gl_renderer() const {
-    glfwMakeContextCurrent(impl_->window);
+    impl_->make_current();
     const auto* s = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
     return s ? s : "";
 }
+
+bool OffscreenRenderer::headless() const { return impl_->egl != nullptr; }
 
 Image OffscreenRenderer::render(const ViewState& s, const Camera& camera, const RenderOptions& options) {
     Image out;
@@ -119,7 +192,7 @@ Image OffscreenRenderer::render(const ViewState& s, const Camera& camera, const 
 
 void OffscreenRenderer::render(const ViewState& s, const Camera& camera, const RenderOptions& options, Image& out) {
     Impl& m = *impl_;
-    glfwMakeContextCurrent(m.window);
+    m.make_current();
     glBindFramebuffer(GL_FRAMEBUFFER, m.msaa_fbo);
     m.renderer->draw(s, camera, m.width, m.height, options);
     glBindFramebuffer(GL_READ_FRAMEBUFFER, m.msaa_fbo);

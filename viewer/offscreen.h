@@ -25,9 +25,11 @@ void write_png(const std::filesystem::path& path, const Image& image);
 /// otherwise false and `why` holds one line saying what is missing.
 bool display_available(std::string* why);
 
-/// Renders ViewStates into images without showing a window (a hidden GLFW window's OpenGL
-/// 3.3 context and a 4× multisampled framebuffer). Needs a display (Xvfb is fine): throws
-/// mofrag::Error with a one-line reason otherwise. Use from one thread (the main thread).
+/// Renders ViewStates into images without showing a window: an OpenGL 3.3 core context and
+/// a 4× multisampled framebuffer. The context is a hidden GLFW window's when a display is
+/// set and can be opened, otherwise EGL's on Mesa's surfaceless platform (no X server or
+/// Xvfb needed). Throws mofrag::Error with a one-line reason if neither works. Use from one
+/// thread (the main thread).
 class OffscreenRenderer {
 public:
     /// width, height: output size, pixels (1..8192).
@@ -44,6 +46,9 @@ public:
     int height() const;
     /// GL_RENDERER string of the context (e.g. "llvmpipe (LLVM 15.0.6, 256 bits)").
     std::string gl_renderer() const;
+    /// True when the context is EGL's surfaceless one (no window system), false for a
+    /// hidden window's.
+    bool headless() const;
 
 private:
     struct Impl;
