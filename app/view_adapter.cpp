@@ -4,8 +4,8 @@
 #include <ctime>
 
 #include "capture/recorder.h"
-#include "clean/rigid_removal.h"
 #include "core/error.h"
+#include "core/rigid_alignment.h"
 #include "viewer/audio_player.h"
 
 namespace mofrag::app {
@@ -105,8 +105,8 @@ void FaceDriver::drive(const Positions& P, const std::vector<SampleState>& state
                 w_[k] = 0;
             }
         }
-        Eigen::Isometry3d T;
-        if (visible >= 3 && clean::weighted_rigid_fit(a_, b_, w_.data(), &T)) pose_ = T;  // else hold
+        if (visible >= 3)
+            if (const auto T = rigid_alignment(a_, b_, w_.data())) pose_ = *T;  // else hold
     }
     const Eigen::Isometry3d inv = pose_.inverse();
     for (size_t k = 0; k < face_rows_.size(); ++k) {

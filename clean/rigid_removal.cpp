@@ -1,13 +1,13 @@
 #include "clean/rigid_removal.h"
 
 #include <Eigen/Geometry>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <numeric>
 
 #include "core/error.h"
+#include "core/rigid_alignment.h"
 
 namespace mofrag::clean {
 
@@ -24,40 +24,9 @@ const char* pose_status_name(PoseStatus s) {
 bool weighted_rigid_fit(const Eigen::Ref<const Eigen::Matrix3Xd>& a,
                         const Eigen::Ref<const Eigen::Matrix3Xd>& b, const double* w,
                         Eigen::Isometry3d* T) noexcept {
-    const Eigen::Index k = a.cols();
-    if (k < 3 || b.cols() != k) return false;
-    double sw = 0;
-    int positive = 0;
-    Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-    for (Eigen::Index i = 0; i < k; ++i) {
-        const double wi = w ? w[i] : 1.0;
-        if (!(wi > 0)) continue;
-        ++positive;
-        sw += wi;
-        ca += wi * a.col(i);
-        cb += wi * b.col(i);
-    }
-    if (positive < 3 || !(sw > 0)) return false;
-    ca /= sw;
-    cb /= sw;
-    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-    for (Eigen::Index i = 0; i < k; ++i) {
-        const double wi = w ? w[i] : 1.0;
-        if (!(wi > 0)) continue;
-        H += wi * (a.col(i) - ca) * (b.col(i) - cb).transpose();
-    }
-    if (!H.allFinite()) return false;
-    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const Eigen::Vector3d s = svd.singularValues();
-    // Collinear points leave the rotation about their line undetermined.
-    if (!(s(0) > 0) || s(1) < 1e-9 * s(0)) return false;
-    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-    if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
-    const Eigen::Matrix3d R = svd.matrixV() * D * svd.matrixU().transpose();
-    T->setIdentity();
-    T->linear() = R;
-    T->translation() = cb - R * ca;
-    return true;
+    const std::optional<Eigen::Isometry3d> fit = rigid_alignment(a, b, w);
+    if (fit) *T = *fit;
+    return fit.has_value();
 }
 
 bool RigidOptions::valid(std::string* why) const {
@@ -257,7 +226,7 @@ bool sample_ok(const MarkerFrame& f, int r) {
     return r < f.size() && f.valid(r) && f.P.row(r).allFinite();
 }
 
-// Eigen::umeyama (no scale) from reference rows to the frame's rows; false if < 3 visible.
+// Rigid fit from reference rows to the frame's rows; false if < 3 visible or degenerate.
 bool jig_pose(const MarkerFrame& f, const Positions& ref, const std::vector<char>& known,
               const std::vector<int>& jig, Eigen::Isometry3d* T) {
     std::vector<int> use;
@@ -269,9 +238,9 @@ bool jig_pose(const MarkerFrame& f, const Positions& ref, const std::vector<char
         a.col(static_cast<Eigen::Index>(i)) = ref.row(use[i]).transpose();
         b.col(static_cast<Eigen::Index>(i)) = f.P.row(use[i]).transpose();
     }
-    const Eigen::Matrix4d M = Eigen::umeyama(a, b, false);
-    if (!M.allFinite()) return false;
-    T->matrix() = M;
+    const std::optional<Eigen::Isometry3d> fit = rigid_alignment(a, b, nullptr);
+    if (!fit) return false;
+    *T = *fit;
     return true;
 }
 

@@ -32,7 +32,8 @@ const char* pose_status_name(PoseStatus s);
 
 /// Rigid transform (no scale) minimising Σ wᵢ |T aᵢ − bᵢ|². a, b: 3 × k, same columns, mm;
 /// w: k weights ≥ 0 (nullptr = all ones). Returns false for < 3 positive weights or a
-/// degenerate (collinear) set. Fixed-size work: never allocates.
+/// degenerate (collinear) set. Never allocates. The out-parameter form of
+/// mofrag::rigid_alignment (core/rigid_alignment.h), kept for the stabiliser's callers.
 bool weighted_rigid_fit(const Eigen::Ref<const Eigen::Matrix3Xd>& a,
                         const Eigen::Ref<const Eigen::Matrix3Xd>& b, const double* w,
                         Eigen::Isometry3d* T) noexcept;

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/rigid_alignment.h"
 #include "deform/projection.h"
 
 #ifdef _OPENMP
@@ -32,27 +33,24 @@ void hold_invalid(const Positions& markers, const std::vector<SampleState>& stat
     }
 }
 
-void rigid_fit(const Positions& rest, const Positions& current, const std::vector<int>& rows, Eigen::Matrix3d* R,
+Eigen::VectorXd rigid_weights(int markers, const std::vector<int>& rows) {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(markers);
+    for (int r : rows)
+        if (r >= 0 && r < markers) w[r] = 1;
+    return w;
+}
+
+void rigid_fit(const Positions& rest, const Positions& current, const Eigen::VectorXd& weights, Eigen::Matrix3d* R,
                Eigen::Vector3d* t) noexcept {
     R->setIdentity();
     t->setZero();
-    if (rows.size() < 3) return;
-    Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-    for (int r : rows) {
-        ca += rest.row(r).transpose();
-        cb += current.row(r).transpose();
-    }
-    ca /= static_cast<double>(rows.size());
-    cb /= static_cast<double>(rows.size());
-    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-    for (int r : rows) H += (rest.row(r).transpose() - ca) * (current.row(r).transpose() - cb).transpose();
-    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-    if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
-    const Eigen::Matrix3d Rm = svd.matrixV() * D * svd.matrixU().transpose();
-    if (!Rm.allFinite()) return;
-    *R = Rm;
-    *t = cb - Rm * ca;
+    const Eigen::Index n = std::min(rest.rows(), current.rows());
+    if (weights.size() < n) return;
+    // Positions are row-major, so their transposes are 3 × n views: no copy.
+    const auto T = rigid_alignment(rest.topRows(n).transpose(), current.topRows(n).transpose(), weights.data());
+    if (!T) return;
+    *R = T->linear();
+    *t = T->translation();
 }
 
 namespace {
@@ -217,7 +215,7 @@ LinearDeformer::LinearDeformer(const Mesh& neutral, const ControlTriangulation& 
         for (int k = 0; k < 3; ++k) used.push_back(T_(f, k));
     std::sort(used.begin(), used.end());
     used.erase(std::unique(used.begin(), used.end()), used.end());
-    rigid_markers_ = rigid_rows(layout, used);
+    rigid_weight_ = rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, used));
 }
 
 void LinearDeformer::deform(const Positions& markers, const std::vector<SampleState>& state,
@@ -227,7 +225,7 @@ void LinearDeformer::deform(const Positions& markers, const std::vector<SampleSt
         frames_[static_cast<size_t>(f)] = triangle_frame(current_, T_.row(f).transpose());
     Eigen::Matrix3d R;
     Eigen::Vector3d tr;
-    rigid_fit(rest_, current_, rigid_markers_, &R, &tr);
+    rigid_fit(rest_, current_, rigid_weight_, &R, &tr);
     const int nv = static_cast<int>(att_.size());
 #ifdef _OPENMP
     const int nth = threads_ > 0 ? threads_ : omp_get_max_threads();

@@ -53,14 +53,18 @@ private:
     Eigen::MatrixX3d V_rest_;
     std::vector<Attach> att_;
     std::vector<Eigen::Matrix<double, 3, 4>> frames_;  ///< per triangle: origin, e1, e2, e3
-    std::vector<int> rigid_markers_;
+    Eigen::VectorXd rigid_weight_;  ///< #markers: 1 on the rigid rows
     int threads_ = 0;
 };
 
-/// Rigid motion (R, t) that best maps rest rows `rows` onto current (least squares, Kabsch).
-/// Identity when fewer than 3 rows. No allocation.
-void rigid_fit(const Positions& rest, const Positions& current, const std::vector<int>& rows,
+/// Rigid motion (R, t) that best maps rest onto current (#markers × 3 each, mm) under
+/// `weights` (#markers, ≥ 0; see mofrag::rigid_alignment): identity when fewer than 3 rows
+/// carry weight or they are collinear. No allocation.
+void rigid_fit(const Positions& rest, const Positions& current, const Eigen::VectorXd& weights,
                Eigen::Matrix3d* R, Eigen::Vector3d* t) noexcept;
+
+/// Weights for rigid_fit: 1 on `rows`, 0 on the other of `markers` rows.
+Eigen::VectorXd rigid_weights(int markers, const std::vector<int>& rows);
 
 /// Forehead, nose and jig rows of layout if there are ≥ 3 among `used`, else `used`.
 std::vector<int> rigid_rows(const MarkerLayout* layout, const std::vector<int>& used);

@@ -318,7 +318,7 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
             if (k > 0) B.surface = std::make_unique<BezierSurface>(surface_);
         }
     };
-    rigid_markers_ = rigid_rows(layout, surface_.used_markers());
+    rigid_weight_ = rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, surface_.used_markers()));
     build_blocks(prefix);
     if (nblocks > 1) {
         // The cost model is rough and the real costs depend on the machine: time each block
@@ -454,7 +454,7 @@ void BidsDeformer::deform(const Positions& markers, const std::vector<SampleStat
     hold_invalid(markers, state, current_);
     Eigen::Matrix3d R;
     Eigen::Vector3d tr;
-    rigid_fit(rest_, current_, rigid_markers_, &R, &tr);
+    rigid_fit(rest_, current_, rigid_weight_, &R, &tr);
     alignas(32) double Rt[16];  // R's columns and t, four doubles each
     for (int c = 0; c < 3; ++c) {
         for (int r = 0; r < 3; ++r) Rt[4 * c + r] = R(r, c);

@@ -85,7 +85,7 @@ private:
     Positions current_;          ///< markers with invalid ones held
     Eigen::MatrixX3d V_rest_;
     std::vector<SurfaceAttachment> att_;
-    std::vector<int> rigid_markers_;
+    Eigen::VectorXd rigid_weight_;  ///< #markers: 1 on the rigid rows
     int threads_ = 0;
 };
 

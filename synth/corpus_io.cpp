@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/rigid_alignment.h"
 #include "replay/c3d.h"
 #include "replay/layout_json.h"
 #include "replay/take_io.h"
@@ -127,14 +128,12 @@ std::optional<double> align_to_reference(Take& take, const std::map<std::string,
         ++c;
     }
     // Collinear (or coincident) points leave the rotation about their line undetermined.
-    const Eigen::Matrix3Xd centred = from.colwise() - from.rowwise().mean();
-    const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(centred);
-    if (svd.singularValues()(1) < 1e-6 * std::max(1.0, svd.singularValues()(0))) return std::nullopt;
-    const Eigen::Matrix4d T = Eigen::umeyama(from, to, /*with_scaling=*/false);
-    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-    const Eigen::RowVector3d t = T.topRightCorner<3, 1>().transpose();
+    const std::optional<Eigen::Isometry3d> T = rigid_alignment(from, to, nullptr);
+    if (!T) return std::nullopt;
+    const Eigen::Matrix3d R = T->linear();
+    const Eigen::RowVector3d t = T->translation().transpose();
     for (auto& f : take.frames) f.P = ((f.P * R.transpose()).rowwise() + t).eval();
-    const Eigen::Matrix3Xd moved = (R * from).colwise() + T.topRightCorner<3, 1>();
+    const Eigen::Matrix3Xd moved = (R * from).colwise() + T->translation();
     return std::sqrt((moved - to).squaredNorm() / static_cast<double>(have.size()));
 }
 
