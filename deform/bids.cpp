@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "deform/baselines.h"
+#include "deform/bids_kernels.h"
 
 #include <opencv2/flann/flann.hpp>
 
@@ -18,138 +19,108 @@ namespace mofrag::deform {
 
 namespace {
 
-// The patch's point and the two derivative sums at barycentric (l0, l1, l2), from its 22
-// evaluation points (column-major 22 × 3 in c0, c1, c2). Written out per coordinate: a nested
-// loop here keeps the compiler from vectorising.
-#define MOFRAG_PATCH_SUMS(l1_, l2_)                                                                              \
-    const double l1 = (l1_), l2 = (l2_), l0 = 1 - l1 - l2;                                                   \
-    const double l00 = l0 * l0, l11 = l1 * l1, l22 = l2 * l2;                                                  \
-    const double w0 = l00 * l0, w1 = 3 * l00 * l1, w2 = 3 * l00 * l2, w3 = 3 * l0 * l11, w4 = 6 * l0 * l1 * l2, \
-                 w5 = 3 * l0 * l22, w6 = l11 * l1, w7 = 3 * l11 * l2, w8 = 3 * l1 * l22, w9 = l22 * l2;        \
-    const double q0 = l00, q1 = 2 * l0 * l1, q2 = 2 * l0 * l2, q3 = l11, q4 = 2 * l1 * l2, q5 = l22;          \
-    const double p[3] = {MOFRAG_P(c0), MOFRAG_P(c1), MOFRAG_P(c2)};                                            \
-    const double du[3] = {MOFRAG_DU(c0), MOFRAG_DU(c1), MOFRAG_DU(c2)};                                        \
-    const double dv[3] = {MOFRAG_DV(c0), MOFRAG_DV(c1), MOFRAG_DV(c2)};                                        \
-    const double n0 = du[1] * dv[2] - du[2] * dv[1], n1 = du[2] * dv[0] - du[0] * dv[2],                       \
-                 n2 = du[0] * dv[1] - du[1] * dv[0];                                                           \
-    const double nn = n0 * n0 + n1 * n1 + n2 * n2
-#define MOFRAG_P(k) (w0 * k[0] + w1 * k[1] + w2 * k[2] + w3 * k[3] + w4 * k[4] + w5 * k[5] + w6 * k[6] + \
-                     w7 * k[7] + w8 * k[8] + w9 * k[9])
-#define MOFRAG_DU(k) (q0 * k[10] + q1 * k[11] + q2 * k[12] + q3 * k[13] + q4 * k[14] + q5 * k[15])
-#define MOFRAG_DV(k) (q0 * k[16] + q1 * k[17] + q2 * k[18] + q3 * k[19] + q4 * k[20] + q5 * k[21])
+constexpr int kShepardNeighbours = 8;
 
-// One patch's vertices [b, e) that sit on the surface: B(u,v) + o3 n, with the patch's 22
-// evaluation points broadcast, so the loop vectorises across vertices (one square root and
-// one division each).
-// The hot kernels are built for AVX-512, AVX2 and baseline x86-64, picked at load time.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define MOFRAG_KERNEL_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define MOFRAG_KERNEL_CLONES
-#endif
-
-MOFRAG_KERNEL_CLONES
-void reconstruct_normal(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
-                        const double* __restrict O3, double* __restrict X, double* __restrict Y,
-                        double* __restrict Z) noexcept {
-    const double *c0 = E, *c1 = E + 22, *c2 = E + 44;  // column-major 22 × 3
-#pragma omp simd
-    for (int i = b; i < e; ++i) {
-        MOFRAG_PATCH_SUMS(U[i], Vp[i]);
-        const double s = O3[i] / std::sqrt(nn + 1e-300);  // never 1/0
-        X[i] = p[0] + s * n0;
-        Y[i] = p[1] + s * n1;
-        Z[i] = p[2] + s * n2;
-    }
-}
-
-// The patch's vertices [b, e) with a tangential offset too (beyond the boundary):
-// B(u,v) + o1 e1 + o2 e2 + o3 n, e1 = du/|du|, e2 = n × e1 = (N × du)/(|N| |du|).
-MOFRAG_KERNEL_CLONES
-void reconstruct_frame(const double* E, int b, int e, const double* __restrict U, const double* __restrict Vp,
-                       const double* __restrict O1, const double* __restrict O2, const double* __restrict O3,
-                       double* __restrict X, double* __restrict Y, double* __restrict Z) noexcept {
-    const double *c0 = E, *c1 = E + 22, *c2 = E + 44;  // column-major 22 × 3
-#pragma omp simd
-    for (int i = b; i < e; ++i) {
-        MOFRAG_PATCH_SUMS(U[i], Vp[i]);
-        const double uu = du[0] * du[0] + du[1] * du[1] + du[2] * du[2];
-        const double ln = std::sqrt(nn + 1e-300), lu = std::sqrt(uu + 1e-300);  // never 1/0
-        const double inv = 1 / (ln * lu);
-        const double a = O1[i] * ln * inv, bb = O2[i] * inv, cc = O3[i] * lu * inv;  // o1/|du|, o2/(|N||du|), o3/|N|
-        const double f0 = n1 * du[2] - n2 * du[1], f1 = n2 * du[0] - n0 * du[2], f2 = n0 * du[1] - n1 * du[0];
-        X[i] = p[0] + a * du[0] + bb * f0 + cc * n0;
-        Y[i] = p[1] + a * du[1] + bb * f1 + cc * n1;
-        Z[i] = p[2] + a * du[2] + bb * f2 + cc * n2;
-    }
-}
-#undef MOFRAG_PATCH_SUMS
-#undef MOFRAG_P
-#undef MOFRAG_DU
-#undef MOFRAG_DV
-
-// x, y, z, 0 in one register (the GCC / Clang vector extension: AVX where the clone has it,
-// two SSE halves otherwise).
-typedef double V4 __attribute__((vector_size(32)));
-
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wpsabi"  // internal: no ABI crosses this file
-inline V4 load4(const double* p) noexcept {
-    V4 r;
-    std::memcpy(&r, p, sizeof r);
-    return r;
-}
-
-// Fall-off rows [b0, b1): out = rigid + w f (own − rigid) + Σ_k w (1 − f) w_k D_k, rigid =
-// R rest + t (R columns and t in `Rt`, four doubles each); D_k the anchors' displacements.
-// One row at a time with x, y, z in one vector: the field is a short sparse sum (no gathers).
-MOFRAG_KERNEL_CLONES
-void falloff_rows(const double* Rt, int b0, int b1, const int* __restrict rows, const double* __restrict rest,
-                  const double* __restrict own_share, const int* __restrict own_slot, const int* __restrict fb,
-                  const int* __restrict fa, const double* __restrict fw, const double* __restrict disp,
-                  const double* __restrict sx, const double* __restrict sy, const double* __restrict sz,
-                  double* __restrict out, Eigen::Index lo) noexcept {
-    const V4 c0 = load4(Rt), c1 = load4(Rt + 4), c2 = load4(Rt + 8), t = load4(Rt + 12);
-    for (int b = b0; b < b1; ++b) {
-        const V4 p = load4(rest + 4 * static_cast<std::ptrdiff_t>(b));
-        const V4 r = c0 * p[0] + c1 * p[1] + c2 * p[2] + t;
-        V4 d0 = {0, 0, 0, 0}, d1 = {0, 0, 0, 0};  // two sums: shorter dependency chains
-        int e = fb[b];
-        const int end = fb[b + 1];
-        for (; e + 1 < end; e += 2) {
-            d0 += fw[e] * load4(disp + 4 * static_cast<std::ptrdiff_t>(fa[e]));
-            d1 += fw[e + 1] * load4(disp + 4 * static_cast<std::ptrdiff_t>(fa[e + 1]));
-        }
-        if (e < end) d0 += fw[e] * load4(disp + 4 * static_cast<std::ptrdiff_t>(fa[e]));
-        V4 d = d0 + d1;
-        const int k = own_slot[b];
-        if (k >= 0) {
-            const V4 own = {sx[k], sy[k], sz[k], 0};
-            d += own_share[b] * (own - r);
-        }
-        const bool ok = std::isfinite(d[0]) && std::isfinite(d[1]) && std::isfinite(d[2]);
-        const int i = rows[b];
-        out[i] = r[0] + (ok ? d[0] : 0.0);
-        out[i + lo] = r[1] + (ok ? d[1] : 0.0);
-        out[i + 2 * lo] = r[2] + (ok ? d[2] : 0.0);
-    }
-}
-
-#pragma GCC diagnostic pop
-
-}  // namespace
-
-
-struct BidsDeformer::Outside {
+/// Mesh rows beyond the surface's boundary (or weight < 1) and their smooth field.
+struct Outside {
     std::vector<int> rows;       ///< mesh rows beyond the boundary (or weight < 1)
     std::vector<double> follow;  ///< per row: share f of its own boundary frame (1 at the boundary)
     std::vector<int> nbr;        ///< per row: kShepardNeighbours inside mesh rows (−1 unused)
     std::vector<double> nw;      ///< ... and their normalised weights
 };
 
-BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
-                           const DeformOptions& options, const MarkerLayout* layout)
+/// How each fall-off row mixes its own boundary frame and the field, and which rows need
+/// their own surface point.
+struct Shares {
+    std::vector<double> own, field;  ///< per fall-off row: w f (own frame), w (1 − f) (field)
+    std::vector<int> blend_of;       ///< per mesh row: its fall-off row, or −1
+    /// Per mesh row: needs its own surface point (all inside the surface, and those beyond it
+    /// that still follow their boundary frame; fully rigid or field-only ones do not).
+    std::vector<char> on_surface;
+};
+
+/// Field terms of fall-off row b that carry weight.
+int field_count(const Outside& outside, const Shares& shares, int b) {
+    constexpr int K = kShepardNeighbours;
+    int n = 0;
+    for (int c = 0; c < K; ++c) {
+        const size_t e = static_cast<size_t>(b) * K + static_cast<size_t>(c);
+        n += outside.nbr[e] >= 0 && shares.field[static_cast<size_t>(b)] * outside.nw[e] > 0;
+    }
+    return n;
+}
+
+}  // namespace
+
+struct BidsDeformer::Impl {
+    Impl(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest, const DeformOptions& options,
+         const MarkerLayout* layout);
+
+    // Set-up stages, in the order the constructor runs them.
+    ProjectionOptions projection_options(const Mesh& neutral, const ControlTriangulation& t,
+                                         const DeformOptions& options, const MarkerLayout* layout) const;
+    void project_vertices(const Mesh& neutral, const ProjectionOptions& po);
+    Outside falloff_field(double falloff_start_mm, const std::vector<signed char>& side) const;
+    Shares falloff_shares(const Outside& outside) const;
+    void store_falloff_rows(const Outside& outside, const Shares& shares);
+    std::vector<double> row_costs(const Outside& outside, const Shares& shares) const;
+    int block_count() const;
+    void build_blocks(const std::vector<double>& prefix, int nblocks, const Outside& outside, const Shares& shares);
+    void layout_block(Block& B, const Outside& outside, const Shares& shares, std::vector<int>& slot,
+                      std::vector<int>& anchor_of);
+    void sort_block_points(Block& B, const std::vector<int>& points, std::vector<int>& slot) const;
+    void place_block_anchors(Block& B, std::vector<int>& anchors, const std::vector<int>& slot,
+                             std::vector<int>& anchor_of) const;
+    void block_falloff_terms(const Block& B, const Outside& outside, const Shares& shares,
+                             const std::vector<int>& slot, const std::vector<int>& anchor_of);
+    void calibrate(const std::vector<double>& prefix, int nblocks, const Outside& outside, const Shares& shares);
+
+    // Per frame.
+    void deform(const Positions& markers, const std::vector<SampleState>& state, Eigen::MatrixX3d& V_out) noexcept;
+    void run_block(Block& B, const double* Rt, double* out, Eigen::Index lo) noexcept;
+    static void fill_eval_nets(const BezierSurface& surface, Block& B) noexcept;
+    std::vector<double> block_times(int frames);  ///< per block, ns (set-up only; see calibrate)
+
+    std::vector<Block> blocks_;
+    /// Fall-off rows (beyond the surface's boundary, or weight < 1), in mesh order, for each:
+    /// the mesh row, its rest position, the share w·f of its own boundary frame and that
+    /// point's sorted entry in its block (−1 when the share is 0), and its field: block anchors
+    /// with weights w·(1 − f)·w_k (compressed rows; none for rigid rows).
+    std::vector<int> blend_;
+    std::vector<Quad> blend_rest_;
+    std::vector<double> own_share_;
+    std::vector<int> own_slot_;
+    std::vector<int> field_begin_, field_anchor_;
+    std::vector<double> field_w_;
+    BezierSurface surface_;
+    Positions rest_;
+    Positions current_;          ///< markers with invalid ones held
+    Eigen::MatrixX3d V_rest_;
+    std::vector<SurfaceAttachment> att_;
+    Eigen::VectorXd rigid_weight_;  ///< #markers: 1 on the rigid rows
+    int threads_ = 0;
+};
+
+// ---- set-up ---------------------------------------------------------------------------
+
+BidsDeformer::Impl::Impl(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
+                         const DeformOptions& options, const MarkerLayout* layout)
     : surface_(t, rest), rest_(rest), current_(rest), V_rest_(neutral.V), threads_(options.threads) {
+    const ProjectionOptions po = projection_options(neutral, t, options, layout);
+    project_vertices(neutral, po);
+    const Outside outside = falloff_field(po.falloff_start_mm, po.vertex_side);
+    const Shares shares = falloff_shares(outside);
+    const std::vector<double> prefix = row_costs(outside, shares);
+    store_falloff_rows(outside, shares);
+    rigid_weight_ = rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, surface_.used_markers()));
+    const int nblocks = block_count();
+    build_blocks(prefix, nblocks, outside, shares);
+    if (nblocks > 1) calibrate(prefix, nblocks, outside, shares);
+}
+
+ProjectionOptions BidsDeformer::Impl::projection_options(const Mesh& neutral, const ControlTriangulation& t,
+                                                         const DeformOptions& options,
+                                                         const MarkerLayout* layout) const {
     ProjectionOptions po;
     po.samples = options.projection_samples;
     po.candidates = options.projection_candidates;
@@ -158,185 +129,18 @@ BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, c
     po.falloff_start_mm = options.falloff_start * surface_.median_edge_length();
     po.falloff_end_mm = options.falloff_end * surface_.median_edge_length();
     if (layout) {
-        po.vertex_side = lip_sides(neutral, *layout, rest);
+        po.vertex_side = lip_sides(neutral, *layout, rest_);
         po.triangle_side = triangle_lip_sides(t.triangles, *layout);
     }
-    const Eigen::MatrixX3d N = neutral.N.rows() == neutral.V.rows() ? neutral.N : vertex_normals(neutral.V, neutral.F);
-    att_ = project_to_surface(surface_, neutral.V, N, po);
-    const Outside outside = setup_outside(po.falloff_start_mm, po.vertex_side);
-    const int P = surface_.patch_count();
-    const int nv = static_cast<int>(att_.size());
-    const int nb = static_cast<int>(outside.rows.size());
-    constexpr int K = kShepardNeighbours;
-    // Shares of each fall-off row: w f of its own boundary frame, w (1 − f) of the field.
-    std::vector<double> own(static_cast<size_t>(nb)), field(static_cast<size_t>(nb));
-    std::vector<int> blend_of(static_cast<size_t>(nv), -1);
-    // Vertices whose output needs their own surface point: all inside the surface, and those
-    // beyond it that still follow their boundary frame (fully rigid or field-only ones do not).
-    std::vector<char> on_surface(static_cast<size_t>(nv), 1);
-    for (int b = 0; b < nb; ++b) {
-        const int i = outside.rows[static_cast<size_t>(b)];
-        const double w = std::clamp(att_[static_cast<size_t>(i)].weight, 0.0, 1.0);
-        const double f = outside.follow[static_cast<size_t>(b)];
-        own[static_cast<size_t>(b)] = w * f;
-        field[static_cast<size_t>(b)] = w * (1 - f);
-        blend_of[static_cast<size_t>(i)] = b;
-        if (!(own[static_cast<size_t>(b)] > 0)) on_surface[static_cast<size_t>(i)] = 0;
-    }
-    auto field_count = [&](int b) {
-        int n = 0;
-        for (int c = 0; c < K; ++c) {
-            const size_t e = static_cast<size_t>(b) * K + static_cast<size_t>(c);
-            n += outside.nbr[e] >= 0 && field[static_cast<size_t>(b)] * outside.nw[e] > 0;
-        }
-        return n;
-    };
-    // Blocks: one per thread, split by the estimated cost of each row (a surface point, a
-    // copy, a fall-off blend and its field terms).
-#ifdef _OPENMP
-    const int team = threads_ > 0 ? threads_ : omp_get_max_threads();
-#else
-    const int team = 1;
-#endif
-    const int nblocks = std::clamp(team, 1, std::max(1, nv / 256));
-    std::vector<double> prefix(static_cast<size_t>(nv) + 1, 0.0);
-    for (int i = 0; i < nv; ++i) {
-        const int b = blend_of[static_cast<size_t>(i)];
-        double c = on_surface[static_cast<size_t>(i)] ? 3.0 : 0.0;
-        c += b < 0 ? 1.0 : 2.0 + 0.6 * field_count(b);
-        prefix[static_cast<size_t>(i) + 1] = prefix[static_cast<size_t>(i)] + c;
-    }
-    // The fall-off rows' fixed data.
-    blend_ = outside.rows;
-    blend_rest_.resize(static_cast<size_t>(nb));
-    own_share_ = own;
-    own_slot_.assign(static_cast<size_t>(nb), -1);
-    field_begin_.assign(static_cast<size_t>(nb) + 1, 0);
-    for (int b = 0; b < nb; ++b) {
-        const int i = blend_[static_cast<size_t>(b)];
-        blend_rest_[static_cast<size_t>(b)] = Quad{{V_rest_(i, 0), V_rest_(i, 1), V_rest_(i, 2), 0}};
-        field_begin_[static_cast<size_t>(b) + 1] = field_begin_[static_cast<size_t>(b)] + field_count(b);
-    }
-    field_anchor_.assign(static_cast<size_t>(field_begin_.back()), 0);
-    field_w_.assign(static_cast<size_t>(field_begin_.back()), 0.0);
-    // Blocks for a row cost (prefix sums): equal shares, edges on whole cache lines (8 rows).
-    auto build_blocks = [&](const std::vector<double>& prefix) {
-        std::vector<int> edges(static_cast<size_t>(nblocks) + 1, nv);
-        edges[0] = 0;
-        for (int k = 1; k < nblocks; ++k) {
-            const double target = prefix.back() * k / nblocks;
-            int i = static_cast<int>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
-            edges[static_cast<size_t>(k)] = std::clamp((i + 4) / 8 * 8, edges[static_cast<size_t>(k) - 1], nv);
-        }
-        blocks_.clear();
-        blocks_.resize(static_cast<size_t>(nblocks));
-        std::vector<int> slot(static_cast<size_t>(nv), -1), anchor_of(static_cast<size_t>(nv), -1);
-        for (int k = 0; k < nblocks; ++k) {
-            Block& B = blocks_[static_cast<size_t>(k)];
-            B.r0 = edges[static_cast<size_t>(k)];
-            B.r1 = edges[static_cast<size_t>(k) + 1];
-            B.b0 = static_cast<int>(std::lower_bound(blend_.begin(), blend_.end(), B.r0) - blend_.begin());
-            B.b1 = static_cast<int>(std::lower_bound(blend_.begin(), blend_.end(), B.r1) - blend_.begin());
-            // Its field anchors, and the surface points to evaluate: its own rows' and the anchors'.
-            std::vector<int> anchors, points;
-            for (int b = B.b0; b < B.b1; ++b)
-                for (int c = 0; c < K; ++c) {
-                    const size_t e = static_cast<size_t>(b) * K + static_cast<size_t>(c);
-                    const int j = outside.nbr[e];
-                    if (j < 0 || !(field[static_cast<size_t>(b)] * outside.nw[e] > 0) || anchor_of[static_cast<size_t>(j)] >= 0) continue;
-                    anchor_of[static_cast<size_t>(j)] = 0;  // seen
-                    anchors.push_back(j);
-                }
-            for (int i = B.r0; i < B.r1; ++i)
-                if (on_surface[static_cast<size_t>(i)]) points.push_back(i);
-            for (int j : anchors)
-                if (j < B.r0 || j >= B.r1) points.push_back(j);
-            // Sorted by patch and, within a patch, those on the surface first: their tangential
-            // offset is the projection's residual (≤ 1e-9 mm, dropped), so they need only the normal.
-            auto bucket = [&](int i) {
-                const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
-                return 2 * a.patch + (std::hypot(a.offset.x(), a.offset.y()) > 1e-9 ? 1 : 0);
-            };
-            B.patch_begin.assign(2 * static_cast<size_t>(P) + 1, 0);
-            for (int i : points) ++B.patch_begin[static_cast<size_t>(bucket(i)) + 1];
-            for (int p = 0; p < 2 * P; ++p) B.patch_begin[static_cast<size_t>(p) + 1] += B.patch_begin[static_cast<size_t>(p)];
-            std::vector<int> fill(B.patch_begin.begin(), B.patch_begin.end() - 1);
-            const size_t ns = points.size();
-            for (auto* v : {&B.su, &B.sv, &B.so1, &B.so2, &B.so3, &B.sx, &B.sy, &B.sz}) v->assign(std::max<size_t>(ns, 1), 0.0);
-            for (int i : points) {
-                const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
-                const size_t e = static_cast<size_t>(fill[static_cast<size_t>(bucket(i))]++);
-                B.su[e] = a.u;
-                B.sv[e] = a.v;
-                B.so1[e] = a.offset.x();
-                B.so2[e] = a.offset.y();
-                B.so3[e] = a.offset.z();
-                slot[static_cast<size_t>(i)] = static_cast<int>(e);
-            }
-            B.gather_slot.resize(static_cast<size_t>(B.r1 - B.r0));
-            for (int i = B.r0; i < B.r1; ++i)
-                B.gather_slot[static_cast<size_t>(i - B.r0)] = blend_of[static_cast<size_t>(i)] >= 0 ? -1 : slot[static_cast<size_t>(i)];
-            // Anchors in sorted (= patch) order, so each patch displaces its own right after evaluating them.
-            std::sort(anchors.begin(), anchors.end(),
-                      [&](int x, int y) { return slot[static_cast<size_t>(x)] < slot[static_cast<size_t>(y)]; });
-            const int na = static_cast<int>(anchors.size());
-            B.anchor_slot.resize(static_cast<size_t>(na));
-            B.anchor_rest.assign(static_cast<size_t>(std::max(na, 1)), Quad{{0, 0, 0, 0}});
-            B.anchor_disp.assign(static_cast<size_t>(std::max(na, 1)), Quad{{0, 0, 0, 0}});
-            B.anchor_begin.assign(static_cast<size_t>(P) + 1, 0);
-            for (int s = 0; s < na; ++s) {
-                const int j = anchors[static_cast<size_t>(s)];
-                anchor_of[static_cast<size_t>(j)] = s;
-                B.anchor_slot[static_cast<size_t>(s)] = slot[static_cast<size_t>(j)];
-                B.anchor_rest[static_cast<size_t>(s)] = Quad{{V_rest_(j, 0), V_rest_(j, 1), V_rest_(j, 2), 0}};
-                ++B.anchor_begin[static_cast<size_t>(att_[static_cast<size_t>(j)].patch) + 1];
-            }
-            for (int p = 0; p < P; ++p) B.anchor_begin[static_cast<size_t>(p) + 1] += B.anchor_begin[static_cast<size_t>(p)];
-            // The block's fall-off rows: own point and field in block terms.
-            for (int b = B.b0; b < B.b1; ++b) {
-                const int i = blend_[static_cast<size_t>(b)];
-                if (own[static_cast<size_t>(b)] > 0) own_slot_[static_cast<size_t>(b)] = slot[static_cast<size_t>(i)];
-                int e = field_begin_[static_cast<size_t>(b)];
-                for (int c = 0; c < K; ++c) {
-                    const size_t q = static_cast<size_t>(b) * K + static_cast<size_t>(c);
-                    const int j = outside.nbr[q];
-                    const double w = field[static_cast<size_t>(b)] * outside.nw[q];
-                    if (j < 0 || !(w > 0)) continue;
-                    field_anchor_[static_cast<size_t>(e)] = anchor_of[static_cast<size_t>(j)];
-                    field_w_[static_cast<size_t>(e)] = w;
-                    ++e;
-                }
-            }
-            for (int j : anchors) anchor_of[static_cast<size_t>(j)] = -1;
-            for (int i : points) slot[static_cast<size_t>(i)] = -1;
-        }
-        for (int k = 0; k < nblocks; ++k) {
-            Block& B = blocks_[static_cast<size_t>(k)];
-            for (int p = 0; p < P; ++p)
-                if (B.patch_begin[2 * static_cast<size_t>(p) + 2] > B.patch_begin[2 * static_cast<size_t>(p)]) B.patches.push_back(p);
-            B.eval.resize(static_cast<size_t>(P));
-            if (k > 0) B.surface = std::make_unique<BezierSurface>(surface_);
-        }
-    };
-    rigid_weight_ = rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, surface_.used_markers()));
-    build_blocks(prefix);
-    if (nblocks > 1) {
-        // The cost model is rough and the real costs depend on the machine: time each block
-        // on the rest pose, scale its rows' costs by measured / modelled, and split again.
-        const std::vector<double> modelled = block_times(4);
-        std::vector<double> scaled(prefix.size(), 0.0);
-        for (int k = 0; k < nblocks; ++k) {
-            const Block& B = blocks_[static_cast<size_t>(k)];
-            const double model = prefix[static_cast<size_t>(B.r1)] - prefix[static_cast<size_t>(B.r0)];
-            const double f = model > 0 && modelled[static_cast<size_t>(k)] > 0 ? modelled[static_cast<size_t>(k)] / model : 1.0;
-            for (int i = B.r0; i < B.r1; ++i)
-                scaled[static_cast<size_t>(i) + 1] = scaled[static_cast<size_t>(i)] + f * (prefix[static_cast<size_t>(i) + 1] - prefix[static_cast<size_t>(i)]);
-        }
-        build_blocks(scaled);
-    }
+    return po;
 }
 
-BidsDeformer::Outside BidsDeformer::setup_outside(double falloff_start_mm, const std::vector<signed char>& side) const {
+void BidsDeformer::Impl::project_vertices(const Mesh& neutral, const ProjectionOptions& po) {
+    const Eigen::MatrixX3d N = neutral.N.rows() == neutral.V.rows() ? neutral.N : vertex_normals(neutral.V, neutral.F);
+    att_ = project_to_surface(surface_, neutral.V, N, po);
+}
+
+Outside BidsDeformer::Impl::falloff_field(double falloff_start_mm, const std::vector<signed char>& side) const {
     // Vertices beyond the surface's boundary (tangential offset in the boundary frame). Their
     // nearest boundary patch changes abruptly around a convex corner of the boundary, so
     // following it alone creases the skin there; they follow instead a smooth field: a
@@ -416,20 +220,228 @@ BidsDeformer::Outside BidsDeformer::setup_outside(double falloff_start_mm, const
     return out;
 }
 
-std::vector<SurfacePatch> BidsDeformer::control_surface() const {
-    std::vector<SurfacePatch> out(static_cast<size_t>(surface_.patch_count()));
-    for (int p = 0; p < surface_.patch_count(); ++p) {
-        SurfacePatch& s = out[static_cast<size_t>(p)];
-        s.macro_triangle = p / 3;
-        s.sub_patch = p % 3;
-        const Eigen::Vector3i m = surface_.macro_markers(p);
-        s.macro_markers = {m[0], m[1], m[2]};
-        s.control = surface_.net(p);
+Shares BidsDeformer::Impl::falloff_shares(const Outside& outside) const {
+    const int nv = static_cast<int>(att_.size());
+    const int nb = static_cast<int>(outside.rows.size());
+    Shares s;
+    s.own.resize(static_cast<size_t>(nb));
+    s.field.resize(static_cast<size_t>(nb));
+    s.blend_of.assign(static_cast<size_t>(nv), -1);
+    s.on_surface.assign(static_cast<size_t>(nv), 1);
+    for (int b = 0; b < nb; ++b) {
+        const int i = outside.rows[static_cast<size_t>(b)];
+        const double w = std::clamp(att_[static_cast<size_t>(i)].weight, 0.0, 1.0);
+        const double f = outside.follow[static_cast<size_t>(b)];
+        s.own[static_cast<size_t>(b)] = w * f;
+        s.field[static_cast<size_t>(b)] = w * (1 - f);
+        s.blend_of[static_cast<size_t>(i)] = b;
+        if (!(s.own[static_cast<size_t>(b)] > 0)) s.on_surface[static_cast<size_t>(i)] = 0;
     }
-    return out;
+    return s;
 }
 
-void BidsDeformer::fill_eval_nets(const BezierSurface& surface, Block& B) noexcept {
+std::vector<double> BidsDeformer::Impl::row_costs(const Outside& outside, const Shares& shares) const {
+    // Prefix sums of the estimated cost of each row: a surface point, a copy, a fall-off
+    // blend and its field terms.
+    const int nv = static_cast<int>(att_.size());
+    std::vector<double> prefix(static_cast<size_t>(nv) + 1, 0.0);
+    for (int i = 0; i < nv; ++i) {
+        const int b = shares.blend_of[static_cast<size_t>(i)];
+        double c = shares.on_surface[static_cast<size_t>(i)] ? 3.0 : 0.0;
+        c += b < 0 ? 1.0 : 2.0 + 0.6 * field_count(outside, shares, b);
+        prefix[static_cast<size_t>(i) + 1] = prefix[static_cast<size_t>(i)] + c;
+    }
+    return prefix;
+}
+
+void BidsDeformer::Impl::store_falloff_rows(const Outside& outside, const Shares& shares) {
+    // The fall-off rows' fixed data (their block terms come with the blocks).
+    const int nb = static_cast<int>(outside.rows.size());
+    blend_ = outside.rows;
+    blend_rest_.resize(static_cast<size_t>(nb));
+    own_share_ = shares.own;
+    own_slot_.assign(static_cast<size_t>(nb), -1);
+    field_begin_.assign(static_cast<size_t>(nb) + 1, 0);
+    for (int b = 0; b < nb; ++b) {
+        const int i = blend_[static_cast<size_t>(b)];
+        blend_rest_[static_cast<size_t>(b)] = Quad{{V_rest_(i, 0), V_rest_(i, 1), V_rest_(i, 2), 0}};
+        field_begin_[static_cast<size_t>(b) + 1] = field_begin_[static_cast<size_t>(b)] + field_count(outside, shares, b);
+    }
+    field_anchor_.assign(static_cast<size_t>(field_begin_.back()), 0);
+    field_w_.assign(static_cast<size_t>(field_begin_.back()), 0.0);
+}
+
+int BidsDeformer::Impl::block_count() const {
+    // One block per thread, each of at least 256 rows.
+#ifdef _OPENMP
+    const int team = threads_ > 0 ? threads_ : omp_get_max_threads();
+#else
+    const int team = 1;
+#endif
+    return std::clamp(team, 1, std::max(1, static_cast<int>(att_.size()) / 256));
+}
+
+void BidsDeformer::Impl::build_blocks(const std::vector<double>& prefix, int nblocks, const Outside& outside,
+                                      const Shares& shares) {
+    // Equal shares of the row costs (prefix sums), edges on whole cache lines (8 rows).
+    const int nv = static_cast<int>(att_.size());
+    const int P = surface_.patch_count();
+    std::vector<int> edges(static_cast<size_t>(nblocks) + 1, nv);
+    edges[0] = 0;
+    for (int k = 1; k < nblocks; ++k) {
+        const double target = prefix.back() * k / nblocks;
+        int i = static_cast<int>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
+        edges[static_cast<size_t>(k)] = std::clamp((i + 4) / 8 * 8, edges[static_cast<size_t>(k) - 1], nv);
+    }
+    blocks_.clear();
+    blocks_.resize(static_cast<size_t>(nblocks));
+    std::vector<int> slot(static_cast<size_t>(nv), -1), anchor_of(static_cast<size_t>(nv), -1);
+    for (int k = 0; k < nblocks; ++k) {
+        Block& B = blocks_[static_cast<size_t>(k)];
+        B.r0 = edges[static_cast<size_t>(k)];
+        B.r1 = edges[static_cast<size_t>(k) + 1];
+        layout_block(B, outside, shares, slot, anchor_of);
+    }
+    for (int k = 0; k < nblocks; ++k) {
+        Block& B = blocks_[static_cast<size_t>(k)];
+        for (int p = 0; p < P; ++p)
+            if (B.patch_begin[2 * static_cast<size_t>(p) + 2] > B.patch_begin[2 * static_cast<size_t>(p)]) B.patches.push_back(p);
+        B.eval.resize(static_cast<size_t>(P));
+        if (k > 0) B.surface = std::make_unique<BezierSurface>(surface_);
+    }
+}
+
+void BidsDeformer::Impl::layout_block(Block& B, const Outside& outside, const Shares& shares, std::vector<int>& slot,
+                                      std::vector<int>& anchor_of) {
+    // slot, anchor_of: per mesh row, −1 on entry and on return (scratch shared by the blocks).
+    constexpr int K = kShepardNeighbours;
+    B.b0 = static_cast<int>(std::lower_bound(blend_.begin(), blend_.end(), B.r0) - blend_.begin());
+    B.b1 = static_cast<int>(std::lower_bound(blend_.begin(), blend_.end(), B.r1) - blend_.begin());
+    // Its field anchors, and the surface points to evaluate: its own rows' and the anchors'.
+    std::vector<int> anchors, points;
+    for (int b = B.b0; b < B.b1; ++b)
+        for (int c = 0; c < K; ++c) {
+            const size_t e = static_cast<size_t>(b) * K + static_cast<size_t>(c);
+            const int j = outside.nbr[e];
+            if (j < 0 || !(shares.field[static_cast<size_t>(b)] * outside.nw[e] > 0) || anchor_of[static_cast<size_t>(j)] >= 0) continue;
+            anchor_of[static_cast<size_t>(j)] = 0;  // seen
+            anchors.push_back(j);
+        }
+    for (int i = B.r0; i < B.r1; ++i)
+        if (shares.on_surface[static_cast<size_t>(i)]) points.push_back(i);
+    for (int j : anchors)
+        if (j < B.r0 || j >= B.r1) points.push_back(j);
+    sort_block_points(B, points, slot);
+    B.gather_slot.resize(static_cast<size_t>(B.r1 - B.r0));
+    for (int i = B.r0; i < B.r1; ++i)
+        B.gather_slot[static_cast<size_t>(i - B.r0)] = shares.blend_of[static_cast<size_t>(i)] >= 0 ? -1 : slot[static_cast<size_t>(i)];
+    place_block_anchors(B, anchors, slot, anchor_of);
+    block_falloff_terms(B, outside, shares, slot, anchor_of);
+    for (int j : anchors) anchor_of[static_cast<size_t>(j)] = -1;
+    for (int i : points) slot[static_cast<size_t>(i)] = -1;
+}
+
+void BidsDeformer::Impl::sort_block_points(Block& B, const std::vector<int>& points, std::vector<int>& slot) const {
+    // Sorted by patch and, within a patch, those on the surface first: their tangential
+    // offset is the projection's residual (≤ 1e-9 mm, dropped), so they need only the normal.
+    const int P = surface_.patch_count();
+    auto bucket = [&](int i) {
+        const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
+        return 2 * a.patch + (std::hypot(a.offset.x(), a.offset.y()) > 1e-9 ? 1 : 0);
+    };
+    B.patch_begin.assign(2 * static_cast<size_t>(P) + 1, 0);
+    for (int i : points) ++B.patch_begin[static_cast<size_t>(bucket(i)) + 1];
+    for (int p = 0; p < 2 * P; ++p) B.patch_begin[static_cast<size_t>(p) + 1] += B.patch_begin[static_cast<size_t>(p)];
+    std::vector<int> fill(B.patch_begin.begin(), B.patch_begin.end() - 1);
+    const size_t ns = points.size();
+    for (auto* v : {&B.su, &B.sv, &B.so1, &B.so2, &B.so3, &B.sx, &B.sy, &B.sz}) v->assign(std::max<size_t>(ns, 1), 0.0);
+    for (int i : points) {
+        const SurfaceAttachment& a = att_[static_cast<size_t>(i)];
+        const size_t e = static_cast<size_t>(fill[static_cast<size_t>(bucket(i))]++);
+        B.su[e] = a.u;
+        B.sv[e] = a.v;
+        B.so1[e] = a.offset.x();
+        B.so2[e] = a.offset.y();
+        B.so3[e] = a.offset.z();
+        slot[static_cast<size_t>(i)] = static_cast<int>(e);
+    }
+}
+
+void BidsDeformer::Impl::place_block_anchors(Block& B, std::vector<int>& anchors, const std::vector<int>& slot,
+                                             std::vector<int>& anchor_of) const {
+    // Anchors in sorted (= patch) order, so each patch displaces its own right after evaluating them.
+    const int P = surface_.patch_count();
+    std::sort(anchors.begin(), anchors.end(),
+              [&](int x, int y) { return slot[static_cast<size_t>(x)] < slot[static_cast<size_t>(y)]; });
+    const int na = static_cast<int>(anchors.size());
+    B.anchor_slot.resize(static_cast<size_t>(na));
+    B.anchor_rest.assign(static_cast<size_t>(std::max(na, 1)), Quad{{0, 0, 0, 0}});
+    B.anchor_disp.assign(static_cast<size_t>(std::max(na, 1)), Quad{{0, 0, 0, 0}});
+    B.anchor_begin.assign(static_cast<size_t>(P) + 1, 0);
+    for (int s = 0; s < na; ++s) {
+        const int j = anchors[static_cast<size_t>(s)];
+        anchor_of[static_cast<size_t>(j)] = s;
+        B.anchor_slot[static_cast<size_t>(s)] = slot[static_cast<size_t>(j)];
+        B.anchor_rest[static_cast<size_t>(s)] = Quad{{V_rest_(j, 0), V_rest_(j, 1), V_rest_(j, 2), 0}};
+        ++B.anchor_begin[static_cast<size_t>(att_[static_cast<size_t>(j)].patch) + 1];
+    }
+    for (int p = 0; p < P; ++p) B.anchor_begin[static_cast<size_t>(p) + 1] += B.anchor_begin[static_cast<size_t>(p)];
+}
+
+void BidsDeformer::Impl::block_falloff_terms(const Block& B, const Outside& outside, const Shares& shares,
+                                             const std::vector<int>& slot, const std::vector<int>& anchor_of) {
+    // The block's fall-off rows: own point and field in block terms.
+    constexpr int K = kShepardNeighbours;
+    for (int b = B.b0; b < B.b1; ++b) {
+        const int i = blend_[static_cast<size_t>(b)];
+        if (shares.own[static_cast<size_t>(b)] > 0) own_slot_[static_cast<size_t>(b)] = slot[static_cast<size_t>(i)];
+        int e = field_begin_[static_cast<size_t>(b)];
+        for (int c = 0; c < K; ++c) {
+            const size_t q = static_cast<size_t>(b) * K + static_cast<size_t>(c);
+            const int j = outside.nbr[q];
+            const double w = shares.field[static_cast<size_t>(b)] * outside.nw[q];
+            if (j < 0 || !(w > 0)) continue;
+            field_anchor_[static_cast<size_t>(e)] = anchor_of[static_cast<size_t>(j)];
+            field_w_[static_cast<size_t>(e)] = w;
+            ++e;
+        }
+    }
+}
+
+void BidsDeformer::Impl::calibrate(const std::vector<double>& prefix, int nblocks, const Outside& outside,
+                                   const Shares& shares) {
+    // The cost model is rough and the real costs depend on the machine: time each block
+    // on the rest pose, scale its rows' costs by measured / modelled, and split again.
+    const std::vector<double> modelled = block_times(4);
+    std::vector<double> scaled(prefix.size(), 0.0);
+    for (int k = 0; k < nblocks; ++k) {
+        const Block& B = blocks_[static_cast<size_t>(k)];
+        const double model = prefix[static_cast<size_t>(B.r1)] - prefix[static_cast<size_t>(B.r0)];
+        const double f = model > 0 && modelled[static_cast<size_t>(k)] > 0 ? modelled[static_cast<size_t>(k)] / model : 1.0;
+        for (int i = B.r0; i < B.r1; ++i)
+            scaled[static_cast<size_t>(i) + 1] = scaled[static_cast<size_t>(i)] + f * (prefix[static_cast<size_t>(i) + 1] - prefix[static_cast<size_t>(i)]);
+    }
+    build_blocks(scaled, nblocks, outside, shares);
+}
+
+std::vector<double> BidsDeformer::Impl::block_times(int frames) {
+    // One thread, block after block, on the rest pose (current_ at set-up; the rigid motion
+    // of the identity frame): the least time of `frames` runs each, ns.
+    alignas(32) const double Rt[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0};
+    Eigen::MatrixX3d V(V_rest_.rows(), 3);
+    std::vector<double> best(blocks_.size(), INFINITY);
+    for (int f = 0; f < frames; ++f)
+        for (size_t k = 0; k < blocks_.size(); ++k) {
+            const auto t0 = std::chrono::steady_clock::now();
+            run_block(blocks_[k], Rt, V.data(), V.rows());
+            best[k] = std::min(best[k], std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
+        }
+    return best;
+}
+
+// ---- per frame ------------------------------------------------------------------------
+
+void BidsDeformer::Impl::fill_eval_nets(const BezierSurface& surface, Block& B) noexcept {
     // Per-patch evaluation nets: the points and the two derivative difference nets, so a
     // vertex needs only 22 weighted sums.
     static constexpr int I[6] = {2, 1, 1, 0, 0, 0}, J[6] = {0, 1, 0, 2, 1, 0};
@@ -449,8 +461,8 @@ void BidsDeformer::fill_eval_nets(const BezierSurface& surface, Block& B) noexce
     }
 }
 
-void BidsDeformer::deform(const Positions& markers, const std::vector<SampleState>& state,
-                          Eigen::MatrixX3d& V_out) noexcept {
+void BidsDeformer::Impl::deform(const Positions& markers, const std::vector<SampleState>& state,
+                                Eigen::MatrixX3d& V_out) noexcept {
     hold_invalid(markers, state, current_);
     Eigen::Matrix3d R;
     Eigen::Vector3d tr;
@@ -480,22 +492,7 @@ void BidsDeformer::deform(const Positions& markers, const std::vector<SampleStat
     for (Block& B : blocks_) run_block(B, Rt, out, lo);
 }
 
-std::vector<double> BidsDeformer::block_times(int frames) {
-    // One thread, block after block, on the rest pose (current_ at set-up; the rigid motion
-    // of the identity frame): the least time of `frames` runs each, ns.
-    alignas(32) const double Rt[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0};
-    Eigen::MatrixX3d V(V_rest_.rows(), 3);
-    std::vector<double> best(blocks_.size(), INFINITY);
-    for (int f = 0; f < frames; ++f)
-        for (size_t k = 0; k < blocks_.size(); ++k) {
-            const auto t0 = std::chrono::steady_clock::now();
-            run_block(blocks_[k], Rt, V.data(), V.rows());
-            best[k] = std::min(best[k], std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
-        }
-    return best;
-}
-
-void BidsDeformer::run_block(Block& B, const double* Rt, double* out, Eigen::Index lo) noexcept {
+void BidsDeformer::Impl::run_block(Block& B, const double* Rt, double* out, Eigen::Index lo) noexcept {
     // The block's own copy of the moved surface (the first block's is surface_), so nothing
     // written this frame crosses to another core.
     BezierSurface& surface = B.surface ? *B.surface : surface_;
@@ -542,6 +539,39 @@ void BidsDeformer::run_block(Block& B, const double* Rt, double* out, Eigen::Ind
     }
     falloff_rows(Rt, B.b0, B.b1, blend_.data(), blend_rest_.data()->v, own_share_.data(), own_slot_.data(),
                  field_begin_.data(), field_anchor_.data(), field_w_.data(), adisp, sx, sy, sz, out, lo);
+}
+
+// ---- the public face ------------------------------------------------------------------
+
+BidsDeformer::BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
+                           const DeformOptions& options, const MarkerLayout* layout)
+    : impl_(std::make_unique<Impl>(neutral, t, rest, options, layout)) {}
+
+BidsDeformer::~BidsDeformer() = default;
+
+void BidsDeformer::deform(const Positions& markers, const std::vector<SampleState>& state,
+                          Eigen::MatrixX3d& V_out) noexcept {
+    impl_->deform(markers, state, V_out);
+}
+
+int BidsDeformer::vertex_count() const { return static_cast<int>(impl_->att_.size()); }
+int BidsDeformer::marker_count() const { return static_cast<int>(impl_->rest_.rows()); }
+Eigen::MatrixX3i BidsDeformer::control_triangles() const { return impl_->surface_.triangulation().triangles; }
+const BezierSurface& BidsDeformer::surface() const { return impl_->surface_; }
+const std::vector<SurfaceAttachment>& BidsDeformer::attachments() const { return impl_->att_; }
+
+std::vector<SurfacePatch> BidsDeformer::control_surface() const {
+    const BezierSurface& surface = impl_->surface_;
+    std::vector<SurfacePatch> out(static_cast<size_t>(surface.patch_count()));
+    for (int p = 0; p < surface.patch_count(); ++p) {
+        SurfacePatch& s = out[static_cast<size_t>(p)];
+        s.macro_triangle = p / 3;
+        s.sub_patch = p % 3;
+        const Eigen::Vector3i m = surface.macro_markers(p);
+        s.macro_markers = {m[0], m[1], m[2]};
+        s.control = surface.net(p);
+    }
+    return out;
 }
 
 }  // namespace mofrag::deform
