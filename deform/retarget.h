@@ -10,11 +10,17 @@
 
 namespace mofrag::deform {
 
-/// f: R³ → R³, f(x) = Σ w_i |x − s_i|³ + A x + b, interpolating f(s_i) = t_i.
+/// f: R³ → R³, f(x) = Σ w_i |x − s_i|³ + A x + b, interpolating f(s_i) = t_i (with
+/// Σ w_i = 0, Σ w_i s_iᵀ = 0). Solved and applied in centred coordinates scaled to unit RMS
+/// radius, so the result does not depend on where the points sit: f is equivariant under
+/// similarities, f_{G s, H t}(G x) = H f_{s, t}(x) for any rotation + translation + scale G of
+/// the source space and H of the target space.
 class RetargetWarp {
 public:
     /// source: #points × 3 mm (actor rest, capture space); target: #points × 3 mm (target mesh
-    /// space), same rows. Needs ≥ 4 finite, non-coplanar points; throws Error otherwise.
+    /// space), same rows. Throws Error naming the problem: different counts, < 4 points, a
+    /// non-finite point, two source points at the same place, or source points that are
+    /// collinear or coplanar (with the measured distance from the plane).
     RetargetWarp(const Positions& source, const Positions& target);
     /// Warps one point (mm, source space → target space).
     Eigen::Vector3d apply(const Eigen::Vector3d& x) const noexcept;
@@ -24,9 +30,11 @@ public:
     int point_count() const { return static_cast<int>(S_.rows()); }
 
 private:
-    Positions S_;                     ///< #points × 3 centres
-    Eigen::MatrixX3d W_;              ///< #points × 3 kernel weights
-    Eigen::Matrix3d A_;               ///< affine part
+    Eigen::Vector3d src_c_, dst_c_;   ///< centroids of the source and target points, mm
+    double src_s_ = 1, dst_s_ = 1;    ///< their RMS distances from the centroids, mm
+    Positions S_;                     ///< #points × 3 centres, centred and scaled
+    Eigen::MatrixX3d W_;              ///< #points × 3 kernel weights (scaled coordinates)
+    Eigen::Matrix3d A_;               ///< affine part (scaled coordinates)
     Eigen::Vector3d b_;
 };
 
