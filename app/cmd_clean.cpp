@@ -47,7 +47,7 @@ int run_clean(const CleanArgs& a) {
     std::vector<std::string> warnings;
     if (!a.layout.empty()) {
         const MarkerLayout layout = replay::read_layout_json(a.layout);
-        const std::vector<std::string> missing = capture::apply_layout(take, layout);
+        const std::vector<std::string> missing = clean::apply_layout(take, layout);
         if (!missing.empty() && static_cast<int>(missing.size()) == layout.size())
             throw UsageError(a.layout + ": names none of the " + std::to_string(take.marker_count()) +
                              " markers of " + a.in);
