@@ -73,6 +73,32 @@ struct Param {
     }
 };
 
+/// The header block's words (C3D guide, "The header section").
+struct Header {
+    std::size_t pblock = 0;      // 1-based block of the parameter section
+    std::size_t pstart = 0;      // its byte offset
+    int points = 0;              // word 2
+    int analog_per_frame = 0;    // word 3: analog words per point frame
+    int first = 0, last = 0;     // words 4, 5
+    float scale = 0;             // words 7-8; negative: float storage
+    int data_block = 0;          // word 9
+    int ratio = 0;               // word 10
+    float rate = 0;              // words 11-12
+};
+
+/// Where the frames are and how they are stored, once the parameters have had their say.
+struct DataLayout {
+    int points = 0;
+    double scale = 0;            // POINT:SCALE, else the header's
+    bool is_float = false;
+    double rate = 0;             // Hz; 0 when unknown
+    int data_block = 0;
+    std::int64_t first_frame = 1;
+    std::int64_t frames = 0;
+    int ratio = 0, channels = 0;
+    std::size_t word = 2, frame_bytes = 0, data_off = 0;
+};
+
 class Reader {
 public:
     Reader(const unsigned char* bytes, std::size_t size, const std::filesystem::path& name,
@@ -93,6 +119,7 @@ private:
     std::vector<Param> params_;
     std::map<int, std::string> group_names_;
     std::vector<std::string> group_order_;
+    int header_events_ = 0;
 
     [[noreturn]] void fail(std::int64_t offset, const std::string& what) const {
         throw FormatError(name_, offset, what);
@@ -100,6 +127,10 @@ private:
     /// A problem that lenient mode survives: throws when strict, else one warning line.
     void problem(std::int64_t offset, const std::string& what) {
         if (opt_.strict) fail(offset, what);
+        warning(offset, what);
+    }
+    /// A remark on a file that breaks no rule: a warning line in both modes.
+    void warning(std::int64_t offset, const std::string& what) {
         std::string line = name_.string();
         if (offset >= 0) line += ": byte " + std::to_string(offset);
         line += ": " + what;
@@ -143,7 +174,26 @@ public:
     }
 
 private:
+    // Stages of read(), in file order.
+    Header read_header();
+    std::size_t parameter_end(const Header& h);
     void parse_parameters(std::size_t start, std::size_t end);
+    std::size_t parse_record(std::size_t pos, std::size_t end, std::vector<std::pair<int, std::size_t>>& pending);
+    bool decode_values(Param& p, std::size_t body, std::size_t record_end);
+    void resolve_groups(const std::vector<std::pair<int, std::size_t>>& pending);
+    DataLayout point_format(const Header& h, Take& take);
+    void frame_range(const Header& h, DataLayout& d, Take& take);
+    void analog_layout(const Header& h, DataLayout& d);
+    void bound_data_section(const Header& h, DataLayout& d);
+    void read_labels(const DataLayout& d, Take& take);
+    void read_timecode(double rate, Take& take);
+    void read_events(const DataLayout& d, Take& take);
+    void read_metadata(Take& take);
+    std::optional<AnalogData> analog_parameters(const DataLayout& d, bool* analog_unsigned);
+    void read_frames(const DataLayout& d, Take& take, std::optional<AnalogData>& analog, bool analog_unsigned);
+    void read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf) const;
+    void fill_info(const Header& h, const DataLayout& d, const Take& take);
+
     const Param* find(const std::string& group, const std::string& name) const {
         for (const auto& p : params_)
             if (p.group == group && p.name == name) return &p;
@@ -161,94 +211,105 @@ void Reader::parse_parameters(std::size_t start, std::size_t end) {
     std::size_t pos = start + 4;
     std::vector<std::pair<int, std::size_t>> pending;  // (group id, index in params_)
     while (pos + 2 <= end) {
-        const int nlen = static_cast<std::int8_t>(b_[pos]);
-        const int gid = static_cast<std::int8_t>(b_[pos + 1]);
-        if (nlen == 0 || gid == 0) break;  // end of the parameter list
-        const std::size_t len = static_cast<std::size_t>(std::abs(nlen));
-        const std::size_t off_at = pos + 2 + len;
-        if (off_at + 2 > end) {
-            problem(static_cast<std::int64_t>(pos), "parameter record runs past the parameter section");
-            break;
-        }
-        std::string name(reinterpret_cast<const char*>(b_ + pos + 2), len);
-        bool printable = true;
-        for (char c : name)
-            if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) printable = false;
-        const std::size_t next = u16(off_at);  // offset from the offset field; forward only
-        const std::size_t record_end = next == 0 ? end : std::min(end, off_at + next);
-        const std::size_t body = off_at + 2;
-        if (!printable) {
-            problem(static_cast<std::int64_t>(pos), "parameter record with an unreadable name; rest of the section ignored");
-            break;
-        }
-        name = upper(Param::trim(name));
-        if (gid < 0) {
-            if (group_names_.count(-gid) && group_names_[-gid] != name)
-                problem(static_cast<std::int64_t>(pos), "group id " + std::to_string(-gid) + " used by both " +
-                                                            group_names_[-gid] + " and " + name);
-            else if (!group_names_.count(-gid))
-                group_order_.push_back(name);
-            group_names_[-gid] = name;
-        } else {
-            Param p;
-            p.name = name;
-            p.offset = static_cast<std::int64_t>(pos);
-            bool ok = body + 2 <= record_end;
-            if (ok) {
-                p.type = static_cast<std::int8_t>(b_[body]);
-                const std::size_t nd = b_[body + 1];
-                if (p.type != -1 && p.type != 1 && p.type != 2 && p.type != 4) {
-                    problem(static_cast<std::int64_t>(body), "parameter " + name + " has unknown type " +
-                                                                 std::to_string(p.type));
-                    ok = false;
-                } else if (body + 2 + nd > record_end) {
-                    problem(static_cast<std::int64_t>(body), "parameter " + name + " dimensions run past its record");
-                    ok = false;
-                } else {
-                    std::uint64_t count = 1;
-                    for (std::size_t d = 0; d < nd; ++d) {
-                        p.dims.push_back(b_[body + 2 + d]);
-                        count *= b_[body + 2 + d];
-                    }
-                    const std::uint64_t size = count * static_cast<std::uint64_t>(std::abs(p.type));
-                    const std::size_t data = body + 2 + nd;
-                    std::uint64_t avail = record_end - data;
-                    if (size > avail) {
-                        problem(static_cast<std::int64_t>(data),
-                                "parameter " + name + " holds " + std::to_string(size) + " bytes of data but its record has " +
-                                    std::to_string(avail));
-                        count = avail / static_cast<std::uint64_t>(std::abs(p.type));
-                    }
-                    const std::size_t esize = static_cast<std::size_t>(std::abs(p.type));
-                    if (p.type == -1) {
-                        p.chars.assign(reinterpret_cast<const char*>(b_ + data), static_cast<std::size_t>(count));
-                    } else {
-                        p.nums.reserve(static_cast<std::size_t>(count));
-                        for (std::size_t k = 0; k < count; ++k) {
-                            const std::size_t at = data + k * esize;
-                            if (p.type == 1)
-                                p.nums.push_back(static_cast<std::int8_t>(b_[at]));
-                            else if (p.type == 2)
-                                p.nums.push_back(i16(at));
-                            else
-                                p.nums.push_back(f32(at));
-                        }
-                    }
-                    // The description (length byte + text) follows the data inside the
-                    // record; some writers leave it out, which is harmless.
-                }
-            } else {
-                problem(static_cast<std::int64_t>(pos), "parameter " + name + " record too short");
-            }
-            if (ok) {
-                pending.emplace_back(gid, params_.size());
-                params_.push_back(std::move(p));
-            }
-        }
-        if (next == 0) break;
-        pos = off_at + next;
+        pos = parse_record(pos, end, pending);
+        if (pos == 0) break;
     }
-    for (auto& [gid, i] : pending) {
+    resolve_groups(pending);
+}
+
+/// One group or parameter record at `pos`; returns the position of the next record, or 0
+/// at the end of the list (or where the rest cannot be trusted).
+std::size_t Reader::parse_record(std::size_t pos, std::size_t end, std::vector<std::pair<int, std::size_t>>& pending) {
+    const int nlen = static_cast<std::int8_t>(b_[pos]);
+    const int gid = static_cast<std::int8_t>(b_[pos + 1]);
+    if (nlen == 0 || gid == 0) return 0;  // end of the parameter list
+    const std::size_t len = static_cast<std::size_t>(std::abs(nlen));
+    const std::size_t off_at = pos + 2 + len;
+    if (off_at + 2 > end) {
+        problem(static_cast<std::int64_t>(pos), "parameter record runs past the parameter section");
+        return 0;
+    }
+    std::string name(reinterpret_cast<const char*>(b_ + pos + 2), len);
+    bool printable = true;
+    for (char c : name)
+        if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) printable = false;
+    const std::size_t next = u16(off_at);  // offset from the offset field; forward only
+    const std::size_t record_end = next == 0 ? end : std::min(end, off_at + next);
+    const std::size_t body = off_at + 2;
+    if (!printable) {
+        problem(static_cast<std::int64_t>(pos), "parameter record with an unreadable name; rest of the section ignored");
+        return 0;
+    }
+    name = upper(Param::trim(name));
+    if (gid < 0) {
+        if (group_names_.count(-gid) && group_names_[-gid] != name)
+            problem(static_cast<std::int64_t>(pos), "group id " + std::to_string(-gid) + " used by both " +
+                                                        group_names_[-gid] + " and " + name);
+        else if (!group_names_.count(-gid))
+            group_order_.push_back(name);
+        group_names_[-gid] = name;
+    } else {
+        Param p;
+        p.name = name;
+        p.offset = static_cast<std::int64_t>(pos);
+        if (body + 2 > record_end) {
+            problem(static_cast<std::int64_t>(pos), "parameter " + name + " record too short");
+        } else if (decode_values(p, body, record_end)) {
+            pending.emplace_back(gid, params_.size());
+            params_.push_back(std::move(p));
+        }
+    }
+    if (next == 0) return 0;
+    return off_at + next;
+}
+
+/// Type, dimensions and values of a parameter whose record body starts at `body`.
+bool Reader::decode_values(Param& p, std::size_t body, std::size_t record_end) {
+    p.type = static_cast<std::int8_t>(b_[body]);
+    const std::size_t nd = b_[body + 1];
+    if (p.type != -1 && p.type != 1 && p.type != 2 && p.type != 4) {
+        problem(static_cast<std::int64_t>(body), "parameter " + p.name + " has unknown type " + std::to_string(p.type));
+        return false;
+    }
+    if (body + 2 + nd > record_end) {
+        problem(static_cast<std::int64_t>(body), "parameter " + p.name + " dimensions run past its record");
+        return false;
+    }
+    std::uint64_t count = 1;
+    for (std::size_t d = 0; d < nd; ++d) {
+        p.dims.push_back(b_[body + 2 + d]);
+        count *= b_[body + 2 + d];
+    }
+    const std::size_t esize = static_cast<std::size_t>(std::abs(p.type));
+    const std::uint64_t size = count * esize;
+    const std::size_t data = body + 2 + nd;
+    const std::uint64_t avail = record_end - data;
+    if (size > avail) {
+        problem(static_cast<std::int64_t>(data), "parameter " + p.name + " holds " + std::to_string(size) +
+                                                     " bytes of data but its record has " + std::to_string(avail));
+        count = avail / esize;
+    }
+    if (p.type == -1) {
+        p.chars.assign(reinterpret_cast<const char*>(b_ + data), static_cast<std::size_t>(count));
+        return true;
+    }
+    p.nums.reserve(static_cast<std::size_t>(count));
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::size_t at = data + k * esize;
+        if (p.type == 1)
+            p.nums.push_back(static_cast<std::int8_t>(b_[at]));
+        else if (p.type == 2)
+            p.nums.push_back(i16(at));
+        else
+            p.nums.push_back(f32(at));
+    }
+    // The description (length byte + text) follows the data inside the record; some
+    // writers leave it out, which is harmless.
+    return true;
+}
+
+void Reader::resolve_groups(const std::vector<std::pair<int, std::size_t>>& pending) {
+    for (const auto& [gid, i] : pending) {
         auto it = group_names_.find(gid);
         if (it == group_names_.end()) {
             problem(params_[i].offset, "parameter " + params_[i].name + " belongs to missing group " + std::to_string(gid));
@@ -270,15 +331,17 @@ std::vector<std::string> Reader::labels_of(const std::string& group, const std::
     return out;
 }
 
-Take Reader::read() {
+Header Reader::read_header() {
     if (n_ == 0) fail(-1, "empty file");
     if (n_ < kBlock) fail(static_cast<std::int64_t>(n_), "file too short for a C3D header (" + std::to_string(n_) + " bytes)");
     if (b_[1] != 0x50) fail(1, "not a C3D file (byte 1 is " + std::to_string(b_[1]) + ", expected 80)");
-    const std::size_t pblock = b_[0];
-    if (pblock == 0) fail(0, "parameter block number is 0");
-    const std::size_t pstart = (pblock - 1) * kBlock;
-    if (pstart + 4 > n_) fail(0, "parameter section at block " + std::to_string(pblock) + " lies beyond the end of the file");
-    const int proc_byte = b_[pstart + 3];
+    Header h;
+    h.pblock = b_[0];
+    if (h.pblock == 0) fail(0, "parameter block number is 0");
+    h.pstart = (h.pblock - 1) * kBlock;
+    if (h.pstart + 4 > n_) fail(0, "parameter section at block " + std::to_string(h.pblock) + " lies beyond the end of the file");
+    // The processor byte lives in the parameter section but decides how the header reads.
+    const int proc_byte = b_[h.pstart + 3];
     if (proc_byte == 84)
         proc_ = Proc::Intel;
     else if (proc_byte == 85)
@@ -286,94 +349,98 @@ Take Reader::read() {
     else if (proc_byte == 86)
         proc_ = Proc::Mips;
     else {
-        problem(static_cast<std::int64_t>(pstart + 3), "unknown processor type " + std::to_string(proc_byte) + ", assuming Intel");
+        problem(static_cast<std::int64_t>(h.pstart + 3), "unknown processor type " + std::to_string(proc_byte) + ", assuming Intel");
         proc_ = Proc::Intel;
     }
+    h.points = u16(2);
+    h.analog_per_frame = u16(4);
+    h.first = u16(6);
+    h.last = u16(8);
+    h.scale = f32(12);
+    h.data_block = u16(16);
+    h.ratio = u16(18);
+    h.rate = f32(20);
+    return h;
+}
 
-    // Header.
-    const int h_points = u16(2);
-    const int h_analog_per_frame = u16(4);
-    const int h_first = u16(6);
-    const int h_last = u16(8);
-    const float h_scale = f32(12);
-    int data_block = u16(16);
-    const int h_ratio = u16(18);
-    const float h_rate = f32(20);
-
-    std::size_t pblocks = b_[pstart + 2];
-    std::size_t pend = pblocks > 0 ? pstart + pblocks * kBlock : n_;
+/// End of the parameter section: its declared block count, bounded by the file and by a
+/// data section that starts inside it.
+std::size_t Reader::parameter_end(const Header& h) {
+    const std::size_t pblocks = b_[h.pstart + 2];
+    std::size_t pend = pblocks > 0 ? h.pstart + pblocks * kBlock : n_;
     if (pend > n_) {
-        problem(static_cast<std::int64_t>(pstart + 2), "parameter section claims " + std::to_string(pblocks) +
-                                                           " blocks, beyond the end of the file");
+        problem(static_cast<std::int64_t>(h.pstart + 2), "parameter section claims " + std::to_string(pblocks) +
+                                                             " blocks, beyond the end of the file");
         pend = n_;
     }
-    // A data section that starts inside the declared parameter blocks bounds them.
-    if (data_block > static_cast<int>(pblock) && (static_cast<std::size_t>(data_block) - 1) * kBlock < pend)
-        pend = (static_cast<std::size_t>(data_block) - 1) * kBlock;
-    if (pblocks == 0) pend = data_block > static_cast<int>(pblock) ? std::min(n_, (static_cast<std::size_t>(data_block) - 1) * kBlock) : n_;
-    parse_parameters(pstart, pend);
+    const std::size_t data_start = (static_cast<std::size_t>(h.data_block) - 1) * kBlock;
+    if (h.data_block > static_cast<int>(h.pblock) && data_start < pend) pend = data_start;
+    if (pblocks == 0) pend = h.data_block > static_cast<int>(h.pblock) ? std::min(n_, data_start) : n_;
+    return pend;
+}
 
-    Take take;
-    take.metadata["source.format"] = "c3d";
-    take.metadata["c3d.processor"] = proc_ == Proc::Intel ? "Intel" : proc_ == Proc::Dec ? "DEC" : "MIPS";
-
-    // POINT group.
-    int points = h_points;
+/// Point count, storage, scale, rate, units and data start: header values checked against
+/// the POINT group.
+DataLayout Reader::point_format(const Header& h, Take& take) {
+    DataLayout d;
+    d.points = h.points;
     if (const Param* p = find("POINT", "USED"); p && p->count()) {
         const int used = static_cast<int>(*p->count());
-        if (used != h_points)
+        if (used != h.points)
             problem(p->offset, "POINT:USED is " + std::to_string(used) + " but the header says " +
-                                   std::to_string(h_points) + " points; using the header");
+                                   std::to_string(h.points) + " points; using the header");
     }
-    double scale = h_scale;
+    d.scale = h.scale;
     if (const Param* p = find("POINT", "SCALE"); p && p->number()) {
         const double ps = *p->number();
-        if ((ps < 0) != (h_scale < 0))
+        if ((ps < 0) != (h.scale < 0))
             problem(p->offset, "POINT:SCALE and the header scale disagree in sign; the header decides the storage");
         else if (std::isfinite(ps) && ps != 0)
-            scale = ps;
+            d.scale = ps;
     }
-    if (!std::isfinite(scale)) {
+    if (!std::isfinite(d.scale)) {
         problem(12, "header scale factor is not finite; assuming float storage");
-        scale = -1;
+        d.scale = -1;
     }
-    const bool is_float = h_scale < 0 || !std::isfinite(h_scale);
-    const double abs_scale = std::abs(scale);
-    take.metadata["c3d.storage"] = is_float ? "float" : "integer";
+    d.is_float = h.scale < 0 || !std::isfinite(h.scale);
+    take.metadata["c3d.storage"] = d.is_float ? "float" : "integer";
     {
         char buf[64];
-        std::snprintf(buf, sizeof buf, "%.9g", scale);
+        std::snprintf(buf, sizeof buf, "%.9g", d.scale);
         take.metadata["c3d.point_scale"] = buf;
     }
-
-    double rate = h_rate;
+    d.rate = h.rate;
     if (const Param* p = find("POINT", "RATE"); p && p->number() && std::isfinite(*p->number()) && *p->number() > 0)
-        rate = *p->number();
-    if (!std::isfinite(rate) || rate <= 0) {
+        d.rate = *p->number();
+    if (!std::isfinite(d.rate) || d.rate <= 0) {
         problem(20, "no usable point rate");
-        rate = 0;
+        d.rate = 0;
     }
-    take.rate_hz = rate;
+    take.rate_hz = d.rate;
     if (const Param* p = find("POINT", "UNITS")) {
         auto s = p->strings();
         if (!s.empty() && !s[0].empty()) take.units = s[0];
     }
+    d.data_block = h.data_block;
     if (const Param* p = find("POINT", "DATA_START"); p && p->count()) {
         const int ds = static_cast<int>(*p->count());
-        if (data_block == 0) {
-            data_block = ds;
-        } else if (ds != data_block) {
+        if (d.data_block == 0) {
+            d.data_block = ds;
+        } else if (ds != d.data_block) {
             problem(p->offset, "POINT:DATA_START is " + std::to_string(ds) + " but the header says " +
-                                   std::to_string(data_block) + "; using the header");
+                                   std::to_string(d.data_block) + "; using the header");
         }
     }
-    if (data_block == 0) fail(16, "no data start block");
+    if (d.data_block == 0) fail(16, "no data start block");
+    return d;
+}
 
-    // Frame count: the parameters carry counts the 16-bit header cannot.
-    std::int64_t frames = h_last >= h_first ? h_last - h_first + 1 : 0;
-    if (h_last < h_first && h_points + h_analog_per_frame > 0)
-        problem(6, "header frame range " + std::to_string(h_first) + ".." + std::to_string(h_last) + " is empty");
-    std::int64_t first_frame = h_first;
+/// Frame count and first frame: the parameters carry counts the 16-bit header cannot.
+void Reader::frame_range(const Header& h, DataLayout& d, Take& take) {
+    d.frames = h.last >= h.first ? h.last - h.first + 1 : 0;
+    if (h.last < h.first && h.points + h.analog_per_frame > 0)
+        problem(6, "header frame range " + std::to_string(h.first) + ".." + std::to_string(h.last) + " is empty");
+    d.first_frame = h.first;
     std::optional<std::int64_t> trial_first, trial_last;
     if (const Param* s = find("TRIAL", "ACTUAL_START_FIELD"), *e = find("TRIAL", "ACTUAL_END_FIELD");
         s && e && s->nums.size() >= 2 && e->nums.size() >= 2) {
@@ -383,297 +450,329 @@ Take Reader::read() {
     const Param* long_frames = find("POINT", "LONG_FRAMES");
     const Param* point_frames = find("POINT", "FRAMES");
     if (long_frames && long_frames->number() && *long_frames->number() >= 0 && std::isfinite(*long_frames->number())) {
-        frames = static_cast<std::int64_t>(*long_frames->number());
+        d.frames = static_cast<std::int64_t>(*long_frames->number());
     } else if (point_frames && point_frames->type == 4 && point_frames->number() &&
                std::isfinite(*point_frames->number()) && *point_frames->number() >= 0) {
-        frames = static_cast<std::int64_t>(*point_frames->number());
+        d.frames = static_cast<std::int64_t>(*point_frames->number());
     } else if (trial_first && trial_last && *trial_last >= *trial_first && *trial_last - *trial_first + 1 > 65535) {
-        frames = *trial_last - *trial_first + 1;
-    } else if (point_frames && point_frames->count() && frames >= 65535) {
-        frames = std::max<std::int64_t>(frames, static_cast<std::int64_t>(*point_frames->count()));
+        d.frames = *trial_last - *trial_first + 1;
+    } else if (point_frames && point_frames->count() && d.frames >= 65535) {
+        d.frames = std::max<std::int64_t>(d.frames, static_cast<std::int64_t>(*point_frames->count()));
     }
-    if (trial_first && *trial_first >= 1 && std::min<std::int64_t>(*trial_first, 65535) == h_first)
-        first_frame = *trial_first;
-    take.first_frame = first_frame;
+    if (trial_first && *trial_first >= 1 && std::min<std::int64_t>(*trial_first, 65535) == h.first)
+        d.first_frame = *trial_first;
+    take.first_frame = d.first_frame;
+}
 
-    // Analog layout.
-    int ratio = h_ratio;
-    int channels = 0;
-    if (h_analog_per_frame > 0) {
-        if (ratio <= 0) {
-            problem(18, "analog samples per frame is 0 while the header stores analog data; assuming 1");
-            ratio = 1;
-        }
-        if (h_analog_per_frame % ratio != 0)
-            problem(4, "analog word count " + std::to_string(h_analog_per_frame) + " is not a multiple of the ratio " +
-                           std::to_string(ratio));
-        channels = h_analog_per_frame / ratio;
-        if (const Param* p = find("ANALOG", "USED"); p && p->count() && static_cast<int>(*p->count()) != channels)
-            problem(p->offset, "ANALOG:USED is " + std::to_string(static_cast<int>(*p->count())) + " but the header stores " +
-                                   std::to_string(channels) + " channels");
+void Reader::analog_layout(const Header& h, DataLayout& d) {
+    d.ratio = h.ratio;
+    d.channels = 0;
+    if (h.analog_per_frame <= 0) return;
+    if (d.ratio <= 0) {
+        problem(18, "analog samples per frame is 0 while the header stores analog data; assuming 1");
+        d.ratio = 1;
     }
+    if (h.analog_per_frame % d.ratio != 0)
+        problem(4, "analog word count " + std::to_string(h.analog_per_frame) + " is not a multiple of the ratio " +
+                       std::to_string(d.ratio));
+    d.channels = h.analog_per_frame / d.ratio;
+    if (const Param* p = find("ANALOG", "USED"); p && p->count() && static_cast<int>(*p->count()) != d.channels)
+        problem(p->offset, "ANALOG:USED is " + std::to_string(static_cast<int>(*p->count())) + " but the header stores " +
+                               std::to_string(d.channels) + " channels");
+}
 
-    // Data section, bounded by the file.
-    const std::size_t word = is_float ? 4 : 2;
-    const std::size_t frame_words = static_cast<std::size_t>(points) * 4 + static_cast<std::size_t>(h_analog_per_frame);
-    const std::size_t frame_bytes = frame_words * word;
-    const std::size_t data_off = (static_cast<std::size_t>(data_block) - 1) * kBlock;
-    if (data_off > n_ || (data_off == n_ && frames > 0 && frame_bytes > 0))
-        fail(16, "data section at block " + std::to_string(data_block) + " lies beyond the end of the file");
-    if (data_off < pstart + 4 && frame_bytes > 0 && frames > 0)
-        problem(16, "data section at block " + std::to_string(data_block) + " overlaps the header or parameters");
-    const std::size_t avail = n_ - std::min(n_, data_off);
+/// Frame size and data offset; the frame count is cut to the whole frames the file holds.
+void Reader::bound_data_section(const Header& h, DataLayout& d) {
+    d.word = d.is_float ? 4 : 2;
+    const std::size_t frame_words = static_cast<std::size_t>(d.points) * 4 + static_cast<std::size_t>(h.analog_per_frame);
+    d.frame_bytes = frame_words * d.word;
+    d.data_off = (static_cast<std::size_t>(d.data_block) - 1) * kBlock;
+    if (d.data_off > n_ || (d.data_off == n_ && d.frames > 0 && d.frame_bytes > 0))
+        fail(16, "data section at block " + std::to_string(d.data_block) + " lies beyond the end of the file");
+    if (d.data_off < h.pstart + 4 && d.frame_bytes > 0 && d.frames > 0)
+        problem(16, "data section at block " + std::to_string(d.data_block) + " overlaps the header or parameters");
+    const std::size_t avail = n_ - std::min(n_, d.data_off);
     // Frames without stored words still cost memory: bound them by the file's blocks.
-    std::int64_t whole = frame_bytes > 0 ? static_cast<std::int64_t>(avail / frame_bytes)
-                                         : static_cast<std::int64_t>(n_ / kBlock);
-    if (frames > whole) {
-        problem(static_cast<std::int64_t>(data_off), "file holds " + std::to_string(whole) + " whole frames, its header and parameters say " +
-                                                         std::to_string(frames));
-        frames = whole;
+    const std::int64_t whole = d.frame_bytes > 0 ? static_cast<std::int64_t>(avail / d.frame_bytes)
+                                                 : static_cast<std::int64_t>(n_ / kBlock);
+    if (d.frames > whole) {
+        problem(static_cast<std::int64_t>(d.data_off), "file holds " + std::to_string(whole) +
+                                                           " whole frames, its header and parameters say " +
+                                                           std::to_string(d.frames));
+        d.frames = whole;
     }
-    if (frames < 0) frames = 0;
+    if (d.frames < 0) d.frames = 0;
+}
 
-    // Labels (POINT:LABELS, LABELS2, …), made unique.
-    std::vector<std::string> labels = labels_of("POINT", "LABELS", static_cast<std::size_t>(points));
-    std::vector<std::string> descs = labels_of("POINT", "DESCRIPTIONS", static_cast<std::size_t>(points));
-    if (points > 0 && labels.size() < static_cast<std::size_t>(points))
+/// Labels (POINT:LABELS, LABELS2, …), made unique, and descriptions.
+void Reader::read_labels(const DataLayout& d, Take& take) {
+    const auto points = static_cast<std::size_t>(d.points);
+    std::vector<std::string> labels = labels_of("POINT", "LABELS", points);
+    std::vector<std::string> descs = labels_of("POINT", "DESCRIPTIONS", points);
+    if (points > 0 && labels.size() < points)
         problem(-1, "POINT:LABELS has " + std::to_string(labels.size()) + " entries for " + std::to_string(points) +
                         " points; naming the rest");
     std::vector<MarkerInfo> markers;
-    {
-        std::map<std::string, int> seen;
-        for (int i = 0; i < points; ++i) {
-            std::string l = i < static_cast<int>(labels.size()) ? labels[static_cast<std::size_t>(i)] : std::string();
-            if (l.empty()) {
-                char buf[32];
-                std::snprintf(buf, sizeof buf, "POINT%d", i + 1);
-                l = buf;
-            }
-            std::string unique = l;
-            for (int k = 2; seen.count(unique); ++k) unique = l + "_" + std::to_string(k);
-            if (unique != l) problem(-1, "point label " + l + " repeats; renamed " + unique);
-            seen[unique] = i;
-            markers.push_back({unique, MarkerGroup::Other, std::nullopt});
-            if (i < static_cast<int>(descs.size()) && !descs[static_cast<std::size_t>(i)].empty())
-                take.metadata["c3d.description." + unique] = descs[static_cast<std::size_t>(i)];
-        }
+    std::map<std::string, int> seen;
+    for (std::size_t i = 0; i < points; ++i) {
+        std::string l = i < labels.size() ? labels[i] : std::string();
+        if (l.empty()) l = "POINT" + std::to_string(i + 1);
+        std::string unique = l;
+        for (int k = 2; seen.count(unique); ++k) unique = l + "_" + std::to_string(k);
+        if (unique != l) problem(-1, "point label " + l + " repeats; renamed " + unique);
+        seen[unique] = static_cast<int>(i);
+        markers.push_back({unique, MarkerGroup::Other, std::nullopt});
+        if (i < descs.size() && !descs[i].empty()) take.metadata["c3d.description." + unique] = descs[i];
     }
     take.layout = MarkerLayout(std::move(markers));
+}
 
-    // Timecode (Vicon TIMECODE group).
-    if (group_names_.size() && std::find(group_order_.begin(), group_order_.end(), "TIMECODE") != group_order_.end()) {
-        Timecode tc;
-        bool have = false;
-        tc.standard = TimecodeStandard::None;
-        if (const Param* p = find("TIMECODE", "STANDARD")) {
+/// TIMECODE:STANDARD names the timecode rate; without it the capture rate and the
+/// subframes per frame tell it.
+TimecodeStandard timecode_standard(const std::vector<std::string>& standard, double rate, int subframes) {
+    const std::string st = standard.empty() ? "" : upper(standard[0]);
+    if (st.find("PAL") != std::string::npos) return TimecodeStandard::PAL;
+    if (st.find("NTSCFILM") != std::string::npos) return TimecodeStandard::NTSCFilm;
+    if (st.find("NTSC") != std::string::npos) return TimecodeStandard::NTSC;
+    if (st.find("FILM") != std::string::npos) return TimecodeStandard::Film;
+    if (st.find("ATSC") != std::string::npos) return TimecodeStandard::ATSC;
+    if (rate <= 0) return TimecodeStandard::None;
+    const double tcr = rate / subframes;
+    if (std::abs(tcr - 25) < 0.01) return TimecodeStandard::PAL;
+    if (std::abs(tcr - 24) < 0.01) return TimecodeStandard::Film;
+    if (std::abs(tcr - 30) < 0.01) return TimecodeStandard::ATSC;
+    if (std::abs(tcr - 29.97) < 0.01) return TimecodeStandard::NTSC;
+    return TimecodeStandard::None;
+}
+
+/// Timecode of the first frame (Vicon TIMECODE group).
+void Reader::read_timecode(double rate, Take& take) {
+    if (group_names_.empty() || std::find(group_order_.begin(), group_order_.end(), "TIMECODE") == group_order_.end())
+        return;
+    Timecode tc;
+    if (const Param* p = find("TIMECODE", "SUBFRAMESPERFRAME"); p && p->count() && *p->count() >= 1 && *p->count() <= 1000)
+        tc.subframes_per_frame = static_cast<int>(*p->count());
+    const Param* standard = find("TIMECODE", "STANDARD");
+    tc.standard = timecode_standard(standard ? standard->strings() : std::vector<std::string>{}, rate, tc.subframes_per_frame);
+    if (const Param* p = find("TIMECODE", "DROP_FRAMES"); p && p->number() && *p->number() != 0)
+        tc.standard = TimecodeStandard::NTSCDrop;
+    if (const Param* p = find("TIMECODE", "FIELD_NUMBERS"); p && p->number()) tc.field_flag = *p->number() != 0;
+    if (const Param* p = find("TIMECODE", "USER_BITS"); p && p->nums.size() >= 2)
+        tc.user_bits = static_cast<std::uint32_t>(*p->count(0)) | (static_cast<std::uint32_t>(*p->count(1)) << 16);
+    bool have = false;
+    for (const char* key : {"FIRST_FRAME", "TIMECODE", "FIRST_FIELD"}) {
+        const Param* p = find("TIMECODE", key);
+        if (!p || have) continue;
+        if (p->type == -1) {
             auto s = p->strings();
-            const std::string st = s.empty() ? "" : upper(s[0]);
-            if (st.find("PAL") != std::string::npos) tc.standard = TimecodeStandard::PAL;
-            else if (st.find("NTSCFILM") != std::string::npos) tc.standard = TimecodeStandard::NTSCFilm;
-            else if (st.find("NTSC") != std::string::npos) tc.standard = TimecodeStandard::NTSC;
-            else if (st.find("FILM") != std::string::npos) tc.standard = TimecodeStandard::Film;
-            else if (st.find("ATSC") != std::string::npos) tc.standard = TimecodeStandard::ATSC;
+            if (!s.empty())
+                if (auto t = parse_timecode(s[0], tc.standard)) {
+                    tc.hours = t->hours, tc.minutes = t->minutes, tc.seconds = t->seconds, tc.frames = t->frames;
+                    if (s[0].find(';') != std::string::npos) tc.standard = TimecodeStandard::NTSCDrop;
+                    have = true;
+                }
+        } else if (p->nums.size() >= 4) {
+            tc.hours = static_cast<int>(p->nums[0]), tc.minutes = static_cast<int>(p->nums[1]);
+            tc.seconds = static_cast<int>(p->nums[2]), tc.frames = static_cast<int>(p->nums[3]);
+            if (p->nums.size() >= 5) tc.subframe = static_cast<int>(p->nums[4]);
+            have = tc.hours >= 0 && tc.hours < 24 && tc.minutes >= 0 && tc.minutes < 60 && tc.seconds >= 0 &&
+                   tc.seconds < 60 && tc.frames >= 0 && tc.frames < 60 && tc.subframe >= 0 &&
+                   tc.subframe < tc.subframes_per_frame;
+            if (!have) problem(p->offset, "TIMECODE:" + std::string(key) + " is not a valid timecode");
         }
-        if (const Param* p = find("TIMECODE", "DROP_FRAMES"); p && p->number() && *p->number() != 0)
-            tc.standard = TimecodeStandard::NTSCDrop;
-        if (const Param* p = find("TIMECODE", "SUBFRAMESPERFRAME"); p && p->count() && *p->count() >= 1 && *p->count() <= 1000)
-            tc.subframes_per_frame = static_cast<int>(*p->count());
-        if (const Param* p = find("TIMECODE", "FIELD_NUMBERS"); p && p->number()) tc.field_flag = *p->number() != 0;
-        if (const Param* p = find("TIMECODE", "USER_BITS"); p && p->nums.size() >= 2)
-            tc.user_bits = static_cast<std::uint32_t>(*p->count(0)) | (static_cast<std::uint32_t>(*p->count(1)) << 16);
-        if (tc.standard == TimecodeStandard::None && rate > 0) {
-            // No STANDARD: infer the timecode rate from capture rate / subframes.
-            const double tcr = rate / tc.subframes_per_frame;
-            if (std::abs(tcr - 25) < 0.01) tc.standard = TimecodeStandard::PAL;
-            else if (std::abs(tcr - 24) < 0.01) tc.standard = TimecodeStandard::Film;
-            else if (std::abs(tcr - 30) < 0.01) tc.standard = TimecodeStandard::ATSC;
-            else if (std::abs(tcr - 29.97) < 0.01) tc.standard = TimecodeStandard::NTSC;
-        }
-        for (const char* key : {"FIRST_FRAME", "TIMECODE", "FIRST_FIELD"}) {
-            const Param* p = find("TIMECODE", key);
-            if (!p || have) continue;
-            if (p->type == -1) {
-                auto s = p->strings();
-                if (!s.empty())
-                    if (auto t = parse_timecode(s[0], tc.standard)) {
-                        tc.hours = t->hours, tc.minutes = t->minutes, tc.seconds = t->seconds, tc.frames = t->frames;
-                        if (s[0].find(';') != std::string::npos) tc.standard = TimecodeStandard::NTSCDrop;
-                        have = true;
-                    }
-            } else if (p->nums.size() >= 4) {
-                tc.hours = static_cast<int>(p->nums[0]), tc.minutes = static_cast<int>(p->nums[1]);
-                tc.seconds = static_cast<int>(p->nums[2]), tc.frames = static_cast<int>(p->nums[3]);
-                if (p->nums.size() >= 5) tc.subframe = static_cast<int>(p->nums[4]);
-                have = tc.hours >= 0 && tc.hours < 24 && tc.minutes >= 0 && tc.minutes < 60 && tc.seconds >= 0 &&
-                       tc.seconds < 60 && tc.frames >= 0 && tc.frames < 60 && tc.subframe >= 0 &&
-                       tc.subframe < tc.subframes_per_frame;
-                if (!have) problem(p->offset, "TIMECODE:" + std::string(key) + " is not a valid timecode");
-            }
-        }
-        if (have) take.start_timecode = tc;
     }
+    if (have) take.start_timecode = tc;
+}
 
-    // Events: EVENT group, else the header table. Times are seconds from frame 1 of the
-    // capture; the take counts from its own first frame.
-    const double t0 = rate > 0 ? static_cast<double>(first_frame - 1) / rate : 0.0;
-    const Param* ev_times = find("EVENT", "TIMES");
-    int header_events = 0;
+/// Events: EVENT group, else the header table. Times are seconds from frame 1 of the
+/// capture; the take counts from its own first frame.
+void Reader::read_events(const DataLayout& d, Take& take) {
+    const double t0 = d.rate > 0 ? static_cast<double>(d.first_frame - 1) / d.rate : 0.0;
     if (u16(298) == 12345) {
-        header_events = std::min<int>(u16(300), 18);
+        header_events_ = std::min<int>(u16(300), 18);
         if (u16(300) > 18) problem(300, "header declares " + std::to_string(u16(300)) + " events, at most 18 fit");
     }
-    if (ev_times) {
-        std::size_t used = ev_times->nums.size() / 2;
-        if (const Param* p = find("EVENT", "USED"); p && p->count()) {
-            const std::size_t u = static_cast<std::size_t>(*p->count());
-            if (u > used) problem(p->offset, "EVENT:USED is " + std::to_string(u) + " but EVENT:TIMES holds " + std::to_string(used));
-            used = std::min(used, u);
-        }
-        auto lab = labels_of("EVENT", "LABELS", used);
-        auto ctx = labels_of("EVENT", "CONTEXTS", used);
-        auto des = labels_of("EVENT", "DESCRIPTIONS", used);
-        for (std::size_t i = 0; i < used; ++i) {
-            Event e;
-            e.label = i < lab.size() ? lab[i] : "";
-            e.context = i < ctx.size() ? ctx[i] : "";
-            e.description = i < des.size() ? des[i] : "";
-            e.time_s = ev_times->nums[2 * i] * 60.0 + ev_times->nums[2 * i + 1] - t0;
-            take.events.push_back(std::move(e));
-        }
-    } else {
-        for (int i = 0; i < header_events; ++i) {
+    const Param* ev_times = find("EVENT", "TIMES");
+    if (!ev_times) {
+        for (int i = 0; i < header_events_; ++i) {
             Event e;
             e.label = Param::trim(std::string(reinterpret_cast<const char*>(b_ + 396 + 4 * i), 4));
             e.time_s = f32(304 + 4 * static_cast<std::size_t>(i)) - t0;
-            e.context = "";
             if (!std::isfinite(e.time_s)) {
                 problem(304 + 4 * i, "header event time is not finite");
                 continue;
             }
             take.events.push_back(std::move(e));
         }
+        return;
     }
-    for (const char* g : {"MANUFACTURER"}) {
-        for (const char* k : {"COMPANY", "SOFTWARE", "VERSION_LABEL"})
-            if (const Param* p = find(g, k); p && p->type == -1 && !p->strings().empty())
-                take.metadata[std::string("c3d.") + g + ":" + k] = p->strings()[0];
+    std::size_t used = ev_times->nums.size() / 2;
+    if (const Param* p = find("EVENT", "USED"); p && p->count()) {
+        const std::size_t u = static_cast<std::size_t>(*p->count());
+        if (u > used) problem(p->offset, "EVENT:USED is " + std::to_string(u) + " but EVENT:TIMES holds " + std::to_string(used));
+        used = std::min(used, u);
     }
+    auto lab = labels_of("EVENT", "LABELS", used);
+    auto ctx = labels_of("EVENT", "CONTEXTS", used);
+    auto des = labels_of("EVENT", "DESCRIPTIONS", used);
+    for (std::size_t i = 0; i < used; ++i) {
+        Event e;
+        e.label = i < lab.size() ? lab[i] : "";
+        e.context = i < ctx.size() ? ctx[i] : "";
+        e.description = i < des.size() ? des[i] : "";
+        e.time_s = ev_times->nums[2 * i] * 60.0 + ev_times->nums[2 * i + 1] - t0;
+        take.events.push_back(std::move(e));
+    }
+}
+
+void Reader::read_metadata(Take& take) {
+    for (const char* k : {"COMPANY", "SOFTWARE", "VERSION_LABEL"})
+        if (const Param* p = find("MANUFACTURER", k); p && p->type == -1 && !p->strings().empty())
+            take.metadata[std::string("c3d.MANUFACTURER:") + k] = p->strings()[0];
     if (const Param* p = find("SUBJECTS", "NAMES"); p && p->type == -1 && !p->strings().empty())
         take.metadata["subject"] = p->strings()[0];
+}
 
-    // Analog channel parameters.
-    std::optional<AnalogData> analog;
-    bool analog_unsigned = false;
-    if (channels > 0 && opt_.read_analog) {
-        AnalogData a;
-        a.rate_hz = rate * ratio;
-        if (const Param* p = find("ANALOG", "RATE"); p && p->number() && *p->number() > 0 && std::isfinite(*p->number()))
-            a.rate_hz = *p->number();
-        a.labels = labels_of("ANALOG", "LABELS", static_cast<std::size_t>(channels));
-        for (int c = static_cast<int>(a.labels.size()); c < channels; ++c) a.labels.push_back(std::string("A") + std::to_string(c + 1));
-        a.units = labels_of("ANALOG", "UNITS", static_cast<std::size_t>(channels));
-        a.units.resize(static_cast<std::size_t>(channels));
-        a.scale.assign(static_cast<std::size_t>(channels), 1.0);
-        a.offset.assign(static_cast<std::size_t>(channels), 0.0);
-        if (const Param* p = find("ANALOG", "SCALE")) {
-            if (p->nums.size() < static_cast<std::size_t>(channels))
-                problem(p->offset, "ANALOG:SCALE has " + std::to_string(p->nums.size()) + " entries for " +
-                                       std::to_string(channels) + " channels");
-            for (std::size_t c = 0; c < a.scale.size() && c < p->nums.size(); ++c) a.scale[c] = p->nums[c];
-        }
-        if (const Param* p = find("ANALOG", "FORMAT"); p && p->type == -1 && !p->strings().empty())
-            analog_unsigned = upper(p->strings()[0]) == "UNSIGNED";
-        if (const Param* p = find("ANALOG", "OFFSET")) {
-            if (p->nums.size() < static_cast<std::size_t>(channels))
-                problem(p->offset, "ANALOG:OFFSET has " + std::to_string(p->nums.size()) + " entries for " +
-                                       std::to_string(channels) + " channels");
-            for (std::size_t c = 0; c < a.offset.size() && c < p->nums.size(); ++c)
-                a.offset[c] = analog_unsigned ? *p->count(c) : p->nums[c];
-        }
-        if (const Param* p = find("ANALOG", "GEN_SCALE"); p && p->number() && std::isfinite(*p->number()))
-            a.gen_scale = *p->number();
-        a.samples.resize(static_cast<Eigen::Index>(frames) * ratio, channels);
-        analog = std::move(a);
+/// Analog channel parameters; the samples matrix is sized for the frames to come.
+std::optional<AnalogData> Reader::analog_parameters(const DataLayout& d, bool* analog_unsigned) {
+    *analog_unsigned = false;
+    if (d.channels <= 0 || !opt_.read_analog) return std::nullopt;
+    const auto channels = static_cast<std::size_t>(d.channels);
+    AnalogData a;
+    a.rate_hz = d.rate * d.ratio;
+    if (const Param* p = find("ANALOG", "RATE"); p && p->number() && *p->number() > 0 && std::isfinite(*p->number()))
+        a.rate_hz = *p->number();
+    a.labels = labels_of("ANALOG", "LABELS", channels);
+    for (std::size_t c = a.labels.size(); c < channels; ++c) a.labels.push_back("A" + std::to_string(c + 1));
+    a.units = labels_of("ANALOG", "UNITS", channels);
+    a.units.resize(channels);
+    a.scale.assign(channels, 1.0);
+    a.offset.assign(channels, 0.0);
+    if (const Param* p = find("ANALOG", "SCALE")) {
+        if (p->nums.size() < channels)
+            problem(p->offset, "ANALOG:SCALE has " + std::to_string(p->nums.size()) + " entries for " +
+                                   std::to_string(channels) + " channels");
+        for (std::size_t c = 0; c < a.scale.size() && c < p->nums.size(); ++c) a.scale[c] = p->nums[c];
     }
+    if (const Param* p = find("ANALOG", "FORMAT"); p && p->type == -1 && !p->strings().empty())
+        *analog_unsigned = upper(p->strings()[0]) == "UNSIGNED";
+    if (const Param* p = find("ANALOG", "OFFSET")) {
+        if (p->nums.size() < channels)
+            problem(p->offset, "ANALOG:OFFSET has " + std::to_string(p->nums.size()) + " entries for " +
+                                   std::to_string(channels) + " channels");
+        for (std::size_t c = 0; c < a.offset.size() && c < p->nums.size(); ++c)
+            a.offset[c] = *analog_unsigned ? *p->count(c) : p->nums[c];
+    }
+    if (const Param* p = find("ANALOG", "GEN_SCALE"); p && p->number() && std::isfinite(*p->number()))
+        a.gen_scale = *p->number();
+    a.samples.resize(static_cast<Eigen::Index>(d.frames) * d.ratio, d.channels);
+    return a;
+}
 
-    // Frames.
-    take.frames.reserve(static_cast<std::size_t>(frames));
+/// The points of one frame starting at byte `base`.
+void Reader::read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf) const {
     const bool native_float = proc_ == Proc::Intel && std::endian::native == std::endian::little;
-    const float fscale = static_cast<float>(abs_scale);
-    for (std::int64_t f = 0; f < frames; ++f) {
-        if (release && (f & 1023) == 1023) release(data_off + static_cast<std::size_t>(f) * frame_bytes);
-        MarkerFrame& mf = take.frames.emplace_back(points);
-        mf.index = first_frame + f;
-        mf.source_time_s = rate > 0 ? static_cast<double>(f) / rate : 0.0;
-        mf.receive_time_s = mf.source_time_s;
-        if (take.start_timecode) mf.timecode = advance_timecode(*take.start_timecode, f, rate);
-        const std::size_t base = data_off + static_cast<std::size_t>(f) * frame_bytes;
-        for (int i = 0; i < points; ++i) {
-            const std::size_t at = base + static_cast<std::size_t>(i) * 4 * word;
-            double x, y, z;
-            int w;
-            bool bad = false;
-            if (is_float) {
-                float v[4];
-                if (native_float) {
-                    std::memcpy(v, b_ + at, sizeof v);
-                } else {
-                    for (std::size_t k = 0; k < 4; ++k) v[k] = f32(at + 4 * k);
-                }
-                x = v[0], y = v[1], z = v[2];
-                const float r = v[3];
-                // The float holds the 16-bit residual word; writers that stored it unsigned
-                // leave 65535.0 for -1, so the low 16 bits are read back as a signed word.
-                if (!std::isfinite(r) || r < 0 || r >= 65536.f) {
-                    bad = true;
-                    w = -1;
-                } else {
-                    w = static_cast<std::int16_t>(static_cast<std::uint16_t>(static_cast<int>(r)));
-                    bad = w < 0;
-                }
+    const float fscale = static_cast<float>(std::abs(d.scale));
+    for (int i = 0; i < d.points; ++i) {
+        const std::size_t at = base + static_cast<std::size_t>(i) * 4 * d.word;
+        double x, y, z;
+        int w;
+        bool bad = false;
+        if (d.is_float) {
+            float v[4];
+            if (native_float) {
+                std::memcpy(v, b_ + at, sizeof v);
             } else {
-                x = i16(at) * scale, y = i16(at + 2) * scale, z = i16(at + 4) * scale;
-                w = i16(at + 6);
+                for (std::size_t k = 0; k < 4; ++k) v[k] = f32(at + 4 * k);
+            }
+            x = v[0], y = v[1], z = v[2];
+            const float r = v[3];
+            // The float holds the 16-bit residual word; writers that stored it unsigned
+            // leave 65535.0 for -1, so the low 16 bits are read back as a signed word.
+            if (!std::isfinite(r) || r < 0 || r >= 65536.f) {
+                bad = true;
+                w = -1;
+            } else {
+                w = static_cast<std::int16_t>(static_cast<std::uint16_t>(static_cast<int>(r)));
                 bad = w < 0;
             }
-            mf.P(i, 0) = x, mf.P(i, 1) = y, mf.P(i, 2) = z;
-            if (bad) continue;  // stays Occluded, residual 0: the state says it, not a sentinel
-            mf.residual[i] = static_cast<float>(w & 0xff) * fscale;
-            if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z))
-                mf.state[static_cast<std::size_t>(i)] = SampleState::Measured;
+        } else {
+            x = i16(at) * d.scale, y = i16(at + 2) * d.scale, z = i16(at + 4) * d.scale;
+            w = i16(at + 6);
+            bad = w < 0;
         }
-        if (analog) {
-            const std::size_t abase = base + static_cast<std::size_t>(points) * 4 * word;
-            for (int s = 0; s < ratio; ++s)
-                for (int c = 0; c < channels; ++c) {
-                    const std::size_t at = abase + (static_cast<std::size_t>(s) * channels + c) * word;
-                    double raw;
-                    if (is_float)
-                        raw = f32(at);
-                    else
-                        raw = analog_unsigned ? static_cast<double>(u16(at)) : static_cast<double>(i16(at));
-                    const std::size_t cc = static_cast<std::size_t>(c);
-                    analog->samples(static_cast<Eigen::Index>(f) * ratio + s, c) =
-                        (raw - analog->offset[cc]) * analog->scale[cc] * analog->gen_scale;
-                }
-        }
+        mf.P(i, 0) = x, mf.P(i, 1) = y, mf.P(i, 2) = z;
+        if (bad) continue;  // stays Occluded, residual 0: the state says it, not a sentinel
+        mf.residual[i] = static_cast<float>(w & 0xff) * fscale;
+        if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z))
+            mf.state[static_cast<std::size_t>(i)] = SampleState::Measured;
     }
-    take.analog = std::move(analog);
+}
 
-    if (info_) {
-        info_->processor = take.metadata["c3d.processor"];
-        info_->float_storage = is_float;
-        info_->point_scale = scale;
-        info_->point_count = points;
-        info_->header_first_frame = h_first;
-        info_->header_last_frame = h_last;
-        info_->analog_channels = channels;
-        info_->analog_ratio = channels > 0 ? ratio : 0;
-        info_->parameter_block = static_cast<int>(pblock);
-        info_->data_block = data_block;
-        info_->header_event_count = header_events;
-        info_->groups = group_order_;
+void Reader::read_frames(const DataLayout& d, Take& take, std::optional<AnalogData>& analog, bool analog_unsigned) {
+    take.frames.reserve(static_cast<std::size_t>(d.frames));
+    for (std::int64_t f = 0; f < d.frames; ++f) {
+        const std::size_t base = d.data_off + static_cast<std::size_t>(f) * d.frame_bytes;
+        if (release && (f & 1023) == 1023) release(base);
+        MarkerFrame& mf = take.frames.emplace_back(d.points);
+        mf.index = d.first_frame + f;
+        mf.source_time_s = d.rate > 0 ? static_cast<double>(f) / d.rate : 0.0;
+        mf.receive_time_s = mf.source_time_s;
+        if (take.start_timecode) mf.timecode = advance_timecode(*take.start_timecode, f, d.rate);
+        read_points(d, base, mf);
+        if (!analog) continue;
+        const std::size_t abase = base + static_cast<std::size_t>(d.points) * 4 * d.word;
+        for (int s = 0; s < d.ratio; ++s)
+            for (int c = 0; c < d.channels; ++c) {
+                const std::size_t at = abase + (static_cast<std::size_t>(s) * d.channels + c) * d.word;
+                double raw;
+                if (d.is_float)
+                    raw = f32(at);
+                else
+                    raw = analog_unsigned ? static_cast<double>(u16(at)) : static_cast<double>(i16(at));
+                const std::size_t cc = static_cast<std::size_t>(c);
+                analog->samples(static_cast<Eigen::Index>(f) * d.ratio + s, c) =
+                    (raw - analog->offset[cc]) * analog->scale[cc] * analog->gen_scale;
+            }
     }
+}
+
+void Reader::fill_info(const Header& h, const DataLayout& d, const Take& take) {
+    if (!info_) return;
+    info_->processor = take.metadata.at("c3d.processor");
+    info_->float_storage = d.is_float;
+    info_->point_scale = d.scale;
+    info_->point_count = d.points;
+    info_->header_first_frame = h.first;
+    info_->header_last_frame = h.last;
+    info_->analog_channels = d.channels;
+    info_->analog_ratio = d.channels > 0 ? d.ratio : 0;
+    info_->parameter_block = static_cast<int>(h.pblock);
+    info_->data_block = d.data_block;
+    info_->header_event_count = header_events_;
+    info_->groups = group_order_;
+}
+
+Take Reader::read() {
+    const Header h = read_header();
+    parse_parameters(h.pstart, parameter_end(h));
+
+    Take take;
+    take.metadata["source.format"] = "c3d";
+    take.metadata["c3d.processor"] = proc_ == Proc::Intel ? "Intel" : proc_ == Proc::Dec ? "DEC" : "MIPS";
+    DataLayout d = point_format(h, take);
+    frame_range(h, d, take);
+    analog_layout(h, d);
+    bound_data_section(h, d);
+    read_labels(d, take);
+    read_timecode(d.rate, take);
+    read_events(d, take);
+    read_metadata(take);
+    bool analog_unsigned = false;
+    std::optional<AnalogData> analog = analog_parameters(d, &analog_unsigned);
+    read_frames(d, take, analog, analog_unsigned);
+    take.analog = std::move(analog);
+    fill_info(h, d, take);
     return take;
 }
 
