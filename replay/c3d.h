@@ -20,11 +20,18 @@ struct C3dReadOptions {
     std::function<void(const std::string&)> warn;
     /// Also read ANALOG channels (off saves memory for marker-only work).
     bool read_analog = true;
+    /// Samples stored at exactly (0, 0, 0) with a non-negative residual. Many writers mark
+    /// an occluded marker that way instead of with a negative residual, so by default they
+    /// come out Occluded; Valid keeps them as measured positions at the origin.
+    enum class ZeroSamples { Occluded, Valid };
+    ZeroSamples zeros = ZeroSamples::Occluded;
 };
 
 /// Reads a C3D file (Intel, DEC, MIPS; integer or float; any block layout) into a Take.
 /// Positions in POINT:UNITS (usually mm) after the POINT scale; samples whose residual word
-/// is negative come out Occluded. Throws FormatError / IoError.
+/// is negative come out Occluded (and those at (0, 0, 0), see C3dReadOptions::zeros).
+/// Labels and descriptions come out as UTF-8 (8-bit text that is not UTF-8 is read as
+/// Latin-1, with a warning). Throws FormatError / IoError.
 Take read_c3d(const std::filesystem::path& path, const C3dReadOptions& options = {});
 
 /// Same as read_c3d, from bytes in memory (`name` is used in messages).
@@ -53,6 +60,12 @@ struct C3dInfo {
     int data_block = 0;           ///< 1-based block of the data section
     int header_event_count = 0;   ///< events in the header event table
     std::vector<std::string> groups;  ///< parameter groups in file order
+    /// POINT:LABELS of the stored points as written (trimmed, UTF-8): duplicates and empty
+    /// entries kept; fewer than point_count when the file has fewer. Take::layout holds the
+    /// unique names made from them.
+    std::vector<std::string> labels;
+    bool has_units = false;           ///< POINT:UNITS present (Take::units is "mm" without it)
+    std::int64_t zero_samples = 0;    ///< samples at exactly (0, 0, 0) with a non-negative residual
     std::vector<std::string> warnings;  ///< problems found (lenient read)
 };
 

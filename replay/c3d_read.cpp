@@ -20,6 +20,7 @@
 
 #include "core/error.h"
 #include "replay/c3d.h"
+#include "replay/utf8.h"
 
 namespace mofrag::replay {
 
@@ -120,6 +121,9 @@ private:
     std::map<int, std::string> group_names_;
     std::vector<std::string> group_order_;
     int header_events_ = 0;
+    bool has_units_ = false;
+    std::int64_t zero_samples_ = 0;
+    std::vector<std::string> stored_labels_;
 
     [[noreturn]] void fail(std::int64_t offset, const std::string& what) const {
         throw FormatError(name_, offset, what);
@@ -179,7 +183,8 @@ private:
     std::size_t parameter_end(const Header& h);
     void parse_parameters(std::size_t start, std::size_t end);
     std::size_t parse_record(std::size_t pos, std::size_t end, std::vector<std::pair<int, std::size_t>>& pending);
-    bool decode_values(Param& p, std::size_t body, std::size_t record_end);
+    bool decode_values(Param& p, std::size_t body, std::size_t record_end, std::size_t end, std::size_t* resume);
+    bool plausible_record(std::size_t pos, std::size_t end) const;
     void resolve_groups(const std::vector<std::pair<int, std::size_t>>& pending);
     DataLayout point_format(const Header& h, Take& take);
     void frame_range(const Header& h, DataLayout& d, Take& take);
@@ -191,7 +196,7 @@ private:
     void read_metadata(Take& take);
     std::optional<AnalogData> analog_parameters(const DataLayout& d, bool* analog_unsigned);
     void read_frames(const DataLayout& d, Take& take, std::optional<AnalogData>& analog, bool analog_unsigned);
-    void read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf) const;
+    void read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf);
     void fill_info(const Header& h, const DataLayout& d, const Take& take);
 
     const Param* find(const std::string& group, const std::string& name) const {
@@ -200,6 +205,7 @@ private:
         return nullptr;
     }
     std::vector<std::string> labels_of(const std::string& group, const std::string& base, std::size_t want);
+    std::vector<std::string> text_of(const Param& p);
 };
 
 std::string upper(std::string s) {
@@ -252,19 +258,38 @@ std::size_t Reader::parse_record(std::size_t pos, std::size_t end, std::vector<s
         Param p;
         p.name = name;
         p.offset = static_cast<std::int64_t>(pos);
+        std::size_t resume = 0;
         if (body + 2 > record_end) {
             problem(static_cast<std::int64_t>(pos), "parameter " + name + " record too short");
-        } else if (decode_values(p, body, record_end)) {
+        } else if (decode_values(p, body, record_end, end, &resume)) {
             pending.emplace_back(gid, params_.size());
             params_.push_back(std::move(p));
         }
+        if (resume != 0) return resume;
     }
     if (next == 0) return 0;
     return off_at + next;
 }
 
-/// Type, dimensions and values of a parameter whose record body starts at `body`.
-bool Reader::decode_values(Param& p, std::size_t body, std::size_t record_end) {
+/// True if a group or parameter record (or the end of the list) can start at `pos`.
+bool Reader::plausible_record(std::size_t pos, std::size_t end) const {
+    if (pos + 2 > end) return false;
+    const int nlen = static_cast<std::int8_t>(b_[pos]);
+    const int gid = static_cast<std::int8_t>(b_[pos + 1]);
+    if (nlen == 0 || gid == 0) return true;
+    const std::size_t len = static_cast<std::size_t>(std::abs(nlen));
+    if (pos + 2 + len + 2 > end) return false;
+    for (std::size_t k = 0; k < len; ++k)
+        if (b_[pos + 2 + k] < 0x20 || b_[pos + 2 + k] > 0x7e) return false;
+    return true;
+}
+
+/// Type, dimensions and values of a parameter whose record body starts at `body`. A
+/// character parameter whose data runs past its record but not past the section is read
+/// whole when the bytes after it look like the next record: writers have been seen to get
+/// the next-record offset wrong for long label lists while the dimensions are right.
+/// `resume` is then set to where the next record starts (else left alone).
+bool Reader::decode_values(Param& p, std::size_t body, std::size_t record_end, std::size_t end, std::size_t* resume) {
     p.type = static_cast<std::int8_t>(b_[body]);
     const std::size_t nd = b_[body + 1];
     if (p.type != -1 && p.type != 1 && p.type != 2 && p.type != 4) {
@@ -285,9 +310,23 @@ bool Reader::decode_values(Param& p, std::size_t body, std::size_t record_end) {
     const std::size_t data = body + 2 + nd;
     const std::uint64_t avail = record_end - data;
     if (size > avail) {
-        problem(static_cast<std::int64_t>(data), "parameter " + p.name + " holds " + std::to_string(size) +
-                                                     " bytes of data but its record has " + std::to_string(avail));
-        count = avail / esize;
+        const std::string what = "parameter " + p.name + " holds " + std::to_string(size) +
+                                 " bytes of data but its record has " + std::to_string(avail);
+        const std::size_t after = data + static_cast<std::size_t>(std::min<std::uint64_t>(size, end - data));
+        std::size_t next = 0;
+        if (p.type == -1 && size <= end - data) {
+            // Description (length byte + text) after the data, or none.
+            if (after < end && plausible_record(after + 1 + b_[after], end)) next = after + 1 + b_[after];
+            else if (plausible_record(after, end)) next = after;
+        }
+        if (next != 0) {
+            problem(static_cast<std::int64_t>(data), what + "; the next-record offset is too short, reading all " +
+                                                         std::to_string(size) + " bytes as the dimensions say");
+            *resume = next;
+        } else {
+            problem(static_cast<std::int64_t>(data), what);
+            count = avail / esize;
+        }
     }
     if (p.type == -1) {
         p.chars.assign(reinterpret_cast<const char*>(b_ + data), static_cast<std::size_t>(count));
@@ -325,9 +364,22 @@ std::vector<std::string> Reader::labels_of(const std::string& group, const std::
     for (int k = 1; k < 1000 && out.size() < want; ++k) {
         const Param* p = find(group, k == 1 ? base : base + std::to_string(k));
         if (!p) break;
-        for (auto& s : p->strings()) out.push_back(s);
+        for (auto& s : text_of(*p)) out.push_back(s);
     }
     if (out.size() > want) out.resize(want);
+    return out;
+}
+
+/// The strings of a character parameter as UTF-8 (Latin-1 when they are not, with a warning).
+std::vector<std::string> Reader::text_of(const Param& p) {
+    std::vector<std::string> out = p.strings();
+    bool recoded = false;
+    for (auto& s : out) {
+        bool r = false;
+        s = utf8_or_latin1(s, &r);
+        recoded = recoded || r;
+    }
+    if (recoded) warning(p.offset, p.group + ":" + p.name + " is not UTF-8 text; read as Latin-1");
     return out;
 }
 
@@ -418,8 +470,11 @@ DataLayout Reader::point_format(const Header& h, Take& take) {
     }
     take.rate_hz = d.rate;
     if (const Param* p = find("POINT", "UNITS")) {
-        auto s = p->strings();
+        has_units_ = true;
+        auto s = text_of(*p);
         if (!s.empty() && !s[0].empty()) take.units = s[0];
+    } else if (d.points > 0) {
+        warning(-1, "no POINT:UNITS; positions taken as " + take.units);
     }
     d.data_block = h.data_block;
     if (const Param* p = find("POINT", "DATA_START"); p && p->count()) {
@@ -512,6 +567,7 @@ void Reader::read_labels(const DataLayout& d, Take& take) {
     if (points > 0 && labels.size() < points)
         problem(-1, "POINT:LABELS has " + std::to_string(labels.size()) + " entries for " + std::to_string(points) +
                         " points; naming the rest");
+    stored_labels_ = labels;
     std::vector<MarkerInfo> markers;
     std::map<std::string, int> seen;
     for (std::size_t i = 0; i < points; ++i) {
@@ -596,7 +652,7 @@ void Reader::read_events(const DataLayout& d, Take& take) {
     if (!ev_times) {
         for (int i = 0; i < header_events_; ++i) {
             Event e;
-            e.label = Param::trim(std::string(reinterpret_cast<const char*>(b_ + 396 + 4 * i), 4));
+            e.label = utf8_or_latin1(Param::trim(std::string(reinterpret_cast<const char*>(b_ + 396 + 4 * i), 4)));
             e.time_s = f32(304 + 4 * static_cast<std::size_t>(i)) - t0;
             if (!std::isfinite(e.time_s)) {
                 problem(304 + 4 * i, "header event time is not finite");
@@ -628,9 +684,9 @@ void Reader::read_events(const DataLayout& d, Take& take) {
 void Reader::read_metadata(Take& take) {
     for (const char* k : {"COMPANY", "SOFTWARE", "VERSION_LABEL"})
         if (const Param* p = find("MANUFACTURER", k); p && p->type == -1 && !p->strings().empty())
-            take.metadata[std::string("c3d.MANUFACTURER:") + k] = p->strings()[0];
+            take.metadata[std::string("c3d.MANUFACTURER:") + k] = text_of(*p)[0];
     if (const Param* p = find("SUBJECTS", "NAMES"); p && p->type == -1 && !p->strings().empty())
-        take.metadata["subject"] = p->strings()[0];
+        take.metadata["subject"] = text_of(*p)[0];
 }
 
 /// Analog channel parameters; the samples matrix is sized for the frames to come.
@@ -670,7 +726,10 @@ std::optional<AnalogData> Reader::analog_parameters(const DataLayout& d, bool* a
 }
 
 /// The points of one frame starting at byte `base`.
-void Reader::read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf) const {
+/// Validity is the residual word's sign (C3D guide: a negative residual marks an invalid
+/// point). A sample at exactly (0, 0, 0) with a valid residual is how many writers store an
+/// occluded marker; C3dReadOptions::zeros says what it is.
+void Reader::read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf) {
     const bool native_float = proc_ == Proc::Intel && std::endian::native == std::endian::little;
     const float fscale = static_cast<float>(std::abs(d.scale));
     for (int i = 0; i < d.points; ++i) {
@@ -688,13 +747,16 @@ void Reader::read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf)
             x = v[0], y = v[1], z = v[2];
             const float r = v[3];
             // The float holds the 16-bit residual word; writers that stored it unsigned
-            // leave 65535.0 for -1, so the low 16 bits are read back as a signed word.
-            if (!std::isfinite(r) || r < 0 || r >= 65536.f) {
+            // leave 65535.0 for -1, so the low 16 bits are read back as a signed word. Past
+            // 16 bits only the sign is meaningful: valid, residual unknown (0).
+            if (std::isnan(r) || r < 0) {
                 bad = true;
                 w = -1;
-            } else {
+            } else if (r < 65536.f) {
                 w = static_cast<std::int16_t>(static_cast<std::uint16_t>(static_cast<int>(r)));
                 bad = w < 0;
+            } else {
+                w = 0;
             }
         } else {
             x = i16(at) * d.scale, y = i16(at + 2) * d.scale, z = i16(at + 4) * d.scale;
@@ -703,6 +765,10 @@ void Reader::read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf)
         }
         mf.P(i, 0) = x, mf.P(i, 1) = y, mf.P(i, 2) = z;
         if (bad) continue;  // stays Occluded, residual 0: the state says it, not a sentinel
+        if (x == 0 && y == 0 && z == 0) {
+            ++zero_samples_;
+            if (opt_.zeros == C3dReadOptions::ZeroSamples::Occluded) continue;
+        }
         mf.residual[i] = static_cast<float>(w & 0xff) * fscale;
         if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z))
             mf.state[static_cast<std::size_t>(i)] = SampleState::Measured;
@@ -751,6 +817,9 @@ void Reader::fill_info(const Header& h, const DataLayout& d, const Take& take) {
     info_->data_block = d.data_block;
     info_->header_event_count = header_events_;
     info_->groups = group_order_;
+    info_->labels = stored_labels_;
+    info_->has_units = has_units_;
+    info_->zero_samples = zero_samples_;
 }
 
 Take Reader::read() {

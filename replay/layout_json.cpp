@@ -76,6 +76,17 @@ MarkerLayout read_layout_json(const std::filesystem::path& path) {
     return layout;
 }
 
+void validate_layout(const MarkerLayout& layout, const Mesh& mesh, const std::filesystem::path& path) {
+    const int nv = mesh.vertex_count();
+    for (int i = 0; i < layout.size(); ++i) {
+        const MarkerInfo& m = layout[i];
+        if (m.vertex && (*m.vertex < 0 || *m.vertex >= nv))
+            throw FormatError(path, "marker " + m.name + " (markers[" + std::to_string(i) + "]) is bound to vertex " +
+                                        std::to_string(*m.vertex) + " but the mesh has " + std::to_string(nv) +
+                                        " vertices (0.." + std::to_string(nv - 1) + ")");
+    }
+}
+
 void write_layout_json(const std::filesystem::path& path, const MarkerLayout& layout) {
     nlohmann::json j;
     j["markers"] = nlohmann::json::array();

@@ -7,10 +7,12 @@ static_assert(sizeof(tinyobj::real_t) == sizeof(double), "build against tinyobjl
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
 #include "core/error.h"
+#include "replay/json_file.h"
 
 namespace mofrag::replay {
 
@@ -44,6 +46,54 @@ bool per_vertex(const std::vector<tinyobj::real_t>& values, const std::vector<st
     return true;
 }
 
+bool finite_number(const std::string& token) {
+    const char* b = token.data();
+    const char* e = b + token.size();
+    if (b != e && *b == '+') ++b;
+    double v = 0;
+    const auto r = std::from_chars(b, e, v);
+    return r.ec == std::errc() && r.ptr == e && std::isfinite(v);
+}
+
+/// What is wrong with one `v` or `f` line, or an empty string. tinyobjloader reads an
+/// unreadable or missing coordinate as 0 and drops a face with fewer than 3 corners, both
+/// without a word, so the lines are checked here first.
+std::string line_problem(const std::string& line) {
+    std::istringstream in(line);
+    std::string key, token;
+    in >> key;
+    if (key != "v" && key != "f") return {};
+    std::vector<std::string> tokens;
+    while (in >> token) tokens.push_back(token);
+    if (key == "f") {
+        if (tokens.size() < 3) return "face has " + std::to_string(tokens.size()) + " corners, needs at least 3";
+        return {};
+    }
+    if (tokens.size() < 3) return "vertex has " + std::to_string(tokens.size()) + " coordinates, expected 3";
+    for (std::size_t k = 0; k < 3; ++k)
+        if (!finite_number(tokens[k])) return "vertex coordinate \"" + tokens[k] + "\" is not a finite number";
+    return {};
+}
+
+/// Checks every `v` and `f` line of `text`: strict throws on the first problem, lenient warns.
+void check_lines(const std::string& text, const std::filesystem::path& path, const ObjReadOptions& options) {
+    std::size_t start = 0;
+    for (long number = 1; start < text.size(); ++number) {
+        std::size_t end = text.find('\n', start);
+        if (end == std::string::npos) end = text.size();
+        const std::string what = line_problem(text.substr(start, end - start));
+        start = end + 1;
+        if (what.empty()) continue;
+        const std::string where = "line " + std::to_string(number) + ": " + what;
+        if (options.strict) throw FormatError(path, where);
+        const std::string line = path.string() + ": " + where;
+        if (options.warn)
+            options.warn(line);
+        else
+            std::fprintf(stderr, "mofrag: warning: %s\n", line.c_str());
+    }
+}
+
 void put(std::string& s, double x) {
     char buf[32];
     auto r = std::to_chars(buf, buf + sizeof buf, x);
@@ -53,8 +103,15 @@ void put(std::string& s, double x) {
 }  // namespace
 
 Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path, "cannot open for reading");
+    require_not_folder(path);
+    std::ifstream file(path, std::ios::binary);
+    if (!file) throw IoError(path, "cannot open for reading");
+    std::ostringstream ss;
+    ss << file.rdbuf();
+    if (file.bad()) throw IoError(path, "read failed");
+    const std::string text = ss.str();
+    check_lines(text, path, options);
+    std::istringstream in(text);
     tinyobj::attrib_t attrib;
     std::vector<tinyobj::shape_t> shapes;
     std::vector<tinyobj::material_t> materials;

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "replay/json_file.h"
 
 namespace mofrag::replay {
 
@@ -286,6 +287,7 @@ TextGrid parse_textgrid(const std::string& bytes, const std::filesystem::path& n
 }
 
 TextGrid read_textgrid(const std::filesystem::path& path) {
+    require_not_folder(path);
     std::ifstream in(path, std::ios::binary);
     if (!in) throw IoError(path, "cannot open for reading");
     std::ostringstream ss;

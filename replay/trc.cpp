@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <sstream>
 
 #include "core/error.h"
+#include "replay/utf8.h"
 
 namespace mofrag::replay {
 
@@ -98,7 +100,16 @@ Take read_trc(const std::filesystem::path& path) {
     const double num_markers = header_number("NumMarkers", true, 0);
     if (num_frames < 0 || num_frames != std::floor(num_frames)) throw fail(2, "NumFrames must be a non-negative integer");
     if (num_markers < 0 || num_markers != std::floor(num_markers)) throw fail(2, "NumMarkers must be a non-negative integer");
-    if (auto it = header.find("Units"); it != header.end() && !it->second.empty()) take.units = it->second;
+    // Names and units are 8-bit text from whatever code page the writer used: UTF-8 kept,
+    // anything else read as Latin-1 so that every consumer gets UTF-8.
+    bool recoded = false;
+    auto text = [&recoded](const std::string& raw) {
+        bool r = false;
+        std::string s = utf8_or_latin1(raw, &r);
+        recoded = recoded || r;
+        return s;
+    };
+    if (auto it = header.find("Units"); it != header.end() && !it->second.empty()) take.units = text(it->second);
     header_number("CameraRate", false, take.rate_hz);  // checked, not kept
     const double orig_start = header_number("OrigDataStartFrame", false, 1);
 
@@ -113,8 +124,9 @@ Take read_trc(const std::filesystem::path& path) {
         const size_t col = tabs ? 2 + 3 * static_cast<size_t>(k) : 2 + static_cast<size_t>(k);
         if (col >= names.size() || names[col].empty())
             throw fail(3, "no name for marker " + std::to_string(k + 1) + " of " + std::to_string(m));
-        labels.push_back(names[col]);
+        labels.push_back(text(names[col]));
     }
+    if (recoded) std::fprintf(stderr, "mofrag: warning: %s: marker names or units are not UTF-8 text; read as Latin-1\n", path.c_str());
     for (const auto& n : labels)
         if (!take.layout.add({n, MarkerGroup::Other, std::nullopt})) throw fail(3, "duplicate marker name \"" + n + "\"");
 

@@ -213,7 +213,9 @@ TEST(C3dRoundTrip, MoreThan65535Frames) {
     const std::string b = write_c3d_bytes(t);
     EXPECT_EQ(le16(b, 8), 65535);  // header saturates; the parameters carry the count
     std::vector<std::string> warnings;
-    const Take r = read_c3d_bytes(b, "long.c3d", quiet(&warnings));
+    C3dReadOptions o = quiet(&warnings);
+    o.zeros = C3dReadOptions::ZeroSamples::Valid;  // frame 0 measures marker a at the origin
+    const Take r = read_c3d_bytes(b, "long.c3d", o);
     EXPECT_TRUE(warnings.empty());
     ASSERT_EQ(r.frame_count(), n);
     EXPECT_EQ(r.frames.back().P(0, 0), n - 1);
@@ -589,7 +591,9 @@ TEST(C3dStream, FlushedFramesSurviveSigkill) {
     waitpid(pid, &status, 0);
     ASSERT_TRUE(WIFSIGNALED(status));
     std::vector<std::string> warnings;
-    const Take r = read_c3d(path, quiet(&warnings));
+    C3dReadOptions o = quiet(&warnings);
+    o.zeros = C3dReadOptions::ZeroSamples::Valid;  // frame 0 measures markers a and c at the origin
+    const Take r = read_c3d(path, o);
     EXPECT_GE(r.frame_count(), flushed);
     EXPECT_LE(r.frame_count(), flushed + 10);
     ASSERT_GE(r.frame_count(), 1);

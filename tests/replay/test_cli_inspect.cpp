@@ -124,3 +124,23 @@ TEST(CliConvert, C3dToC3dKeepsSummary) {
     EXPECT_EQ(b["storage"], "float");
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(a["mean_xyz"][k].get<double>(), b["mean_xyz"][k].get<double>(), 1e-3);
 }
+
+TEST(CliInspect, ZerosOptionAndGapsSummary) {
+    MOFRAG_SHARED_DATA_OR_SKIP(p, "c3d/sample_29__Facial-Sing.c3d");
+    const auto occluded = nlohmann::json::parse(mofrag_run("inspect --json " + quoted(p)).out);
+    const auto valid = nlohmann::json::parse(mofrag_run("inspect --json --zeros valid " + quoted(p)).out);
+    // Samples at the origin move from occluded to valid and nothing else changes.
+    EXPECT_EQ(occluded["zero_samples"], valid["zero_samples"]);
+    EXPECT_EQ(valid["valid_samples"].get<std::int64_t>() - occluded["valid_samples"].get<std::int64_t>(),
+              occluded["zero_samples"].get<std::int64_t>());
+    ASSERT_TRUE(occluded["gaps"]["markers"].is_array());
+    EXPECT_EQ(occluded["gaps"]["markers"].size(), 38u);
+    // Every gap frame is a sample that is not valid: the ranges add up to the missing samples.
+    std::int64_t gap_frames = 0;
+    for (const auto& m : occluded["gaps"]["markers"])
+        for (const auto& r : m["ranges"]) gap_frames += r[1].get<std::int64_t>() - r[0].get<std::int64_t>() + 1;
+    EXPECT_EQ(gap_frames, 38 * 3000 - occluded["valid_samples"].get<std::int64_t>());
+    EXPECT_EQ(mofrag_run("inspect --zeros maybe " + quoted(p)).exit_code, 2);
+    const auto text = mofrag_run("inspect " + quoted(p));
+    EXPECT_NE(text.out.find("  gaps "), std::string::npos) << text.out;
+}

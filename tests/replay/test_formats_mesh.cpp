@@ -377,3 +377,82 @@ TEST(FormatsLayoutJson, BadLayoutsNameTheProblem) {
     check("vertex.json", R"({"markers":[{"name":"A","vertex":-4}]})", "vertex");
     EXPECT_THROW(read_layout_json(dir / "missing.json"), IoError);
 }
+
+TEST(FormatsObj, BadCoordinatesAndShortFacesByLine) {
+    const auto dir = mofrag::test::temp_dir("obj_strict");
+    const std::string text =
+        "# test\n"            // 1
+        "v 0 0 0\n"           // 2
+        "v 1 nan 0\n"         // 3: NaN
+        "v 0 1\n"             // 4: two coordinates
+        "v 1 1 abc\n"         // 5: not a number
+        "v 2 2 2\n"           // 6
+        "f 1 2 3\n"           // 7
+        "f 1 2\n"             // 8: two corners
+        "f 1 3 4 5\n";        // 9
+    write_file(dir / "bad.obj", text);
+    std::vector<std::string> warnings;
+    ObjReadOptions lenient;
+    lenient.warn = [&](const std::string& w) { warnings.push_back(w); };
+    const Mesh m = read_obj(dir / "bad.obj", lenient);
+    EXPECT_EQ(m.vertex_count(), 5);
+    EXPECT_EQ(m.face_count(), 3);  // the 2-corner face is dropped, the quad fanned
+    ASSERT_EQ(warnings.size(), 4u) << ::testing::PrintToString(warnings);
+    EXPECT_NE(warnings[0].find("line 3:"), std::string::npos) << warnings[0];
+    EXPECT_NE(warnings[1].find("line 4:"), std::string::npos) << warnings[1];
+    EXPECT_NE(warnings[2].find("line 5:"), std::string::npos) << warnings[2];
+    EXPECT_NE(warnings[3].find("line 8:"), std::string::npos) << warnings[3];
+    for (const auto& w : warnings) EXPECT_NE(w.find("bad.obj"), std::string::npos) << w;
+
+    ObjReadOptions strict;
+    strict.strict = true;
+    try {
+        (void)read_obj(dir / "bad.obj", strict);
+        ADD_FAILURE() << "strict read accepted a NaN coordinate";
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("line 3:"), std::string::npos) << e.what();
+    }
+    for (const char* one : {"v 0 0 0\nv 1 0 0\nv 0 1\nf 1 2 3\n", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\nf 1 2 3\n",
+                            "v 0 0 0\nv 1 0 0\nv 0 1 inf\nf 1 2 3\n"}) {
+        write_file(dir / "one.obj", one);
+        EXPECT_THROW((void)read_obj(dir / "one.obj", strict), FormatError) << one;
+    }
+    // A clean file gives no warning in either mode.
+    write_file(dir / "good.obj", "v 0 0 0\nv 1 0 0 1\nv +0 1e0 -0.5\nvt 0 0\nf 1 2 3\n");
+    warnings.clear();
+    EXPECT_EQ(read_obj(dir / "good.obj", lenient).face_count(), 1);
+    EXPECT_EQ(read_obj(dir / "good.obj", strict).face_count(), 1);
+    EXPECT_TRUE(warnings.empty()) << ::testing::PrintToString(warnings);
+}
+
+TEST(FormatsObj, FolderIsNotAFile) {
+    const auto dir = mofrag::test::temp_dir("obj_folder");
+    fs::create_directories(dir / "mesh.obj");
+    try {
+        (void)read_obj(dir / "mesh.obj");
+        ADD_FAILURE() << "a folder read as an OBJ";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("is a folder, expected a file"), std::string::npos) << e.what();
+    }
+    fs::create_directories(dir / "layout.json");
+    EXPECT_THROW((void)read_layout_json(dir / "layout.json"), IoError);
+}
+
+TEST(FormatsLayoutJson, ValidateLayoutNamesTheMarkerOutOfRange) {
+    Mesh mesh;
+    mesh.V = Eigen::MatrixXd::Zero(4, 3);
+    MarkerLayout layout;
+    layout.add({"nose", MarkerGroup::Nose, 3});
+    layout.add({"free", MarkerGroup::Other, std::nullopt});
+    EXPECT_NO_THROW(validate_layout(layout, mesh, "layout.json"));
+    layout.add({"chin", MarkerGroup::Chin, 4});
+    try {
+        validate_layout(layout, mesh, "layout.json");
+        ADD_FAILURE() << "vertex 4 of 4 accepted";
+    } catch (const FormatError& e) {
+        const std::string w = e.what();
+        EXPECT_NE(w.find("chin"), std::string::npos) << w;
+        EXPECT_NE(w.find("layout.json"), std::string::npos) << w;
+        EXPECT_NE(w.find("4"), std::string::npos) << w;
+    }
+}

@@ -482,3 +482,14 @@ TEST(FormatsWav, BadFiles) {
     bad.samples = {0.1f, 0.2f, 0.3f};
     EXPECT_THROW(write_wav(dir / "bad.wav", bad), Error);
 }
+
+TEST(FormatsTextGrid, FolderIsNotAFile) {
+    const auto dir = mofrag::test::temp_dir("textgrid_folder");
+    fs::create_directories(dir / "take.TextGrid");
+    try {
+        (void)read_textgrid(dir / "take.TextGrid");
+        ADD_FAILURE() << "a folder read as a TextGrid";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("is a folder, expected a file"), std::string::npos) << e.what();
+    }
+}
