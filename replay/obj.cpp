@@ -100,9 +100,9 @@ void put(std::string& s, double x) {
     s.append(buf, r.ptr);
 }
 
-}  // namespace
-
-Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) {
+/// The file's text, checked line by line and parsed by tinyobjloader (no triangulation).
+void load_obj(const std::filesystem::path& path, const ObjReadOptions& options, tinyobj::attrib_t& attrib,
+              std::vector<tinyobj::shape_t>& shapes) {
     require_not_folder(path);
     std::ifstream file(path, std::ios::binary);
     if (!file) throw IoError(path, "cannot open for reading");
@@ -112,8 +112,6 @@ Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) 
     const std::string text = ss.str();
     check_lines(text, path, options);
     std::istringstream in(text);
-    tinyobj::attrib_t attrib;
-    std::vector<tinyobj::shape_t> shapes;
     std::vector<tinyobj::material_t> materials;
     std::string warn, err;
     // Materials are not needed; a reader that finds none keeps a missing .mtl from mattering.
@@ -131,6 +129,14 @@ Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) 
         while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
         throw FormatError(path, err.empty() ? "not a readable OBJ" : err);
     }
+}
+
+}  // namespace
+
+Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) {
+    tinyobj::attrib_t attrib;
+    std::vector<tinyobj::shape_t> shapes;
+    load_obj(path, options, attrib, shapes);
     const int nv = static_cast<int>(attrib.vertices.size() / 3);
     if (nv == 0) throw FormatError(path, "no vertices (`v` lines) found");
 
