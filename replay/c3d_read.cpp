@@ -64,12 +64,15 @@ struct Param {
         if (i < nums.size()) return nums[i];
         return std::nullopt;
     }
-    /// Integer parameters (type 2) that are counts are read as unsigned 16-bit.
+    /// Integer parameters (type 2) that are counts are read as unsigned 16-bit. A count
+    /// that is not a whole-number-sized value in [0, 2^31) (a float parameter can hold
+    /// anything) is no count: std::nullopt, so every cast of it to an integer is defined.
     std::optional<double> count(std::size_t i = 0) const {
         if (i >= nums.size()) return std::nullopt;
         double v = nums[i];
         if (type == 2 && v < 0) v += 65536.0;
         if (type == 1 && v < 0) v += 256.0;
+        if (!(v >= 0 && v < 2147483648.0)) return std::nullopt;
         return v;
     }
 };
@@ -498,16 +501,18 @@ void Reader::frame_range(const Header& h, DataLayout& d, Take& take) {
     d.first_frame = h.first;
     std::optional<std::int64_t> trial_first, trial_last;
     if (const Param* s = find("TRIAL", "ACTUAL_START_FIELD"), *e = find("TRIAL", "ACTUAL_END_FIELD");
-        s && e && s->nums.size() >= 2 && e->nums.size() >= 2) {
+        s && e && s->count(0) && s->count(1) && e->count(0) && e->count(1)) {
         trial_first = static_cast<std::int64_t>(*s->count(0)) + 65536 * static_cast<std::int64_t>(*s->count(1));
         trial_last = static_cast<std::int64_t>(*e->count(0)) + 65536 * static_cast<std::int64_t>(*e->count(1));
     }
     const Param* long_frames = find("POINT", "LONG_FRAMES");
     const Param* point_frames = find("POINT", "FRAMES");
-    if (long_frames && long_frames->number() && *long_frames->number() >= 0 && std::isfinite(*long_frames->number())) {
+    // Frame counts beyond 2^53 cannot be whole frames of any file; the bound keeps the casts defined.
+    constexpr double kMaxFrames = 9.0e15;
+    if (long_frames && long_frames->number() && *long_frames->number() >= 0 && *long_frames->number() < kMaxFrames) {
         d.frames = static_cast<std::int64_t>(*long_frames->number());
     } else if (point_frames && point_frames->type == 4 && point_frames->number() &&
-               std::isfinite(*point_frames->number()) && *point_frames->number() >= 0) {
+               *point_frames->number() >= 0 && *point_frames->number() < kMaxFrames) {
         d.frames = static_cast<std::int64_t>(*point_frames->number());
     } else if (trial_first && trial_last && *trial_last >= *trial_first && *trial_last - *trial_first + 1 > 65535) {
         d.frames = *trial_last - *trial_first + 1;
@@ -613,7 +618,7 @@ void Reader::read_timecode(double rate, Take& take) {
     if (const Param* p = find("TIMECODE", "DROP_FRAMES"); p && p->number() && *p->number() != 0)
         tc.standard = TimecodeStandard::NTSCDrop;
     if (const Param* p = find("TIMECODE", "FIELD_NUMBERS"); p && p->number()) tc.field_flag = *p->number() != 0;
-    if (const Param* p = find("TIMECODE", "USER_BITS"); p && p->nums.size() >= 2)
+    if (const Param* p = find("TIMECODE", "USER_BITS"); p && p->count(0) && p->count(1))
         tc.user_bits = static_cast<std::uint32_t>(*p->count(0)) | (static_cast<std::uint32_t>(*p->count(1)) << 16);
     bool have = false;
     for (const char* key : {"FIRST_FRAME", "TIMECODE", "FIRST_FIELD"}) {
@@ -628,9 +633,10 @@ void Reader::read_timecode(double rate, Take& take) {
                     have = true;
                 }
         } else if (p->nums.size() >= 4) {
-            tc.hours = static_cast<int>(p->nums[0]), tc.minutes = static_cast<int>(p->nums[1]);
-            tc.seconds = static_cast<int>(p->nums[2]), tc.frames = static_cast<int>(p->nums[3]);
-            if (p->nums.size() >= 5) tc.subframe = static_cast<int>(p->nums[4]);
+            // Out-of-range fields become -1, which the check below rejects.
+            auto field = [&](std::size_t k) { return p->nums[k] >= 0 && p->nums[k] < 1e6 ? static_cast<int>(p->nums[k]) : -1; };
+            tc.hours = field(0), tc.minutes = field(1), tc.seconds = field(2), tc.frames = field(3);
+            if (p->nums.size() >= 5) tc.subframe = field(4);
             have = tc.hours >= 0 && tc.hours < 24 && tc.minutes >= 0 && tc.minutes < 60 && tc.seconds >= 0 &&
                    tc.seconds < 60 && tc.frames >= 0 && tc.frames < 60 && tc.subframe >= 0 &&
                    tc.subframe < tc.subframes_per_frame;
@@ -717,7 +723,7 @@ std::optional<AnalogData> Reader::analog_parameters(const DataLayout& d, bool* a
             problem(p->offset, "ANALOG:OFFSET has " + std::to_string(p->nums.size()) + " entries for " +
                                    std::to_string(channels) + " channels");
         for (std::size_t c = 0; c < a.offset.size() && c < p->nums.size(); ++c)
-            a.offset[c] = *analog_unsigned ? *p->count(c) : p->nums[c];
+            a.offset[c] = *analog_unsigned ? p->count(c).value_or(p->nums[c]) : p->nums[c];
     }
     if (const Param* p = find("ANALOG", "GEN_SCALE"); p && p->number() && std::isfinite(*p->number()))
         a.gen_scale = *p->number();
