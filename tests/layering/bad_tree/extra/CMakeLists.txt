@@ -1,0 +1,1 @@
+mofrag_module(extra PUBLIC mofrag::core)

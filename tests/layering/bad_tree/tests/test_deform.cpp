@@ -1,0 +1,2 @@
+#include "capture/vicon_client.h"
+#include "deform/foo.h"

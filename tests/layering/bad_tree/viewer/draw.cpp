@@ -1,0 +1,3 @@
+#include "core/take.h"
+#include "synth/units.h"
+#include "viewer/draw.h"
