@@ -16,7 +16,12 @@ option(MOFRAG_PCH "Precompile the heavy third-party headers" ON)
 set(MOFRAG_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of third-party test data (C3D suite, ICT FaceKit, MediaPipe)")
 
+option(MOFRAG_WERROR "Treat compiler warnings as errors (scripts/quickstart test turns it on)" OFF)
+
 add_compile_options(-Wall -Wextra)
+if(MOFRAG_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 # Third-party dependencies, all from Debian packages.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
