@@ -15,8 +15,9 @@ namespace mofrag::app {
 namespace {
 
 struct CleanArgs {
-    std::string in, out, layout, jig, filter = "rts", fill = "auto";
+    std::string in, out, layout, jig, exclude, filter = "rts", fill = "auto";
     int max_gap = 100;
+    double min_coverage = clean::GapFillOptions{}.min_coverage;
     bool stabilize = false, json = false;
 };
 
@@ -38,6 +39,8 @@ int run_clean(const CleanArgs& a) {
     clean::set_filter_defaults(o, *filter);
     o.fill.method = *fill;
     o.fill.max_gap = a.max_gap;
+    o.fill.min_coverage = a.min_coverage;
+    o.exclude_names = split_names(a.exclude);
     o.stabilize = a.stabilize;
     o.jig_names = split_names(a.jig);
     std::string why;
@@ -47,7 +50,7 @@ int run_clean(const CleanArgs& a) {
     std::vector<std::string> warnings;
     if (!a.layout.empty()) {
         const MarkerLayout layout = replay::read_layout_json(a.layout);
-        const std::vector<std::string> missing = capture::apply_layout(take, layout);
+        const std::vector<std::string> missing = clean::apply_layout(take, layout);
         if (!missing.empty() && static_cast<int>(missing.size()) == layout.size())
             throw UsageError(a.layout + ": names none of the " + std::to_string(take.marker_count()) +
                              " markers of " + a.in);
@@ -74,6 +77,13 @@ int run_clean(const CleanArgs& a) {
     std::printf("filter %s: %lld outliers rejected\n", rep.filter.c_str(), static_cast<long long>(rep.rejected));
     std::printf("fill %s: %d of %d gaps filled (%lld samples)\n", rep.fill.c_str(), rep.gaps_filled, rep.gaps_found,
                 static_cast<long long>(rep.samples_filled));
+    if (!rep.not_filled.empty()) {
+        std::string list;
+        for (const auto& m : rep.per_marker)
+            if (m.fill.skipped != clean::FillSkip::None)
+                list += (list.empty() ? "" : ", ") + m.name + " (" + clean::fill_skip_name(m.fill.skipped) + ")";
+        std::printf("not filled: %s\n", list.c_str());
+    }
     if (rep.stabilized) {
         std::printf("stabilized on %zu jig markers (%s) + %zu stable: rigid-fit RMS mean %.3f mm, p95 %.3f mm, max %.3f mm; "
                     "head markers residual %.3f mm RMS\n",
@@ -95,6 +105,11 @@ void add_clean_command(CLI::App& app, Run& run) {
     sub->add_option("--filter", a->filter, "kalman | rts | none (default rts)");
     sub->add_option("--fill", a->fill, "auto | dct | pca | none (default auto)");
     sub->add_option("--max-gap", a->max_gap, "longest gap filled, frames (default 100)");
+    sub->add_option("--min-coverage", a->min_coverage,
+                    "fill only markers with a position in at least this fraction of the frames (default 0.5; "
+                    "0: all)");
+    sub->add_option("--exclude", a->exclude,
+                    "comma-separated markers never filled nor used to fill others (kept with their own samples)");
     sub->add_flag("--stabilize", a->stabilize, "remove rigid head motion (output in head space)");
     sub->add_flag("--json", a->json, "print the report as JSON");
     sub->callback([&run, a] { run = [a]() -> int { return run_clean(*a); }; });

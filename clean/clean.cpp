@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -156,6 +157,17 @@ CleanResult clean(const Take& input, const CleanOptions& options, Progress* prog
         take.rate_hz = 100;
     }
 
+    // Markers the caller excludes from filling.
+    std::vector<int> excluded;
+    {
+        std::string missing;
+        for (const auto& n : options.exclude_names) {
+            if (auto r = take.layout.index_of(n)) excluded.push_back(*r);
+            else missing += (missing.empty() ? "" : ", ") + n;
+        }
+        if (!missing.empty()) throw UsageError("--exclude names marker(s) the take lacks: " + missing);
+    }
+
     // Jig rows: needed by stabilisation and (as head frame) by the PCA fill.
     std::vector<int> jig = options.rigid.jig;
     std::string jig_source = jig.empty() ? "" : "option";
@@ -196,8 +208,27 @@ CleanResult clean(const Take& input, const CleanOptions& options, Progress* prog
     // 3. Gaps.
     GapFillOptions fo = options.fill;
     if (fo.rigid_rows.empty()) fo.rigid_rows = jig;
+    for (int r : excluded)
+        if (std::find(fo.exclude_rows.begin(), fo.exclude_rows.end(), r) == fo.exclude_rows.end())
+            fo.exclude_rows.push_back(r);
     const GapFillReport gr = fill_gaps(take, fo);
-    for (int i = 0; i < M; ++i) rep.per_marker[static_cast<size_t>(i)].fill = gr.markers[static_cast<size_t>(i)];
+    const int T = static_cast<int>(take.frames.size());
+    for (int i = 0; i < M; ++i) {
+        const MarkerFillStats& fs = gr.markers[static_cast<size_t>(i)];
+        rep.per_marker[static_cast<size_t>(i)].fill = fs;
+        if (fs.skipped == FillSkip::None) continue;
+        rep.not_filled.push_back(take.layout[i].name);
+        if (fs.skipped == FillSkip::LowCoverage && fs.gaps_found > 0 && options.fill.method != FillMethod::None) {
+            char pct[64];
+            std::snprintf(pct, sizeof pct, "%.1f %%, below the minimum coverage of %.0f %%", 100 * fs.coverage,
+                          100 * fo.min_coverage);
+            rep.warnings.push_back(take.layout[i].name + ": has a position in " +
+                                   std::to_string(T - fs.samples_missing) + " of " + std::to_string(T) +
+                                   " frames (" + pct + "): its " + std::to_string(fs.gaps_found) +
+                                   " gap(s) are not filled");
+        }
+    }
+    rep.min_coverage = fo.min_coverage;
     rep.gaps_found = gr.gaps_found;
     rep.gaps_filled = gr.gaps_filled;
     rep.samples_filled = gr.samples_filled;
@@ -280,9 +311,22 @@ std::string clean_report_json(const CleanReport& r, int indent) {
                        {"filled_dct", m.fill.filled_dct},
                        {"filled_pca", m.fill.filled_pca},
                        {"gaps_too_long", m.fill.too_long},
-                       {"gaps_unfillable", m.fill.unfillable}});
+                       {"gaps_unfillable", m.fill.unfillable},
+                       {"coverage", m.fill.coverage},
+                       {"fill_skipped", m.fill.skipped == FillSkip::None ? json(nullptr)
+                                                                          : json(fill_skip_name(m.fill.skipped))}});
     }
     j["per_marker"] = per;
+    json nf = json::array();
+    for (const auto& m : r.per_marker)
+        if (m.fill.skipped != FillSkip::None)
+            nf.push_back({{"name", m.name},
+                          {"reason", fill_skip_name(m.fill.skipped)},
+                          {"coverage", m.fill.coverage},
+                          {"gaps", m.fill.gaps_found},
+                          {"samples_missing", m.fill.samples_missing}});
+    j["not_filled"] = nf;
+    j["min_coverage"] = r.min_coverage;
     j["jig"] = r.jig;
     j["jig_source"] = r.jig_source;
     if (r.stabilized) {

@@ -43,7 +43,12 @@ struct CleanOptions {
     /// Process noise for the jig markers (mm²/s³ or mm²/s⁵ as kalman.process_noise): they move
     /// with the head only, which is slower than the face; 0 = same as the face markers.
     double jig_process_noise = 2.0e3;
-    GapFillOptions fill;          ///< method, max_gap, …; fill.rigid_rows default to the jig rows
+    GapFillOptions fill;          ///< method, max_gap, min_coverage, …; fill.rigid_rows default to the jig rows
+    /// Markers by name never gap-filled nor used to fill others (known ghosts); added to
+    /// fill.exclude_rows. They stay in the output with their own samples, filtered and
+    /// stabilised like the rest so the take stays in one space. A name the take lacks is a
+    /// UsageError.
+    std::vector<std::string> exclude_names;
     bool stabilize = false;       ///< express the take in head space
     RigidOptions rigid;           ///< jig / stable rows (empty: resolved as below)
     /// Jig markers by name (overrides the layout); empty: the layout group jig, else names
@@ -73,6 +78,9 @@ struct CleanReport {
     std::int64_t rejected = 0, nan_samples = 0;
     int gaps_found = 0, gaps_filled = 0;
     std::int64_t samples_filled = 0;
+    /// Markers whose gaps were left as they were (excluded or below fill.min_coverage).
+    std::vector<std::string> not_filled;
+    double min_coverage = 0;               ///< fill.min_coverage used
     std::vector<std::string> jig, stable;  ///< names used for rigid removal
     std::string jig_source;                ///< "option", "layout", "names", "rigidity" or ""
     bool stabilized = false;
@@ -90,7 +98,7 @@ struct CleanResult {
 };
 
 /// Cleans a copy of `take`. Throws Error for a take with no frames or no valid sample,
-/// UsageError for unknown --jig names or stabilisation without ≥ 3 jig markers, Error when
+/// UsageError for unknown --jig / --exclude names or stabilisation without ≥ 3 jig markers, Error when
 /// the jig is never visible. `progress` (optional) counts 4 stages.
 CleanResult clean(const Take& take, const CleanOptions& options, Progress* progress = nullptr);
 

@@ -26,6 +26,15 @@ std::optional<FillMethod> fill_method_from_name(const std::string& name) {
     return std::nullopt;
 }
 
+const char* fill_skip_name(FillSkip s) {
+    switch (s) {
+        case FillSkip::None: return "";
+        case FillSkip::Excluded: return "excluded";
+        case FillSkip::LowCoverage: return "coverage";
+    }
+    return "";
+}
+
 bool GapFillOptions::valid(std::string* why) const {
     auto fail = [&](const char* m) {
         if (why) *why = m;
@@ -41,6 +50,9 @@ bool GapFillOptions::valid(std::string* why) const {
     if (cv_trials < 0 || cv_trials > 8) return fail("fill: cv_trials must be in [0, 8]");
     for (int r : rigid_rows)
         if (r < 0) return fail("fill: negative rigid row");
+    if (!(min_coverage >= 0 && min_coverage <= 1)) return fail("fill: min_coverage must be in [0, 1]");
+    for (int r : exclude_rows)
+        if (r < 0) return fail("fill: negative excluded row");
     return true;
 }
 
@@ -77,6 +89,11 @@ GapFiller::GapFiller(const Take& take, const GapFillOptions& options) : o_(optio
             valid_(t, i) = 1;
         }
     }
+    donor_.assign(static_cast<size_t>(M_), 1);
+    for (int i = 0; i < M_; ++i)
+        if (T_ > 0 && valid_.col(i).cast<int>().sum() < o_.min_coverage * T_) donor_[static_cast<size_t>(i)] = 0;
+    for (int r : o_.exclude_rows)
+        if (r < M_) donor_[static_cast<size_t>(r)] = 0;
     has_pose_.assign(static_cast<size_t>(T_), 0);
     pose_.assign(static_cast<size_t>(T_), Eigen::Isometry3d::Identity());
     std::vector<int> rig;
@@ -188,7 +205,7 @@ std::optional<Eigen::MatrixX3d> GapFiller::pca(const Gap& g) const {
 
     std::vector<int> donors;
     for (int i = 0; i < M_; ++i) {
-        if (i == m) continue;
+        if (i == m || !donor_[static_cast<size_t>(i)]) continue;
         bool ok = true;
         for (int t = a; t < b && ok; ++t) ok = valid_(t, i);
         if (ok) donors.push_back(i);
@@ -396,10 +413,18 @@ GapFillReport fill_gaps(Take& take, const GapFillOptions& options) {
     const int T = static_cast<int>(take.frames.size());
     for (int m = 0; m < M; ++m) {
         MarkerFillStats& st = rep.markers[static_cast<size_t>(m)];
-        for (const Gap& g : find_gaps(take, m)) {
+        const std::vector<Gap> gaps = find_gaps(take, m);
+        std::int64_t missing = 0;
+        for (const Gap& g : gaps) missing += g.length;
+        st.coverage = static_cast<double>(T - missing) / T;
+        if (std::find(options.exclude_rows.begin(), options.exclude_rows.end(), m) != options.exclude_rows.end())
+            st.skipped = FillSkip::Excluded;
+        else if (st.coverage < options.min_coverage)
+            st.skipped = FillSkip::LowCoverage;
+        for (const Gap& g : gaps) {
             ++st.gaps_found;
             st.samples_missing += g.length;
-            if (options.method == FillMethod::None) continue;
+            if (options.method == FillMethod::None || st.skipped != FillSkip::None) continue;
             if (g.length > options.max_gap || g.length >= T) {
                 ++st.too_long;
                 continue;

@@ -12,6 +12,10 @@
 //   hidden on purpose (cross-validation); the two fills are blended with weights 1 / error²
 //   (the clearly worse one, error > 3× the other, is dropped).
 // Every filled sample is SampleState::Filled.
+//
+// Only markers with enough data are filled: one seen in fewer than min_coverage of the frames
+// (a ghost, a marker that fell off) would be mostly invented, so its gaps stay Occluded; the
+// same holds for the rows the caller excludes. Neither kind is used as a PCA donor.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -47,6 +51,14 @@ struct GapFillOptions {
     std::vector<int> rigid_rows;  ///< jig rows: PCA works in head space when ≥ 3 are visible
     // Auto
     int cv_trials = 2;          ///< hidden stretches tried next to each gap
+    // Which markers
+    /// Fewest frames with a position, as a fraction of the take's frames, for a marker to be
+    /// filled (0: every marker). The default, one half, fills a marker only where it is seen
+    /// more often than not: below that its gaps are longer than its data, and a marker seen
+    /// in a few scattered frames (a ghost) would be filled along whatever path the smoother
+    /// draws between them, often onto a neighbour's.
+    double min_coverage = 0.5;
+    std::vector<int> exclude_rows;  ///< rows never filled nor used as donors (known ghosts)
 
     bool valid(std::string* why) const;
 };
@@ -61,8 +73,19 @@ struct Gap {
 /// Runs of samples without a position (Occluded, Rejected) of one marker, in frame order.
 std::vector<Gap> find_gaps(const Take& take, int marker);
 
+/// Why a marker's gaps were not filled at all.
+enum class FillSkip : std::uint8_t {
+    None,         ///< not skipped
+    Excluded,     ///< in GapFillOptions::exclude_rows
+    LowCoverage,  ///< fewer frames with a position than GapFillOptions::min_coverage
+};
+/// "", "excluded", "coverage".
+const char* fill_skip_name(FillSkip s);
+
 /// Per-marker fill statistics.
 struct MarkerFillStats {
+    double coverage = 0;                 ///< fraction of frames with a position on entry
+    FillSkip skipped = FillSkip::None;   ///< gaps_found counted, none filled
     int gaps_found = 0;
     int gaps_filled = 0;
     std::int64_t samples_missing = 0;
@@ -122,6 +145,7 @@ private:
     Eigen::MatrixXd cap_;   // T × 3M, capture space
     Eigen::MatrixXd head_;  // T × 3M, head space (frames with a pose)
     Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic> valid_;  // T × M
+    std::vector<char> donor_;                                     // M: may serve as PCA donor
     std::vector<char> has_pose_;                                  // T
     std::vector<Eigen::Isometry3d> pose_;                         // T: head → capture
 };

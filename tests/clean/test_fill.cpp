@@ -312,6 +312,7 @@ TEST(CleanCli, CleanWritesTakeAndJson) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.out.find("\"head_markers_residual_rms_mm\""), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("\"per_marker\""), std::string::npos);
+    EXPECT_NE(r.out.find("\"not_filled\""), std::string::npos);
     const Take back = replay::read_c3d(out);
     EXPECT_EQ(back.marker_count(), 38);
     EXPECT_EQ(back.layout.names(), replay::read_c3d(path).layout.names());
@@ -320,6 +321,12 @@ TEST(CleanCli, CleanWritesTakeAndJson) {
     r = test::run_command(bin + " clean '" + path.string() + "' '" + out.string() + "' --jig nosuch,root-1");
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("nosuch"), std::string::npos) << r.err;
+    r = test::run_command(bin + " clean '" + path.string() + "' '" + out.string() + "' --exclude nosuch");
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("nosuch"), std::string::npos) << r.err;
+    r = test::run_command(bin + " clean '" + path.string() + "' '" + out.string() + "' --min-coverage 1.5");
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("min_coverage"), std::string::npos) << r.err;
     r = test::run_command(bin + " clean '" + path.string() + "' '" + out.string() + "' --filter median");
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("--filter"), std::string::npos) << r.err;
