@@ -12,8 +12,10 @@
 #include "replay/pc2.h"
 #include "sim/face_rig.h"
 #include "synth/corpus_io.h"
+#include "synth/output_files.h"
 #include "synth/synthesize.h"
 #include "tts/festival.h"
+#include "tts/text.h"
 
 namespace mofrag::app {
 
@@ -112,11 +114,18 @@ int run_synth(const SynthArgs& a) {
         std::ifstream in(a.text_file);
         if (!in) throw IoError(a.text_file, "cannot open");
         std::string line;
-        while (std::getline(in, line))
+        for (int n = 1; std::getline(in, line); ++n) {
+            if (const auto bad = tts::invalid_utf8_offset(line))
+                throw FormatError(a.text_file, "line " + std::to_string(n) + ": not valid UTF-8 at byte " +
+                                                   std::to_string(*bad) + " of the line");
             if (line.find_first_not_of(" \t\r") != std::string::npos) texts.push_back(line);
+        }
         if (texts.empty()) throw UsageError(a.text_file + ": no text lines");
     }
-    if (!a.text.empty()) texts.insert(texts.begin(), a.text);
+    if (!a.text.empty()) {
+        tts::speakable_text(a.text);  // UsageError for invalid UTF-8, before anything is read or written
+        texts.insert(texts.begin(), a.text);
+    }
     if (texts.empty()) throw UsageError("give the TEXT to speak, or --text-file FILE");
     if (!a.mesh.empty() && !a.rig.empty()) throw UsageError("--mesh and --rig are alternatives");
     synth::SynthOptions o;
@@ -149,14 +158,19 @@ int run_synth(const SynthArgs& a) {
             stem += buf;
         }
         const tts::Utterance target = tts::speak(texts[i], so);
+        for (const auto& w : target.warnings) std::cerr << "mofrag: warning: " << w << '\n';
         auto r = synth::synthesize(db, target, o);
         r.take.metadata["text"] = texts[i];
-        const auto files = synth::write_synth_outputs(a.out, stem, r);
+        fs::path pc2;
+        const auto files = synth::write_synth_outputs_atomically(a.out, stem, r, [&](const fs::path& dir) {
+            if (face) pc2 = a.out / write_face(*face, r, dir, stem).filename();
+        });
         nlohmann::json j{{"text", texts[i]}, {"c3d", files.c3d.string()}, {"wav", files.wav.string()},
                          {"textgrid", files.textgrid.string()}, {"units_json", files.units_json.string()},
                          {"frames", r.take.frame_count()}, {"duration_s", r.take.duration_s()},
                          {"units", r.units.size()}, {"joins", r.join_times_s.size()}};
-        if (face) j["pc2"] = write_face(*face, r, a.out, stem).string();
+        if (face) j["pc2"] = pc2.string();
+        if (!target.warnings.empty()) j["warnings"] = target.warnings;
         outputs.push_back(j);
         if (!a.json)
             std::cout << files.c3d.string() << ": " << r.take.frame_count() << " frames, " << r.take.duration_s()

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "tts/text.h"
 
 // SIOD's stack bookkeeping (libestools, slib.cc; not in the installed headers). The garbage
 // collector scans the C stack conservatively from stack_start_ptr to the current frame, and
@@ -330,6 +331,32 @@ Utterance speak_on_thread(const std::string& text, const SpeakOptions& options) 
     return u;
 }
 
+// Appends piece `p` to `u`: times shifted to follow it, the silence where they meet merged.
+void append_piece(Utterance& u, Utterance&& p, const std::string& silence) {
+    if (u.phones.empty()) {
+        const std::string text = u.text;
+        u = std::move(p);
+        u.text = text;
+        return;
+    }
+    const double off = u.duration_s();
+    size_t first = 0;
+    if (u.phones.back().label == silence && !p.phones.empty() && p.phones.front().label == silence) {
+        u.phones.back().end_s = off + p.phones.front().end_s;
+        first = 1;
+    }
+    for (size_t i = first; i < p.phones.size(); ++i)
+        u.phones.push_back({p.phones[i].label, p.phones[i].start_s + off, p.phones[i].end_s + off});
+    for (const auto& w : p.words) u.words.push_back({w.label, w.start_s + off, w.end_s + off});
+    if (u.audio.samples.empty()) {
+        u.audio = std::move(p.audio);
+    } else if (!p.audio.samples.empty()) {
+        MOFRAG_ASSERT(p.audio.sample_rate == u.audio.sample_rate && p.audio.channels == u.audio.channels);
+        u.audio.samples.insert(u.audio.samples.end(), p.audio.samples.begin(), p.audio.samples.end());
+    }
+    u.log += p.log;
+}
+
 }  // namespace
 
 bool SpeakOptions::valid(std::string* why) const {
@@ -344,8 +371,18 @@ Utterance speak(const std::string& text, const SpeakOptions& options) {
     std::string why;
     if (!options.valid(&why)) throw UsageError(why);
     if (trimmed(text).empty()) throw Error("Festival cannot speak an empty text");
+    SpeakableText st = speakable_text(text);
+    if (trimmed(st.ascii).empty())
+        throw Error("Festival cannot speak \"" + text + "\": no letters it knows" +
+                    (st.warnings.empty() ? std::string() : " (" + st.warnings.front() + ")"));
+    const std::vector<std::string> pieces = speech_pieces(st.ascii);
     Utterance u;
-    festival_thread().run([&] { u = speak_on_thread(text, options); });
+    festival_thread().run([&] {
+        ensure_initialised();
+        for (const auto& piece : pieces) append_piece(u, speak_on_thread(piece, options), festival().silence);
+    });
+    u.text = text;
+    u.warnings = std::move(st.warnings);
     return u;
 }
 

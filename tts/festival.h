@@ -13,6 +13,8 @@ struct Utterance {
     std::vector<WordSegment> words;    ///< Festival's words (numbers already expanded), s
     Audio audio;                       ///< 16 kHz mono for festvox-kallpc16k; empty if not asked for
     std::string log;                   ///< what Festival printed while speaking (warnings), may be empty
+    /// Words changed to be spoken (accents folded, characters dropped; see speakable_text).
+    std::vector<std::string> warnings;
     /// End of the last phone, s (equals audio.duration_s() to the sample when audio was made).
     double duration_s() const { return phones.empty() ? 0.0 : phones.back().end_s; }
 };
@@ -25,7 +27,9 @@ struct SpeakOptions {
 
 /// Festival (libFestival, voice kal_diphone) run in-process. Festival is a process-wide
 /// singleton: speak() serialises callers with a mutex. Unknown words go through Festival's
-/// letter-to-sound rules. Throws mofrag::Error if Festival cannot speak the text.
+/// letter-to-sound rules. The text (UTF-8) goes through speakable_text() first: UsageError for
+/// invalid UTF-8, folded letters and dropped characters in Utterance::warnings; `text` keeps
+/// the text as given. Throws mofrag::Error if Festival cannot speak the text.
 /// Phones start and end with the silence "pau"; phones tile [0, duration] without gaps; the
 /// final pause is stretched (or the audio zero-padded) so the last phone ends exactly at the
 /// end of the audio. Festival's own console output is captured into Utterance::log.

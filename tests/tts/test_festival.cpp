@@ -141,6 +141,47 @@ TEST(Festival, NonAsciiTextAsTheFirstUtterance) {
     EXPECT_NEAR(u.duration_s(), u.audio.duration_s(), 0.010);
 }
 
+TEST(Festival, AccentedLettersAreSpokenAsTheirBaseLetters) {
+    // "café" was spoken as "caf": Festival drops bytes it does not know.
+    const auto accented = tts::speak("caf\xC3\xA9 na\xC3\xAFve", {1.0, false});
+    const auto plain = tts::speak("cafe naive", {1.0, false});
+    EXPECT_EQ(labels(accented.phones), labels(plain.phones));
+    EXPECT_EQ(labels(accented.words), labels(plain.words));
+    EXPECT_EQ(accented.warnings.size(), 2u);
+    EXPECT_EQ(accented.text, "caf\xC3\xA9 na\xC3\xAFve");
+    EXPECT_TRUE(plain.warnings.empty());
+}
+
+TEST(Festival, InvalidUtf8IsAUsageError) {
+    EXPECT_THROW(tts::speak("caf\xE9", {1.0, false}), UsageError);
+    EXPECT_THROW(tts::speak("\xE6\x97\xA5\xE6\x9C\xAC", {1.0, false}), Error);  // nothing speakable
+}
+
+TEST(Festival, LongTextIsSpokenSentenceBySentence) {
+    // Spoken in pieces, a text says the words of its sentences spoken one by one, in order,
+    // with one pause where two sentences meet, and still tiles its audio.
+    const std::vector<std::string> sentences{"The time is now one.", "It is almost two pm.", "Quarter past three."};
+    std::string text;
+    std::vector<std::string> words;
+    for (const auto& s : sentences) {
+        text += (text.empty() ? "" : " ") + s;
+        for (const auto& w : labels(tts::speak(s, {1.0, false}).words)) words.push_back(w);
+    }
+    const auto u = tts::speak(text);
+    EXPECT_EQ(labels(u.words), words);
+    const std::string pau = tts::silence_phone();
+    ASSERT_FALSE(u.phones.empty());
+    EXPECT_EQ(u.phones.front().label, pau);
+    EXPECT_EQ(u.phones.back().label, pau);
+    EXPECT_EQ(u.phones.front().start_s, 0.0);
+    for (size_t i = 1; i < u.phones.size(); ++i) {
+        EXPECT_EQ(u.phones[i].start_s, u.phones[i - 1].end_s) << i;
+        EXPECT_FALSE(u.phones[i].label == pau && u.phones[i - 1].label == pau) << i;
+    }
+    for (size_t i = 1; i < u.words.size(); ++i) EXPECT_GE(u.words[i].start_s, u.words[i - 1].end_s - 1e-9) << i;
+    EXPECT_NEAR(u.duration_s(), u.audio.duration_s(), 1.0 / u.audio.sample_rate);
+}
+
 TEST(Festival, EmptyTextThrows) {
     EXPECT_THROW(tts::speak(""), Error);
     EXPECT_THROW(tts::speak("   \n\t"), Error);
