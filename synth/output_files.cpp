@@ -35,6 +35,9 @@ SynthFiles write_synth_outputs_atomically(const fs::path& out_dir, const std::st
         // replaces the old file in one step.
         std::vector<fs::path> written;
         for (const auto& e : fs::directory_iterator(tmp)) written.push_back(e.path());
+        for (const auto& p : written)  // what would stop a rename, before anything moves
+            if (fs::is_directory(out_dir / p.filename()))
+                throw IoError(out_dir / p.filename(), "is a folder, cannot be replaced by the output file");
         for (const auto& p : written) {
             fs::rename(p, out_dir / p.filename(), ec);
             if (ec) throw IoError(out_dir / p.filename(), "cannot move the new file into place (" + ec.message() + ")");

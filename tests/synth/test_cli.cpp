@@ -182,3 +182,70 @@ TEST(SynthCli, MissingDiphoneIsNamedAndTheFallbackBridgesIt) {
         EXPECT_LE(std::abs(motion.duration_s() - audio.duration_s()), 1.0 / motion.rate_hz) << select;
     }
 }
+
+namespace {
+
+std::vector<std::string> entries(const fs::path& dir) {
+    std::vector<std::string> out;
+    if (fs::is_directory(dir))
+        for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+}  // namespace
+
+TEST(SynthCli, InvalidUtf8IsRejectedBeforeAnythingIsWritten) {
+    // The corpus can speak the sentence; a Latin-1 byte in it used to reach Festival (which
+    // dropped it) and then fail the JSON writer, leaving the other files and an empty
+    // synth.units.json behind.
+    const auto dir = two_take_corpus("utf8");
+    auto r = test::run_command(mofrag_cmd() + " corpus build " + dir.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto out = test::temp_dir("utf8_out") / "out";
+    r = test::run_command(mofrag_cmd() + " synth \"the time is now exactly two pm \xE9\" --corpus " + dir.string() +
+                          " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("UTF-8"), std::string::npos) << r.err;
+    EXPECT_EQ(entries(out), std::vector<std::string>{}) << r.err;
+
+    const auto texts = out.parent_path() / "texts.txt";
+    {
+        std::ofstream t(texts);
+        t << "the time is now exactly two pm\nthe time is now almost one am \xE9\n";
+    }
+    r = test::run_command(mofrag_cmd() + " synth --text-file " + texts.string() + " --corpus " + dir.string() +
+                          " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("texts.txt"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("line 2"), std::string::npos) << r.err;
+    EXPECT_EQ(entries(out), std::vector<std::string>{}) << r.err;
+
+    // Accented letters are spoken (folded) with a warning naming the word.
+    r = test::run_command(mofrag_cmd() + " synth \"the time is now exactly tw\xC3\xB3 pm\" --corpus " + dir.string() +
+                          " --out " + out.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("warning: \"tw\xC3\xB3\" is spoken as \"two\""), std::string::npos) << r.err;
+    EXPECT_EQ(entries(out), (std::vector<std::string>{"synth.TextGrid", "synth.c3d", "synth.units.json", "synth.wav"}));
+}
+
+TEST(SynthCli, OutputsAreAllOrNothing) {
+    // A folder where synth.units.json should go stops the write: no file of the output lands
+    // in OUT_DIR (the old ones stay as they were), no temporary folder is left.
+    const auto dir = two_take_corpus("atomic");
+    auto r = test::run_command(mofrag_cmd() + " corpus build " + dir.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto out = test::temp_dir("atomic_out");
+    fs::create_directories(out / "synth.units.json");
+    { std::ofstream(out / "synth.c3d") << "old"; }
+    r = test::run_command(mofrag_cmd() + " synth \"the time is now exactly two pm\" --corpus " + dir.string() +
+                          " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("synth.units.json"), std::string::npos) << r.err;
+    EXPECT_EQ(entries(out), (std::vector<std::string>{"synth.c3d", "synth.units.json"}));
+    std::ifstream old(out / "synth.c3d");
+    std::string content;
+    std::getline(old, content);
+    EXPECT_EQ(content, "old");
+}
