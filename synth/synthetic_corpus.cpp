@@ -78,7 +78,11 @@ MarkerLayout synthetic_layout(int markers) {
         MarkerGroup g = MarkerGroup::Cheek;
         if (i < markers / 4) g = MarkerGroup::LipUpper;
         else if (i < markers / 2) g = MarkerGroup::LipLower;
-        m.push_back({"M" + std::to_string(i), g, std::nullopt});
+        // Appended rather than "M" + to_string(i): GCC 12 at -O3 warns (wrongly) that the
+        // insert inside operator+(const char*, string&&) may overflow (stringop-overflow).
+        std::string name = "M";
+        name += std::to_string(i);
+        m.push_back({std::move(name), g, std::nullopt});
     }
     return MarkerLayout(std::move(m));
 }
