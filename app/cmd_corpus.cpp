@@ -48,7 +48,7 @@ synth::UnitDatabase corpus_database_from_folder(const fs::path& dir, const std::
             clean::CleanOptions co;
             co.stabilize = true;
             Take in = raw;
-            if (folder.layout) capture::apply_layout(in, *folder.layout);
+            if (folder.layout) clean::apply_layout(in, *folder.layout);
             auto cleaned = clean::clean(in, co);
             motion = std::move(cleaned.take);
             if (head_frame.empty()) head_frame = synth::mean_positions(motion, cleaned.report.jig);
