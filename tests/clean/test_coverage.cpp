@@ -53,6 +53,7 @@ struct GhostTake {
 GhostTake ghost_take() {
     GroundTruthOptions go;
     go.frames = 3000;
+    go.face_markers = 10;  // enough donors for the PCA fill; fewer keeps the test quick
     go.gaps_per_marker = 2;
     go.gap_min = 3;
     go.gap_max = 20;
@@ -81,7 +82,8 @@ int samples_in_state(const Take& take, int marker, SampleState s) {
     return n;
 }
 
-// The ghost keeps its gaps; a normal marker's short gaps are filled, close to the truth.
+// The ghost keeps its gaps; a normal marker's short gaps are filled, close to the truth; the
+// report names the ghost.
 TEST(CleanCoverage, GhostInFewFramesIsNotFilled) {
     const GhostTake gt = ghost_take();
     const CleanResult r = clean(gt.take, CleanOptions{});
@@ -106,12 +108,8 @@ TEST(CleanCoverage, GhostInFewFramesIsNotFilled) {
     }
     EXPECT_EQ(filled, missing);
     EXPECT_LT(std::sqrt(se / filled), 1.5);  // mm; noise 0.3 mm, face motion ±4 mm
-}
 
-// The report says which markers were left alone and why; a warning names the ghost.
-TEST(CleanCoverage, ReportNamesTheMarkersNotFilled) {
-    const GhostTake gt = ghost_take();
-    const CleanResult r = clean(gt.take, CleanOptions{});
+    // The report says which markers were left alone and why; a warning names the ghost.
     const MarkerFillStats& fs = r.report.per_marker[static_cast<size_t>(gt.ghost)].fill;
     EXPECT_EQ(fs.skipped, FillSkip::LowCoverage);
     EXPECT_NEAR(fs.coverage, 35.0 / 3000, 5.0 / 3000);  // the gate may reject a sample or two
