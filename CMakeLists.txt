@@ -21,6 +21,11 @@ option(MOFRAG_WERROR "Treat compiler warnings as errors (scripts/quickstart test
 add_compile_options(-Wall -Wextra)
 if(MOFRAG_WERROR)
   add_compile_options(-Werror)
+  # GCC 12 at -O3 reports std::string copies inlined from libstdc++ as overflows
+  # (stringop-overflow, restrict, array-bounds) where none exists: they stay warnings.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-error=stringop-overflow -Wno-error=restrict -Wno-error=array-bounds)
+  endif()
 endif()
 
 # Third-party dependencies, all from Debian packages.

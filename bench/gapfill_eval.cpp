@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
         co.filter = *filter_mode_from_name(mode);
         co.stabilize = true;
         try {
-            const CleanResult r = clean(take, co);
+            const CleanResult r = clean::clean(take, co);
             st[mode] = {{"head_markers_residual_rms_mm", r.report.head_residual_rms_mm},
                         {"rigid_fit_rms_mean_mm", r.report.stabilize.rms_mean_mm},
                         {"rigid_fit_rms_p95_mm", r.report.stabilize.rms_p95_mm},

@@ -7,9 +7,20 @@
 #include <vector>
 
 #include "core/take.h"
+#include "live/faces.h"
 #include "sim/face_rig.h"
 
 namespace mofrag::test {
+
+/// The procedural rig and its face binding, built once per test executable.
+inline const sim::FaceRig& rig() {
+    static const sim::FaceRig r = sim::procedural_rig();
+    return r;
+}
+inline std::shared_ptr<const deform::FaceBinding> face() {
+    static const auto f = std::make_shared<const deform::FaceBinding>(live::rig_binding(rig()));
+    return f;
+}
 
 struct RigTake {
     Take take;                                 ///< capture space

@@ -16,6 +16,8 @@
 #include "tests/live/fixture.h"
 
 using namespace mofrag;
+using test::face;
+using test::rig;
 
 namespace {
 
@@ -41,15 +43,6 @@ public:
     std::vector<Output> out;
 };
 
-const sim::FaceRig& rig() {
-    static const sim::FaceRig r = sim::procedural_rig();
-    return r;
-}
-
-std::shared_ptr<const deform::FaceBinding> face() {
-    static const auto f = std::make_shared<const deform::FaceBinding>(live::rig_binding(rig()));
-    return f;
-}
 
 // Largest difference between two runs over every frame: positions of rows with a position,
 // and the mesh; states must match exactly.

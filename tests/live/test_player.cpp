@@ -14,17 +14,11 @@
 #include "tests/support/test_support.h"
 
 using namespace mofrag;
+using test::face;
+using test::rig;
 namespace fs = std::filesystem;
 
 namespace {
-const sim::FaceRig& rig() {
-    static const sim::FaceRig r = sim::procedural_rig();
-    return r;
-}
-std::shared_ptr<const deform::FaceBinding> face() {
-    static const auto f = std::make_shared<const deform::FaceBinding>(live::rig_binding(rig()));
-    return f;
-}
 
 // The newest published state, waited for until `pred` holds (or 10 s).
 struct Latest {
