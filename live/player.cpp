@@ -129,12 +129,16 @@ void Player::run_take() {
     std::int64_t shown = -1;
     bool playing = playing_.load();
     double speed = speed_.load();
+    // Frames per wall second, over about a second, for the panel.
+    double rate_t0 = clock_.now_s(), measured_hz = 0;
+    std::int64_t rate_frames = 0;
     playback_->set_speed(speed);
     playback_->seek(0);
     playback_->set_playing(playing);
     auto decorate = [&](ViewState& v) {
         v.feed.source = options_.source;
-        v.feed.received = stats_.report().frames;
+        v.feed.received = processed_.load();
+        v.feed.rate_hz = measured_hz;
         v.frame_count = n;
         v.position = std::max<std::int64_t>(0, source.position() - 1);
         v.rate_hz = rate;
@@ -191,8 +195,15 @@ void Player::run_take() {
             std::this_thread::sleep_for(std::chrono::milliseconds(5));
         }
         if (f) {
-            engine.process(*f);
+            const double now = clock_.now_s();
+            ++rate_frames;
+            if (now - rate_t0 >= 1.0) {
+                measured_hz = static_cast<double>(rate_frames) / (now - rate_t0);
+                rate_frames = 0;
+                rate_t0 = now;
+            }
             processed_.fetch_add(1);
+            engine.process(*f);
             shown = source.position() - 1;
             continue;
         }
