@@ -16,16 +16,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// True when a frame whose time (relative to the first frame) is t_rel is due; waits for it
-// (at most max_wait_s) when the pacing may sleep.
-bool due(const Pacing& p, const Clock& clock, double origin, double t_rel) {
-    const double wait = origin + t_rel - clock.now_s();
-    if (wait <= 0) return true;
-    if (!p.sleep) return false;
-    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, p.max_wait_s)));
-    return origin + t_rel - clock.now_s() <= 0;
-}
-
 std::string lower_ext(const fs::path& p) {
     std::string e = p.extension().string();
     std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -34,11 +24,25 @@ std::string lower_ext(const fs::path& p) {
 
 }  // namespace
 
-TakeSource::TakeSource(Take take, Pacing pacing)
-    : take_(std::move(take)),
-      pacing_(pacing),
+Pacer::Pacer(const Pacing& pacing)
+    : pacing_(pacing),
       clock_(pacing.clock ? pacing.clock : &own_clock_),
-      stamp_(pacing.stamp_clock ? pacing.stamp_clock : clock_) {
+      stamp_(pacing.stamp_clock ? pacing.stamp_clock : clock_) {}
+
+bool Pacer::due(double t_rel) {
+    if (!pacing_.paced) return true;
+    if (!started_) {
+        origin_ = pacing_.origin_s ? *pacing_.origin_s : clock_->now_s();
+        started_ = true;
+    }
+    const double wait = origin_ + t_rel - clock_->now_s();
+    if (wait <= 0) return true;
+    if (!pacing_.sleep) return false;
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, pacing_.max_wait_s)));
+    return origin_ + t_rel - clock_->now_s() <= 0;
+}
+
+TakeSource::TakeSource(Take take, Pacing pacing) : take_(std::move(take)), pacer_(pacing) {
     if (take_.frames.empty()) throw UsageError("the take has no frames");
     rate_ = take_.rate_hz > 0 ? take_.rate_hz : 60;
 }
@@ -51,24 +55,15 @@ std::optional<MarkerFrame> TakeSource::next() {
     // Frame times from frame numbers, as the feed client computes them.
     const double t = static_cast<double>(src.index) / rate_;
     const double t0 = static_cast<double>(take_.frames.front().index) / rate_;
-    if (pacing_.paced) {
-        if (!started_) {
-            origin_ = pacing_.origin_s ? *pacing_.origin_s : clock_->now_s();
-            started_ = true;
-        }
-        if (!due(pacing_, *clock_, origin_, t - t0)) return std::nullopt;
-    }
+    if (!pacer_.due(t - t0)) return std::nullopt;
     MarkerFrame f = src;
     f.source_time_s = t;
-    f.receive_time_s = stamp_->now_s();
+    f.receive_time_s = pacer_.stamp();
     ++row_;
     return f;
 }
 
-SessionLogSource::SessionLogSource(const fs::path& path, Pacing pacing)
-    : pacing_(pacing),
-      clock_(pacing.clock ? pacing.clock : &own_clock_),
-      stamp_(pacing.stamp_clock ? pacing.stamp_clock : clock_) {
+SessionLogSource::SessionLogSource(const fs::path& path, Pacing pacing) : pacer_(pacing) {
     const capture::SessionLog log = capture::read_session_log(path);
     info_.records = static_cast<std::int64_t>(log.records.size());
     info_.truncated = log.truncated;
@@ -94,15 +89,9 @@ SessionLogSource::SessionLogSource(const fs::path& path, Pacing pacing)
 std::optional<MarkerFrame> SessionLogSource::next() {
     if (next_ >= frames_.size()) return std::nullopt;
     const Timed& t = frames_[next_];
-    if (pacing_.paced) {
-        if (!started_) {
-            origin_ = pacing_.origin_s ? *pacing_.origin_s : clock_->now_s();
-            started_ = true;
-        }
-        if (!due(pacing_, *clock_, origin_, t.time_s - frames_.front().time_s)) return std::nullopt;
-    }
+    if (!pacer_.due(t.time_s - frames_.front().time_s)) return std::nullopt;
     MarkerFrame f = t.frame;
-    f.receive_time_s = stamp_->now_s();
+    f.receive_time_s = pacer_.stamp();
     ++next_;
     return f;
 }

@@ -39,6 +39,27 @@ struct Pacing {
     const Clock* stamp_clock = nullptr;
 };
 
+/// When the next frame may go out, for a source with its own frame times.
+class Pacer {
+public:
+    explicit Pacer(const Pacing& pacing);
+    Pacer(const Pacer&) = delete;
+    Pacer& operator=(const Pacer&) = delete;
+    /// True when a frame t_rel seconds after the first one is due (always when unpaced);
+    /// waits for it (at most max_wait_s) when the pacing may sleep.
+    bool due(double t_rel);
+    /// The receive time stamp of a frame handed out now.
+    double stamp() const { return stamp_->now_s(); }
+
+private:
+    Pacing pacing_;
+    SteadyClock own_clock_;
+    const Clock* clock_;
+    const Clock* stamp_;
+    bool started_ = false;
+    double origin_ = 0;
+};
+
 /// A take played as a stream.
 class TakeSource final : public FrameSource {
 public:
@@ -58,14 +79,9 @@ public:
 
 private:
     Take take_;
-    Pacing pacing_;
-    SteadyClock own_clock_;
-    const Clock* clock_;
-    const Clock* stamp_;
+    Pacer pacer_;
     double rate_ = 0;
     std::int64_t row_ = 0;
-    bool started_ = false;
-    double origin_ = 0;
 };
 
 /// Counts of a session log read back.
@@ -98,13 +114,8 @@ private:
     MarkerLayout layout_;
     double rate_ = 0;
     SessionLogInfo info_;
-    Pacing pacing_;
-    SteadyClock own_clock_;
-    const Clock* clock_;
-    const Clock* stamp_;
+    Pacer pacer_;
     size_t next_ = 0;
-    bool started_ = false;
-    double origin_ = 0;
 };
 
 /// A take to play, with the audio that belongs to it.
