@@ -19,7 +19,7 @@ struct LoopbackReport {
 };
 
 /// Serves `take` (looped) on 127.0.0.1 at an ephemeral port and runs a feed Player on it for
-/// `seconds`. Throws mofrag::Error when no frame arrives.
+/// `seconds` after the face is built. Throws mofrag::Error when no frame arrives.
 LoopbackReport run_loopback(const Take& take, PlayerOptions options, double seconds);
 
 }  // namespace mofrag::live

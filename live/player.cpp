@@ -151,6 +151,7 @@ void Player::run_take() {
     };
     view_ = std::make_unique<ViewSink>(publish_, options_.publish_hz, decorate);
     add_sinks(engine, *view_);
+    ready_ = true;
     auto jump = [&](std::int64_t row) {
         row = std::clamp<std::int64_t>(row, 0, n - 1);
         playback_->seek(static_cast<double>(row) / rate);
@@ -266,6 +267,7 @@ void Player::run_feed() {
     const double ready = clock_.now_s();
     stats_.count_latency_from(ready);
     view_->count_latency_from(ready);
+    ready_ = true;
     std::optional<MarkerFrame> pending = std::move(first);
     bool shown_connected = true;
     while (!stop_) {

@@ -74,6 +74,8 @@ public:
     std::string recorded_path() const { return record_.path(); }
     std::string record_error() const { return record_.error(); }
     std::int64_t frames_processed() const { return processed_.load(); }
+    /// True once the engine (and its face) is built and frames are going through it.
+    bool ready() const { return ready_.load(); }
     /// After stop(): the run's statistics, the published states' latency and build time.
     RunReport report() const;
     LatencySummary publish_latency() const;
@@ -102,7 +104,7 @@ private:
     RecordSink record_;
     StatsSink stats_;
     std::unique_ptr<ViewSink> view_;
-    std::atomic<bool> stop_{false}, playing_{true};
+    std::atomic<bool> stop_{false}, playing_{true}, ready_{false};
     std::atomic<double> speed_{1.0};
     std::atomic<std::int64_t> seek_to_{-1};
     std::atomic<int> step_{0};
