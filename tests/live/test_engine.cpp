@@ -91,12 +91,50 @@ std::vector<Output> run_unpaced(const Take& take) {
 
 TEST(LiveEngine, ReplayEquivalenceTakeUnpacedPacedAndLoopbackFeed) {
     // The server streams from the moment it starts and loops, numbering its ticks on; the
-    // client keeps the whole second pass, whose frame numbers are the take's + its length.
+    // client keeps the first whole pass after it connected (pass k numbers frames as the take
+    // + k × its length), and the take is compared renumbered the same way.
     const test::RigTake rt = test::rig_take(rig(), 240);
     const std::int64_t N = rt.take.frame_count();
+    std::vector<MarkerFrame> frames;
+    MarkerLayout fed_layout;
+    double fed_rate = 0;
+    std::int64_t pass = -1;
+    {
+        capture::ServerOptions so;
+        so.port = 0;
+        so.loop = true;
+        so.log = [](const std::string&) {};
+        capture::ViconServer server(capture::take_script(rt.take, "face"), so);
+        server.start();
+        auto client = live::open_feed("127.0.0.1", server.port());
+        ASSERT_TRUE(client->wait_ready(10));
+        const auto t0 = std::chrono::steady_clock::now();
+        while (static_cast<std::int64_t>(frames.size()) < N &&
+               std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+            auto f = client->next();
+            if (!f) continue;
+            const std::int64_t k = (f->index - rt.take.first_frame) / N;  // the pass it belongs to
+            const bool first_of_pass = (f->index - rt.take.first_frame) % N == 0;
+            if (pass >= 0 && f->index != rt.take.first_frame + pass * N + static_cast<std::int64_t>(frames.size())) {
+                frames.clear();  // a frame was lost on the way: start again with the next pass
+                pass = -1;
+            }
+            if (pass < 0) {
+                if (!first_of_pass) continue;
+                pass = k;
+            }
+            frames.push_back(std::move(*f));
+        }
+        fed_layout = client->layout();
+        fed_rate = client->rate_hz();
+        client->stop();
+        server.stop();
+    }
+    ASSERT_EQ(static_cast<std::int64_t>(frames.size()), N);
+    ASSERT_EQ(fed_layout.names(), rt.take.layout.names());
     Take take = rt.take;
-    for (auto& f : take.frames) f.index += N;
-    take.first_frame += N;
+    for (auto& f : take.frames) f.index += pass * N;
+    take.first_frame += pass * N;
 
     // (a) The take unpaced.
     const std::vector<Output> unpaced = run_unpaced(take);
@@ -134,29 +172,8 @@ TEST(LiveEngine, ReplayEquivalenceTakeUnpacedPacedAndLoopbackFeed) {
     // (c) Served by a real Vicon DataStream server, received by the feed client over TCP.
     std::vector<Output> fed;
     {
-        capture::ServerOptions so;
-        so.port = 0;
-        so.loop = true;
-        so.log = [](const std::string&) {};
-        capture::ViconServer server(capture::take_script(rt.take, "face"), so);
-        server.start();
-        auto client = live::open_feed("127.0.0.1", server.port());
-        ASSERT_TRUE(client->wait_ready(10));
-        std::vector<MarkerFrame> frames;
-        const auto t0 = std::chrono::steady_clock::now();
-        while (static_cast<std::int64_t>(frames.size()) < N &&
-               std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30)) {
-            auto f = client->next();
-            if (!f || f->index < take.first_frame) continue;
-            if (f->index >= take.first_frame + N) break;  // a frame of the pass was lost
-            frames.push_back(std::move(*f));
-        }
-        client->stop();
-        server.stop();
-        ASSERT_EQ(static_cast<std::int64_t>(frames.size()), N);
-        ASSERT_EQ(client->layout().names(), take.layout.names());
         ManualClock clock;
-        live::Engine engine(client->layout(), client->rate_hz(), {}, face(), &clock);
+        live::Engine engine(fed_layout, fed_rate, {}, face(), &clock);
         Collect c;
         engine.add_sink(&c);
         for (const auto& f : frames) engine.process(f);
