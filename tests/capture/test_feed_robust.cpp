@@ -460,6 +460,11 @@ TEST(ServerBounds, IdleAndStalledClientsAreDroppedAndNamed) {
 }
 
 TEST(ServerBounds, OutOfDescriptorsIsLoggedOnceAndTheServerRecovers) {
+#if defined(__SANITIZE_ADDRESS__)
+    // The sanitizer runtimes open files (/proc/self/maps) to check and report; with every
+    // descriptor taken they report type errors that are not there. The release suite runs it.
+    GTEST_SKIP() << "needs every file descriptor, which the sanitizer runtime itself uses";
+#endif
     std::mutex m;
     std::vector<std::string> lines;
     ServerOptions so = quiet_server();
