@@ -64,13 +64,15 @@ live::PlayerOptions player_options(const ViewArgs& a, const std::string& source)
 // The one summary of a monitor session (take or feed), as JSON or a line.
 void print_summary(const ViewArgs& a, const viewer::ViewerSummary& s, const live::Player& p, nlohmann::json extra) {
     const live::LatencySummary lat = p.publish_latency();
+    // A recording that failed part-way kept what it wrote; say so, never silently.
+    if (!p.record_error().empty()) std::fprintf(stderr, "mofrag: view: recording stopped: %s\n", p.record_error().c_str());
     if (a.json) {
         nlohmann::json j{{"ui_frames", s.ui_frames}, {"states_seen", s.states_seen}, {"seconds", s.seconds},
                          {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
                          {"frames_processed", p.frames_processed()}, {"latency_mean_ms", lat.mean_ms},
                          {"latency_p50_ms", lat.p50_ms}, {"latency_p99_ms", lat.p99_ms},
                          {"build_ms", p.mean_build_ms()}, {"screenshot", s.screenshot_written ? a.screenshot : ""},
-                         {"recorded", p.recorded_path()}, {"width", s.width}, {"height", s.height},
+                         {"recorded", p.recorded_path()}, {"record_error", p.record_error()}, {"width", s.width}, {"height", s.height},
                          {"face", p.face_note().empty()}, {"run", live::to_json(p.report())},
                          {"ms_per_frame", {{"upload", s.upload_ms}, {"scene", s.scene_ms}, {"panels", s.panels_ms},
                                            {"swap", s.swap_ms}}}};

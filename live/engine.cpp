@@ -74,6 +74,7 @@ const EngineFrame& Engine::process(const MarkerFrame& in) noexcept {
     const MarkerFrame* src = &in;
     if (in.size() != layout_.size() || static_cast<int>(in.state.size()) != layout_.size()) {
         // A grown feed is cut to the layout the engine was built for, a shrunk one padded.
+        ++resized_;
         MarkerFrame& c = conformed_;
         const int n = std::min({in.size(), static_cast<int>(in.state.size()), layout_.size()});
         for (int i = 0; i < layout_.size(); ++i) {

@@ -138,6 +138,8 @@ public:
     const Face* face() const { return face_.get(); }
     const Clock& clock() const { return *clock_; }
     const EngineFrame& last() const { return frame_; }
+    /// Frames cut or padded to the layout so far (see RunReport::resized_frames).
+    std::int64_t resized_frames() const { return resized_; }
 
 private:
     void seed_head_space();
@@ -152,6 +154,7 @@ private:
     std::vector<Sink*> sinks_;
     MarkerFrame conformed_;   // scratch: a frame of another size cut / padded to the layout
     EngineFrame frame_;
+    std::int64_t resized_ = 0;
     std::atomic<bool> stop_{false};
 };
 

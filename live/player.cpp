@@ -181,17 +181,8 @@ void Player::run_take() {
         }
         std::optional<MarkerFrame> f;
         if (playing || st != 0 || s >= 0) {
-            if (!playing && source.position() < n) {
-                // Paused: step/seek hands out exactly the frame jumped to.
-                const MarkerFrame& src = take.frames[static_cast<size_t>(source.position())];
-                MarkerFrame g = src;
-                g.source_time_s = static_cast<double>(src.index) / rate;
-                g.receive_time_s = clock_.now_s();
-                source.seek(source.position() + 1);
-                f = std::move(g);
-            } else {
-                f = source.next();
-            }
+            // Paused, a step or seek hands out exactly the frame jumped to.
+            f = playing ? source.next() : source.next_now();
         } else {
             std::this_thread::sleep_for(std::chrono::milliseconds(5));
         }

@@ -129,7 +129,7 @@ void ViewSink::begin(const Engine& engine) {
     const int n = engine.layout().size();
     last_pos_ = Positions::Zero(n, 3);
     occluded_.assign(static_cast<size_t>(n), 0);
-    frames_ = 0;
+    reset_statistics();
     if (engine.face()) {
         mesh_ = engine.face()->binding().mesh;
         triangles_ = std::make_shared<Eigen::MatrixX3i>(engine.face()->control_triangles());

@@ -49,18 +49,26 @@ TakeSource::TakeSource(Take take, Pacing pacing) : take_(std::move(take)), pacer
 
 void TakeSource::seek(std::int64_t row) { row_ = std::clamp<std::int64_t>(row, 0, take_.frame_count()); }
 
-std::optional<MarkerFrame> TakeSource::next() {
-    if (row_ >= take_.frame_count()) return std::nullopt;
-    const MarkerFrame& src = take_.frames[static_cast<size_t>(row_)];
+MarkerFrame TakeSource::hand_out() {
+    MarkerFrame f = take_.frames[static_cast<size_t>(row_)];
     // Frame times from frame numbers, as the feed client computes them.
-    const double t = static_cast<double>(src.index) / rate_;
-    const double t0 = static_cast<double>(take_.frames.front().index) / rate_;
-    if (!pacer_.due(t - t0)) return std::nullopt;
-    MarkerFrame f = src;
-    f.source_time_s = t;
+    f.source_time_s = static_cast<double>(f.index) / rate_;
     f.receive_time_s = pacer_.stamp();
     ++row_;
     return f;
+}
+
+std::optional<MarkerFrame> TakeSource::next() {
+    if (row_ >= take_.frame_count()) return std::nullopt;
+    const double t = static_cast<double>(take_.frames[static_cast<size_t>(row_)].index) / rate_;
+    const double t0 = static_cast<double>(take_.frames.front().index) / rate_;
+    if (!pacer_.due(t - t0)) return std::nullopt;
+    return hand_out();
+}
+
+std::optional<MarkerFrame> TakeSource::next_now() {
+    if (row_ >= take_.frame_count()) return std::nullopt;
+    return hand_out();
 }
 
 SessionLogSource::SessionLogSource(const fs::path& path, Pacing pacing) : pacer_(pacing) {

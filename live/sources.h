@@ -68,6 +68,8 @@ public:
     const MarkerLayout& layout() const override { return take_.layout; }
     double rate_hz() const override { return rate_; }
     std::optional<MarkerFrame> next() override;
+    /// The next frame whether or not it is due (a step while paused); std::nullopt at the end.
+    std::optional<MarkerFrame> next_now();
     bool finished() const override { return row_ >= take_.frame_count(); }
 
     /// Row of the next frame handed out (0-based).
@@ -78,6 +80,7 @@ public:
     const Take& take() const { return take_; }
 
 private:
+    MarkerFrame hand_out();  // the frame at row_, stamped; advances
     Take take_;
     Pacer pacer_;
     double rate_ = 0;

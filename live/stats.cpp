@@ -44,14 +44,9 @@ LatencySummary summarize(const LatencyHistogram& h) {
 void StatsSink::begin(const Engine& engine) {
     names_ = engine.layout().names();
     occluded_.assign(names_.size(), 0);
-    clock_ = &engine.clock();
-    r_ = {};
+    engine_ = &engine;
+    reset();
     r_.nominal_rate_hz = engine.rate_hz();
-    queue_.clear();
-    pipeline_.clear();
-    face_.clear();
-    total_.clear();
-    has_last_ = false;
 }
 
 void StatsSink::reset() noexcept {
@@ -106,6 +101,7 @@ RunReport StatsSink::report() const {
     const double span = last_t_ - first_t_;
     r.source_rate_hz = r.frames > 1 && span > 0 ? static_cast<double>(r.frames - 1) / span : 0;
     r.markers = names_;
+    r.resized_frames = engine_ ? engine_->resized_frames() : 0;
     r.occluded_pct.resize(occluded_.size());
     for (size_t i = 0; i < occluded_.size(); ++i)
         r.occluded_pct[i] = r.frames > 0 ? 100.0 * static_cast<double>(occluded_[i]) / static_cast<double>(r.frames) : 0;
@@ -125,6 +121,7 @@ nlohmann::json to_json(const RunReport& r, bool per_marker) {
                      {"dropped", r.dropped},
                      {"out_of_order", r.out_of_order},
                      {"face_frames", r.face_frames},
+                     {"resized_frames", r.resized_frames},
                      {"source_rate_hz", r.source_rate_hz},
                      {"nominal_rate_hz", r.nominal_rate_hz},
                      {"samples", {{"measured", r.measured}, {"predicted", r.predicted}, {"rejected", r.rejected},

@@ -45,6 +45,9 @@ struct RunReport {
     std::int64_t dropped = 0;          ///< frame numbers skipped by the source
     std::int64_t out_of_order = 0;     ///< frames numbered at or below the previous one
     std::int64_t face_frames = 0;      ///< frames the face was deformed for
+    /// Frames whose marker count differed from the layout the engine was built for (a feed
+    /// that grew: the extra markers were left out; one that shrank: padded as occluded).
+    std::int64_t resized_frames = 0;
     double source_rate_hz = 0;         ///< frames per second of source time
     double nominal_rate_hz = 0;
     std::int64_t measured = 0, predicted = 0, rejected = 0, occluded = 0;  ///< samples after the filter
@@ -74,7 +77,7 @@ private:
     bool has_last_ = false;
     double first_t_ = 0, last_t_ = 0;
     double latency_from_s_ = -1e300;
-    const Clock* clock_ = nullptr;
+    const Engine* engine_ = nullptr;
 };
 
 /// JSON forms (the one writer of run statistics: view, demo and check use these).

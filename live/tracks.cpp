@@ -15,33 +15,41 @@ namespace mofrag::live {
 
 namespace fs = std::filesystem;
 
+namespace {
+// The take the track plays: frames required, a rate (60 Hz when it has none).
+Take playable(Take take) {
+    if (take.frames.empty()) throw UsageError("render: the input has no frames");
+    if (!(take.rate_hz > 0)) take.rate_hz = 60;
+    return take;
+}
+Pacing unpaced(const Clock* clock) {
+    Pacing p;
+    p.clock = clock;
+    return p;
+}
+}  // namespace
+
 TakeTrack::TakeTrack(Take take, const EngineOptions& options, std::shared_ptr<const deform::FaceBinding> face,
                      std::string* note)
-    : take_(std::move(take)) {
-    if (take_.frames.empty()) throw UsageError("render: the input has no frames");
-    if (!(take_.rate_hz > 0)) take_.rate_hz = 60;
+    : source_(playable(std::move(take)), unpaced(&clock_)),
+      rate_hz_(source_.take().rate_hz),
+      duration_s_(source_.take().duration_s()) {
     EngineOptions o = options;
     o.face_every_frame = false;  // only the rendered instants are deformed
-    engine_ = make_engine(take_.layout, take_.rate_hz, o, std::move(face), &clock_, note);
+    const Take& t = source_.take();
+    engine_ = make_engine(t.layout, t.rate_hz, o, std::move(face), &clock_, note);
     view_ = std::make_unique<ViewSink>([this](std::shared_ptr<const ViewState> s) { last_ = std::move(s); }, -1.0);
     engine_->add_sink(view_.get());
     view_->begin(*engine_);
 }
 
 std::shared_ptr<const ViewState> TakeTrack::state_at(double t_s) {
-    const std::int64_t n = take_.frame_count();
-    const auto row = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(t_s * take_.rate_hz + 1e-9)), 0, n - 1);
-    while (next_row_ <= row) {
-        MarkerFrame f = take_.frames[static_cast<size_t>(next_row_)];
-        f.source_time_s = static_cast<double>(f.index) / take_.rate_hz;  // as every source stamps it
-        f.receive_time_s = clock_.now_s();
-        if (next_row_ == row) view_->force_next();
-        engine_->process(f);
-        ++next_row_;
-    }
-    if (!last_) {  // asked for an earlier time than already shown: the first frame
-        view_->force_next();
-        engine_->process(take_.frames.front());
+    const std::int64_t n = source_.take().frame_count();
+    const auto row = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(t_s * rate_hz_ + 1e-9)), 0, n - 1);
+    // Every frame up to the one shown goes through the chain; the shown one is published.
+    while (source_.position() <= row) {
+        if (source_.position() == row) view_->force_next();
+        engine_->process(*source_.next());
     }
     return last_;
 }

@@ -22,17 +22,17 @@ public:
     TakeTrack(Take take, const EngineOptions& options, std::shared_ptr<const deform::FaceBinding> face,
               std::string* note = nullptr);
     std::shared_ptr<const ViewState> state_at(double t_s) override;
-    double duration_s() const override { return take_.duration_s(); }
+    double duration_s() const override { return duration_s_; }
     bool has_face() const override { return engine_->face() != nullptr; }
-    double rate_hz() const { return take_.rate_hz; }
+    double rate_hz() const { return rate_hz_; }
 
 private:
-    Take take_;
     ManualClock clock_;
+    TakeSource source_;  // unpaced: stamps frames as every source does
+    double rate_hz_ = 60, duration_s_ = 0;
     std::unique_ptr<Engine> engine_;
     std::unique_ptr<ViewSink> view_;
     std::shared_ptr<const ViewState> last_;
-    std::int64_t next_row_ = 0;
 };
 
 /// Deformed meshes shown as they are (no markers, no deformer).

@@ -242,4 +242,6 @@ TEST(LiveEngine, FramesOfAnotherSizeAreCutOrPaddedToTheLayout) {
     const live::EngineFrame& g = engine.process(big);
     EXPECT_EQ(g.pipeline->raw.size(), rt.take.layout.size());
     EXPECT_EQ(f.V, nullptr);
+    engine.process(rt.take.frames[2]);  // the layout's own size
+    EXPECT_EQ(engine.resized_frames(), 2);
 }
