@@ -6,11 +6,13 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/marker_frame.h"
 #include "core/marker_layout.h"
 #include "core/mesh.h"
 #include "deform/deformer.h"
+#include "deform/face_parts.h"
 #include "deform/retarget.h"
 
 namespace mofrag::deform {
@@ -25,6 +27,8 @@ struct FaceBinding {
     Positions jig_rest;                        ///< #jig × 3, mm, mesh space; 0 rows = not known
     /// Actor head space → mesh space for the skin markers; null = the actor is in mesh space.
     std::shared_ptr<const RetargetWarp> warp;
+    /// Mesh parts that are not skin; their vertices move rigidly (head or jaw), not with the surface.
+    std::vector<RigidPart> rigid_parts;
 
     /// False (and *why) for a binding a deformer cannot be built on: no mesh, fewer than 3
     /// skin markers, rest rows that do not match, non-finite rest positions.

@@ -21,6 +21,9 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
         return nlohmann::json::parse(in);
     } catch (const nlohmann::json::parse_error& e) {
         throw FormatError(path, static_cast<std::int64_t>(e.byte), std::string("not valid JSON: ") + e.what());
+    } catch (const nlohmann::json::exception& e) {
+        // A number too large for a double is reported as out_of_range, not parse_error.
+        throw FormatError(path, std::string("not valid JSON: ") + e.what());
     }
 }
 

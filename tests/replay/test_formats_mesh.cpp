@@ -372,6 +372,7 @@ TEST(FormatsLayoutJson, BadLayoutsNameTheProblem) {
     check("tri.json", R"({"markers":[{"name":"A"},{"name":"B"},{"name":"C"}],"triangles":[[0,1,3]]})",
           "refers to marker 3 of 3");
     check("syntax.json", R"({"markers":[{"name":"A"})", "not valid JSON");
+    check("huge.json", R"({"markers":[{"name":"A","vertex":1e999}]})", "not valid JSON");
     check("shape.json", R"([1,2,3])", "markers");
     check("noname.json", R"({"markers":[{"group":"jaw"}]})", "name");
     check("vertex.json", R"({"markers":[{"name":"A","vertex":-4}]})", "vertex");
