@@ -101,6 +101,7 @@ struct DataLayout {
     std::int64_t frames = 0;
     int ratio = 0, channels = 0;
     std::size_t word = 2, frame_bytes = 0, data_off = 0;
+    int estimated_residual = -1;  // MOFRAG:ESTIMATED_RESIDUAL: valid points with it are filled; -1 = none
 };
 
 class Reader {
@@ -464,6 +465,8 @@ DataLayout Reader::point_format(const Header& h, Take& take) {
         std::snprintf(buf, sizeof buf, "%.9g", d.scale);
         take.metadata["c3d.point_scale"] = buf;
     }
+    if (const Param* p = find("MOFRAG", "ESTIMATED_RESIDUAL"); p && p->count() && *p->count() >= 0 && *p->count() < 256)
+        d.estimated_residual = static_cast<int>(*p->count());
     d.rate = h.rate;
     if (const Param* p = find("POINT", "RATE"); p && p->number() && std::isfinite(*p->number()) && *p->number() > 0)
         d.rate = *p->number();
@@ -775,9 +778,15 @@ void Reader::read_points(const DataLayout& d, std::size_t base, MarkerFrame& mf)
             ++zero_samples_;
             if (opt_.zeros == C3dReadOptions::ZeroSamples::Occluded) continue;
         }
+        if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(z))) continue;
+        // A file that says how it marks estimates (MOFRAG:ESTIMATED_RESIDUAL, camera mask
+        // empty) gets its filled samples back as filled.
+        if (d.estimated_residual >= 0 && w == d.estimated_residual) {
+            mf.state[static_cast<std::size_t>(i)] = SampleState::Filled;
+            continue;
+        }
         mf.residual[i] = static_cast<float>(w & 0xff) * fscale;
-        if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z))
-            mf.state[static_cast<std::size_t>(i)] = SampleState::Measured;
+        mf.state[static_cast<std::size_t>(i)] = SampleState::Measured;
     }
 }
 

@@ -188,7 +188,7 @@ std::string c3d_head(const Take& take, std::int64_t frames, double scale, int an
     if (analog_words > 65535) throw Error("C3D writer: more than 65535 analog samples per frame");
 
     ParamBuilder pb;
-    enum { POINT = 1, ANALOG, TRIAL, EVENT, TIMECODE, MANUFACTURER, FORCE_PLATFORM };
+    enum { POINT = 1, ANALOG, TRIAL, EVENT, TIMECODE, MANUFACTURER, FORCE_PLATFORM, MOFRAG };
     pb.group(POINT, "POINT", "3-D point parameters");
     pb.int16s(POINT, "USED", {n}, true, "number of points per frame");
     pb.floats(POINT, "SCALE", {static_cast<float>(-scale)}, {}, "negative: float storage; residual unit");
@@ -295,6 +295,10 @@ std::string c3d_head(const Take& take, std::int64_t frames, double scale, int an
     pb.chars(MANUFACTURER, "VERSION_LABEL", "0.1.0");
     pb.group(FORCE_PLATFORM, "FORCE_PLATFORM", "force platforms");
     pb.int16s(FORCE_PLATFORM, "USED", {0}, true);
+    // How the residual word tells estimates from measurements (read back by read_c3d).
+    pb.group(MOFRAG, "MOFRAG", "mofrag sample states");
+    pb.int16s(MOFRAG, "ESTIMATED_RESIDUAL", {0}, true,
+              "a valid point with this residual (and no cameras) was filled or predicted, not measured");
 
     std::string params = pb.finish();
     const std::size_t pblocks = params.size() / kBlock;
@@ -346,9 +350,17 @@ void encode_points(const MarkerFrame& f, int n, double scale, unsigned char* out
         put_f32(p, static_cast<float>(f.P(i, 0)));
         put_f32(p + 4, static_cast<float>(f.P(i, 1)));
         put_f32(p + 8, static_cast<float>(f.P(i, 2)));
+        // Residual 0 with an empty camera mask marks an estimate (filled or predicted: the C3D
+        // convention for a processed point); a measurement is written with a residual of at
+        // least one unit, so it never reads back as an estimate (MOFRAG:ESTIMATED_RESIDUAL).
+        const SampleState st = f.state[static_cast<std::size_t>(i)];
+        if (st == SampleState::Filled || st == SampleState::Predicted) {
+            put_f32(p + 12, 0.f);
+            continue;
+        }
         double r = i < f.residual.size() ? static_cast<double>(f.residual[i]) : 0.0;
         if (!std::isfinite(r) || r < 0) r = 0;
-        const double q = std::clamp(std::round(r / scale), 0.0, 255.0);
+        const double q = std::clamp(std::round(r / scale), 1.0, 255.0);
         put_f32(p + 12, static_cast<float>(q));
     }
 }

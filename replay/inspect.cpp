@@ -56,15 +56,17 @@ nlohmann::json take_summary(const std::string& format, const Take& take) {
     j["analog_count"] = take.analog ? static_cast<int>(take.analog->samples.cols()) : 0;
     j["analog_rate"] = take.analog ? take.analog->rate_hz : 0.0;
     j["event_count"] = take.events.size();
-    std::int64_t valid = 0;
+    std::int64_t valid = 0, filled = 0;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (const auto& f : take.frames)
         for (int i = 0; i < f.size(); ++i)
             if (f.valid(i) && f.P.row(i).allFinite()) {
                 ++valid;
+                filled += f.state[static_cast<std::size_t>(i)] == SampleState::Filled;
                 sum += f.P.row(i).transpose();
             }
     j["valid_samples"] = valid;
+    j["filled_samples"] = filled;
     j["mean_xyz"] = nullptr;
     if (valid > 0) {
         const Eigen::Vector3d m = sum / static_cast<double>(valid);
@@ -185,6 +187,8 @@ std::string take_text(const nlohmann::json& j) {
     const auto valid = j["valid_samples"].get<std::int64_t>();
     s += format("  valid      %lld of %.0f samples (%.1f%%)", static_cast<long long>(valid), total,
                 total > 0 ? 100.0 * static_cast<double>(valid) / total : 0.0);
+    if (j.value("filled_samples", std::int64_t{0}) > 0)
+        s += format(", %lld of them filled", static_cast<long long>(j["filled_samples"].get<std::int64_t>()));
     if (j.contains("zero_samples"))
         s += format(", %lld at (0, 0, 0) read as %s", static_cast<long long>(j["zero_samples"].get<std::int64_t>()),
                     str(j["zeros"]).c_str());

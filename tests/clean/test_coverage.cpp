@@ -6,6 +6,7 @@
 
 #include "clean/clean.h"
 #include "core/error.h"
+#include "replay/c3d.h"
 #include "tests/clean/ground_truth.h"
 
 namespace mofrag::clean {
@@ -123,6 +124,30 @@ TEST(CleanCoverage, GhostInFewFramesIsNotFilled) {
     const std::string json = clean_report_json(r.report);
     EXPECT_NE(json.find("\"not_filled\""), std::string::npos);
     EXPECT_NE(json.find("\"reason\": \"coverage\""), std::string::npos) << json.substr(json.size() - 600);
+}
+
+// What clean filled is still filled after the cleaned take is written and read back as C3D,
+// and nothing it measured turns into a fill.
+TEST(CleanCoverage, FillsSurviveTheWrittenC3d) {
+    const GhostTake gt = ghost_take();
+    const CleanResult r = clean(gt.take, CleanOptions{});
+    replay::C3dReadOptions quiet;
+    quiet.warn = [](const std::string&) {};
+    const Take back = replay::read_c3d_bytes(replay::write_c3d_bytes(r.take), "cleaned.c3d", quiet);
+    ASSERT_EQ(back.frame_count(), r.take.frame_count());
+    int filled = 0, mismatched = 0;
+    for (size_t t = 0; t < r.take.frames.size(); ++t)
+        for (int i = 0; i < r.take.marker_count(); ++i) {
+            const SampleState a = r.take.frames[t].state[static_cast<size_t>(i)];
+            const SampleState b = back.frames[t].state[static_cast<size_t>(i)];
+            filled += a == SampleState::Filled;
+            const SampleState want = a == SampleState::Rejected ? SampleState::Occluded
+                                     : a == SampleState::Predicted ? SampleState::Filled
+                                                                   : a;
+            mismatched += b != want;
+        }
+    EXPECT_GT(filled, 0);
+    EXPECT_EQ(mismatched, 0);
 }
 
 // min_coverage 0 fills every marker: the ghost's gaps between bursts are filled (what the

@@ -150,6 +150,37 @@ TEST(C3dRoundTrip, GeneratedTakeReReadsIdentically) {
     EXPECT_EQ(r.metadata.at("c3d.description.m2"), "left cheek");
 }
 
+TEST(C3dRoundTrip, FilledSamplesStayFilled) {
+    // Measured (residual 0 included), filled, predicted, rejected and occluded samples.
+    Take t;
+    t.layout = MarkerLayout::from_names({"a", "b", "c", "d", "e"});
+    t.rate_hz = 100;
+    for (int f = 0; f < 4; ++f) {
+        MarkerFrame mf(5);
+        mf.index = f + 1;
+        mf.set(0, Eigen::Vector3d(1, 2, 3 + f));
+        mf.residual[0] = 0.0f;
+        mf.set(1, Eigen::Vector3d(4, 5, 6 + f), SampleState::Filled);
+        mf.set(2, Eigen::Vector3d(7, 8, 9 + f), SampleState::Predicted);
+        mf.set(3, Eigen::Vector3d(1, 1, 1), SampleState::Rejected);
+        mf.set(4, Eigen::Vector3d(2, 2, 2 + f));
+        mf.residual[4] = 0.8f;
+        t.frames.push_back(std::move(mf));
+    }
+    const Take r = read_c3d_bytes(write_c3d_bytes(t), "filled.c3d", quiet());
+    ASSERT_EQ(r.frame_count(), 4);
+    for (int f = 0; f < 4; ++f) {
+        const MarkerFrame& m = r.frames[static_cast<std::size_t>(f)];
+        EXPECT_EQ(m.state[0], SampleState::Measured) << f;
+        EXPECT_EQ(m.state[1], SampleState::Filled) << f;
+        EXPECT_EQ(m.state[2], SampleState::Filled) << f;  // an estimate either way
+        EXPECT_EQ(m.state[3], SampleState::Occluded) << f;
+        EXPECT_EQ(m.state[4], SampleState::Measured) << f;
+        EXPECT_NEAR(m.residual[4], 0.8, 0.01);
+        EXPECT_DOUBLE_EQ(m.P(1, 2), 6.0 + f);
+    }
+}
+
 TEST(C3dRoundTrip, WrittenFileHasConsistentHeaderAndParameters) {
     // Checked with raw byte reads, as another reader would see the file.
     const Take t = generated_take(300, 10, 60.0);  // > 255 labels: LABELS2
@@ -488,7 +519,9 @@ TEST(C3dShared, EveryFileReReadsAfterWrite) {
         for (std::size_t f = 0; f < t.frames.size(); f += 37)
             for (int i = 0; i < t.marker_count(); ++i)
                 if (t.frames[f].valid(i)) {
-                    EXPECT_NEAR(r.frames[f].residual[i], t.frames[f].residual[i], scale * 0.51 + 1e-6);
+                    // A measurement is written with at least one residual unit (0 marks an estimate).
+                    const double want = std::max(static_cast<double>(t.frames[f].residual[i]), scale);
+                    EXPECT_NEAR(r.frames[f].residual[i], want, scale * 0.51 + 1e-6);
                 }
         ASSERT_EQ(r.events.size(), t.events.size());
         for (std::size_t e = 0; e < t.events.size(); ++e) {

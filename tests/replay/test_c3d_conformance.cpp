@@ -98,6 +98,20 @@ TEST(C3dConformance, FloatResidualValidByItsSign) {
     EXPECT_TRUE(t.frames[0].valid(0));
 }
 
+TEST(C3dConformance, ZeroResidualMeansFilledOnlyWhenTheFileSaysSo) {
+    Take t = plain_take({"a", "b", "c"}, 3);
+    t.frames[1].state[1] = SampleState::Filled;
+    std::string b = write_c3d_bytes(t);
+    EXPECT_EQ(read_c3d_bytes(b, "ours.c3d", quiet()).frames[1].state[1], SampleState::Filled);
+    // The same bytes from a writer without the MOFRAG group: residual 0 is a measurement.
+    const std::size_t at = b.find("MOFRAG");
+    ASSERT_NE(at, std::string::npos);
+    b[at] = 'X';
+    const Take other = read_c3d_bytes(b, "other.c3d", quiet());
+    EXPECT_EQ(other.frames[1].state[1], SampleState::Measured);
+    EXPECT_EQ(other.frames[1].state[0], SampleState::Measured);
+}
+
 TEST(C3dConformance, LabelsLongerThanTheirRecordAreRecovered) {
     const std::vector<std::string> want = names(30, "Marker");
     const std::string good = write_c3d_bytes(plain_take(want, 2));
