@@ -29,7 +29,7 @@ int run_convert(const ConvertArgs& a) {
                          {"point_count", take.marker_count()}, {"frame_count", take.frame_count()},
                          {"point_rate", take.rate_hz}, {"valid_samples", valid},
                          {"event_count", take.events.size()}};
-        std::cout << j.dump() << "\n";
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     } else {
         std::cout << a.in << " -> " << a.out << ": " << take.marker_count() << " points, " << take.frame_count()
                   << " frames at " << take.rate_hz << " Hz, " << valid << " valid samples\n";

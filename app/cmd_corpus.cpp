@@ -101,7 +101,7 @@ std::string coverage_json(const synth::Coverage& c, const fs::path& db) {
     auto present = nlohmann::json::array();
     for (const auto& [a, b] : c.present) present.push_back(a + "-" + b);
     j["present_diphones"] = present;
-    return j.dump();
+    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 void print_coverage(const synth::Coverage& c, const fs::path& db) {

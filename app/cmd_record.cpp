@@ -47,7 +47,7 @@ int run_record(const RecordArgs& a) {
             j["raw_records"] = s.raw_records;
             j["raw_failures"] = s.raw_failures;
         }
-        std::cout << j.dump() << '\n';
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     } else {
         std::cout << "mofrag record: " << a.out << ": " << r.frames << " frames (" << r.gap_frames
                   << " gap frames written occluded";

@@ -50,7 +50,7 @@ int run_replay(const ReplayArgs& a) {
                                         {"outage_frames", r.outage_frames}, {"markers", c.markers},
                                         {"rate_hz", c.rate_hz}, {"skipped_bytes", log.skipped_bytes},
                                         {"damaged_stretches", log.damaged_stretches}}
-                             .dump()
+                             .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
                       << '\n';
         else
             std::cout << "mofrag replay: " << a.out << ": " << r.frames << " frames (" << r.gap_frames
@@ -83,7 +83,7 @@ int run_replay(const ReplayArgs& a) {
     if (a.json)
         std::cout << nlohmann::json{{"port", server.port()}, {"frames_scheduled", s.frames_scheduled},
                                     {"packets_sent", s.packets_sent}, {"clients_accepted", s.clients_accepted}}
-                         .dump()
+                         .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
                   << '\n';
     return 0;
 }

@@ -73,7 +73,7 @@ int run_serve(const ServeArgs& a) {
                             {"request_timeouts", s.request_timeouts},
                             {"stalled", s.stalled},
                             {"accept_errors", s.accept_errors}};
-        std::cout << j.dump() << '\n';
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     } else {
         std::printf("mofrag serve: %llu frames scheduled, %llu dropped (--drop), %llu packets sent to %llu clients, "
                     "%llu queue overflows, %llu malformed requests\n",

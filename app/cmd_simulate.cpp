@@ -34,7 +34,7 @@ int run_simulate(const SimulateArgs& a) {
                             {"audio_s", s.seconds},          {"markers", s.markers},
                             {"seed", o.seed},                {"rate_hz", o.actor.rate_hz},
                             {"names", s.names},              {"unused_channels", s.unused_channels}};
-        std::cout << j.dump() << '\n';
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     } else {
         std::cout << "wrote " << s.takes << " takes (" << s.frames << " frames, " << s.seconds << " s of speech, "
                   << s.markers << " markers) to " << s.out.string() << '\n';

@@ -116,7 +116,7 @@ std::string summary_json(const FeedSummary& s) {
     nlohmann::json occ = nlohmann::json::object();
     for (std::size_t i = 0; i < s.markers.size(); ++i) occ[s.markers[i]] = s.occluded_percent[i];
     j["occluded_percent"] = occ;
-    return j.dump();
+    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 }  // namespace mofrag::capture

@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <string_view>
+
+#include "replay/utf8.h"
 
 namespace mofrag::capture::wire {
 
@@ -117,7 +120,9 @@ public:
             fail(WireError::Truncated);
             return false;
         }
-        s.assign(reinterpret_cast<const char*>(p_), n);
+        // Names are text for files and JSON: bytes that are not UTF-8 are read as Latin-1
+        // (the one reading that keeps every byte), as C3D labels are.
+        s = replay::utf8_or_latin1(std::string_view(reinterpret_cast<const char*>(p_), n));
         p_ += n;
         return true;
     }

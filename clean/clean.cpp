@@ -344,7 +344,7 @@ std::string clean_report_json(const CleanReport& r, int indent) {
                       {"head_markers_residual_rms_mm", r.head_residual_rms_mm}};
     }
     j["warnings"] = r.warnings;
-    return j.dump(indent);
+    return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 }  // namespace mofrag::clean

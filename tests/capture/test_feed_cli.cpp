@@ -192,6 +192,35 @@ TEST(FeedCli, MonitorJsonSummary) {
     server.stop();
 }
 
+// A server that names its markers in Latin-1 (a C3D of an old system served as it is):
+// monitor and record --json print valid JSON and the recording has UTF-8 labels.
+TEST(FeedCli, Latin1MarkerNamesBecomeUtf8) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    Take t = ramp_take(200, 3, 200);
+    t.layout = MarkerLayout::from_names({"L\xe8vreSup", "Menton", "Sourcil\xe9"});
+    ServerOptions so = quiet_server();
+    so.loop = true;
+    ViconServer server(take_script(t, "Acteur", 200), so);
+    server.start();
+    const std::string feed = " --feed 127.0.0.1:" + std::to_string(server.port());
+    const auto m = test::run_command(bin.string() + " monitor" + feed + " --frames 50 --json");
+    ASSERT_EQ(m.exit_code, 0) << m.err;
+    const auto j = nlohmann::json::parse(m.out);  // throws on bytes that are not UTF-8
+    EXPECT_TRUE(j["occluded_percent"].contains("L\xc3\xa8vreSup")) << m.out;
+    EXPECT_TRUE(j["occluded_percent"].contains("Sourcil\xc3\xa9")) << m.out;
+
+    const auto dir = test::temp_dir("latin1feed");
+    const auto out = dir / "latin1.c3d";
+    const auto r = test::run_command(bin.string() + " record" + feed + " --frames 50 --json --out '" + out.string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_TRUE(nlohmann::json::accept(r.out)) << r.out;
+    server.stop();
+    const Take back = replay::read_c3d(out, lenient());
+    ASSERT_EQ(back.marker_count(), 3);
+    EXPECT_NE(back.layout[0].name.find("L\xc3\xa8vreSup"), std::string::npos) << back.layout[0].name;
+}
+
 TEST(FeedCli, ServePrintsItsEphemeralPort) {
     const auto bin = test::mofrag_binary();
     ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
