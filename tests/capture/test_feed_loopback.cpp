@@ -127,7 +127,16 @@ TEST_P(FeedModes, ReceivesTheTakeExactly) {
     const auto s = client.stats();
     EXPECT_EQ(s.duplicates, 0u);
     EXPECT_EQ(s.out_of_order, 0u);
-    for (std::size_t j = 1; j < got.size(); ++j) ASSERT_EQ(got[j].index, got[j - 1].index + 1) << "at " << j;
+    // Push delivers every frame in order; a pull gets the newest frame, so on a busy machine
+    // it may skip some (never repeat or reorder them).
+    std::uint64_t skipped = 0;
+    for (std::size_t j = 1; j < got.size(); ++j) {
+        ASSERT_GT(got[j].index, got[j - 1].index) << "at " << j;
+        skipped += static_cast<std::uint64_t>(got[j].index - got[j - 1].index - 1);
+    }
+    if (GetParam() == StreamMode::ServerPush) {
+        EXPECT_EQ(skipped, 0u);
+    }
     for (const auto& f : got) {
         const std::int64_t k = f.index - 1;  // C3D frame numbers start at 1
         ASSERT_GE(k, 0);
@@ -180,7 +189,12 @@ TEST(FeedLoopback, RealFacialTakeInEveryMode) {
         for (std::size_t j = 0; j < got.size(); ++j) {
             const auto& f = got[j];
             if (j > 0) {
-                ASSERT_EQ(f.index, got[j - 1].index + 1) << mode_name(mode);
+                // Consecutive when pushed; a pull may skip frames on a busy machine.
+                if (mode == StreamMode::ServerPush) {
+                    ASSERT_EQ(f.index, got[j - 1].index + 1) << mode_name(mode);
+                } else {
+                    ASSERT_GT(f.index, got[j - 1].index) << mode_name(mode);
+                }
             }
             const std::int64_t k = f.index - take.first_frame;
             ASSERT_GE(k, 0);
