@@ -271,7 +271,10 @@ void FilterBank::update(const MarkerFrame& in, double dt_s, MarkerFrame* out,
         if (meas) z = in.P.row(i).transpose();
         const FilteredSample r = filters_[static_cast<size_t>(i)].update(meas ? &z : nullptr, dt_s);
         out->P.row(i) = r.p.transpose();
-        out->state[static_cast<size_t>(i)] = r.state;
+        // A filled input stays marked as filled once filtered: the monitor and the recorder
+        // must not present an estimate as a measurement.
+        out->state[static_cast<size_t>(i)] =
+            s == SampleState::Filled && r.state == SampleState::Measured ? SampleState::Filled : r.state;
         out->residual[i] = meas ? in.residual[i] : 0.0f;
         if (write_innov) (*innovation)[i] = static_cast<float>(r.innovation_sigmas);
         switch (r.result) {

@@ -148,7 +148,8 @@ public:
 
     /// Filters frame `in` (rows = markers; Measured / Filled samples are measurements, all
     /// other states occluded) into `out` (same size; positions mm, capture space; states
-    /// Measured, Predicted, Rejected (position = prediction) or Occluded).
+    /// Measured (Filled where the input was filled), Predicted, Rejected (position =
+    /// prediction) or Occluded).
     /// `innovation` (#markers, sigmas, 0 where no update) is written if non-null and sized.
     /// `in` and `out` must have size() == markers(); never allocates, never throws.
     void update(const MarkerFrame& in, double dt_s, MarkerFrame* out,

@@ -262,5 +262,28 @@ TEST(CleanFilter, NanMeasurementIsOcclusion) {
     EXPECT_TRUE(s.p.allFinite());
 }
 
+// Filled input samples are filtered like measurements but stay marked as filled.
+TEST(CleanFilter, FilledInputStaysFilled) {
+    KalmanOptions o;
+    FilterBank bank(2, o);
+    MarkerFrame in(2), out(2);
+    int filled_out = 0, measured_out = 0;
+    for (int t = 0; t < 40; ++t) {
+        in.set(0, Eigen::Vector3d(1 + 0.01 * t, 2, 3));
+        in.set(1, Eigen::Vector3d(4, 5 + 0.01 * t, 6), t >= 20 && t < 30 ? SampleState::Filled : SampleState::Measured);
+        bank.update(in, 0.01, &out, nullptr);
+        EXPECT_EQ(out.state[0], SampleState::Measured) << t;
+        if (t >= 20 && t < 30) {
+            EXPECT_EQ(out.state[1], SampleState::Filled) << t;
+            filled_out += out.state[1] == SampleState::Filled;
+        } else {
+            measured_out += out.state[1] == SampleState::Measured;
+        }
+        EXPECT_NEAR(out.P(1, 1), 5 + 0.01 * t, 0.05) << t;
+    }
+    EXPECT_EQ(filled_out, 10);
+    EXPECT_EQ(measured_out, 30);
+}
+
 }  // namespace
 }  // namespace mofrag::clean

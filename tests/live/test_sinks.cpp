@@ -156,3 +156,33 @@ TEST(LiveSinks, ViewSinkPublishesAtItsRateWithTheMeshInMeshSpace) {
     EXPECT_GT(s.markers.row(row).norm(), 1000);  // markers are shown in capture space
     EXPECT_LT(s.V->row(v).norm(), 500);         // the mesh stays in mesh space
 }
+
+// A take whose gap was filled and written to C3D shows the fill in the monitor after the
+// round trip: the published state says "filled" where the file holds an estimate.
+TEST(LiveSinks, FilledSamplesOfAWrittenTakeAreShownAsFilled) {
+    test::RigTake rt = test::rig_take(rig(), 120, 120, false);
+    for (int k = 40; k < 60; ++k) rt.take.frames[static_cast<size_t>(k)].state[5] = SampleState::Filled;
+    const fs::path p = test::temp_dir("filledview") / "filled.c3d";
+    replay::write_take(p, rt.take);
+    const Take back = replay::read_take(p);
+    live::EngineOptions o;
+    live::Engine engine(back.layout, back.rate_hz, o, face(), nullptr);
+    std::vector<std::shared_ptr<const ViewState>> got;
+    live::ViewSink view([&](std::shared_ptr<const ViewState> s) { got.push_back(std::move(s)); }, -1);
+    engine.add_sink(&view);
+    view.begin(engine);
+    int filled_shown = 0, other_filled = 0;
+    for (int k = 0; k < 120; ++k) {
+        view.force_next();
+        engine.process(back.frames[static_cast<size_t>(k)]);
+        ASSERT_FALSE(got.empty());
+        const ViewState& s = *got.back();
+        for (int i = 0; i < static_cast<int>(s.state.size()); ++i) {
+            const bool f = s.state[static_cast<size_t>(i)] == SampleState::Filled;
+            if (i == 5 && k >= 40 && k < 60) filled_shown += f;
+            else other_filled += f;
+        }
+    }
+    EXPECT_EQ(filled_shown, 20);
+    EXPECT_EQ(other_filled, 0);
+}
