@@ -24,5 +24,6 @@ void add_eval_command(CLI::App& app, Run& run);
 void add_view_command(CLI::App& app, Run& run);
 void add_render_command(CLI::App& app, Run& run);
 void add_demo_command(CLI::App& app, Run& run);
+void add_check_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app
