@@ -55,10 +55,14 @@ int main(int argc, char** argv) {
                          {"rate_hz", rate},
                          {"face_frames", out.report.face_frames},
                          {"case_seconds", out.seconds},
-                         {"face_setup_seconds", setup_s},
+                         {"face_load_seconds", setup_s},
+                         {"setup_seconds", out.setup_seconds},
+                         {"stream_seconds", out.stream_seconds},
+                         {"realtime_factor_streaming", real_s / std::max(1e-9, out.stream_seconds)},
+                         {"pipeline_p50_ms", out.report.pipeline.p50_ms},
+                         {"pipeline_p99_ms", out.report.pipeline.p99_ms},
                          {"frames_per_second", out.report.frames / out.seconds},
                          {"realtime_factor", real_s / out.seconds},
-                         {"realtime_factor_after_setup", real_s / std::max(1e-9, out.seconds - setup_s)},
                          {"face_p50_ms", out.report.face.p50_ms},
                          {"process_p99_ms", out.process_p99_ms}};
         std::cout << j.dump(2) << '\n';

@@ -211,7 +211,9 @@ std::string table(const SuiteReport& r) {
         }
         if (c.measured.contains("markers") && c.measured["markers"].contains("worst_rms")) {
             const auto& wr = c.measured["markers"]["worst_rms"];
-            std::snprintf(b, sizeof b, "%.3g mm %s", wr["rms_mm"].get<double>(), wr["marker"].get<std::string>().c_str());
+            const double v = wr["rms_mm"].get<double>();
+            if (v > 0) std::snprintf(b, sizeof b, "%.3g mm %s", v, wr["marker"].get<std::string>().c_str());
+            else std::snprintf(b, sizeof b, "0 mm");
             marker = b;
         }
         if (c.measured.contains("mesh")) {

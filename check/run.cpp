@@ -234,8 +234,9 @@ CaseOutputs run_case(const Case& c, Speed speed, const fs::path& dir) {
         client.stop();
     });
     FirstThen source(client, std::move(*first));
+    out.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     try {
-        engine->run(source);
+        out.stream_seconds = engine->run(source).seconds;
     } catch (...) {
         done.store(true);
         client.stop();

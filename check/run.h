@@ -28,7 +28,9 @@ struct CaseOutputs {
     std::filesystem::path mesh_obj;  ///< dir/face.obj: the neutral mesh (to render the point cache)
     live::RunReport report;
     double process_p99_ms = 0;       ///< p99 of chain + face time per frame, ms
-    double seconds = 0;              ///< wall time of the run, s
+    double seconds = 0;              ///< wall time of the run, s (set-up included)
+    double setup_seconds = 0;        ///< of which reading the source, the face and building the engine, s
+    double stream_seconds = 0;       ///< of which the feed: first frame processed → last, s
     double rate_hz = 0;              ///< the feed's frame rate
     std::string face_note;           ///< why no face was driven ("" if it was, or none was asked for)
 };
