@@ -1,5 +1,6 @@
 #include "check/compare.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -120,15 +121,29 @@ void compare_markers(const Case& c, const CaseOutputs& out, CaseResult& r) {
     meas["compared"] = per.size();
     meas["missing"] = missing;
     r.measured["markers"] = meas;
-    const auto others = [&](int over) {
-        return over > 1 ? " (" + std::to_string(over) + " of " + std::to_string(per.size()) + " markers over)" : std::string();
+    // "(N of M markers over; next A 0.3 mm, B 0.2 mm)": the runners-up by the same figure.
+    const auto others = [&](int over, double tol, bool by_rms) {
+        if (over <= 1) return std::string();
+        std::vector<const PerMarker*> v;
+        for (const auto& m : per)
+            if ((by_rms ? m.rms : m.max) > tol) v.push_back(&m);
+        std::sort(v.begin(), v.end(), [by_rms](const PerMarker* a, const PerMarker* b) {
+            return by_rms ? a->rms > b->rms : a->max > b->max;
+        });
+        std::string s = " (" + std::to_string(over) + " of " + std::to_string(per.size()) + " markers over; next ";
+        for (size_t i = 1; i < v.size() && i < 3; ++i)
+            s += (i > 1 ? ", " : "") + v[i]->name + " " + mm(by_rms ? v[i]->rms : v[i]->max) +
+                 (by_rms ? "" : " at frame " + std::to_string(v[i]->max_frame));
+        return s + ")";
     };
     if (t.marker_rms_mm && worst_rms && worst_rms->rms > *t.marker_rms_mm)
         r.failures.push_back("marker " + worst_rms->name + ": RMS " + mm(worst_rms->rms) + " > " + mm(*t.marker_rms_mm) +
-                             ", worst frame " + std::to_string(worst_rms->max_frame) + others(over_rms));
+                             ", worst frame " + std::to_string(worst_rms->max_frame) +
+                             others(over_rms, *t.marker_rms_mm, true));
     if (t.marker_max_mm && worst_max && worst_max->max > *t.marker_max_mm)
         r.failures.push_back("marker " + worst_max->name + ": max " + mm(worst_max->max) + " > " + mm(*t.marker_max_mm) +
-                             " at frame " + std::to_string(worst_max->max_frame) + others(over_max));
+                             " at frame " + std::to_string(worst_max->max_frame) +
+                             others(over_max, *t.marker_max_mm, false));
 }
 
 void compare_mesh(const Case& c, const CaseOutputs& out, const json& out_stats, const json* golden_stats,
