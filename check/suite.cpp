@@ -91,6 +91,17 @@ private:
     std::set<std::string> seen_;
 };
 
+// A case's own keys win over the defaults; objects merge key by key. Unlike a JSON merge
+// patch, null is kept: it is how a case leaves a golden out.
+void merge_into(json& target, const json& patch) {
+    for (auto it = patch.begin(); it != patch.end(); ++it) {
+        if (it->is_object() && target.contains(it.key()) && target[it.key()].is_object())
+            merge_into(target[it.key()], *it);
+        else
+            target[it.key()] = *it;
+    }
+}
+
 fs::path resolve(const fs::path& base, const std::string& p) {
     const fs::path q(p);
     return q.is_absolute() ? q : (base / q).lexically_normal();
@@ -251,10 +262,7 @@ Suite read_suite(const fs::path& path) {
         const std::string where = "case " + std::to_string(i++);
         if (!cj.is_object()) throw FormatError(path, where + ": expected an object");
         json merged = defaults;
-        merged.merge_patch(cj);  // a case's own keys win; nested objects merge key by key
-        // merge_patch drops nulls; a case's explicit null goldens stays null.
-        for (auto it = cj.begin(); it != cj.end(); ++it)
-            if (it->is_null()) merged[it.key()] = nullptr;
+        merge_into(merged, cj);
         Case c = parse_case(merged, base, where, path);
         if (!names.insert(c.name).second) throw FormatError(path, where + ": a second case named '" + c.name + "'");
         s.cases.push_back(std::move(c));

@@ -42,6 +42,23 @@ TEST(CheckSuiteFile, BadSuitesSayWhatAndWhere) {
     EXPECT_FALSE(s.cases[0].tolerances.marker_rms_mm.has_value());
     EXPECT_EQ(s.cases[0].goldens.markers, fs::absolute(dir / "goldens/a.markers.c3d").lexically_normal());
     EXPECT_TRUE(s.cases[0].goldens.mesh.empty());  // no face
+    // null leaves one golden out; the defaults merge key by key.
+    test::write_file(p, json{{"defaults", {{"face", "procedural"}, {"faults", {{"seed", 9}}}}},
+                             {"cases",
+                              {{{"name", "b"},
+                                {"source", "x.mfl"},
+                                {"faults", {{"drop", 0.1}}},
+                                {"goldens", {{"stats", nullptr}, {"mesh", "m/b.pc2"}}},
+                                {"tolerances", {{"latency_p99_ms", 5}}}}}}}
+                            .dump());
+    const check::Case b = check::read_suite(p).cases.at(0);
+    EXPECT_EQ(b.face.rig, "procedural");
+    EXPECT_EQ(b.faults.seed, 9u);
+    EXPECT_EQ(b.faults.drop_probability, 0.1);
+    EXPECT_TRUE(b.goldens.stats.empty());
+    EXPECT_EQ(b.goldens.mesh, fs::absolute(dir / "m/b.pc2").lexically_normal());
+    EXPECT_EQ(b.goldens.markers, fs::absolute(dir / "goldens/b.markers.c3d").lexically_normal());
+    EXPECT_EQ(b.tolerances.latency_p99_ms, 5.0);
 }
 
 TEST(CheckRun, MaxSpeedAndRealtimeGiveBitIdenticalOutputs) {
