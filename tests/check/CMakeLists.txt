@@ -17,7 +17,7 @@ foreach(t test_check_suite test_check_render)
 endforeach()
 target_link_libraries(test_check_suite PRIVATE pugixml::pugixml)
 if(TARGET mofrag)
-  foreach(t test_check test_check_suite test_check_render)
+  foreach(t test_check_suite test_check_render)
     add_dependencies(${t} mofrag)  # the CLI tests run the binary
   endforeach()
 endif()
