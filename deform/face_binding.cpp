@@ -16,6 +16,11 @@ bool FaceBinding::valid(std::string* why) const {
     if (rest.rows() != face.size()) return fail("rest positions do not match the markers");
     if (!rest.allFinite()) return fail("a rest position is not finite");
     if (jig_rest.rows() != 0 && jig_rest.rows() != jig.size()) return fail("jig rest positions do not match the jig markers");
+    for (const RigidPart& p : rigid_parts)
+        for (int v : p.vertices)
+            if (v < 0 || v >= mesh->vertex_count())
+                return fail("rigid part " + p.name + " names vertex " + std::to_string(v) + ", the mesh has " +
+                            std::to_string(mesh->vertex_count()));
     return true;
 }
 
@@ -45,6 +50,7 @@ FaceBinding bind_layout(std::shared_ptr<const Mesh> mesh, const MarkerLayout& la
     for (size_t k = 0; k < vertices.size(); ++k) b.rest.row(static_cast<Eigen::Index>(k)) = mesh->V.row(vertices[k]);
     if (jig_rest.rows() == b.jig.size()) b.jig_rest = jig_rest;
     else b.jig_rest.resize(0, 3);
+    b.rigid_parts = find_rigid_parts(*mesh, b.rest);
     b.mesh = std::move(mesh);
     return b;
 }

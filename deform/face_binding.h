@@ -40,6 +40,7 @@ struct FaceBinding {
 /// Binds the markers of `layout` that name a mesh vertex (`vertex`) to that vertex: rest =
 /// mesh->V of it. Jig-group markers go to `jig`, with `jig_rest` (#jig × 3, mesh space, in
 /// the order they appear in the layout) when given. Markers with neither are left out.
+/// rigid_parts = find_rigid_parts(*mesh, rest).
 /// Throws FormatError (naming `layout_source` and the marker) for a vertex outside the mesh.
 FaceBinding bind_layout(std::shared_ptr<const Mesh> mesh, const MarkerLayout& layout,
                         const Positions& jig_rest = Positions(0, 3), const std::string& name = "",

@@ -137,17 +137,17 @@ void check_markers_on_mesh(const Mesh& mesh, const Positions& rest, const std::s
     const MeshFit f = mesh_fit(mesh, rest);
     if (!(f.median_distance_mm > 0.1 * f.marker_extent_mm)) return;
     char buf[512];
-    std::snprintf(buf, sizeof buf, "%s: the markers are not on the mesh (median distance %.3g mm; markers span %.3g mm, the mesh %.3g mm)",
-                  mesh_name.c_str(), f.median_distance_mm, f.marker_extent_mm, f.mesh_extent_mm);
+    std::snprintf(buf, sizeof buf, "the markers are not on the mesh (median distance %.3g mm; markers span %.3g mm, the mesh %.3g mm)",
+                  f.median_distance_mm, f.marker_extent_mm, f.mesh_extent_mm);
     std::string msg = buf;
     const double ratio = f.mesh_extent_mm > 0 ? f.marker_extent_mm / f.mesh_extent_mm : 0;
     for (const auto& [k, units] : {std::pair{10.0, "cm"}, std::pair{1000.0, "m"}, std::pair{0.1, "mm vs cm markers"}})
         if (ratio > 0.6 * k && ratio < 1.6 * k) {
             std::snprintf(buf, sizeof buf, "; the mesh looks %g× too small (in %s?): scale it, or use --retarget", k, units);
             msg += buf;
-            throw UsageError(msg);
+            throw FormatError(mesh_name, msg);
         }
-    throw UsageError(msg + "; give the mesh in the markers' space and units, or use --retarget");
+    throw FormatError(mesh_name, msg + "; give the mesh in the markers' space and units, or use --retarget");
 }
 
 }  // namespace mofrag::deform

@@ -47,9 +47,10 @@ struct MeshFit {
 /// Measures `rest` (#markers × 3, finite rows only) against `mesh` (same space).
 MeshFit mesh_fit(const Mesh& mesh, const Positions& rest);
 
-/// Throws UsageError when the markers do not sit on the mesh (median distance to the nearest
-/// vertex above 10 % of the markers' extent): one line naming both extents and, when their
-/// ratio is near a power of ten, the likely unit mix-up (e.g. a mesh in cm for mm markers).
+/// Throws FormatError (a data error: the mesh and the markers disagree; `mesh_name` is its
+/// path) when the markers do not sit on the mesh (median distance to the nearest vertex above
+/// 10 % of the markers' extent): one line naming both extents and, when their ratio is near a
+/// power of ten, the likely unit mix-up (e.g. a mesh in cm for mm markers).
 void check_markers_on_mesh(const Mesh& mesh, const Positions& rest, const std::string& mesh_name);
 
 }  // namespace mofrag::deform

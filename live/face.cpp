@@ -1,6 +1,10 @@
 #include "live/face.h"
 
+#include <algorithm>
+#include <limits>
+
 #include "core/error.h"
+#include "core/rigid_alignment.h"
 
 namespace mofrag::live {
 
@@ -36,6 +40,61 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     warped_ = b.rest;
     state_.assign(static_cast<size_t>(b.face.size()), SampleState::Measured);
     V_ = b.mesh->V;
+
+    const int nv = b.mesh->vertex_count();
+    double jaw_top = -std::numeric_limits<double>::infinity();
+    for (const deform::RigidPart& part : b.rigid_parts) {
+        auto& out = part.follows == deform::RigidPart::Follows::jaw ? jaw_vertices_ : head_vertices_;
+        for (int v : part.vertices)
+            if (v >= 0 && v < nv) {
+                out.push_back(v);
+                if (part.follows == deform::RigidPart::Follows::jaw) jaw_top = std::max(jaw_top, b.mesh->V(v, 1));
+            }
+    }
+    if (!jaw_vertices_.empty()) {
+        auto pick = [&](auto&& keep) {
+            std::vector<int> rows;
+            for (int k = 0; k < b.face.size(); ++k)
+                if (rows_[static_cast<size_t>(k)] >= 0 && keep(k)) rows.push_back(k);
+            return rows;
+        };
+        // The chin rides the mandible as well as the jaw line does (on the ICT FaceKit both
+        // together follow its jawOpen teeth best).
+        jaw_markers_ = pick([&](int k) { return b.face[k].group == MarkerGroup::Jaw || b.face[k].group == MarkerGroup::Chin; });
+        if (jaw_markers_.size() < 3)
+            jaw_markers_ = pick([&](int k) {
+                return b.face[k].group == MarkerGroup::Chin || b.face[k].group == MarkerGroup::LipLower;
+            });
+        if (jaw_markers_.size() < 3) jaw_markers_ = pick([&](int k) { return b.rest(k, 1) <= jaw_top; });
+        if (jaw_markers_.size() < 3) {
+            jaw_markers_.clear();
+            head_vertices_.insert(head_vertices_.end(), jaw_vertices_.begin(), jaw_vertices_.end());
+            jaw_vertices_.clear();
+        }
+    }
+    const auto nj = static_cast<Eigen::Index>(jaw_markers_.size());
+    jaw_from_.resize(3, nj);
+    jaw_to_.resize(3, nj);
+    jaw_weights_.assign(jaw_markers_.size(), 1.0);
+    for (Eigen::Index j = 0; j < nj; ++j) jaw_from_.col(j) = b.rest.row(jaw_markers_[static_cast<size_t>(j)]).transpose();
+}
+
+void Face::apply_rigid_parts(const Positions& markers) noexcept {
+    const Eigen::MatrixX3d& rest = binding_->mesh->V;
+    for (int v : head_vertices_) V_.row(v) = rest.row(v);
+    if (jaw_vertices_.empty()) return;
+    for (size_t j = 0; j < jaw_markers_.size(); ++j) {
+        const int k = jaw_markers_[j];
+        const auto e = static_cast<Eigen::Index>(j);
+        jaw_to_.col(e) = markers.row(k).transpose();
+        // An occluded marker holds a stale position: it says nothing about the jaw now.
+        jaw_weights_[j] = has_position(state_[static_cast<size_t>(k)]) ? 1.0 : 0.0;
+    }
+    if (auto T = rigid_alignment(jaw_from_, jaw_to_, jaw_weights_.data())) jaw_pose_ = *T;
+    for (int v : jaw_vertices_) {
+        const Eigen::Vector3d x = rest.row(v).transpose();
+        V_.row(v) = (jaw_pose_ * x).transpose();
+    }
 }
 
 void Face::drive(const MarkerFrame& head) noexcept {
@@ -53,8 +112,50 @@ void Face::drive(const MarkerFrame& head) noexcept {
     if (binding_->warp) {
         binding_->warp->apply(P_, warped_);
         deformer_->deform(warped_, state_, V_);
+        apply_rigid_parts(warped_);
     } else {
         deformer_->deform(P_, state_, V_);
+        apply_rigid_parts(P_);
+    }
+}
+
+}  // namespace mofrag::live
+
+namespace mofrag::live {
+
+void check_take_on_face(const deform::FaceBinding& b, const Take& take) {
+    if (!b.mesh) return;
+    std::vector<int> skin, jig;
+    for (int k = 0; k < b.face.size(); ++k) skin.push_back(take.layout.index_of(b.face[k].name).value_or(-1));
+    for (int k = 0; k < b.jig.size(); ++k) jig.push_back(take.layout.index_of(b.jig[k].name).value_or(-1));
+    auto usable = [](const MarkerFrame& f, int r) { return r >= 0 && r < f.size() && f.valid(r) && f.P.row(r).allFinite(); };
+    for (const MarkerFrame& f : take.frames) {
+        std::vector<int> rows;
+        for (int r : skin)
+            if (usable(f, r)) rows.push_back(r);
+        if (rows.size() < 3) continue;
+        Eigen::Isometry3d to_head = Eigen::Isometry3d::Identity();
+        if (b.has_jig_rest()) {
+            Positions from(0, 3), to(0, 3);
+            for (size_t k = 0; k < jig.size(); ++k)
+                if (usable(f, jig[k])) {
+                    from.conservativeResize(from.rows() + 1, 3);
+                    to.conservativeResize(to.rows() + 1, 3);
+                    from.row(from.rows() - 1) = f.P.row(jig[k]);
+                    to.row(to.rows() - 1) = b.jig_rest.row(static_cast<Eigen::Index>(k));
+                }
+            if (auto T = rigid_alignment(from, to)) to_head = *T;
+        }
+        Positions P(static_cast<Eigen::Index>(rows.size()), 3);
+        for (size_t k = 0; k < rows.size(); ++k)
+            P.row(static_cast<Eigen::Index>(k)) = (to_head * Eigen::Vector3d(f.P.row(rows[k]).transpose())).transpose();
+        if (b.warp) {
+            Positions warped;
+            b.warp->apply(P, warped);
+            P = warped;
+        }
+        deform::check_markers_on_mesh(*b.mesh, P, b.name);
+        return;
     }
 }
 

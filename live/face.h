@@ -3,13 +3,21 @@
 // face's skin markers (by name, through the binding's retarget warp when it has one) → the
 // deformer → the mesh in mesh space. Head space is mesh space: the engine seeds the cleaning
 // chain with the binding's jig rest positions, so there is no second rigid fit here.
+// The binding's rigid parts are applied after the deformer: a head part keeps its rest
+// positions (head space = mesh space), a jaw part follows the rigid transform that maps the
+// jaw markers' rest positions onto their current ones (the Jaw and Chin groups; without 3 of
+// those the Chin and LipLower groups, then the markers below the top of the jaw parts). With
+// fewer than 3 such markers, or while they are degenerate, a jaw part holds its last pose
+// (the rest pose at first).
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "core/marker_frame.h"
 #include "core/marker_layout.h"
+#include "core/take.h"
 #include "deform/deformer.h"
 #include "deform/face_binding.h"
 
@@ -39,6 +47,11 @@ public:
     /// The deformer's control triangulation in rows of the source layout (triangles with a
     /// corner the source lacks are left out).
     const Eigen::MatrixX3i& control_triangles() const { return triangles_; }
+    /// Rows of the binding's skin markers (binding().face) the jaw parts follow; empty when
+    /// there are no jaw parts or too few markers to fit their motion.
+    const std::vector<int>& jaw_markers() const { return jaw_markers_; }
+    /// The last fitted jaw motion (mesh space, rest → current); identity before the first.
+    const Eigen::Isometry3d& jaw_pose() const { return jaw_pose_; }
 
 private:
     std::shared_ptr<const deform::FaceBinding> binding_;
@@ -49,6 +62,19 @@ private:
     std::vector<SampleState> state_;
     Eigen::MatrixX3d V_;
     int matched_ = 0;
+    std::vector<int> head_vertices_, jaw_vertices_, jaw_markers_;
+    Eigen::Matrix3Xd jaw_from_, jaw_to_;  // 3 × #jaw markers, mesh space
+    std::vector<double> jaw_weights_;
+    Eigen::Isometry3d jaw_pose_ = Eigen::Isometry3d::Identity();
+    void apply_rigid_parts(const Positions& markers) noexcept;
 };
+
+/// Checks a take against a face as `deform` checks its markers (deform::check_markers_on_mesh):
+/// the binding's skin markers found in `take` (by name), at the first frame where at least 3
+/// of them have a position, in head space: mapped onto the binding's jig rest when it is known
+/// and the frame has at least 3 of its jig markers, else as captured (head space is capture
+/// space then). Throws FormatError (naming the face's mesh) when they are not on the mesh.
+/// Takes sharing fewer than 3 skin markers with the face pass (they show markers only).
+void check_take_on_face(const deform::FaceBinding& binding, const Take& take);
 
 }  // namespace mofrag::live

@@ -213,6 +213,7 @@ deform::FaceBinding deform_binding(const DeformJob& job, const Mesh& mesh, const
         b.warp = std::move(warp);
     }
     deform::check_markers_on_mesh(mesh, b.rest, job.mesh.string());
+    b.rigid_parts = deform::find_rigid_parts(mesh, b.rest);
     return b;
 }
 

@@ -62,6 +62,7 @@ Player::Player(Take take, PlayerOptions options, Publish publish, PlaybackClock*
     if (take.frames.empty()) throw Error(options_.source + ": the take has no frames");
     if (!(take.rate_hz > 0)) take.rate_hz = 60;
     engine_ = make_engine(take.layout, take.rate_hz, options_.engine, options_.face, &clock_, &face_note_);
+    if (engine_->face()) check_take_on_face(engine_->face()->binding(), take);  // not a torn head
     take_ = std::move(take);
 }
 

@@ -38,6 +38,7 @@ TakeTrack::TakeTrack(Take take, const EngineOptions& options, std::shared_ptr<co
     o.face_every_frame = false;  // only the rendered instants are deformed
     const Take& t = source_.take();
     engine_ = make_engine(t.layout, t.rate_hz, o, std::move(face), &clock_, note);
+    if (engine_->face()) check_take_on_face(engine_->face()->binding(), t);  // not a torn head
     view_ = std::make_unique<ViewSink>([this](std::shared_ptr<const ViewState> s) { last_ = std::move(s); }, -1.0);
     engine_->add_sink(view_.get());
     view_->begin(*engine_);

@@ -5,10 +5,12 @@
 static_assert(sizeof(tinyobj::real_t) == sizeof(double), "build against tinyobjloader::tinyobjloader_double");
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
@@ -75,23 +77,43 @@ std::string line_problem(const std::string& line) {
     return {};
 }
 
+/// The material named by a `usemtl` line, or std::nullopt for any other line.
+std::optional<std::string> usemtl_name(const std::string& line) {
+    std::istringstream in(line);
+    std::string key, name;
+    in >> key;
+    if (key != "usemtl") return std::nullopt;
+    in >> name;
+    return name;
+}
+
 /// Checks every `v` and `f` line of `text`: strict throws on the first problem, lenient warns.
-void check_lines(const std::string& text, const std::filesystem::path& path, const ObjReadOptions& options) {
+/// Returns, per `f` line that tinyobjloader keeps (≥ 3 corners), the material of the last
+/// `usemtl` before it ("" before the first): tinyobjloader drops names it finds in no .mtl.
+std::vector<std::string> check_lines(const std::string& text, const std::filesystem::path& path,
+                                     const ObjReadOptions& options) {
+    std::vector<std::string> face_material;
+    std::string material;
     std::size_t start = 0;
     for (long number = 1; start < text.size(); ++number) {
         std::size_t end = text.find('\n', start);
         if (end == std::string::npos) end = text.size();
-        const std::string what = line_problem(text.substr(start, end - start));
+        const std::string line = text.substr(start, end - start);
+        const std::string what = line_problem(line);
         start = end + 1;
+        if (auto m = usemtl_name(line)) material = *m;
+        if (what.empty() && line.size() > 1 && line[0] == 'f' && std::isspace(static_cast<unsigned char>(line[1])))
+            face_material.push_back(material);
         if (what.empty()) continue;
         const std::string where = "line " + std::to_string(number) + ": " + what;
         if (options.strict) throw FormatError(path, where);
-        const std::string line = path.string() + ": " + where;
+        const std::string where_line = path.string() + ": " + where;
         if (options.warn)
-            options.warn(line);
+            options.warn(where_line);
         else
-            std::fprintf(stderr, "mofrag: warning: %s\n", line.c_str());
+            std::fprintf(stderr, "mofrag: warning: %s\n", where_line.c_str());
     }
+    return face_material;
 }
 
 void put(std::string& s, double x) {
@@ -100,9 +122,10 @@ void put(std::string& s, double x) {
     s.append(buf, r.ptr);
 }
 
-/// The file's text, checked line by line and parsed by tinyobjloader (no triangulation).
-void load_obj(const std::filesystem::path& path, const ObjReadOptions& options, tinyobj::attrib_t& attrib,
-              std::vector<tinyobj::shape_t>& shapes) {
+/// The file's text, checked line by line and parsed by tinyobjloader (no triangulation);
+/// returns check_lines' material per face.
+std::vector<std::string> load_obj(const std::filesystem::path& path, const ObjReadOptions& options,
+                                  tinyobj::attrib_t& attrib, std::vector<tinyobj::shape_t>& shapes) {
     require_not_folder(path);
     std::ifstream file(path, std::ios::binary);
     if (!file) throw IoError(path, "cannot open for reading");
@@ -110,7 +133,7 @@ void load_obj(const std::filesystem::path& path, const ObjReadOptions& options, 
     ss << file.rdbuf();
     if (file.bad()) throw IoError(path, "read failed");
     const std::string text = ss.str();
-    check_lines(text, path, options);
+    std::vector<std::string> face_material = check_lines(text, path, options);
     std::istringstream in(text);
     std::vector<tinyobj::material_t> materials;
     std::string warn, err;
@@ -129,6 +152,7 @@ void load_obj(const std::filesystem::path& path, const ObjReadOptions& options, 
         while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
         throw FormatError(path, err.empty() ? "not a readable OBJ" : err);
     }
+    return face_material;
 }
 
 }  // namespace
@@ -136,7 +160,7 @@ void load_obj(const std::filesystem::path& path, const ObjReadOptions& options, 
 Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) {
     tinyobj::attrib_t attrib;
     std::vector<tinyobj::shape_t> shapes;
-    load_obj(path, options, attrib, shapes);
+    const std::vector<std::string> face_material = load_obj(path, options, attrib, shapes);
     const int nv = static_cast<int>(attrib.vertices.size() / 3);
     if (nv == 0) throw FormatError(path, "no vertices (`v` lines) found");
 
@@ -152,23 +176,31 @@ Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) 
     std::vector<Eigen::Vector3i> faces;
     std::vector<int> face_group;
     std::vector<std::pair<int, int>> uv_corners, n_corners;
-    // Face groups only when the file names some; same-named `g` blocks share one group.
-    bool named_groups = false;
+    // Face groups only when the file names some (`g`/`o`, `usemtl`); same-named blocks share one
+    // group. A face's group is its `g`/`o` name, its material, or "group/material" with both.
+    size_t polygons = 0;
+    for (const auto& s : shapes) polygons += s.mesh.num_face_vertices.size();
+    const bool materials = polygons == face_material.size() &&
+                           std::any_of(face_material.begin(), face_material.end(), [](auto& m) { return !m.empty(); });
+    bool named_groups = materials;
     for (const auto& s : shapes) named_groups = named_groups || !s.name.empty();
-    std::vector<int> shape_group(shapes.size(), 0);
-    if (named_groups)
-        for (size_t si = 0; si < shapes.size(); ++si) {
-            const std::string name = shapes[si].name.empty() ? "default" : shapes[si].name;
-            auto it = std::find(mesh.group_names.begin(), mesh.group_names.end(), name);
-            shape_group[si] = static_cast<int>(it - mesh.group_names.begin());
-            if (it == mesh.group_names.end()) mesh.group_names.push_back(name);
-        }
+    auto group_of = [&](const std::string& shape, size_t polygon) {
+        std::string name = shape;
+        if (materials && !face_material[polygon].empty()) name += (name.empty() ? "" : "/") + face_material[polygon];
+        if (name.empty()) name = "default";
+        const auto it = std::find(mesh.group_names.begin(), mesh.group_names.end(), name);
+        const int index = static_cast<int>(it - mesh.group_names.begin());
+        if (it == mesh.group_names.end()) mesh.group_names.push_back(name);
+        return index;
+    };
+    size_t polygon = 0;
     long face_number = 0;
     for (size_t si = 0; si < shapes.size(); ++si) {
         const auto& m = shapes[si].mesh;
         size_t offset = 0;
-        for (size_t f = 0; f < m.num_face_vertices.size(); ++f) {
+        for (size_t f = 0; f < m.num_face_vertices.size(); ++f, ++polygon) {
             ++face_number;
+            const int group = named_groups ? group_of(shapes[si].name, polygon) : 0;
             const int n = m.num_face_vertices[f];
             if (offset + static_cast<size_t>(n) > m.indices.size())
                 throw FormatError(path, "face " + std::to_string(face_number) + " is incomplete");
@@ -190,7 +222,7 @@ Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) 
             for (int c = 1; c + 1 < n; ++c) {
                 faces.emplace_back(a, m.indices[offset + static_cast<size_t>(c)].vertex_index,
                                    m.indices[offset + static_cast<size_t>(c) + 1].vertex_index);
-                face_group.push_back(shape_group[si]);
+                face_group.push_back(group);
             }
             offset += static_cast<size_t>(n);
         }

@@ -111,7 +111,8 @@ TEST(DeformCommand, UnknownMethodIsAUsageError) {
     EXPECT_NE(r.err.find("--method"), std::string::npos) << r.err;
 }
 
-// A mesh in centimetres for millimetre markers: one line that says so, exit 2, no output.
+// A mesh in centimetres for millimetre markers: one line that says so, exit 1 (a data error,
+// not a usage error), no output.
 TEST(DeformCommand, MeshInOtherUnitsIsAClearError) {
     if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
     const Inputs in = write_inputs();
@@ -123,9 +124,37 @@ TEST(DeformCommand, MeshInOtherUnitsIsAClearError) {
     const auto r = test::run_command(test::mofrag_binary().string() + " deform --mesh " + mesh_cm.string() +
                                      " --layout " + in.layout.string() + " --markers " + in.take.string() +
                                      " --out " + out.string());
-    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_EQ(r.exit_code, 1) << r.err;
     EXPECT_NE(r.err.find("the markers are not on the mesh"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("10× too small (in cm?)"), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+// render checks the take against the face as deform does: the layout binds each marker to the
+// vertex nearest its rest position, the mesh is then scaled to centimetres, and the take (mm)
+// is not on it: one line, exit 1, nothing written.
+TEST(RenderCommand, MarkersNotOnTheMeshAreADataError) {
+    if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const Inputs in = write_inputs();
+    std::vector<MarkerInfo> bound = in.face.layout.markers();
+    for (size_t k = 0; k < bound.size(); ++k) {
+        Eigen::Index v = 0;
+        (in.face.mesh.V.rowwise() - in.face.rest.row(static_cast<Eigen::Index>(k))).rowwise().squaredNorm().minCoeff(&v);
+        bound[k].vertex = static_cast<int>(v);
+    }
+    const auto layout = in.dir / "bound.json";
+    replay::write_layout_json(layout, MarkerLayout(bound));
+    Mesh cm = in.face.mesh;
+    cm.V *= 0.1;
+    const auto mesh_cm = in.dir / "neutral_cm.obj";
+    replay::write_obj(mesh_cm, cm);
+    const auto out = in.dir / "render_out";
+    const auto r = test::run_command(test::mofrag_binary().string() + " render " + in.take.string() + " --mesh " +
+                                     mesh_cm.string() + " --layout " + layout.string() + " --out " + out.string() + "/");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("the markers are not on the mesh"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("neutral_cm.obj"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out / "frame_000000.png"));
 }

@@ -65,3 +65,28 @@ TEST(LiveAllocations, NonePerFrameWithFaceAndStatistics) {
     EXPECT_GT(g_allocations.load(), c0);
     (void)copy;
 }
+
+// The same with rigid parts on the face: a head part and a jaw part (fitted to the chin and
+// lower-lip markers every frame).
+TEST(LiveAllocations, NonePerFrameWithRigidParts) {
+    const sim::FaceRig rig = sim::procedural_rig();
+    const test::RigTake rt = test::rig_take(rig, 300);
+    deform::FaceBinding b = live::rig_binding(rig);
+    std::vector<int> head, jaw;
+    for (int v = 0; v < b.mesh->vertex_count() && jaw.size() < 200; v += 7) {
+        head.push_back(v);
+        if (v + 1 < b.mesh->vertex_count()) jaw.push_back(v + 1);
+    }
+    b.rigid_parts = {deform::RigidPart{"head part", head, deform::RigidPart::Follows::head},
+                     deform::RigidPart{"jaw part", jaw, deform::RigidPart::Follows::jaw}};
+    auto face = std::make_shared<const deform::FaceBinding>(std::move(b));
+    SteadyClock clock;
+    live::Engine engine(rt.take.layout, rt.take.rate_hz, {}, face, &clock);
+    ASSERT_TRUE(engine.face());
+    ASSERT_GE(engine.face()->jaw_markers().size(), 3u);
+    for (int k = 0; k < 150; ++k) engine.process(rt.take.frames[static_cast<size_t>(k)]);
+    const long before = g_allocations.load();
+    for (int k = 150; k < 300; ++k) engine.process(rt.take.frames[static_cast<size_t>(k)]);
+    const long during = g_allocations.load() - before;
+    EXPECT_EQ(during, 0) << during << " allocations in 150 frames";
+}

@@ -102,6 +102,60 @@ TEST(FormatsObj, IctFaceKitNeutral) {
     EXPECT_EQ(row, mesh.face_count());
 }
 
+// `usemtl` names a face group even when no .mtl file is there (the ICT FaceKit has only
+// materials: M_Face, M_Teeth, ...); with `g` as well, a face's group is "group/material".
+TEST(FormatsObj, MaterialsNameFaceGroups) {
+    const fs::path dir = test::temp_dir("obj_usemtl");
+    write_file(dir / "mtl.obj",
+               "mtllib missing.mtl\n"
+               "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+               "usemtl M_Face\nf 1 2 3\nf 1 3 4\n"
+               "usemtl M_Teeth\nf 2 5 3\n"
+               "usemtl M_Face\nf 4 3 5\n");
+    const Mesh m = read_obj(dir / "mtl.obj");
+    EXPECT_EQ(m.group_names, (std::vector<std::string>{"M_Face", "M_Teeth"}));
+    ASSERT_EQ(m.face_group.size(), 4);
+    const int groups[4] = {0, 0, 1, 0};
+    for (int f = 0; f < 4; ++f) EXPECT_EQ(m.face_group[f], groups[f]) << f;
+
+    write_file(dir / "both.obj",
+               "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+               "g head\nf 1 2 3 4\nusemtl skin\nf 1 2 3\n"
+               "g eyes\nusemtl sclera\nf 2 3 4\n");
+    const Mesh b = read_obj(dir / "both.obj");
+    EXPECT_EQ(b.group_names, (std::vector<std::string>{"head", "head/skin", "eyes/sclera"}));
+    ASSERT_EQ(b.face_group.size(), 4);
+    const int bgroups[4] = {0, 0, 1, 2};
+    for (int f = 0; f < 4; ++f) EXPECT_EQ(b.face_group[f], bgroups[f]) << f;
+}
+
+TEST(FormatsObj, IctFaceKitMaterialsAreFaceGroups) {
+    MOFRAG_SHARED_DATA_OR_SKIP(path, "meshes/ict-facekit/generic_neutral_mesh.obj");
+    const Mesh mesh = read_obj(path);
+    // The file's `usemtl` lines, in order (grep '^usemtl').
+    EXPECT_EQ(mesh.group_names,
+              (std::vector<std::string>{"M_Face", "M_BackHead", "M_GumsTongue", "M_Teeth", "M_ScleraLeft", "M_IrisLeft",
+                                        "M_ScleraRight", "M_IrisRight", "M_LacrimalFluid", "M_EyeBlend",
+                                        "M_EyeOcclusion", "M_EyeLashes"}));
+    ASSERT_EQ(mesh.face_group.size(), mesh.face_count());
+    // Group of each triangle from the file itself: the last `usemtl` before its `f` line.
+    std::ifstream in(path);
+    std::string line, material;
+    int row = 0;
+    while (std::getline(in, line)) {
+        std::istringstream ls(line);
+        std::string tag;
+        ls >> tag;
+        if (tag == "usemtl") ls >> material;
+        if (tag != "f") continue;
+        int corners = 0;
+        for (std::string c; ls >> c;) ++corners;
+        for (int t = 0; t + 2 < corners; ++t, ++row)
+            ASSERT_EQ(mesh.group_names[static_cast<size_t>(mesh.face_group[row])], material) << row;
+    }
+    EXPECT_EQ(row, mesh.face_count());
+}
+
 TEST(FormatsObj, IctQuadsRejectedWithoutTriangulation) {
     MOFRAG_SHARED_DATA_OR_SKIP(path, "meshes/ict-facekit/generic_neutral_mesh.obj");
     ObjReadOptions o;
