@@ -15,6 +15,7 @@ namespace {
 
 struct RenderArgs {
     std::string input, out, side, audio, rig = "procedural", mesh, layout, method = "bids", size = "1280x720";
+    std::string up_axis = "auto", camera = "front";
     double fps = 30, rate = 0;
     bool markers = false, json = false;
 };
@@ -27,6 +28,12 @@ int run_render(const RenderArgs& a) {
     if (std::sscanf(a.size.c_str(), "%d%c%d", &job.width, &sep, &job.height) != 3 || (sep != 'x' && sep != 'X'))
         throw UsageError("--size must be WIDTHxHEIGHT, got '" + a.size + "'");
     job.markers = a.markers;
+    const auto up = viewer::up_axis_from_name(a.up_axis);
+    if (!up) throw UsageError("--up-axis must be auto, y or z, got '" + a.up_axis + "'");
+    job.up_axis = *up;
+    const auto camera = viewer::camera_view_from_name(a.camera);
+    if (!camera) throw UsageError("--camera must be front, side or three-quarter, got '" + a.camera + "'");
+    job.camera = *camera;
     std::string why;
     if (!job.valid(&why)) throw UsageError(why);
     const auto method = deform::method_from_name(a.method);
@@ -83,6 +90,11 @@ void add_render_command(CLI::App& app, Run& run) {
     sub->add_option("--audio", a->audio, "WAV to mux (default: the input's own)");
     sub->add_option("--side-by-side", a->side, "Second input rendered on the right half");
     sub->add_flag("--markers", a->markers, "Overlay the markers on the face");
+    sub->add_option("--up-axis", a->up_axis,
+                    "Display up: auto (takes and feeds are Z-up; a mesh alone: from its shape), y or z")
+        ->capture_default_str();
+    sub->add_option("--camera", a->camera, "Camera framed on the face: front, side or three-quarter")
+        ->capture_default_str();
     sub->add_flag("--json", a->json, "Print the summary as JSON");
     sub->callback([&run, a] { run = [a] { return run_render(*a); }; });
 }

@@ -19,7 +19,7 @@ namespace {
 
 struct ViewArgs {
     std::string input, feed, rig = "procedural", mesh, layout, method = "bids", size = "1280x800";
-    std::string screenshot, record_dir = ".", record, audio_device = "default";
+    std::string screenshot, record_dir = ".", record, audio_device = "default", up_axis = "auto";
     std::int64_t after_frames = 30, record_after_frames = -1, exit_after_frames = -1, resize_after_frames = -1;
     bool no_audio = false, wireframe = false, show_surface = false, no_triangulation = false, json = false;
 };
@@ -41,6 +41,9 @@ viewer::ViewerOptions viewer_options(const ViewArgs& a) {
     vo.render.wireframe = a.wireframe;
     vo.render.control_surface = a.show_surface;
     vo.render.triangulation = !a.no_triangulation;
+    const auto up = viewer::up_axis_from_name(a.up_axis);
+    if (!up) throw UsageError("--up-axis must be auto, y or z, got '" + a.up_axis + "'");
+    vo.up_axis = *up;
     std::string why;
     if (!vo.valid(&why)) throw UsageError(why);
     return vo;
@@ -173,6 +176,8 @@ void add_view_command(CLI::App& app, Run& run) {
     sub->add_option("--audio-device", a->audio_device, "ALSA PCM for the audio of a synthesis output")
         ->capture_default_str();
     sub->add_flag("--no-audio", a->no_audio, "Do not play the audio");
+    sub->add_option("--up-axis", a->up_axis, "Display up: auto (takes and feeds are Z-up), y or z")
+        ->capture_default_str();
     sub->add_flag("--wireframe", a->wireframe, "Start with the wireframe on");
     sub->add_flag("--show-surface", a->show_surface, "Start with the Bezier control surface drawn (key S)");
     sub->add_flag("--no-triangulation", a->no_triangulation, "Start with the control triangulation hidden (key T)");

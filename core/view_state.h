@@ -64,6 +64,9 @@ struct ViewState {
     std::optional<Eigen::Isometry3d> head_pose;
     /// Mesh space → display space, applied to V (or mesh->V) and to `surface`; none = identity.
     std::optional<Eigen::Isometry3d> mesh_pose;
+    /// Display-space up (a direction) when the producer knows it: capture space of takes and
+    /// feeds is Z-up; none = unknown (the viewer reads it from the scene's shape).
+    std::optional<Eigen::Vector3d> up;
 
     FeedStats feed;
     std::vector<float> occlusion_pct;  ///< #markers, % of frames occluded so far (0..100); may be empty

@@ -177,6 +177,7 @@ std::shared_ptr<ViewState> ViewSink::build(const EngineFrame& f) {
     for (int i = 0; i < n; ++i)
         s->innovation[static_cast<size_t>(i)] = i < p.innovation_sigmas.size() ? p.innovation_sigmas[i] : 0.f;
     s->rigid_residual_mm = p.rigid_rms_mm;
+    s->up = Eigen::Vector3d::UnitZ();  // display space is capture space: takes and feeds are Z-up
     if (p.pose_status != clean::PoseStatus::None) s->head_pose = p.head_pose;
     if (f.V && mesh_) {
         s->mesh = mesh_;

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/mat4x4.hpp>
@@ -231,27 +234,192 @@ bool RenderOptions::valid(std::string* why) const {
     return true;
 }
 
-Camera Camera::framing(const ViewState& s) {
+std::optional<UpAxis> up_axis_from_name(std::string_view name) {
+    if (name == "auto") return UpAxis::Auto;
+    if (name == "y") return UpAxis::Y;
+    if (name == "z") return UpAxis::Z;
+    return std::nullopt;
+}
+
+std::optional<CameraView> camera_view_from_name(std::string_view name) {
+    if (name == "front") return CameraView::Front;
+    if (name == "side") return CameraView::Side;
+    if (name == "three-quarter") return CameraView::ThreeQuarter;
+    return std::nullopt;
+}
+
+namespace {
+
+// v without its component along unit u, normalised; nullopt when v is (nearly) along u.
+std::optional<Eigen::Vector3d> across(const Eigen::Vector3d& v, const Eigen::Vector3d& u) {
+    const Eigen::Vector3d w = v - v.dot(u) * u;
+    if (!(w.norm() > 1e-6)) return std::nullopt;
+    return w.normalized();
+}
+
+double median(std::vector<double> x) {
+    if (x.empty()) return 0;
+    std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(x.size() / 2), x.end());
+    return x[x.size() / 2];
+}
+
+// What the camera frames and reads the shape from: the posed mesh, else the markers that are
+// not far from the others (a stray reflection or a lab marker must not shrink the face).
+std::vector<Eigen::Vector3d> framed_points(const ViewState& s, bool* mesh) {
+    std::vector<Eigen::Vector3d> pts;
+    auto add_vertex = [&](const Eigen::Vector3d& p) {
+        const Eigen::Vector3d q = s.mesh_pose ? Eigen::Vector3d(*s.mesh_pose * p) : p;
+        if (q.allFinite()) pts.push_back(q);
+    };
+    if (s.V) {
+        for (Eigen::Index i = 0; i < s.V->rows(); ++i) add_vertex(s.V->row(i).transpose().cast<double>());
+    } else if (s.mesh) {
+        for (Eigen::Index i = 0; i < s.mesh->V.rows(); ++i) add_vertex(s.mesh->V.row(i).transpose());
+    }
+    *mesh = !pts.empty();
+    if (*mesh) return pts;
+    for (int pass = 0; pass < 2 && pts.empty(); ++pass)  // every marker occluded: their last places
+        for (int i = 0; i < s.marker_count(); ++i) {
+            const bool seen = i < static_cast<int>(s.state.size()) && s.state[static_cast<size_t>(i)] != SampleState::Occluded;
+            if ((seen || pass == 1) && s.markers.row(i).allFinite()) pts.push_back(s.markers.row(i).transpose());
+        }
+    if (pts.size() < 4) return pts;
+    Eigen::Vector3d mid;
+    for (int d = 0; d < 3; ++d) {
+        std::vector<double> x;
+        for (const auto& p : pts) x.push_back(p[d]);
+        mid[d] = median(x);
+    }
+    std::vector<double> dist;
+    for (const auto& p : pts) dist.push_back((p - mid).norm());
+    const double m = median(dist);
+    std::vector<Eigen::Vector3d> kept;
+    for (size_t i = 0; i < pts.size(); ++i)
+        if (!(m > 0) || dist[i] <= 4 * m) kept.push_back(pts[i]);
+    return kept;
+}
+
+Eigen::Matrix3d covariance(const std::vector<Eigen::Vector3d>& pts, Eigen::Vector3d* mean) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : pts) c += p;
+    c /= static_cast<double>(std::max<size_t>(pts.size(), 1));
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const auto& p : pts) C += (p - c) * (p - c).transpose();
+    *mean = c;
+    return C;
+}
+
+// +Y or +Z, whichever is nearer to the longest principal axis of the points.
+Eigen::Vector3d up_from_shape(const std::vector<Eigen::Vector3d>& pts) {
+    if (pts.size() < 3) return Eigen::Vector3d::UnitY();
+    Eigen::Vector3d c;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(covariance(pts, &c));
+    const Eigen::Vector3d e = es.eigenvectors().col(2);
+    return std::abs(e.z()) > std::abs(e.y()) ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+}
+
+// The horizontal axis of least spread, signed so that the middle of the points stands out in
+// front of their edges (a face is convex).
+std::optional<Eigen::Vector3d> front_from_markers(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& up) {
+    if (pts.size() < 3) return std::nullopt;
+    Eigen::Vector3d c;
+    const Eigen::Matrix3d C = covariance(pts, &c);
+    const Eigen::Vector3d a = across(std::abs(up.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY(), up).value();
+    const Eigen::Vector3d b = up.cross(a);
+    Eigen::Matrix2d H;
+    H << a.dot(C * a), a.dot(C * b), b.dot(C * a), b.dot(C * b);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(H);
+    const Eigen::Vector2d e = es.eigenvectors().col(0);
+    const Eigen::Vector3d d = (e[0] * a + e[1] * b).normalized();
+    double mt = 0, mr = 0;
+    std::vector<std::pair<double, double>> tr;
+    for (const auto& p : pts) {
+        const Eigen::Vector3d q = p - c;
+        const double t = q.dot(d), r2 = q.squaredNorm() - t * t;
+        tr.emplace_back(t, r2);
+        mt += t;
+        mr += r2;
+    }
+    mt /= static_cast<double>(tr.size());
+    mr /= static_cast<double>(tr.size());
+    double cov = 0;
+    for (const auto& [t, r2] : tr) cov += (t - mt) * (r2 - mr);
+    return cov <= 0 ? d : Eigen::Vector3d(-d);
+}
+
+// The display axis (±X, ±Y, ±Z) nearest to the way from the chin and lower-lip markers to
+// the forehead and brow markers, when the layout has both.
+std::optional<Eigen::Vector3d> up_from_groups(const ViewState& s) {
+    if (!s.layout || s.layout->size() != s.marker_count()) return std::nullopt;
+    Eigen::Vector3d hi = Eigen::Vector3d::Zero(), lo = Eigen::Vector3d::Zero();
+    int nh = 0, nl = 0;
+    for (int i = 0; i < s.marker_count(); ++i) {
+        if (i >= static_cast<int>(s.state.size()) || s.state[static_cast<size_t>(i)] == SampleState::Occluded) continue;
+        if (!s.markers.row(i).allFinite()) continue;
+        const MarkerGroup g = (*s.layout)[i].group;
+        if (g == MarkerGroup::Forehead || g == MarkerGroup::Brow) hi += s.markers.row(i).transpose(), ++nh;
+        if (g == MarkerGroup::Chin || g == MarkerGroup::LipLower) lo += s.markers.row(i).transpose(), ++nl;
+    }
+    if (nh == 0 || nl == 0) return std::nullopt;
+    const Eigen::Vector3d d = hi / nh - lo / nl;
+    if (!(d.norm() > 0)) return std::nullopt;
+    Eigen::Index axis = 0;
+    d.cwiseAbs().maxCoeff(&axis);
+    Eigen::Vector3d up = Eigen::Vector3d::Zero();
+    up[axis] = d[axis] > 0 ? 1 : -1;
+    return up;
+}
+
+}  // namespace
+
+Camera Camera::framing(const ViewState& s, UpAxis up_axis, CameraView view) {
     Camera c;
-    Bounds b = scene_bounds(s);
-    if (b.empty()) return c;
+    bool mesh = false;
+    const std::vector<Eigen::Vector3d> pts = framed_points(s, &mesh);
+    if (pts.empty()) return c;
+    Bounds b;
+    for (const auto& p : pts) b.add(p.cast<float>());
     c.target = 0.5f * (b.lo + b.hi);
     float radius = std::max(0.5f * (b.hi - b.lo).norm(), 1e-3f);
     c.distance_mm = radius / std::sin(0.5f * c.fov_y_deg * 3.14159265f / 180.f) * 0.92f;
+
+    const Eigen::Matrix3d R = s.mesh_pose ? Eigen::Matrix3d(s.mesh_pose->rotation()) : Eigen::Matrix3d::Identity();
+    std::optional<Eigen::Vector3d> up, front;
+    if (up_axis == UpAxis::Y) up = Eigen::Vector3d::UnitY();
+    if (up_axis == UpAxis::Z) up = Eigen::Vector3d::UnitZ();
+    if (mesh && s.mesh_pose) {  // rule 1
+        if (!up) up = R * Eigen::Vector3d::UnitY();
+        front = across(R * Eigen::Vector3d::UnitZ(), *up);
+    }
+    if (!up) up = up_from_groups(s);  // rule 2
+    if (!up) up = s.up && s.up->norm() > 0 ? s.up->normalized() : up_from_shape(pts);  // rule 3
+    if (!front && mesh && !s.mesh_pose)  // rule 3: a mesh in its own space
+        front = across(up->z() > 0.9 ? Eigen::Vector3d(-Eigen::Vector3d::UnitY()) : Eigen::Vector3d::UnitZ(), *up);
+    if (!front) front = front_from_markers(pts, *up);
+    if (!front) front = across(Eigen::Vector3d::UnitZ(), *up);
+    if (!front) front = across(Eigen::Vector3d::UnitX(), *up);
+    c.up = up->cast<float>();
+    c.front = front->cast<float>();
+    c.yaw_deg = view == CameraView::Side ? 90.f : view == CameraView::ThreeQuarter ? 45.f : 0.f;
     return c;
 }
 
 Eigen::Vector3f Camera::eye() const {
     float yaw = yaw_deg * 3.14159265f / 180.f;
     float pitch = std::clamp(pitch_deg, -89.f, 89.f) * 3.14159265f / 180.f;
-    Eigen::Vector3f dir(std::sin(yaw) * std::cos(pitch), std::sin(pitch), std::cos(yaw) * std::cos(pitch));
+    const Eigen::Vector3f u = up.normalized();
+    Eigen::Vector3f f = front - front.dot(u) * u;
+    f = f.norm() > 1e-6f ? f.normalized() : (std::abs(u.z()) < 0.9f ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitX());
+    const Eigen::Vector3f left = u.cross(f);  // the subject's left (+X for +Y up, +Z front)
+    Eigen::Vector3f dir = std::sin(yaw) * std::cos(pitch) * left + std::sin(pitch) * u + std::cos(yaw) * std::cos(pitch) * f;
     return target + distance_mm * dir;
 }
 
 Eigen::Matrix4f Camera::view() const {
     Eigen::Vector3f e = eye();
+    const Eigen::Vector3f u = up.normalized();
     return to_eigen(glm::lookAt(glm::vec3(e.x(), e.y(), e.z()), glm::vec3(target.x(), target.y(), target.z()),
-                                glm::vec3(0, 1, 0)));
+                                glm::vec3(u.x(), u.y(), u.z())));
 }
 
 Eigen::Matrix4f Camera::projection(float aspect) const {

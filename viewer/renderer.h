@@ -3,21 +3,50 @@
 #include <array>
 #include <memory>
 #include <optional>
+#include <string>
+#include <string_view>
 
 #include "viewer/view_state.h"
 
 namespace mofrag::viewer {
 
-/// Orbit camera around a target point. Display space is right-handed with +Y up and the
-/// face looking down +Z (towards the default camera).
+/// Which way is up in display space: auto = from the data (rule at Camera::framing).
+enum class UpAxis { Auto, Y, Z };
+/// "auto", "y", "z"; std::nullopt for another name.
+std::optional<UpAxis> up_axis_from_name(std::string_view name);
+/// Where the default camera stands: in front of the face, at its left side (the subject's
+/// left, a profile facing the image's left), or half-way between (45°).
+enum class CameraView { Front, Side, ThreeQuarter };
+/// "front", "side", "three-quarter"; std::nullopt for another name.
+std::optional<CameraView> camera_view_from_name(std::string_view name);
+
+/// Orbit camera around a target point in display space (the producer's space: capture space
+/// for takes and feeds, mesh space for a point cache). At yaw = pitch = 0 the eye is at
+/// target + distance · front, looking back along -front with `up` up.
 struct Camera {
     Eigen::Vector3f target = Eigen::Vector3f::Zero();  ///< orbit centre, mm
     float distance_mm = 400;   ///< eye to target, mm
-    float yaw_deg = 0;         ///< rotation about +Y; 0 = looking along -Z
+    float yaw_deg = 0;         ///< rotation about `up`; 0 = in front, 90 = at the subject's left
     float pitch_deg = 0;       ///< elevation, degrees, clamped to ±89
     float fov_y_deg = 30;      ///< vertical field of view
-    /// A camera that frames the mesh and markers of `s` (front view), or the default if empty.
-    static Camera framing(const ViewState& s);
+    Eigen::Vector3f up = Eigen::Vector3f::UnitY();     ///< display-space up, unit
+    Eigen::Vector3f front = Eigen::Vector3f::UnitZ();  ///< the way the face looks, unit, ⟂ up
+    /// A camera that frames the face of `s` (the posed mesh's bounding box; without a mesh the
+    /// markers', leaving out markers more than 4 median distances from the median), seen from
+    /// `view`; the default camera if `s` is empty. Up and front (UpAxis::Auto):
+    /// 1. a posed mesh (a face driven in head space, placed by mesh_pose): up = pose · (+Y),
+    ///    front = pose · (+Z), the mesh convention (+Y up, the face looks along +Z);
+    /// 2. else, when the layout names forehead / brow and chin / lower-lip markers, up = the
+    ///    display axis (±X, ±Y, ±Z) nearest to the way from the lower ones to the upper ones;
+    /// 3. else ViewState::up when the producer sets it (takes and feeds: capture space, Z-up),
+    ///    else +Y or +Z, whichever is nearer to the longest principal axis of the mesh (of the
+    ///    markers without one);
+    /// 4. front, when rule 1 did not give it: for a mesh in its own space (no mesh_pose), +Z
+    ///    with +Y up and −Y with +Z up; otherwise the horizontal (⟂ up) principal axis of least
+    ///    spread of the points framed, pointing the way they bulge (a face is convex: its
+    ///    middle stands out in front of its edges).
+    /// UpAxis::Y / Z force up (+Y / +Z of display space); front then follows rules 1 and 4.
+    static Camera framing(const ViewState& s, UpAxis up_axis = UpAxis::Auto, CameraView view = CameraView::Front);
     Eigen::Vector3f eye() const;
     /// 4 × 4 view and projection matrices (column-major, OpenGL conventions).
     Eigen::Matrix4f view() const;

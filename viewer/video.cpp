@@ -50,11 +50,13 @@ std::string shell_quote(const std::string& s) {
 struct Half {
     StateTrack* track = nullptr;
     Camera camera;
+    UpAxis up_axis = UpAxis::Auto;
+    CameraView view = CameraView::Front;
     bool framed = false;
     std::shared_ptr<const ViewState> at(double t_s) {
         auto s = track->state_at(t_s);
         if (!framed && s) {
-            camera = Camera::framing(*s);
+            camera = Camera::framing(*s, up_axis, view);
             framed = true;
         }
         return s;
@@ -108,6 +110,8 @@ VideoSummary render_video(const VideoJob& job) {
     Half a, b;
     a.track = job.main;
     b.track = job.side;
+    a.up_axis = b.up_axis = job.up_axis;
+    a.view = b.view = job.camera;
     const bool png = is_png_sequence(job.out);
     FILE* pipe = nullptr;
     if (png) fs::create_directories(job.out);

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/view_state.h"
+#include "viewer/renderer.h"
 
 namespace mofrag::viewer {
 
@@ -19,6 +20,8 @@ struct VideoJob {
     double fps = 30;
     int width = 1280, height = 720;       ///< even, pixels
     bool markers = false;                 ///< overlay markers on the face
+    UpAxis up_axis = UpAxis::Auto;        ///< display-space up (rule: Camera::framing)
+    CameraView camera = CameraView::Front;  ///< where the camera stands
     bool valid(std::string* why) const;
 };
 

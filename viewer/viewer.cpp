@@ -245,7 +245,7 @@ void UiLoop::adopt(const std::shared_ptr<const ViewState>& s) {
         shown_ = s;
     }
     if (!framed_) {
-        camera_ = Camera::framing(*s);
+        camera_ = Camera::framing(*s, o_.up_axis);
         framed_ = true;
     }
     follow_selection(*s);
@@ -332,7 +332,7 @@ void UiLoop::key_input(const ViewState& s) {
     if (ImGui::IsKeyPressed(GLFW_KEY_M, false)) ro_.mesh = !ro_.mesh;
     if (ImGui::IsKeyPressed(GLFW_KEY_T, false)) ro_.triangulation = !ro_.triangulation;
     if (ImGui::IsKeyPressed(GLFW_KEY_S, false)) ro_.control_surface = !ro_.control_surface;
-    if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) camera_ = Camera::framing(s);
+    if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) camera_ = Camera::framing(s, o_.up_axis);
     if (ImGui::IsKeyPressed(GLFW_KEY_ESCAPE, false)) glfwSetWindowShouldClose(window_, GLFW_TRUE);
 }
 

@@ -17,6 +17,7 @@ struct ViewerOptions {
     std::string title = "mofrag view";
     bool vsync = false;          ///< off: draw as fast as the renderer allows (fps is measured)
     RenderOptions render;        ///< initial toggles
+    UpAxis up_axis = UpAxis::Auto;  ///< display-space up for the camera (rule: Camera::framing)
     /// Scripted checks: counts are UI frames drawn since the first view state arrived.
     std::filesystem::path screenshot;      ///< write the whole window (panels included) as PNG…
     std::int64_t screenshot_after_frames = 0;  ///< …after this many frames (then close unless keep_open)

@@ -306,11 +306,12 @@ TEST(OffscreenRender, MeshPoseMatchesPreTransformedVertices) {
     RenderOptions o;
     o.control_surface = true;
     o.wireframe = true;
-    // Each framed on its own state (framing follows the pose), then one oblique view for both.
+    // The posed state's framing (it looks at the face's front, which only the pose tells),
+    // then one oblique view, each for both states.
     Camera oblique = Camera::framing(p.baked);
     oblique.yaw_deg = 40;
     oblique.pitch_deg = 20;
-    const std::pair<Camera, Camera> views[] = {{Camera::framing(p.posed), Camera::framing(p.baked)}, {oblique, oblique}};
+    const std::pair<Camera, Camera> views[] = {{Camera::framing(p.posed), Camera::framing(p.posed)}, {oblique, oblique}};
     for (const auto& [posed_camera, c] : views) {
         const Image posed = r.render(p.posed, posed_camera, o);
         const Image baked = r.render(p.baked, c, o);
@@ -329,5 +330,106 @@ TEST(OffscreenRender, MeshPoseMatchesPreTransformedVertices) {
         ViewState unposed = p.posed;
         unposed.mesh_pose.reset();
         EXPECT_GT(difference(r.render(unposed, c, o), baked, 40).over, 2000) << "yaw " << c.yaw_deg;
+    }
+}
+
+namespace {
+
+// Mean pixel (x, y) of the pixels coloured like `rgb` (see pixels_like); (-1, -1) if none.
+Eigen::Vector2d centroid_like(const Image& im, const std::array<float, 3>& rgb, int* count) {
+    const double ts = rgb[0] + rgb[1] + rgb[2];
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int n = 0;
+    for (int y = 0; y < im.height; ++y)
+        for (int x = 0; x < im.width; ++x) {
+            const auto* p = im.pixel(x, y);
+            const double s = p[0] + p[1] + p[2];
+            if (s < 90) continue;
+            double d = 0;
+            for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(p[k] / s - rgb[static_cast<size_t>(k)] / ts));
+            if (d < 0.06) sum += Eigen::Vector2d(x, y), ++n;
+        }
+    *count = n;
+    return n > 0 ? Eigen::Vector2d(sum / n) : Eigen::Vector2d(-1, -1);
+}
+
+// A take as the view sink publishes it: capture space, Z-up, about 2 m from the origin. The
+// face looks along -Y: a cap of measured markers whose middle stands out towards -Y, 110 mm
+// wide and 140 mm high; marked ones: high (filled), low (predicted), the subject's left
+// (+X when looking along -Y with Z up; rejected) and the nose tip (occluded, drawn as a ring).
+ViewState z_up_face(bool up_hint) {
+    const Eigen::Vector3d c(1200, -800, 1500);
+    std::vector<Eigen::Vector3d> P;
+    std::vector<SampleState> st;
+    auto cap = [&](double x, double z) {
+        Eigen::Vector3d p = c;
+        p.x() += x;
+        p.y() -= std::sqrt(100.0 * 100.0 - x * x - z * z);
+        p.z() += z;
+        return p;
+    };
+    for (int i = -2; i <= 2; ++i)
+        for (int j = -3; j <= 3; ++j) {
+            if ((i == 0 && std::abs(j) == 3) || (i == 2 && j == 0) || (i == 0 && j == 0)) continue;
+            P.push_back(cap(27.5 * i, 23.3 * j));
+            st.push_back(SampleState::Measured);
+        }
+    P.push_back(cap(0, 70)), st.push_back(SampleState::Filled);       // high
+    P.push_back(cap(0, -70)), st.push_back(SampleState::Predicted);   // low
+    P.push_back(cap(55, 0)), st.push_back(SampleState::Rejected);     // the subject's left
+    P.push_back(cap(0, 0)), st.push_back(SampleState::Occluded);      // nose tip
+    ViewState s;
+    s.markers.resize(static_cast<Eigen::Index>(P.size()), 3);
+    for (size_t k = 0; k < P.size(); ++k) s.markers.row(static_cast<Eigen::Index>(k)) = P[k].transpose();
+    s.state = st;
+    if (up_hint) s.up = Eigen::Vector3d::UnitZ();
+    return s;
+}
+
+}  // namespace
+
+// Where the default camera puts a Z-up take, read from the pixels: from the front the high
+// marker is above the low one and the subject's left is on the image's right; from the side
+// (the subject's left) the high marker is still above the low one and the nose points left.
+TEST(OffscreenRender, ZUpTakeIsSeenFromTheFrontAndTheSideUpright) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    OffscreenRenderer r(320, 240);
+    RenderOptions o;
+    o.triangulation = o.head_axes = false;
+    o.marker_radius_mm = 6;
+    struct Case {
+        bool hint;
+        UpAxis up;
+        const char* what;
+    };
+    for (const Case& k : {Case{true, UpAxis::Auto, "auto, the sink's Z-up"}, Case{false, UpAxis::Auto, "auto, shape"},
+                          Case{false, UpAxis::Z, "--up-axis z"}}) {
+        const ViewState s = z_up_face(k.hint);
+        for (CameraView view : {CameraView::Front, CameraView::Side}) {
+            const Image im = r.render(s, Camera::framing(s, k.up, view), o);
+            if (const char* dump = std::getenv("MOFRAG_VIEWER_DUMP"))
+                write_png(std::string(dump) + "/z_up_" + std::to_string(static_cast<int>(view)) + ".png", im);
+            int nh = 0, nl = 0, nleft = 0, nn = 0;
+            const Eigen::Vector2d high = centroid_like(im, state_color(SampleState::Filled), &nh);
+            const Eigen::Vector2d low = centroid_like(im, state_color(SampleState::Predicted), &nl);
+            const Eigen::Vector2d left = centroid_like(im, state_color(SampleState::Rejected), &nleft);
+            const Eigen::Vector2d nose = centroid_like(im, state_color(SampleState::Occluded), &nn);
+            const std::string where = std::string(k.what) + (view == CameraView::Front ? ", front" : ", side");
+            ASSERT_GT(nh, 4) << where;
+            ASSERT_GT(nl, 4) << where;
+            ASSERT_GT(nleft, 4) << where;
+            ASSERT_GT(nn, 2) << where;
+            EXPECT_LT(high.y(), low.y() - 60) << where;           // image rows grow downwards
+            EXPECT_NEAR(high.x(), low.x(), 10) << where;          // one above the other
+            // Inside the image: the take is framed although it is 2 m from the origin.
+            for (const auto& p : {high, low, left, nose})
+                EXPECT_TRUE(p.x() > 5 && p.x() < 315 && p.y() > 5 && p.y() < 235) << where;
+            if (view == CameraView::Front) {
+                EXPECT_GT(left.x(), nose.x() + 40) << where;      // the subject's left on the image's right
+                EXPECT_NEAR(nose.x(), high.x(), 10) << where;
+            } else {
+                EXPECT_LT(nose.x(), high.x() - 20) << where;      // the face looks to the image's left
+            }
+        }
     }
 }
