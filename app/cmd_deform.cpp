@@ -12,7 +12,7 @@ namespace mofrag::app {
 namespace {
 
 struct DeformArgs {
-    std::string mesh, layout, markers, method = "bids", retarget, out, surface_out, surface_frames;
+    std::string mesh, layout, binding, markers, method = "bids", retarget, out, surface_out, surface_frames;
     long long neutral_frame = 0;
     int threads = 0;
     bool json = false;
@@ -46,6 +46,7 @@ int run_deform(const DeformArgs& a) {
     live::DeformJob job;
     job.mesh = a.mesh;
     job.layout = a.layout;
+    if (!a.binding.empty()) job.binding = a.binding;
     job.markers = a.markers;
     job.method = *method;
     job.neutral_frame = a.neutral_frame;
@@ -63,6 +64,7 @@ int run_deform(const DeformArgs& a) {
                             {"control_triangles", s.control_triangles},
                             {"neutral_frame", a.neutral_frame},
                             {"retargeted", s.retargeted},
+                            {"binding", a.binding},
                             {"held_samples", s.held_samples},
                             {"setup_s", s.setup_s},
                             {"deform_ms_per_frame", s.deform_ms_per_frame},
@@ -84,8 +86,10 @@ int run_deform(const DeformArgs& a) {
 void add_deform_command(CLI::App& app, Run& run) {
     auto* sub = app.add_subcommand("deform", "Drive a face mesh from markers with the BIDs deformer");
     auto a = std::make_shared<DeformArgs>();
-    sub->add_option("--mesh", a->mesh, "NEUTRAL.obj: the mesh at rest (mm, marker space unless --retarget)")->required();
-    sub->add_option("--layout", a->layout, "LAYOUT.json: marker names, groups, optional triangles")->required();
+    sub->add_option("--mesh", a->mesh, "NEUTRAL.obj: the mesh at rest (mm, marker space unless --retarget)");
+    sub->add_option("--layout", a->layout, "LAYOUT.json: marker names, groups, optional triangles");
+    sub->add_option("--binding", a->binding,
+                    "BINDING.json from `mofrag bind` (instead of --mesh/--layout: the take in capture space)");
     sub->add_option("--markers", a->markers, "TAKE.c3d (or .trc) with the layout's markers")->required();
     sub->add_option("--method", a->method, "bids | rbf | linear (default bids)");
     sub->add_option("--neutral-frame", a->neutral_frame, "take frame (0 = first) whose markers match the mesh at rest");

@@ -14,7 +14,7 @@ namespace mofrag::app {
 namespace {
 
 struct RenderArgs {
-    std::string input, out, side, audio, rig = "procedural", mesh, layout, method = "bids", size = "1280x720";
+    std::string input, out, side, audio, rig = "procedural", mesh, layout, binding, method = "bids", size = "1280x720";
     double fps = 30, rate = 0;
     bool markers = false, json = false;
 };
@@ -39,6 +39,7 @@ int run_render(const RenderArgs& a) {
     r.rig = a.rig;
     if (!a.mesh.empty()) r.mesh = a.mesh;
     if (!a.layout.empty()) r.layout = a.layout;
+    if (!a.binding.empty()) r.binding = a.binding;
     if (!a.audio.empty()) r.audio = a.audio;
     r.pc2_rate_hz = a.rate;
     r.engine.method = *method;
@@ -75,6 +76,7 @@ void add_render_command(CLI::App& app, Run& run) {
     sub->add_option("--rig", a->rig, "Face rig: procedural, a rig folder, or none")->capture_default_str();
     sub->add_option("--mesh", a->mesh, "Face mesh OBJ (with --layout; alone for a .pc2: its topology)");
     sub->add_option("--layout", a->layout, "Layout JSON binding markers to mesh vertices");
+    sub->add_option("--binding", a->binding, "BINDING.json from `mofrag bind` (instead of --rig/--mesh/--layout)");
     sub->add_option("--method", a->method, "Deformer: bids, rbf, linear")->capture_default_str();
     sub->add_option("--fps", a->fps, "Video frame rate")->capture_default_str();
     sub->add_option("--rate", a->rate,

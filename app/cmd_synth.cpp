@@ -27,7 +27,7 @@ struct SynthArgs {
     double rate = 120;
     std::string select = "greedy", blend = "cosine", missing = "error";
     double overlap = 0.5, stretch = 1.0;
-    std::string mesh, layout, rig;
+    std::string mesh, layout, rig, binding;
     bool json = false;
 };
 
@@ -71,9 +71,11 @@ int run_synth(const SynthArgs& a) {
     const auto db = corpus_database(a.corpus);
     std::shared_ptr<const deform::FaceBinding> face;
     if (!a.rig.empty() && a.rig != "procedural") throw UsageError("--rig supports 'procedural' (use --mesh/--layout for other faces)");
-    if (!a.mesh.empty() || !a.rig.empty())
+    if (!a.binding.empty() && !a.rig.empty()) throw UsageError("--binding and --rig are alternatives");
+    if (!a.mesh.empty() || !a.rig.empty() || !a.binding.empty())
         face = live::load_face(a.rig.empty() ? "none" : a.rig, a.mesh.empty() ? std::nullopt : std::optional<fs::path>(a.mesh),
-                               a.layout.empty() ? std::nullopt : std::optional<fs::path>(a.layout));
+                               a.layout.empty() ? std::nullopt : std::optional<fs::path>(a.layout),
+                               a.binding.empty() ? std::nullopt : std::optional<fs::path>(a.binding));
     nlohmann::json outputs = nlohmann::json::array();
     Progress bar("synthesising", static_cast<std::int64_t>(texts.size()));
     for (size_t i = 0; i < texts.size(); ++i) {
@@ -138,6 +140,7 @@ void add_synth_command(CLI::App& app, Run& run) {
     sub->add_option("--mesh", a->mesh, "neutral face OBJ to deform (needs --layout)");
     sub->add_option("--layout", a->layout, "layout JSON binding marker names to --mesh vertices");
     sub->add_option("--rig", a->rig, "built-in face to deform: procedural");
+    sub->add_option("--binding", a->binding, "BINDING.json from `mofrag bind`: the face to deform (the corpus's markers)");
     sub->add_flag("--json", a->json, "print the written files as JSON");
     sub->callback([&run, a] { run = [a]() -> int { return run_synth(*a); }; });
 }

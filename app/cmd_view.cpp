@@ -18,7 +18,7 @@ namespace mofrag::app {
 namespace {
 
 struct ViewArgs {
-    std::string input, feed, rig = "procedural", mesh, layout, method = "bids", size = "1280x800";
+    std::string input, feed, rig = "procedural", mesh, layout, binding, method = "bids", size = "1280x800";
     std::string screenshot, record_dir = ".", record, audio_device = "default";
     std::int64_t after_frames = 30, record_after_frames = -1, exit_after_frames = -1, resize_after_frames = -1;
     bool no_audio = false, wireframe = false, show_surface = false, no_triangulation = false, json = false;
@@ -51,10 +51,11 @@ live::PlayerOptions player_options(const ViewArgs& a, const std::string& source)
     const auto method = deform::method_from_name(a.method);
     if (!method) throw UsageError("--method must be bids, rbf or linear");
     po.engine.method = *method;
-    std::optional<std::filesystem::path> mesh, layout;
+    std::optional<std::filesystem::path> mesh, layout, binding;
     if (!a.mesh.empty()) mesh = a.mesh;
     if (!a.layout.empty()) layout = a.layout;
-    po.face = live::load_face(a.rig, mesh, layout);
+    if (!a.binding.empty()) binding = a.binding;
+    po.face = live::load_face(a.rig, mesh, layout, binding);
     po.record_dir = a.record_dir;
     if (!a.record.empty()) po.record_path = a.record;
     po.source = source;
@@ -160,6 +161,7 @@ void add_view_command(CLI::App& app, Run& run) {
     sub->add_option("--rig", a->rig, "Face rig: procedural, a rig folder, or none")->capture_default_str();
     sub->add_option("--mesh", a->mesh, "Face mesh OBJ (with --layout)");
     sub->add_option("--layout", a->layout, "Layout JSON binding markers to mesh vertices");
+    sub->add_option("--binding", a->binding, "BINDING.json from `mofrag bind` (instead of --rig/--mesh/--layout)");
     sub->add_option("--method", a->method, "Deformer: bids, rbf, linear")->capture_default_str();
     sub->add_option("--size", a->size, "Window size WIDTHxHEIGHT")->capture_default_str();
     sub->add_option("--screenshot", a->screenshot, "Write the window as PNG after --after-frames frames, then close");

@@ -17,6 +17,7 @@ void add_record_command(CLI::App& app, Run& run);
 void add_replay_command(CLI::App& app, Run& run);
 void add_clean_command(CLI::App& app, Run& run);
 void add_deform_command(CLI::App& app, Run& run);
+void add_bind_command(CLI::App& app, Run& run);
 void add_simulate_command(CLI::App& app, Run& run);
 void add_corpus_command(CLI::App& app, Run& run);
 void add_synth_command(CLI::App& app, Run& run);

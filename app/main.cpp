@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
     add_replay_command(app, run);
     add_clean_command(app, run);
     add_deform_command(app, run);
+    add_bind_command(app, run);
     add_simulate_command(app, run);
     add_corpus_command(app, run);
     add_synth_command(app, run);

@@ -16,11 +16,20 @@ namespace mofrag::live {
 deform::FaceBinding rig_binding(const sim::FaceRig& rig);
 
 /// The face for `rig` ("procedural", a rig folder with an optional `layout`, or "none") or,
-/// when `mesh` is given, that OBJ bound by `layout` (required then). Returns null for "none".
-/// Throws UsageError / IoError / FormatError.
+/// when `mesh` is given, that OBJ bound by `layout` (required then) or, when `binding` is
+/// given, the face of that binding file (`mofrag bind`: its mesh in mm, skin markers, jig at
+/// rest, retargeting warp; `mesh` and `layout` must not be given with it). Returns null for
+/// "none". Throws UsageError / IoError / FormatError.
 std::shared_ptr<const deform::FaceBinding> load_face(const std::string& rig,
                                                      const std::optional<std::filesystem::path>& mesh,
-                                                     const std::optional<std::filesystem::path>& layout);
+                                                     const std::optional<std::filesystem::path>& layout,
+                                                     const std::optional<std::filesystem::path>& binding = std::nullopt);
+
+/// Throws FormatError (naming `source` and up to 8 missing names) unless `layout` (a take's
+/// or a feed's markers) has every skin and jig marker of `face`; `face_source` names the
+/// face (a binding file) in the message.
+void require_face_markers(const deform::FaceBinding& face, const MarkerLayout& layout, const std::string& source,
+                          const std::string& face_source);
 
 /// An engine with `face` when the source's markers drive it, else markers only with the
 /// reason in *note (fewer than 3 shared marker names, a deformer that cannot be built).

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/mesh.h"
+#include "live/faces.h"
 #include "live/sinks.h"
 #include "live/sources.h"
 #include "replay/json_file.h"
@@ -222,13 +223,37 @@ DeformSummary deform_take(const DeformJob& job) {
     if (job.surface_out && job.method != deform::Method::Bids)
         throw UsageError("--surface-out needs --method bids (the other methods have no control surface)");
     if (!job.surface_frames.empty() && !job.surface_out) throw UsageError("--surface-frames needs --surface-out");
-    const Mesh mesh = replay::read_obj(job.mesh);
-    const std::string mp = mesh_problem(mesh);
-    if (!mp.empty()) throw FormatError(job.mesh, mp);
-    const MarkerLayout layout = replay::read_layout_json(job.layout);
-    const Take take = load_deform_take(job, layout);
-    auto face = std::make_shared<const deform::FaceBinding>(deform_binding(job, mesh, layout, take));
+    std::shared_ptr<const deform::FaceBinding> face;
+    Take take;
+    MarkerLayout layout;
     EngineOptions o = clean_input_options();
+    if (job.binding) {
+        if (!job.mesh.empty() || !job.layout.empty())
+            throw UsageError("--binding holds the mesh and the layout: give --binding or --mesh/--layout, not both");
+        if (job.retarget) throw UsageError("--binding holds its own retargeting: --retarget does not go with it");
+        face = load_face("none", std::nullopt, std::nullopt, job.binding);
+        take = replay::read_take(job.markers);
+        if (take.frames.empty()) throw FormatError(job.markers, "take has no frames");
+        require_face_markers(*face, take.layout, job.markers.string(), job.binding->string());
+        for (std::int64_t k : job.surface_frames)
+            if (k < 0 || k >= take.frame_count())
+                throw UsageError("--surface-frames: frame " + std::to_string(k) + " is outside the take (0.." +
+                                 std::to_string(take.frame_count() - 1) + ")");
+        layout = face->face;
+        // Raw capture-space markers: the head comes out on the jig (head space = mesh space,
+        // from jig_rest); no filter, and no stable skin markers joining the fit.
+        o.pipeline.stabilize = true;
+        o.pipeline.auto_stable_count = 0;
+    } else {
+        if (job.mesh.empty() || job.layout.empty()) throw UsageError("deform needs --mesh and --layout, or --binding");
+        const Mesh mesh = replay::read_obj(job.mesh);
+        const std::string mp = mesh_problem(mesh);
+        if (!mp.empty()) throw FormatError(job.mesh, mp);
+        layout = replay::read_layout_json(job.layout);
+        take = load_deform_take(job, layout);
+        face = std::make_shared<const deform::FaceBinding>(deform_binding(job, mesh, layout, take));
+    }
+    const Mesh& mesh = *face->mesh;
     o.method = job.method;
     o.deform.threads = job.threads;
     SteadyClock clock;

@@ -25,8 +25,12 @@ RunReport write_face_pc2(const Take& take, std::shared_ptr<const deform::FaceBin
 /// `mofrag deform`: a mesh driven by the raw markers of a take (no cleaning: the take is in
 /// the mesh's space at its neutral frame, or retargeted onto it).
 struct DeformJob {
-    std::filesystem::path mesh;     ///< NEUTRAL.obj
-    std::filesystem::path layout;   ///< layout JSON: the markers that drive it
+    std::filesystem::path mesh;     ///< NEUTRAL.obj (not with `binding`)
+    std::filesystem::path layout;   ///< layout JSON: the markers that drive it (not with `binding`)
+    /// BINDING.json from `mofrag bind`: the mesh, the markers, the jig and the warp in one file;
+    /// the take is then in capture space, stabilised on the jig (mesh, layout, neutral_frame
+    /// and retarget are not used).
+    std::optional<std::filesystem::path> binding;
     std::filesystem::path markers;  ///< the take
     deform::Method method = deform::Method::Bids;
     std::int64_t neutral_frame = 0; ///< take frame whose markers match the mesh at rest

@@ -121,6 +121,7 @@ std::unique_ptr<StateTrack> take_track(const fs::path& input, const RenderReques
                                        std::shared_ptr<const deform::FaceBinding> face, std::optional<fs::path>* audio,
                                        std::optional<Audio>* embedded, double* rate, std::string* note) {
     TakeInput in = load_take_input(input);
+    if (r.binding && face) require_face_markers(*face, in.take.layout, input.string(), r.binding->string());
     if (!*audio && in.audio) *audio = in.audio;
     if (embedded && in.take.audio && !in.take.audio->samples.empty()) *embedded = *in.take.audio;
     auto t = std::make_unique<TakeTrack>(std::move(in.take), r.engine, std::move(face), note);
@@ -136,7 +137,7 @@ RenderInputs prepare_render(const RenderRequest& r) {
     std::optional<fs::path> audio = r.audio;
     std::shared_ptr<const deform::FaceBinding> face;
     const bool main_pc2 = is_pc2(r.input), side_pc2 = r.side && is_pc2(*r.side);
-    if (!main_pc2 || (r.side && !side_pc2)) face = load_face(r.rig, r.mesh, r.layout);  // a take needs its face
+    if (!main_pc2 || (r.side && !side_pc2)) face = load_face(r.rig, r.mesh, r.layout, r.binding);  // a take needs its face
     std::optional<Audio> embedded;
     if (main_pc2) {
         auto t = cache_track(r.input, r, &audio);

@@ -61,6 +61,7 @@ struct RenderRequest {
     std::optional<std::filesystem::path> side;    ///< second input (side by side)
     std::string rig = "procedural";
     std::optional<std::filesystem::path> mesh, layout;
+    std::optional<std::filesystem::path> binding; ///< BINDING.json (instead of rig / mesh + layout)
     std::optional<std::filesystem::path> audio;   ///< overrides the input's own
     double pc2_rate_hz = 0;                       ///< 0: spread over the audio, else 60 Hz
     EngineOptions engine;

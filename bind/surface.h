@@ -1,0 +1,37 @@
+#pragma once
+// Closest points on a triangle mesh (a subset of its faces), for binding markers.
+#include <Eigen/Core>
+#include <vector>
+
+#include "core/mesh.h"
+
+namespace mofrag::bind {
+
+/// Closest-point queries against the faces `faces` of (V, F) (mesh space, mm).
+class SurfaceIndex {
+public:
+    /// faces: indices into F; empty = every face.
+    SurfaceIndex(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, const std::vector<int>& faces = {});
+    struct Hit {
+        Eigen::Vector3d point = Eigen::Vector3d::Zero();  ///< closest surface point
+        int face = -1;                                    ///< index into F
+        int vertex = -1;                                  ///< used vertex nearest to `point`
+        double distance = 0;                              ///< |query − point|, mm
+    };
+    /// The closest point to p among the faces around the used vertices nearest to p.
+    Hit closest(const Eigen::Vector3d& p) const;
+    const std::vector<int>& vertices() const { return verts_; }
+
+private:
+    const Eigen::MatrixX3d& V_;
+    const Eigen::MatrixX3i& F_;
+    std::vector<int> verts_;                 ///< used vertices
+    Eigen::MatrixX3d P_;                     ///< their positions (rows of verts_)
+    std::vector<std::vector<int>> around_;   ///< faces around each used vertex (by row of verts_)
+};
+
+/// Connected components of (V, F) over shared vertices: one label per face, 0 = the
+/// component with the most faces, then by decreasing size.
+std::vector<int> face_components(int vertex_count, const Eigen::MatrixX3i& F, int* count = nullptr);
+
+}  // namespace mofrag::bind
