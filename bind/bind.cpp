@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <memory>
 #include <numeric>
 
 #include "bind/surface.h"
@@ -98,7 +99,8 @@ struct Fit {
 };
 
 // Point-to-surface ICP with scale from `T0`; scale stays within [lo, hi].
-Fit icp(const Positions& X, const SurfaceIndex& surface, Similarity T, int iterations, double lo, double hi) {
+Fit icp(const Positions& X, const SurfaceIndex& surface, Similarity T, int iterations, double lo, double hi,
+        double keep_fraction = 0.85) {
     const Eigen::Index n = X.rows();
     Positions Y(n, 3), Q(n, 3);
     std::vector<double> d(static_cast<size_t>(n)), w(static_cast<size_t>(n));
@@ -113,7 +115,7 @@ Fit icp(const Positions& X, const SurfaceIndex& surface, Similarity T, int itera
         // Trimmed: the worst 15 % (a marker off the skin, a mislabelled one) do not pull.
         std::vector<double> sorted = d;
         std::sort(sorted.begin(), sorted.end());
-        const size_t keep = std::max<size_t>(4, static_cast<size_t>(0.85 * static_cast<double>(n)));
+        const size_t keep = std::max<size_t>(4, static_cast<size_t>(keep_fraction * static_cast<double>(n)));
         const double cut = sorted[std::min(keep, sorted.size()) - 1];
         double ss = 0;
         for (size_t k = 0; k < std::min(keep, sorted.size()); ++k) ss += sorted[k] * sorted[k];
@@ -330,8 +332,8 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
     }
     std::vector<char> is_jig(static_cast<size_t>(m), 0);
     for (int j : jig) is_jig[static_cast<size_t>(j)] = 1;
-    // A cluster that holds most markers is a face that never moved, not a jig.
-    if (static_cast<int>(jig.size()) * 2 > static_cast<int>(seen_rows.size())) {
+    // A cluster of (nearly) every marker is a face that never moved, not a jig.
+    if (10 * jig.size() >= 9 * seen_rows.size()) {
         r.jig_note = std::to_string(jig.size()) + " of " + std::to_string(seen_rows.size()) +
                      " markers move rigidly together: taken as a still face, no jig";
         jig.clear();
@@ -351,6 +353,8 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
 
     // Neutral frame.
     std::int64_t neutral = 0;
+    MarkerFrame averaged;
+    int neutral_frames_averaged = 0;
     if (o.neutral_frame) {
         neutral = *o.neutral_frame;
         if (neutral >= take.frame_count())
@@ -400,11 +404,36 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
             }
         }
         neutral = static_cast<std::int64_t>(cand[best]);
-        r.neutral_note = "frame " + std::to_string(neutral) + fmt(" (every marker seen, %.2f mm RMS from the median face of %.0f frames)", std::sqrt(bd), static_cast<double>(cand.size()));
+        // The neutral shape: the frames nearest the median face (a tenth of them, at most 60)
+        // posed onto the chosen one and averaged, so that one frame's noise is not bound.
+        std::vector<size_t> near(aligned.size());
+        std::iota(near.begin(), near.end(), 0);
+        std::vector<double> dm(aligned.size());
+        for (size_t k = 0; k < aligned.size(); ++k) dm[k] = (aligned[k] - med).rowwise().squaredNorm().mean();
+        std::sort(near.begin(), near.end(), [&](size_t a, size_t c) { return dm[a] < dm[c]; });
+        near.resize(std::clamp<size_t>(aligned.size() / 10, 1, 60));
+        const MarkerFrame& f0 = take.frames[cand[best]];
+        const Positions target = rows_of(f0, pose_rows);
+        Positions sum = Positions::Zero(m, 3);
+        int used_frames = 0;
+        for (size_t k : near) {
+            const MarkerFrame& f = take.frames[cand[k]];
+            const auto T = rigid_alignment(rows_of(f, pose_rows), target);
+            if (!T) continue;
+            for (int i : all_rows) sum.row(i) += (*T * Eigen::Vector3d(f.P.row(i).transpose())).transpose();
+            ++used_frames;
+        }
+        averaged = f0;
+        if (used_frames > 0)
+            for (int i : all_rows) averaged.P.row(i) = sum.row(i) / used_frames;
+        neutral_frames_averaged = used_frames;
+        r.neutral_note = "frame " + std::to_string(neutral) +
+                         fmt(" (every marker seen, %.2f mm RMS from the median face of %.0f frames; ", std::sqrt(bd),
+                             static_cast<double>(cand.size())) +
+                         std::to_string(neutral_frames_averaged) + " frames nearest it averaged)";
     }
     b.neutral_frame = neutral;
-    const MarkerFrame& nf = take.frames[static_cast<size_t>(neutral)];
-    const Positions X = rows_of(nf, face_rows);
+    const MarkerFrame& nf = neutral_frames_averaged > 0 ? averaged : take.frames[static_cast<size_t>(neutral)];
 
     // Surface: the mesh's components; the fit starts on the largest and ends on the one the
     // markers land on.
@@ -418,11 +447,28 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
     };
     const SurfaceIndex whole(V, mesh.F);
 
+    // The fit, twice: first every marker (the head band off the skin is trimmed away as
+    // outliers), which tells the rigid cluster's markers on the skin (a nose bridge, a
+    // forehead that did not move: still face markers) from the head band off it; then the
+    // face markers alone.
+    Positions X;
+    Eigen::Vector3d cx;
+    Fit best;
+    std::unique_ptr<SurfaceIndex> surface_ptr;
+    const std::vector<int> cluster = jig;
+    std::vector<int> non_cluster = face_rows;
+    for (int pass = jig.empty() ? 1 : 0; pass < 5; ++pass) {
+    const double keep = pass == 0 ? 0.75 : 0.85;
+    if (pass >= 2) say("bind: settling the head band");
+    X = rows_of(nf, pass == 0 ? all_rows : face_rows);
+
     // Initial guesses.
-    const Eigen::Vector3d cx = X.colwise().mean().transpose();
+    cx = X.colwise().mean().transpose();
     const Positions Xc = X.rowwise() - cx.transpose();
     std::vector<Similarity> starts;
-    if (!o.landmarks.empty()) {
+    if (pass >= 2 || (pass == 1 && !o.landmarks.empty() && std::isfinite(best.score))) {
+        starts.push_back(best.T);  // settling the jig: refine the pose found
+    } else if (!o.landmarks.empty()) {
         std::vector<int> rows, verts;
         for (const auto& [name, v] : o.landmarks) {
             const auto row = take.layout.index_of(name);
@@ -493,18 +539,19 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
             }
         }
     }
-    r.starts = static_cast<int>(starts.size());
-    say("bind: fitting " + std::to_string(face_rows.size()) + " face markers of frame " + std::to_string(neutral) +
+    if (pass == 1 && std::isfinite(best.score)) starts.push_back(best.T);  // the all-markers pose
+    r.starts = std::max(r.starts, static_cast<int>(starts.size()));
+    say("bind: fitting " + std::to_string(X.rows()) + (pass == 0 ? " markers" : " face markers") + " of frame " + std::to_string(neutral) +
         " to the mesh (" + std::to_string(starts.size()) + " initial guesses)");
     std::vector<Fit> fits(starts.size());
 #pragma omp parallel for schedule(dynamic)
     for (int k = 0; k < static_cast<int>(starts.size()); ++k)
-        fits[static_cast<size_t>(k)] = icp(X, whole, starts[static_cast<size_t>(k)], 40, 1.0, 1.0);
+        fits[static_cast<size_t>(k)] = icp(X, whole, starts[static_cast<size_t>(k)], 40, 1.0, 1.0, keep);
     std::vector<size_t> order(fits.size());
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](size_t a, size_t c) { return fits[a].score < fits[c].score; });
-    Fit best = fits[order[0]];
-    r.second_score_mm = INFINITY;
+    best = fits[order[0]];
+    if (order.size() > 1) r.second_score_mm = INFINITY;
     for (size_t k = 1; k < order.size(); ++k) {
         // The next fit that is a different pose (rotation more than 20° away).
         const Eigen::AngleAxisd d(fits[order[k]].T.R * best.T.R.transpose());
@@ -515,7 +562,27 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
     }
     // Rigid first (a free scale lets a wrong pose shrink onto a patch), then the scale: a
     // human face in mm on a human face in mm, within a third.
-    best = icp(X, whole, best.T, 40, 0.75, 1.33);
+    // The few best rigid poses each refined with scale; the best of those wins (a wrong pose
+    // can beat the right one at the wrong scale).
+    {
+        const size_t top = std::min<size_t>(order.size(), 6);
+        std::vector<Fit> refined(top);
+#pragma omp parallel for schedule(dynamic)
+        for (int k = 0; k < static_cast<int>(top); ++k)
+            refined[static_cast<size_t>(k)] = icp(X, whole, fits[order[static_cast<size_t>(k)]].T, 40, 0.75, 1.33, keep);
+        size_t w = 0;
+        for (size_t k = 1; k < top; ++k)
+            if (refined[k].score < refined[w].score) w = k;
+        best = refined[w];
+        if (top > 1) {
+            r.second_score_mm = INFINITY;
+            for (size_t k = 0; k < top; ++k) {
+                const Eigen::AngleAxisd d(refined[k].T.R * best.T.R.transpose());
+                if (k != w && std::abs(d.angle()) > 20 * M_PI / 180)
+                    r.second_score_mm = std::min(r.second_score_mm, refined[k].score);
+            }
+        }
+    }
     // Refine on the component most markers land on.
     std::vector<int> votes(static_cast<size_t>(std::max(1, ncomp)), 0);
     for (Eigen::Index i = 0; i < X.rows(); ++i) {
@@ -523,9 +590,32 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
         ++votes[static_cast<size_t>(comp[static_cast<size_t>(h.face)])];
     }
     const int skin = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
-    const SurfaceIndex surface(V, mesh.F, faces_of(skin));
+    surface_ptr = std::make_unique<SurfaceIndex>(V, mesh.F, faces_of(skin));
     say("bind: refining on mesh component " + std::to_string(skin) + " of " + std::to_string(ncomp));
-    best = icp(X, surface, best.T, 60, 0.75, 1.33);
+    best = icp(X, *surface_ptr, best.T, 60, 0.75, 1.33, keep);
+    if (cluster.empty()) break;
+    std::vector<int> off_skin, on_skin;
+    for (int j : cluster) {
+        const SurfaceIndex::Hit h = surface_ptr->closest(best.T.apply(nf.P.row(j).transpose()));
+        (h.distance < 4 ? on_skin : off_skin).push_back(j);
+    }
+    if (off_skin.size() < 3) {  // no band off the skin: the whole cluster is the jig
+        off_skin = cluster;
+        on_skin.clear();
+    }
+    std::vector<int> rows = non_cluster;
+    rows.insert(rows.end(), on_skin.begin(), on_skin.end());
+    std::sort(rows.begin(), rows.end());
+    if (pass > 0 && rows == face_rows) break;  // settled
+    face_rows = rows;
+    jig = off_skin;
+    std::fill(is_jig.begin(), is_jig.end(), 0);
+    for (int j : jig) is_jig[static_cast<size_t>(j)] = 1;
+    r.jig_note = std::to_string(jig.size()) + " rigid head markers off the skin (within " + fmt("%.2g mm):", tol);
+    for (int j : jig) r.jig_note += " " + take.layout[j].name;
+    if (!on_skin.empty()) r.jig_note += "; " + std::to_string(on_skin.size()) + " more rigid with them on the skin";
+    }
+    const SurfaceIndex& surface = *surface_ptr;
     r.best_score_mm = best.score;
     b.take_to_mesh = best.T;
 

@@ -13,8 +13,8 @@
 #include "live/offline.h"
 #include "replay/pc2.h"
 #include "replay/take_io.h"
-#include "studio_take.h"
-#include "support/test_support.h"
+#include "tests/bind/studio_take.h"
+#include "tests/support/test_support.h"
 
 namespace mofrag {
 namespace {
@@ -113,7 +113,9 @@ TEST(BindStudio, GroupsFollowTheFace) {
     const double mouth = V(lm[62], 1);
     for (int i = 0; i < c.s.skin; ++i) {
         const double y = V(c.s.vertex[static_cast<size_t>(i)], 1);
-        if (y > brow + 15) EXPECT_EQ(M[static_cast<size_t>(i)].group, MarkerGroup::Forehead) << M[static_cast<size_t>(i)].name;
+        if (y > brow + 15) {
+            EXPECT_EQ(M[static_cast<size_t>(i)].group, MarkerGroup::Forehead) << M[static_cast<size_t>(i)].name;
+        }
         if (y < chin + 0.4 * (mouth - chin) && y < mouth - 20) {
             const MarkerGroup g = M[static_cast<size_t>(i)].group;
             EXPECT_TRUE(g == MarkerGroup::Chin || g == MarkerGroup::Jaw) << M[static_cast<size_t>(i)].name;
@@ -225,9 +227,10 @@ TEST(BindRigid, FindsTheRigidClusterOnly) {
         f.set(1, T * Eigen::Vector3d(0, 0, 0));
         f.set(3, T * Eigen::Vector3d(100, 0, 0));
         f.set(5, T * Eigen::Vector3d(0, 80, 20));
-        f.set(0, T * Eigen::Vector3d(30, 30, 3 * std::sin(0.2 * k)));
-        f.set(2, T * Eigen::Vector3d(-40, 10, 5 + 2 * std::cos(0.3 * k)));
-        f.set(4, T * Eigen::Vector3d(60, -50, 0) + Eigen::Vector3d(0, 0, k % 7));
+        // Each moves along the line from the body's first marker: its distances change by mm.
+        f.set(0, T * (Eigen::Vector3d(30, 30, 0) * (1 + 0.05 * std::sin(0.2 * k))));
+        f.set(2, T * (Eigen::Vector3d(-40, 10, 5) * (1 + 0.04 * std::cos(0.3 * k))));
+        f.set(4, T * (Eigen::Vector3d(60, -50, 0) * (1 + 0.01 * (k % 7))));
         t.frames.push_back(f);
     }
     EXPECT_EQ(bind::rigid_cluster(t, 0.5), (std::vector<int>{1, 3, 5}));
@@ -243,7 +246,9 @@ TEST(BindRealTake, Sample29BindsToTheIctMesh) {
     std::printf("[bind] sample_29: %zu face markers, %zu jig; surface distance median %.2f, max %.2f mm; %s; %s\n",
                 b.markers.size(), b.jig.size(), r.median_mm, r.max_mm, r.neutral_note.c_str(), r.up_note.c_str());
     EXPECT_GE(b.jig.size(), 3u) << r.jig_note;
-    EXPECT_EQ(b.markers.size() + b.jig.size(), static_cast<size_t>(take.layout.size()));
+    // Every marker is bound, in the jig or left out as rarely seen (Unlabeled1: 15 gaps).
+    EXPECT_EQ(b.markers.size() + b.jig.size() + r.left_out.size(), static_cast<size_t>(take.layout.size()));
+    EXPECT_EQ(r.left_out, std::vector<std::string>{"Unlabeled1"});
     EXPECT_EQ(b.mesh_units_mm, 10);
     EXPECT_EQ(b.up_axis, 'y');
     for (const auto& m : b.markers) EXPECT_LT(m.distance_mm, 12.0) << m.name;  // an actor is not the ICT face
@@ -256,5 +261,18 @@ TEST(BindRealTake, Sample29BindsToTheIctMesh) {
     EXPECT_NEAR(b.take_to_mesh.scale, 1.0, 0.3);
 }
 
+}  // namespace
+}  // namespace mofrag
+
+namespace mofrag {
+namespace {
+// Writes the studio take for a look with `mofrag bind` (MOFRAG_BIND_DUMP=FOLDER).
+TEST(BindStudio, DumpWhenAsked) {
+    const char* dir = std::getenv("MOFRAG_BIND_DUMP");
+    if (!dir) GTEST_SKIP() << "set MOFRAG_BIND_DUMP=FOLDER to write the studio take there";
+    MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
+    const auto s = test::studio_take(ict, ict_landmarks(ict));
+    replay::write_take(fs::path(dir) / "studio.c3d", s.take);
+}
 }  // namespace
 }  // namespace mofrag
