@@ -793,6 +793,8 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
             g = MarkerGroup::Brow;
         } else if (x < 0.55 * D && u > un - 0.4 * D && u < ue) {
             g = MarkerGroup::Nose;
+        } else if (x < 0.35 * D && u >= ue) {
+            g = MarkerGroup::Nose;  // the bridge, between the eyes
         }
         bm.group = g;
     }
