@@ -13,7 +13,7 @@ namespace mofrag::app {
 namespace {
 
 struct DemoArgs {
-    std::string out = "out";
+    std::string out = "out", binding;
     std::string sentence;
     double feed_seconds = 3;
     std::string size = "1280x720";
@@ -46,6 +46,7 @@ int run_demo(const DemoArgs& a) {
     o.out = a.out;
     o.sentence = a.sentence;
     o.feed_seconds = a.feed_seconds;
+    if (!a.binding.empty()) o.binding = a.binding;
     const live::DemoReport r = live::run_demo(o, render, progress);
     if (a.json) {
         nlohmann::json j = r.extra;
@@ -72,6 +73,7 @@ void add_demo_command(CLI::App& app, Run& run) {
     sub->add_option("--out", a->out, "Output and cache folder (corpus, synthesis, demo.mp4, logs)")->capture_default_str();
     sub->add_option("--sentence", a->sentence, "Sentence to synthesise (default: one the corpus does not contain)");
     sub->add_option("--feed-seconds", a->feed_seconds, "How long to run the loopback feed")->capture_default_str();
+    sub->add_option("--binding", a->binding, "BINDING.json (`mofrag bind` on a corpus take) for the face instead of the rig");
     sub->add_option("--size", a->size, "Video size WIDTHxHEIGHT")->capture_default_str();
     sub->add_flag("--json", a->json, "Print the summary as JSON");
     sub->callback([&run, a] { run = [a] { return run_demo(*a); }; });

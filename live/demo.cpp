@@ -176,7 +176,7 @@ void feed_step(Demo& d, DemoStep& st) {
     }
     const Take take = replay::read_take(first_take(d.corpus));
     live::PlayerOptions po;
-    po.face = live::load_face("procedural", std::nullopt, std::nullopt);
+    po.face = live::load_face("procedural", std::nullopt, std::nullopt, d.args.binding);
     const live::LoopbackReport r = live::run_loopback(take, po, d.args.feed_seconds);
     const live::LatencySummary& lat = r.published;
     char buf[256];
@@ -192,6 +192,7 @@ void feed_step(Demo& d, DemoStep& st) {
 
 void render_step(Demo& d, DemoStep& st, const DemoRender& render) {
     RenderRequest r;
+    r.binding = d.args.binding;
     if (d.ok("synth")) {
         r.input = d.synth_dir;
     } else if (d.ok("corpus")) {

@@ -5,6 +5,7 @@
 // through the live path. The first three run the mofrag binary itself, exactly as a user
 // types them (each with its own log).
 #include <filesystem>
+#include <optional>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -18,6 +19,9 @@ struct DemoOptions {
     std::filesystem::path out = "out";  ///< output and cache folder
     std::string sentence;               ///< to synthesise (default: one the corpus lacks)
     double feed_seconds = 3;            ///< how long the loopback feed runs
+    /// BINDING.json (`mofrag bind` on a take of the built-in actor): the face of the feed and
+    /// render steps instead of the procedural rig.
+    std::optional<std::filesystem::path> binding;
 };
 
 /// One step as printed and in the JSON summary.
