@@ -1,3 +1,4 @@
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -83,8 +84,9 @@ int run_bind(const BindArgs& a) {
         for (const auto& n : r.left_out) list += " " + n;
         std::printf("left out (seen in fewer than half of the frames):%s\n", list.c_str());
     }
-    std::printf("take -> mesh: scale %.4f; fit %.2f mm trimmed RMS (next distinct pose %.2f mm)\n",
-                b.take_to_mesh.scale, r.best_score_mm, r.second_score_mm);
+    std::printf("take -> mesh: scale %.4f; fit %.2f mm trimmed RMS", b.take_to_mesh.scale, r.best_score_mm);
+    if (std::isfinite(r.second_score_mm)) std::printf(" (next distinct pose %.2f mm)", r.second_score_mm);
+    std::printf("\n");
     std::printf("distance to the surface: median %.2f mm, RMS %.2f mm, max %.2f mm\n", r.median_mm, r.rms_mm,
                 r.max_mm);
     for (const auto& m : b.markers)

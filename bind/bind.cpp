@@ -473,7 +473,8 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
         for (const auto& [name, v] : o.landmarks) {
             const auto row = take.layout.index_of(name);
             if (!row) throw FormatError(take_name, "landmark marker " + name + " is not in the take");
-            if (is_jig[static_cast<size_t>(*row)]) throw FormatError(take_name, "landmark marker " + name + " is a jig marker");
+            if (!used[static_cast<size_t>(*row)])
+                throw FormatError(take_name, "landmark marker " + name + " is seen in fewer than half of the frames");
             if (v >= mesh.vertex_count())
                 throw FormatError(mesh_path, "landmark vertex " + std::to_string(v) + " (" + name + ") is outside the mesh");
             rows.push_back(*row);

@@ -160,6 +160,22 @@ TEST(BindStudio, DeformThroughTheBindingIsAsGoodAsTheTrueLayout) {
     EXPECT_LE(err[0], 1.10 * err[1]);
 }
 
+TEST(BindStudio, LandmarksGiveTheInitialGuess) {
+    MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
+    const StudioCase& c = studio_case(ict);
+    // Four markers named with their true vertices (ground truth), the rest found.
+    bind::BindOptions o;
+    for (int i : {0, 3, 6, 20}) o.landmarks[c.s.take.layout[i].name] = c.s.vertex[static_cast<size_t>(i)];
+    const bind::BindResult r = bind::bind_take(c.s.neutral_cm, ict / "generic_neutral_mesh.obj", c.s.take, "studio.c3d", o);
+    ASSERT_EQ(static_cast<int>(r.binding.markers.size()), c.s.skin);
+    const Eigen::MatrixX3d V = c.s.neutral_cm.V * 10;
+    for (int i = 0; i < c.s.skin; ++i)
+        EXPECT_LT((V.row(r.binding.markers[static_cast<size_t>(i)].vertex) - V.row(c.s.vertex[static_cast<size_t>(i)])).norm(), 2.0)
+            << r.binding.markers[static_cast<size_t>(i)].name;
+    o.landmarks["NO_SUCH_MARKER"] = 1;
+    EXPECT_THROW(bind::bind_take(c.s.neutral_cm, ict / "generic_neutral_mesh.obj", c.s.take, "studio.c3d", o), FormatError);
+}
+
 TEST(BindFile, RoundTripsAndResolvesTheMeshBesideIt) {
     const fs::path dir = test::temp_dir("bind_file");
     fs::create_directories(dir / "meshes");
