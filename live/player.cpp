@@ -61,6 +61,8 @@ Player::Player(Take take, PlayerOptions options, Publish publish, PlaybackClock*
       record_(options_.record_dir, options_.record_path) {
     if (take.frames.empty()) throw Error(options_.source + ": the take has no frames");
     if (!(take.rate_hz > 0)) take.rate_hz = 60;
+    if (options_.face && !options_.face_source.empty())
+        require_face_markers(*options_.face, take.layout, options_.source, options_.face_source);
     engine_ = make_engine(take.layout, take.rate_hz, options_.engine, options_.face, &clock_, &face_note_);
     take_ = std::move(take);
 }

@@ -41,6 +41,9 @@ private:
 struct PlayerOptions {
     EngineOptions engine;
     std::shared_ptr<const deform::FaceBinding> face;  ///< null: markers only
+    /// The binding file `face` came from, or "": a take without the binding's markers is
+    /// then a FormatError rather than a markers-only view.
+    std::string face_source;
     double publish_hz = 60;            ///< the UI aims at 60 fps: deforming faster is wasted
     std::filesystem::path record_dir = ".";
     std::optional<std::filesystem::path> record_path;  ///< record here instead of record_dir
