@@ -5,6 +5,7 @@
 #include <cmath>
 #include <unistd.h>
 
+#include "bind/binding_file.h"
 #include "core/error.h"
 #include "live/faces.h"
 #include "replay/obj.h"
@@ -104,8 +105,10 @@ bool is_pc2(const fs::path& p) {
 // audio (the request's, else the WAV beside it), else 60 Hz.
 std::unique_ptr<PointCacheTrack> cache_track(const fs::path& pc2, const RenderRequest& r,
                                              std::optional<fs::path>* audio) {
-    if (!r.mesh) throw UsageError(pc2.string() + ": a point cache needs --mesh NEUTRAL.obj (its topology)");
-    auto t = std::make_unique<PointCacheTrack>(pc2, *r.mesh, r.pc2_rate_hz > 0 ? r.pc2_rate_hz : 60);
+    // A binding's point cache (from `deform --binding`) has the binding's mesh as topology.
+    const std::optional<fs::path> mesh = r.mesh ? r.mesh : r.binding ? std::optional<fs::path>(bind::read_binding(*r.binding).mesh) : std::nullopt;
+    if (!mesh) throw UsageError(pc2.string() + ": a point cache needs --mesh NEUTRAL.obj (its topology) or --binding");
+    auto t = std::make_unique<PointCacheTrack>(pc2, *mesh, r.pc2_rate_hz > 0 ? r.pc2_rate_hz : 60);
     fs::path wav = pc2;
     wav.replace_extension(".wav");
     std::error_code ec;
