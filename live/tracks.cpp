@@ -5,6 +5,7 @@
 #include <cmath>
 #include <unistd.h>
 
+#include "bind/binding_file.h"
 #include "core/error.h"
 #include "live/faces.h"
 #include "replay/obj.h"
@@ -105,8 +106,10 @@ bool is_pc2(const fs::path& p) {
 // audio (the request's, else the WAV beside it), else 60 Hz.
 std::unique_ptr<PointCacheTrack> cache_track(const fs::path& pc2, const RenderRequest& r,
                                              std::optional<fs::path>* audio) {
-    if (!r.mesh) throw UsageError(pc2.string() + ": a point cache needs --mesh NEUTRAL.obj (its topology)");
-    auto t = std::make_unique<PointCacheTrack>(pc2, *r.mesh, r.pc2_rate_hz > 0 ? r.pc2_rate_hz : 60);
+    // A binding's point cache (from `deform --binding`) has the binding's mesh as topology.
+    const std::optional<fs::path> mesh = r.mesh ? r.mesh : r.binding ? std::optional<fs::path>(bind::read_binding(*r.binding).mesh) : std::nullopt;
+    if (!mesh) throw UsageError(pc2.string() + ": a point cache needs --mesh NEUTRAL.obj (its topology) or --binding");
+    auto t = std::make_unique<PointCacheTrack>(pc2, *mesh, r.pc2_rate_hz > 0 ? r.pc2_rate_hz : 60);
     fs::path wav = pc2;
     wav.replace_extension(".wav");
     std::error_code ec;
@@ -122,6 +125,7 @@ std::unique_ptr<StateTrack> take_track(const fs::path& input, const RenderReques
                                        std::shared_ptr<const deform::FaceBinding> face, std::optional<fs::path>* audio,
                                        std::optional<Audio>* embedded, double* rate, std::string* note) {
     TakeInput in = load_take_input(input);
+    if (r.binding && face) require_face_markers(*face, in.take.layout, input.string(), r.binding->string());
     if (!*audio && in.audio) *audio = in.audio;
     if (embedded && in.take.audio && !in.take.audio->samples.empty()) *embedded = *in.take.audio;
     auto t = std::make_unique<TakeTrack>(std::move(in.take), r.engine, std::move(face), note);
@@ -137,7 +141,7 @@ RenderInputs prepare_render(const RenderRequest& r) {
     std::optional<fs::path> audio = r.audio;
     std::shared_ptr<const deform::FaceBinding> face;
     const bool main_pc2 = is_pc2(r.input), side_pc2 = r.side && is_pc2(*r.side);
-    if (!main_pc2 || (r.side && !side_pc2)) face = load_face(r.rig, r.mesh, r.layout);  // a take needs its face
+    if (!main_pc2 || (r.side && !side_pc2)) face = load_face(r.rig, r.mesh, r.layout, r.binding);  // a take needs its face
     std::optional<Audio> embedded;
     if (main_pc2) {
         auto t = cache_track(r.input, r, &audio);
