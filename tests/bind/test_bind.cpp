@@ -283,12 +283,32 @@ TEST(BindRealTake, Sample29BindsToTheIctMesh) {
 namespace mofrag {
 namespace {
 // Writes the studio take for a look with `mofrag bind` (MOFRAG_BIND_DUMP=FOLDER).
-TEST(BindStudio, DumpWhenAsked) {
-    const char* dir = std::getenv("MOFRAG_BIND_DUMP");
-    if (!dir) GTEST_SKIP() << "set MOFRAG_BIND_DUMP=FOLDER to write the studio take there";
+// The studio take as a studio hands it over, a C3D file, through `mofrag bind`: the binding
+// file holds the true vertex of every skin marker and the head band as the jig.
+TEST(BindStudio, CommandLineOnTheWrittenTake) {
+    if (!fs::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
     MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
     const auto s = test::studio_take(ict, ict_landmarks(ict));
-    replay::write_take(fs::path(dir) / "studio.c3d", s.take);
+    const fs::path dir = test::temp_dir("bind_studio_cli");
+    replay::write_take(dir / "studio.c3d", s.take);
+    const auto r = test::run_command(test::mofrag_binary().string() + " bind --mesh '" +
+                                     (ict / "generic_neutral_mesh.obj").string() + "' --markers '" +
+                                     (dir / "studio.c3d").string() + "' --out '" + (dir / "b.json").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(test::read_file(dir / "b.json"));
+    std::set<std::string> jig;
+    for (const auto& m : j.at("jig")) jig.insert(m.at("name").get<std::string>());
+    EXPECT_EQ(jig, (std::set<std::string>{"HB1", "HB2", "HB3", "HB4", "HB5"}));
+    int right = 0, bound = 0;
+    for (const auto& m : j.at("markers")) {
+        const auto row = s.take.layout.index_of(m.at("name").get<std::string>());
+        ASSERT_TRUE(row) << m.at("name");
+        if (*row >= s.skin) continue;
+        ++bound;
+        right += m.at("vertex").get<int>() == s.vertex[static_cast<size_t>(*row)];
+    }
+    EXPECT_EQ(bound, s.skin);
+    EXPECT_GE(right, s.skin - 2);  // a marker may land on a neighbouring vertex of its triangle
 }
 }  // namespace
 }  // namespace mofrag
