@@ -6,6 +6,11 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "capture/vicon_server.h"
+#include "live/player.h"
+#include <mutex>
+#include <thread>
+#include <chrono>
 #include "bind/bind.h"
 #include "bind/binding_file.h"
 #include "core/error.h"
@@ -158,6 +163,68 @@ TEST(BindStudio, DeformThroughTheBindingIsAsGoodAsTheTrueLayout) {
                 "bound %.3f mm, true layout %.3f mm (ratio %.3f)\n",
                 static_cast<long long>(c.s.take.frame_count()), err[0], err[1], err[0] / err[1]);
     EXPECT_LE(err[0], 1.10 * err[1]);
+}
+
+// The live monitor on a loopback feed of the studio take drives the user's mesh through the
+// binding: published faces follow the true expression meshes, and they move (a face stuck
+// at rest would be as far from the truth as the expressions are from neutral).
+TEST(BindStudio, LiveFeedDrivesTheBoundMesh) {
+    MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
+    const StudioCase& c = studio_case(ict);
+    const fs::path dir = test::temp_dir("bind_feed");
+    bind::Binding found = c.r.binding;
+    found.mesh = ict / "generic_neutral_mesh.obj";
+    bind::write_binding(dir / "found.json", found);
+    live::PlayerOptions po;
+    po.face = live::load_face("none", std::nullopt, std::nullopt, dir / "found.json");
+    po.face_source = (dir / "found.json").string();
+    ASSERT_TRUE(po.face);
+
+    capture::ServerOptions so;
+    so.port = 0;
+    so.loop = true;
+    so.log = [](const std::string&) {};
+    capture::ViconServer server(capture::take_script(c.s.take, "actor", 120), so);
+    server.start();
+    std::mutex mu;
+    std::vector<std::shared_ptr<const ViewState>> got;
+    live::Player player("127.0.0.1", server.port(), po, [&](std::shared_ptr<const ViewState> v) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (v->mesh && v->V) got.push_back(std::move(v));
+    });
+    player.start();
+    const auto t0 = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+        {
+            std::lock_guard<std::mutex> lock(mu);
+            if (got.size() >= 150) break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    player.stop();
+    server.stop();
+    ASSERT_GE(got.size(), 150u) << player.face_note();
+    const std::int64_t N = c.s.take.frame_count(), first = c.s.take.first_frame;
+    double err = 0, motion = 0;
+    int moving = 0;
+    for (const auto& v : got) {
+        const auto k = static_cast<size_t>(((v->frame_index - first) % N + N) % N);
+        const Eigen::MatrixX3d Vd = v->V->cast<double>().topRows(test::kIctNarrowFace);
+        const Eigen::MatrixX3d rest = c.s.neutral_cm.V.topRows(test::kIctNarrowFace) * 10;
+        const double e = (Vd - c.s.truth_mm[k]).rowwise().norm().mean();
+        const double m = (c.s.truth_mm[k] - rest).rowwise().norm().maxCoeff();
+        if (m < 3) continue;  // a neutral stretch of the script
+        ++moving;
+        err += e;
+        motion += (Vd - rest).rowwise().norm().maxCoeff() / m;
+    }
+    ASSERT_GT(moving, 20);
+    err /= moving;
+    motion /= moving;
+    std::printf("[bind] live feed, %d published faces in expression: mean error %.3f mm, face motion %.2f of the true\n",
+                moving, err, motion);
+    EXPECT_LT(err, 1.0);  // mm; the offline deform of the same take is about 0.5 mm
+    EXPECT_GT(motion, 0.7);
 }
 
 TEST(BindStudio, LandmarksGiveTheInitialGuess) {
