@@ -25,14 +25,19 @@ function(mofrag_precompile target)
   endif()
 endfunction()
 
-# mofrag_test(NAME SOURCES... LIBS ...): one GoogleTest executable, registered with CTest.
+# mofrag_test(NAME SOURCES... LIBS ... [LABELS L...]): one GoogleTest executable, registered
+# with CTest (LABELS on every test of it, e.g. `slow`, which the sanitizer run leaves out).
 function(mofrag_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} mofrag_test_support GTest::gtest GTest::gtest_main)
   mofrag_precompile(${name} <gtest/gtest.h> <nlohmann/json.hpp> <random> <sstream> <fstream>)
   # Test code itself needs little optimisation (the libraries it drives keep -O3).
   target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
+  set(labels)
+  if(T_LABELS)
+    set(labels LABELS "${T_LABELS}")
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "MOFRAG_SHARED_DATA=${MOFRAG_SHARED_DATA};MOFRAG_BUILD_DIR=${PROJECT_BINARY_DIR}")
+    PROPERTIES ${labels} ENVIRONMENT "MOFRAG_SHARED_DATA=${MOFRAG_SHARED_DATA};MOFRAG_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
