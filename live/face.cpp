@@ -1,10 +1,13 @@
 #include "live/face.h"
 
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <limits>
 
 #include "core/error.h"
 #include "core/rigid_alignment.h"
+#include "deform/projection.h"
 
 namespace mofrag::live {
 
@@ -77,11 +80,69 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     jaw_to_.resize(3, nj);
     jaw_weights_.assign(jaw_markers_.size(), 1.0);
     for (Eigen::Index j = 0; j < nj; ++j) jaw_from_.col(j) = b.rest.row(jaw_markers_[static_cast<size_t>(j)]).transpose();
+    find_eye_seam();
+}
+
+namespace {
+
+bool mouth_part(const std::string& name) {
+    std::string n = name;
+    std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    for (const char* w : {"teeth", "tooth", "gum", "tongue", "mouth"})
+        if (n.find(w) != std::string::npos) return true;
+    return false;
+}
+
+}  // namespace
+
+void Face::find_eye_seam() {
+    const deform::FaceBinding& b = *binding_;
+    const Eigen::MatrixX3d& V = b.mesh->V;
+    const int nv = b.mesh->vertex_count();
+    std::vector<char> rigid(static_cast<size_t>(nv), 0);
+    std::vector<int> eye;
+    for (const deform::RigidPart& part : b.rigid_parts) {
+        const bool is_eye = part.follows == deform::RigidPart::Follows::head && !mouth_part(part.name);
+        for (int v : part.vertices)
+            if (v >= 0 && v < nv) {
+                rigid[static_cast<size_t>(v)] = 1;
+                if (is_eye) eye.push_back(v);
+            }
+    }
+    if (eye.empty()) return;
+    Eigen::Vector3d lo = V.row(eye[0]).transpose(), hi = lo;
+    for (int v : eye) {
+        lo = lo.cwiseMin(V.row(v).transpose());
+        hi = hi.cwiseMax(V.row(v).transpose());
+    }
+    lo.array() -= eye_seam_outer_mm;
+    hi.array() += eye_seam_outer_mm;
+    const double r2 = eye_seam_outer_mm * eye_seam_outer_mm;
+    for (int v = 0; v < nv; ++v) {
+        if (rigid[static_cast<size_t>(v)]) continue;
+        const Eigen::Vector3d x = V.row(v).transpose();
+        if ((x.array() < lo.array()).any() || (x.array() > hi.array()).any()) continue;
+        double best = r2;
+        for (int e : eye) best = std::min(best, (V.row(e).transpose() - x).squaredNorm());
+        if (best >= r2) continue;
+        // Skin near a marker follows it: a marker on the lid moves the lid.
+        double near_marker = r2;
+        for (Eigen::Index k = 0; k < b.rest.rows(); ++k) near_marker = std::min(near_marker, (b.rest.row(k).transpose() - x).squaredNorm());
+        const double w = std::max(deform::smoothstep(eye_seam_inner_mm, eye_seam_outer_mm, std::sqrt(best)),
+                                  1 - deform::smoothstep(0, eye_seam_outer_mm, std::sqrt(near_marker)));
+        if (w >= 1) continue;
+        seam_vertices_.push_back(v);
+        seam_weights_.push_back(w);
+    }
 }
 
 void Face::apply_rigid_parts(const Positions& markers) noexcept {
     const Eigen::MatrixX3d& rest = binding_->mesh->V;
     for (int v : head_vertices_) V_.row(v) = rest.row(v);
+    for (size_t k = 0; k < seam_vertices_.size(); ++k) {
+        const int v = seam_vertices_[k];
+        V_.row(v) = rest.row(v) + seam_weights_[k] * (V_.row(v) - rest.row(v));
+    }
     if (jaw_vertices_.empty()) return;
     for (size_t j = 0; j < jaw_markers_.size(); ++j) {
         const int k = jaw_markers_[j];

@@ -9,6 +9,12 @@
 // those the Chin and LipLower groups, then the markers below the top of the jaw parts). With
 // fewer than 3 such markers, or while they are degenerate, a jaw part holds its last pose
 // (the rest pose at first).
+// Skin round the eyes (the eyelids) is blended towards the head as it nears an eye part: a
+// skin vertex within eye_seam_inner_mm of a head-following part that is not in the mouth
+// stays with the head, one beyond eye_seam_outer_mm follows the skin surface, smoothstep in
+// between; skin near a marker still follows it (weight at least 1 − smoothstep(0,
+// eye_seam_outer_mm, distance to the nearest marker at rest), so a marker on a lid moves the
+// lid). So the lids stay closed over the eyes however far the cheeks below them move.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <memory>
@@ -52,6 +58,13 @@ public:
     const std::vector<int>& jaw_markers() const { return jaw_markers_; }
     /// The last fitted jaw motion (mesh space, rest → current); identity before the first.
     const Eigen::Isometry3d& jaw_pose() const { return jaw_pose_; }
+    /// Skin vertices blended towards the head near the eyes, and their weights (0 = head,
+    /// 1 = skin surface), in the same order.
+    const std::vector<int>& eye_seam_vertices() const { return seam_vertices_; }
+    const std::vector<double>& eye_seam_weights() const { return seam_weights_; }
+
+    static constexpr double eye_seam_inner_mm = 1.5;
+    static constexpr double eye_seam_outer_mm = 12;
 
 private:
     std::shared_ptr<const deform::FaceBinding> binding_;
@@ -66,6 +79,9 @@ private:
     Eigen::Matrix3Xd jaw_from_, jaw_to_;  // 3 × #jaw markers, mesh space
     std::vector<double> jaw_weights_;
     Eigen::Isometry3d jaw_pose_ = Eigen::Isometry3d::Identity();
+    std::vector<int> seam_vertices_;
+    std::vector<double> seam_weights_;
+    void find_eye_seam();
     void apply_rigid_parts(const Positions& markers) noexcept;
 };
 

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <set>
+#include <utility>
 
 #include "deform/face_parts.h"
 #include "live/face.h"
@@ -179,4 +180,49 @@ TEST(FaceParts, IctFaceKitPartsAreRigidWhileTheLipsMove) {
             jaw_err = std::max(jaw_err, (face.vertices().row(v) - jaw_posed.row(v)).norm());
     std::printf("ICT: jawOpen 0.4 alone: lower teeth %.2f mm from the posed rig\n", jaw_err);
     EXPECT_LT(jaw_err, lower_motion);
+}
+
+namespace {
+
+/// Per-vertex error (mm) of `V` against `truth` over `verts`: {median, max}.
+std::pair<double, double> error_over(const std::vector<int>& verts, const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& truth) {
+    std::vector<double> e;
+    for (int v : verts) e.push_back((V.row(v) - truth.row(v)).norm());
+    if (e.empty()) return {0, 0};
+    std::sort(e.begin(), e.end());
+    return {e[e.size() / 2], e.back()};
+}
+
+}  // namespace
+
+// ICT FaceKit, ground truth from its own shapes: with the cheeks and upper lip raised, the
+// eyelids (the skin next to the eyes) of the ARKit mesh barely move. The live face keeps them
+// on the eyes; the deformer alone drags them with the cheek markers below.
+TEST(FaceParts, IctFaceKitEyelidsStayOnTheEyesWhileTheCheeksRise) {
+    MOFRAG_SHARED_DATA_OR_SKIP(neutral, "meshes/ict-facekit/generic_neutral_mesh.obj");
+    const sim::FaceRig rig = sim::load_rig(neutral.parent_path());
+    const auto binding = std::make_shared<const deform::FaceBinding>(live::rig_binding(rig));
+    live::Face face(binding, rig.layout, deform::Method::Bids, {});
+    ASSERT_FALSE(face.eye_seam_vertices().empty());
+    const sim::ArkitWeights w{{"mouthSmile_L", 1.0}, {"mouthSmile_R", 1.0}, {"mouthUpperUp_L", 0.8},
+                              {"mouthUpperUp_R", 0.8}, {"jawOpen", 0.3}};
+    const Positions P = sim::marker_positions(rig, w);
+    face.drive(frame_of(P));
+    const Eigen::MatrixX3d truth = sim::posed_vertices(rig, w);
+    Eigen::MatrixX3d raw = binding->mesh->V;
+    std::vector<SampleState> state(static_cast<size_t>(P.rows()), SampleState::Measured);
+    auto deformer = deform::make_deformer(deform::Method::Bids, *binding, {});
+    deformer->deform(P, state, raw);
+    // The lid margin: seam vertices that stay with the head (weight below a half).
+    std::vector<int> lids;
+    for (size_t k = 0; k < face.eye_seam_vertices().size(); ++k)
+        if (face.eye_seam_weights()[k] < 0.5) lids.push_back(face.eye_seam_vertices()[k]);
+    ASSERT_GT(lids.size(), 100u);
+    const auto [seam_median, seam_max] = error_over(lids, face.vertices(), truth);
+    const auto [raw_median, raw_max] = error_over(lids, raw, truth);
+    std::printf("ICT lids (%zu vertices) vs the posed rig: with the eye seam median %.2f max %.2f mm, "
+                "deformer alone median %.2f max %.2f mm\n", lids.size(), seam_median, seam_max, raw_median, raw_max);
+    EXPECT_LT(seam_max, raw_max);
+    EXPECT_LT(seam_median, raw_median);
+    EXPECT_LT(seam_median, 0.25 * raw_median);
 }
