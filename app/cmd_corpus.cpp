@@ -1,12 +1,17 @@
-// mofrag corpus build DIR | corpus info DIR: the unit database of a labelled corpus folder.
+// mofrag corpus build | info | suggest | add: the unit database of a labelled corpus folder,
+// prompts that extend it and new takes for it.
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "app/commands.h"
-#include "clean/clean.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "sim/grammar.h"
+#include "synth/corpus_build.h"
 #include "synth/corpus_io.h"
+#include "synth/prompt_suggest.h"
 #include "synth/unit_database.h"
 #include "tts/festival.h"
 
@@ -14,73 +19,20 @@ namespace mofrag::app {
 
 namespace fs = std::filesystem;
 
-/// Unit database of a corpus folder built from its takes: motion from truth/ ("truth"), the
-/// cleaned and stabilised capture ("clean"), the capture as read ("raw"), or "auto" (truth/
-/// when every take has one, else clean). `truth_out` (optional) receives per take the motion
-/// to evaluate against: truth/ when present, else the database motion.
+/// Unit database of a corpus folder built from its takes (synth::database_from_folder) with a
+/// progress bar and its warnings on stderr.
 synth::UnitDatabase corpus_database_from_folder(const fs::path& dir, const std::string& source,
                                                 std::vector<Eigen::MatrixXd>* truth_out) {
-    if (source != "auto" && source != "truth" && source != "clean" && source != "raw")
-        throw UsageError("--source must be auto, truth, clean or raw, got '" + source + "'");
-    const auto folder = synth::read_corpus_folder(dir);
-    bool all_truth = true;
-    for (const auto& t : folder.truth) all_truth &= t.has_value();
-    const std::string use = source == "auto" ? (all_truth ? "truth" : "clean") : source;
-    MarkerLayout layout = folder.layout ? *folder.layout : folder.takes.front().layout;
-    // Cleaned takes are stabilised each in the head frame of its own reference pose; they are
-    // moved into one head frame: the one the folder declares (the built-in corpus: that of
-    // truth/), else that of the first take.
-    std::map<std::string, Eigen::Vector3d> head_frame;
-    if (use == "clean") head_frame = synth::declared_jig_positions(dir);
-    std::vector<synth::CorpusTake> takes;
-    std::vector<Eigen::MatrixXd> truth;
-    Progress bar("reading corpus", static_cast<std::int64_t>(folder.takes.size()));
-    for (size_t k = 0; k < folder.takes.size(); ++k) {
-        const Take& raw = folder.takes[k];
-        const std::string& name = folder.names[k];
-        if (raw.phones.empty())
-            throw Error((dir / (name + ".TextGrid")).string() + ": missing, or has no \"phones\" tier");
-        Take motion;
-        if (use == "truth") {
-            if (!folder.truth[k]) throw UsageError("--source truth: " + (dir / "truth" / (name + ".c3d")).string() + " is missing");
-            motion = *folder.truth[k];
-        } else if (use == "clean") {
-            clean::CleanOptions co;
-            co.stabilize = true;
-            Take in = raw;
-            if (folder.layout) clean::apply_layout(in, *folder.layout);
-            auto cleaned = clean::clean(in, co);
-            motion = std::move(cleaned.take);
-            if (head_frame.empty()) head_frame = synth::mean_positions(motion, cleaned.report.jig);
-            if (!synth::align_to_reference(motion, head_frame))
-                std::cerr << "mofrag: warning: " << name
-                          << ": fewer than 3 jig markers in common with the corpus's head frame; left in its own\n";
-        } else {
-            motion = raw;
-        }
-        if (std::abs(motion.rate_hz - raw.rate_hz) > 1e-6)
-            throw Error(name + ": truth and capture frame rates differ");
-        takes.push_back(synth::corpus_take(name, motion, raw.phones, raw.words, layout));
-        if (truth_out) {
-            if (folder.truth[k]) {
-                Take t = *folder.truth[k];
-                reorder_markers(t, layout);
-                truth.push_back(synth::take_matrix(t));
-            } else {
-                truth.push_back(takes.back().X);
-            }
-        }
-        bar.update(static_cast<std::int64_t>(k + 1));
-    }
+    synth::resolve_source(source, false);
+    std::int64_t total = 0;
+    if (fs::is_directory(dir))
+        for (const auto& e : fs::directory_iterator(dir))
+            total += e.path().extension() == ".c3d" || e.path().extension() == ".trc";
+    Progress bar("reading corpus", total);
+    std::vector<std::string> warnings;
+    auto db = synth::database_from_folder(dir, source, truth_out, &bar, &warnings);
     bar.finish();
-    auto db = synth::UnitDatabase::build(layout, folder.takes.front().rate_hz, std::move(takes));
-    if (truth_out) {
-        // The database may trim a frame-or-so of label overhang; keep truth the same length.
-        for (int k = 0; k < db.take_count(); ++k)
-            if (truth[static_cast<size_t>(k)].rows() != db.takes()[static_cast<size_t>(k)].X.rows())
-                truth[static_cast<size_t>(k)].conservativeResize(db.takes()[static_cast<size_t>(k)].X.rows(), Eigen::NoChange);
-        *truth_out = std::move(truth);
-    }
+    for (const auto& w : warnings) std::cerr << "mofrag: warning: " << w << '\n';
     return db;
 }
 
@@ -93,7 +45,18 @@ synth::UnitDatabase corpus_database(const fs::path& dir) {
 
 namespace {
 
-std::string coverage_json(const synth::Coverage& c, const fs::path& db) {
+nlohmann::json addition_json(const synth::CorpusAddition& a) {
+    return {{"time_utc", a.time_utc},
+            {"takes", a.takes},
+            {"diphones_before", a.diphones_before},
+            {"diphones_after", a.diphones_after},
+            {"new_diphones", a.new_diphones},
+            {"words_before", a.words_before},
+            {"words_after", a.words_after}};
+}
+
+std::string coverage_json(const synth::Coverage& c, const fs::path& db,
+                          const std::vector<synth::CorpusAddition>& additions = {}) {
     nlohmann::json j{{"database", db.string()}, {"takes", c.takes}, {"phones", c.phones}, {"words", c.words},
                      {"syllables", c.syllables}, {"diphones", c.diphones}, {"distinct_diphones", c.distinct_diphones},
                      {"possible_diphones", c.possible_diphones}, {"phone_set", c.phone_set},
@@ -101,7 +64,28 @@ std::string coverage_json(const synth::Coverage& c, const fs::path& db) {
     auto present = nlohmann::json::array();
     for (const auto& [a, b] : c.present) present.push_back(a + "-" + b);
     j["present_diphones"] = present;
+    auto adds = nlohmann::json::array();
+    for (const auto& a : additions) adds.push_back(addition_json(a));
+    j["additions"] = adds;
     return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+std::string joined(const std::vector<std::string>& v, size_t limit = 0) {
+    std::string out;
+    for (size_t k = 0; k < v.size() && (limit == 0 || k < limit); ++k) out += (k ? " " : "") + v[k];
+    if (limit && v.size() > limit) out += " …";
+    return out;
+}
+
+void print_additions(const std::vector<synth::CorpusAddition>& additions) {
+    if (additions.empty()) return;
+    std::cout << "  additions (corpus add):\n";
+    for (const auto& a : additions) {
+        std::cout << "    " << a.time_utc << "  " << a.takes.size() << (a.takes.size() == 1 ? " take" : " takes") << " ("
+                  << joined(a.takes, 6) << "): diphones " << a.diphones_before << " -> " << a.diphones_after;
+        if (!a.new_diphones.empty()) std::cout << " (+" << a.new_diphones.size() << ": " << joined(a.new_diphones, 12) << ")";
+        std::cout << ", words " << a.words_before << " -> " << a.words_after << '\n';
+    }
 }
 
 void print_coverage(const synth::Coverage& c, const fs::path& db) {
@@ -126,16 +110,125 @@ std::vector<std::string> voice_phone_set() {
     }
 }
 
+struct CorpusArgs {
+    std::string dir, source = "auto", from, out;
+    std::vector<std::string> takes;
+    int count = 10;
+    bool json = false, grammar = false, rename = false, accept = false;
+};
+
+std::vector<std::string> read_sentences(const fs::path& path) {
+    if (!fs::is_regular_file(path)) throw IoError(path, "no such file of candidate sentences");
+    std::ifstream in(path);
+    if (!in) throw IoError(path, "cannot open");
+    std::vector<std::string> out;
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto b = line.find_first_not_of(" \t\r");
+        if (b == std::string::npos || line[b] == '#') continue;
+        out.push_back(line.substr(b, line.find_last_not_of(" \t\r") - b + 1));
+    }
+    if (out.empty()) throw FormatError(path, "no sentences (one a line; '#' starts a comment)");
+    return out;
+}
+
+int run_suggest(const CorpusArgs& a) {
+    if (a.from.empty() == !a.grammar) throw UsageError("corpus suggest: give --from FILE or --grammar");
+    if (a.count < 0) throw UsageError("--count must be >= 0");
+    const fs::path dir = a.dir;
+    // Candidates first: a bad file fails before the corpus is read.
+    std::vector<std::string> texts = a.grammar ? sim::grammar_sentences() : read_sentences(a.from);
+    const auto grammar = sim::grammar_sentences();
+    const std::set<std::string> in_grammar(grammar.begin(), grammar.end());
+    std::vector<std::string> spoken;  // grammar sentences are read as the actor reads them ("a.m.")
+    for (const auto& t : texts) spoken.push_back(in_grammar.count(t) ? sim::spoken_text(t) : t);
+    Progress bar("phones", static_cast<std::int64_t>(texts.size()));
+    const auto candidates = synth::prompt_candidates(texts, spoken, a.grammar ? "grammar sentence" : a.from + ": line", &bar);
+    bar.finish();
+    const auto db = corpus_database(dir);
+    const auto r = synth::suggest_prompts(db, candidates, a.count);
+    if (!a.out.empty()) {
+        std::ofstream out(a.out);
+        if (!out) throw IoError(a.out, "cannot create");
+        for (const auto& p : r.picks) out << p.text << '\n';
+        if (!out) throw IoError(a.out, "write failed");
+    }
+    if (a.json) {
+        auto picks = nlohmann::json::array();
+        for (size_t k = 0; k < r.picks.size(); ++k) {
+            const auto& p = r.picks[k];
+            picks.push_back({{"rank", k + 1}, {"candidate", p.candidate + 1}, {"text", p.text},
+                             {"new_diphones", p.new_diphones}, {"new_words", p.new_words},
+                             {"new_contexts", p.new_contexts}, {"diphones_after", p.diphones_after},
+                             {"words_after", p.words_after}, {"contexts_after", p.contexts_after}});
+        }
+        nlohmann::json j{{"corpus", dir.string()},
+                         {"candidates", r.candidates},
+                         {"before", {{"diphones", r.diphones_before}, {"words", r.words_before}, {"contexts", r.contexts_before}}},
+                         {"after", {{"diphones", r.diphones_after}, {"words", r.words_after}, {"contexts", r.contexts_after}}},
+                         {"diphones_reachable", r.diphones_reachable},
+                         {"missing_after", r.missing_after},
+                         {"picks", picks}};
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+        return 0;
+    }
+    std::cout << "corpus " << dir.string() << ": " << r.diphones_before << " diphones, " << r.words_before << " words, "
+              << r.contexts_before << " syllable contexts; with all " << r.candidates << " candidates "
+              << r.diphones_reachable << " diphones\n";
+    for (size_t k = 0; k < r.picks.size(); ++k) {
+        const auto& p = r.picks[k];
+        std::cout << "  " << k + 1 << ". \"" << p.text << "\"\n     +" << p.new_diphones.size() << " diphones";
+        if (!p.new_diphones.empty()) std::cout << " (" << joined(p.new_diphones) << ")";
+        std::cout << ", +" << p.new_words.size() << " words";
+        if (!p.new_words.empty()) std::cout << " (" << joined(p.new_words) << ")";
+        std::cout << ", +" << p.new_contexts.size() << " syllable contexts -> " << p.diphones_after << " diphones\n";
+    }
+    std::cout << "coverage: diphones " << r.diphones_before << " -> " << r.diphones_after << " of "
+              << r.diphones_reachable << " reachable, words " << r.words_before << " -> " << r.words_after
+              << ", syllable contexts " << r.contexts_before << " -> " << r.contexts_after << '\n';
+    if (!r.missing_after.empty()) std::cout << "still missing: " << joined(r.missing_after, 20) << '\n';
+    return 0;
+}
+
+int run_add(const CorpusArgs& a) {
+    synth::AddOptions o;
+    o.rename = a.rename;
+    o.accept = a.accept;
+    o.phone_set = voice_phone_set();
+    std::vector<fs::path> takes(a.takes.begin(), a.takes.end());
+    std::vector<std::string> warnings;
+    const auto r = synth::add_to_corpus(a.dir, takes, o, &warnings);
+    for (const auto& w : warnings) std::cerr << "mofrag: warning: " << w << '\n';
+    const auto& ad = r.addition;
+    if (a.json) {
+        auto tj = nlohmann::json::array();
+        for (const auto& t : r.takes)
+            tj.push_back({{"from", t.from.string()}, {"name", t.name}, {"phones", t.phones},
+                          {"duration_s", t.duration_s}, {"flagged", t.flagged}});
+        nlohmann::json j = addition_json(ad);
+        j["corpus"] = a.dir;
+        j["database"] = synth::database_path(a.dir).string();
+        j["takes"] = tj;
+        j["possible_diphones"] = r.after.possible_diphones;
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+        return 0;
+    }
+    std::cout << "added " << r.takes.size() << (r.takes.size() == 1 ? " take" : " takes") << " to " << a.dir << ":\n";
+    for (const auto& t : r.takes)
+        std::cout << "  " << t.name << "  (" << t.from.string() << ", " << t.phones << " phones, " << t.duration_s << " s"
+                  << (t.flagged ? ", flagged, accepted" : "") << ")\n";
+    std::cout << "diphones " << ad.diphones_before << " -> " << ad.diphones_after << " of " << r.after.possible_diphones;
+    if (!ad.new_diphones.empty()) std::cout << ", new: " << joined(ad.new_diphones);
+    std::cout << "\nwords " << ad.words_before << " -> " << ad.words_after << '\n';
+    return 0;
+}
+
 }  // namespace
 
 void add_corpus_command(CLI::App& app, Run& run) {
-    auto* sub = app.add_subcommand("corpus", "Build or inspect the unit database of a labelled corpus folder");
+    auto* sub = app.add_subcommand("corpus", "Build, inspect or extend the unit database of a labelled corpus folder");
     sub->require_subcommand(1);
-    struct Args {
-        std::string dir, source = "auto";
-        bool json = false;
-    };
-    auto args = std::make_shared<Args>();
+    auto args = std::make_shared<CorpusArgs>();
     auto* build = sub->add_subcommand(
         "build",
         "Read every take of DIR (NAME.c3d + NAME.wav + NAME.TextGrid with \"phones\"/\"words\" tiers; optional "
@@ -165,11 +258,42 @@ void add_corpus_command(CLI::App& app, Run& run) {
             const fs::path dir = args->dir;
             const auto db = corpus_database(dir);
             const auto c = db.coverage(voice_phone_set());
-            if (args->json) std::cout << coverage_json(c, synth::database_path(dir)) << '\n';
-            else print_coverage(c, synth::database_path(dir));
+            if (args->json) {
+                std::cout << coverage_json(c, synth::database_path(dir), db.additions()) << '\n';
+            } else {
+                print_coverage(c, synth::database_path(dir));
+                print_additions(db.additions());
+            }
             return 0;
         };
     });
+
+    auto* suggest = sub->add_subcommand(
+        "suggest",
+        "Rank candidate prompts (one a line of --from FILE, or every sentence of the built-in time grammar) "
+        "greedily by the diphones they add that DIR's corpus lacks, ties by new words, then by new syllable "
+        "contexts (a vowel with the phones either side); the picked sentence's units then count as covered");
+    suggest->add_option("DIR", args->dir, "corpus folder (its units.mfdb, built now if absent)")->required();
+    auto* from = suggest->add_option("--from", args->from, "candidate sentences, one a line ('#' starts a comment)");
+    auto* grammar = suggest->add_flag("--grammar", args->grammar, "the time grammar's 2304 sentences (simulate, demo)");
+    from->excludes(grammar);
+    suggest->add_option("--count", args->count, "prompts to choose (0: until no candidate adds anything)")
+        ->capture_default_str();
+    suggest->add_option("--out", args->out, "also write the chosen prompts to this file, one a line");
+    suggest->add_flag("--json", args->json, "print the choice as JSON");
+    suggest->callback([&run, args] { run = [args] { return run_suggest(*args); }; });
+
+    auto* add = sub->add_subcommand(
+        "add",
+        "Add takes (NAME.c3d with NAME.wav and NAME.TextGrid beside it) to DIR: each is made as DIR's units.mfdb "
+        "was built (truth, or cleaned and stabilised into the corpus's head frame), copied in under its name and "
+        "appended to units.mfdb without reading the other takes again; all or nothing");
+    add->add_option("DIR", args->dir, "corpus folder with a units.mfdb")->required();
+    add->add_option("TAKE", args->takes, "NAME.c3d or its stem NAME")->required();
+    add->add_flag("--rename", args->rename, "add a take whose name the corpus has as NAME_2, NAME_3, …");
+    add->add_flag("--accept", args->accept, "add takes that their NAME.label.json flags");
+    add->add_flag("--json", args->json, "print the addition as JSON");
+    add->callback([&run, args] { run = [args] { return run_add(*args); }; });
 }
 
 }  // namespace mofrag::app

@@ -28,7 +28,10 @@ CorpusFolder read_corpus_folder(const fs::path& dir) {
         const auto ext = e.path().extension().string();
         if (e.is_regular_file() && (ext == ".c3d" || ext == ".trc")) files.push_back(e.path());
     }
-    std::sort(files.begin(), files.end());
+    // By take name, the order UnitDatabase::append keeps.
+    std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+        return a.stem().string() != b.stem().string() ? a.stem().string() < b.stem().string() : a < b;
+    });
     if (files.empty()) throw Error(dir.string() + ": the corpus is empty (no NAME.c3d takes)");
     for (const auto& f : files) {
         c.names.push_back(f.stem().string());

@@ -4,7 +4,10 @@
 //   bytes 8–15  uint64 H, length of the JSON header that follows
 //   H bytes     JSON: {"rate_hz", "markers": [{"name", "group", "vertex"?}],
 //               "phones": [names by id], "takes": [{"name", "text", "frames",
-//               "phones": [[label, start_s, end_s], …], "words": [[…], …]}]}
+//               "phones": [[label, start_s, end_s], …], "words": [[…], …]}],
+//               optional "build": {"source", "head_frame_mm": {name: [x, y, z]}},
+//               optional "additions": [{"time_utc", "takes", "diphones_before",
+//               "diphones_after", "words_before", "words_after", "new_diphones"}]}
 //   per take    frames × 3·#markers float64, row-major (frame n: x0 y0 z0 x1 …), mm
 //   uint64 n, then int32 text[n], int32 sa[n], int32 lcp[n]: the phone sequence (ids, then
 //               one separator id = #phones + take per take) and its suffix array and LCP.
@@ -38,6 +41,30 @@ std::string fmt_s(double v) {
 
 }  // namespace
 
+namespace {
+
+// The checks of build() and append() on one take; tiles its phones.
+void check_take(CorpusTake& t, int cols, double rate_hz) {
+    if (t.X.cols() != cols)
+        throw Error("take " + t.name + ": " + std::to_string(t.X.cols() / 3) + " markers, the corpus has " +
+                    std::to_string(cols / 3));
+    if (t.X.rows() < 2) throw Error("take " + t.name + ": fewer than 2 frames");
+    if (!t.X.allFinite()) throw Error("take " + t.name + ": non-finite marker positions");
+    if (t.phones.empty()) throw Error("take " + t.name + ": no phone labels (missing or empty phones tier)");
+    const double dur = t.duration_s(rate_hz);
+    double last = 0;
+    for (const auto& p : t.phones) last = std::max(last, p.end_s);
+    if (last > dur + 1.0 / rate_hz + 1e-9)
+        throw Error("take " + t.name + ": its phone labels end at " + fmt_s(last) + " s but its motion lasts " +
+                    fmt_s(dur) + " s (" + std::to_string(t.X.rows()) + " frames at " + fmt_s(rate_hz) +
+                    " Hz): the TextGrid does not match the take");
+    t.phones = tile_phones(t.phones, dur);
+    if (!t.phones.empty() && t.phones.back().end_s > dur) t.phones.back().end_s = dur;
+    if (t.phones.empty()) throw Error("take " + t.name + ": no usable phone labels");
+}
+
+}  // namespace
+
 UnitDatabase UnitDatabase::build(MarkerLayout layout, double rate_hz, std::vector<CorpusTake> takes) {
     if (takes.empty()) throw Error("the corpus has no takes: nothing to build a unit database from");
     if (!(rate_hz > 0)) throw Error("corpus frame rate must be > 0, got " + fmt_s(rate_hz));
@@ -48,39 +75,48 @@ UnitDatabase UnitDatabase::build(MarkerLayout layout, double rate_hz, std::vecto
     const int cols = 3 * db.layout_.size();
     std::set<std::string> names;
     for (auto& t : takes) {
-        if (t.X.cols() != cols)
-            throw Error("take " + t.name + ": " + std::to_string(t.X.cols() / 3) + " markers, the corpus has " +
-                        std::to_string(cols / 3));
-        if (t.X.rows() < 2) throw Error("take " + t.name + ": fewer than 2 frames");
-        if (!t.X.allFinite()) throw Error("take " + t.name + ": non-finite marker positions");
-        if (t.phones.empty()) throw Error("take " + t.name + ": no phone labels (missing or empty phones tier)");
-        const double dur = t.duration_s(rate_hz);
-        double last = 0;
-        for (const auto& p : t.phones) last = std::max(last, p.end_s);
-        if (last > dur + 1.0 / rate_hz + 1e-9)
-            throw Error("take " + t.name + ": its phone labels end at " + fmt_s(last) + " s but its motion lasts " +
-                        fmt_s(dur) + " s (" + std::to_string(t.X.rows()) + " frames at " + fmt_s(rate_hz) +
-                        " Hz): the TextGrid does not match the take");
-        t.phones = tile_phones(t.phones, dur);
-        if (!t.phones.empty() && t.phones.back().end_s > dur) t.phones.back().end_s = dur;
-        if (t.phones.empty()) throw Error("take " + t.name + ": no usable phone labels");
+        check_take(t, cols, rate_hz);
         if (!names.insert(t.name).second) throw Error("two takes are named " + t.name);
     }
     db.takes_ = std::move(takes);
-    std::set<std::string> phone_names;
-    for (const auto& t : db.takes_)
-        for (const auto& p : t.phones) phone_names.insert(p.label);
-    db.phones_.assign(phone_names.begin(), phone_names.end());
-    for (size_t i = 0; i < db.phones_.size(); ++i) db.phone_ids_[db.phones_[i]] = static_cast<int>(i);
-    std::vector<std::int32_t> text;
-    const auto np = static_cast<std::int32_t>(db.phones_.size());
-    for (size_t k = 0; k < db.takes_.size(); ++k) {
-        for (const auto& p : db.takes_[k].phones) text.push_back(db.phone_ids_[p.label]);
-        text.push_back(np + static_cast<std::int32_t>(k));
-    }
-    db.index_ = SuffixArray(std::move(text));
+    db.index_phones();
     db.finish_build();
     return db;
+}
+
+void UnitDatabase::append(std::vector<CorpusTake> takes) {
+    const int cols = 3 * layout_.size();
+    std::set<std::string> names;
+    for (const auto& t : takes_) names.insert(t.name);
+    for (auto& t : takes) {
+        check_take(t, cols, rate_hz_);
+        if (!names.insert(t.name).second) throw Error("the corpus already has a take named " + t.name);
+    }
+    for (auto& t : takes) {
+        const auto at = std::upper_bound(takes_.begin(), takes_.end(), t.name,
+                                         [](const std::string& name, const CorpusTake& o) { return name < o.name; });
+        takes_.insert(at, std::move(t));
+    }
+    // The index is over phone ids in name order and one separator per take: both shift when
+    // a take or a new phone comes in, so it is rebuilt from the labels (no motion is read).
+    index_phones();
+    finish_build();
+}
+
+void UnitDatabase::index_phones() {
+    std::set<std::string> phone_names;
+    for (const auto& t : takes_)
+        for (const auto& p : t.phones) phone_names.insert(p.label);
+    phones_.assign(phone_names.begin(), phone_names.end());
+    phone_ids_.clear();
+    for (size_t i = 0; i < phones_.size(); ++i) phone_ids_[phones_[i]] = static_cast<int>(i);
+    std::vector<std::int32_t> text;
+    const auto np = static_cast<std::int32_t>(phones_.size());
+    for (size_t k = 0; k < takes_.size(); ++k) {
+        for (const auto& p : takes_[k].phones) text.push_back(phone_ids_[p.label]);
+        text.push_back(np + static_cast<std::int32_t>(k));
+    }
+    index_ = SuffixArray(std::move(text));
 }
 
 void UnitDatabase::finish_build() {
@@ -270,6 +306,17 @@ void UnitDatabase::save(const std::filesystem::path& path) const {
         takes.push_back({{"name", t.name}, {"text", t.text}, {"frames", t.X.rows()},
                          {"phones", segments_json(t.phones)}, {"words", segments_json(t.words)}});
     h["takes"] = takes;
+    if (!build_info_.source.empty()) {
+        nlohmann::json frame = nlohmann::json::object();
+        for (const auto& [name, p] : build_info_.head_frame) frame[name] = {p.x(), p.y(), p.z()};
+        h["build"] = {{"source", build_info_.source}, {"head_frame_mm", frame}};
+    }
+    auto adds = nlohmann::json::array();
+    for (const auto& a : additions_)
+        adds.push_back({{"time_utc", a.time_utc}, {"takes", a.takes}, {"diphones_before", a.diphones_before},
+                        {"diphones_after", a.diphones_after}, {"words_before", a.words_before},
+                        {"words_after", a.words_after}, {"new_diphones", a.new_diphones}});
+    if (!additions_.empty()) h["additions"] = adds;
     const std::string header = h.dump();
     const auto tmp = std::filesystem::path(path.string() + ".tmp");
     {
@@ -338,6 +385,22 @@ UnitDatabase UnitDatabase::load(const std::filesystem::path& path) {
             ct.X.resize(frames, cols);
             db.takes_.push_back(std::move(ct));
         }
+        if (h.contains("build")) {
+            const auto& b = h["build"];
+            db.build_info_.source = b.at("source").get<std::string>();
+            for (const auto& [name, p] : b.at("head_frame_mm").items()) {
+                const auto v = p.get<std::vector<double>>();
+                if (v.size() != 3) throw FormatError(path, "build.head_frame_mm." + name + " must be [x, y, z]");
+                db.build_info_.head_frame[name] = Eigen::Vector3d(v[0], v[1], v[2]);
+            }
+        }
+        if (h.contains("additions"))
+            for (const auto& a : h["additions"])
+                db.additions_.push_back({a.at("time_utc").get<std::string>(),
+                                         a.at("takes").get<std::vector<std::string>>(),
+                                         a.at("diphones_before").get<int>(), a.at("diphones_after").get<int>(),
+                                         a.at("words_before").get<int>(), a.at("words_after").get<int>(),
+                                         a.at("new_diphones").get<std::vector<std::string>>()});
     } catch (const nlohmann::json::exception& e) {
         throw FormatError(path, static_cast<std::int64_t>(hpos), std::string("bad header: ") + e.what());
     }

@@ -1,6 +1,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <filesystem>
+#include <map>
 #include <span>
 #include <string>
 #include <unordered_map>
@@ -40,6 +41,25 @@ struct Coverage {
     int longest_repeat = 0;  ///< longest phone sequence occurring twice (from the LCP array)
 };
 
+/// How the motion of a database's takes was made, so that takes added later are made alike.
+struct BuildInfo {
+    /// "truth", "clean" or "raw" (as `corpus build --source` resolved it); empty for a database
+    /// saved before this was recorded.
+    std::string source;
+    /// Jig markers' positions (mm, head space) that "clean" takes were moved onto (see
+    /// align_to_reference); empty for other sources.
+    std::map<std::string, Eigen::Vector3d> head_frame;
+};
+
+/// One `corpus add`: which takes came in and the diphone coverage they brought.
+struct CorpusAddition {
+    std::string time_utc;                   ///< when, ISO 8601 ("2026-12-18T19:02:11Z")
+    std::vector<std::string> takes;         ///< names in the database
+    int diphones_before = 0, diphones_after = 0;  ///< distinct diphones
+    int words_before = 0, words_after = 0;        ///< distinct words (lower case)
+    std::vector<std::string> new_diphones;  ///< "a-b", sorted
+};
+
 /// The corpus and its index of every fragment by phone sequence. Every contiguous run of
 /// phones of every take — sentence, word, syllable, diphone — is found through a suffix array
 /// over the concatenated phone sequence (one separator per take, so no match crosses takes).
@@ -50,6 +70,19 @@ public:
     /// phones that end within one frame of its length; throws mofrag::Error naming the take
     /// otherwise, and for an empty corpus. Phones are tiled (tile_phones) first.
     static UnitDatabase build(MarkerLayout layout, double rate_hz, std::vector<CorpusTake> takes);
+
+    /// Adds takes without touching the motion of the ones it holds: the new takes are checked
+    /// as build() checks them, placed among the others in name order (the order build() gets
+    /// them from read_corpus_folder, so the result equals a build over all takes unit for
+    /// unit) and the phone index is rebuilt from the stored labels. Throws mofrag::Error (the
+    /// database unchanged) for a bad take or a name the database already has.
+    void append(std::vector<CorpusTake> takes);
+
+    const BuildInfo& build_info() const { return build_info_; }
+    void set_build_info(BuildInfo info) { build_info_ = std::move(info); }
+    /// Every `corpus add` so far, oldest first.
+    const std::vector<CorpusAddition>& additions() const { return additions_; }
+    void add_addition(CorpusAddition a) { additions_.push_back(std::move(a)); }
 
     /// Writes the database (motion, labels and index) to `path` (format in unit_database.cpp
     /// and docs: "MFDB" binary). Throws IoError.
@@ -102,6 +135,9 @@ private:
     std::vector<std::int32_t> take_offset_;           ///< first text position of each take
     double position_scale_ = 1, velocity_scale_ = 1;
     std::vector<int> join_columns_;
+    BuildInfo build_info_;
+    std::vector<CorpusAddition> additions_;
+    void index_phones();
     void finish_build();
 };
 
