@@ -162,3 +162,73 @@ TEST(UnitDatabase, BadInput) {
         EXPECT_NE(std::string(e.what()).find("does not match"), std::string::npos) << e.what();
     }
 }
+
+TEST(UnitDatabaseAppend, EqualsABuildOverAllTakes) {
+    SyntheticCorpusOptions o;
+    o.sentences = 12;
+    o.seed = 3;
+    auto takes = synthetic_corpus(o);
+    std::sort(takes.begin(), takes.end(), [](const CorpusTake& a, const CorpusTake& b) { return a.name < b.name; });
+    const auto layout = synthetic_layout(o.markers);
+    const auto full = UnitDatabase::build(layout, o.rate_hz, takes);
+    // Every other take first, then the rest appended in reverse order: the result must not
+    // depend on the order takes arrive in.
+    std::vector<CorpusTake> first, later;
+    for (size_t k = 0; k < takes.size(); ++k) (k % 2 ? later : first).push_back(takes[k]);
+    std::reverse(later.begin(), later.end());
+    auto db = UnitDatabase::build(layout, o.rate_hz, first);
+    db.append(later);
+    ASSERT_EQ(db.take_count(), full.take_count());
+    for (int k = 0; k < db.take_count(); ++k) {
+        EXPECT_EQ(db.takes()[static_cast<size_t>(k)].name, full.takes()[static_cast<size_t>(k)].name);
+        EXPECT_TRUE(db.takes()[static_cast<size_t>(k)].X == full.takes()[static_cast<size_t>(k)].X);
+    }
+    EXPECT_EQ(db.index().text(), full.index().text());
+    EXPECT_EQ(db.index().sa(), full.index().sa());
+    EXPECT_EQ(db.index().lcp(), full.index().lcp());
+    EXPECT_EQ(db.position_scale(), full.position_scale());
+    EXPECT_EQ(db.velocity_scale(), full.velocity_scale());
+    // Every diphone of every take is found where it is.
+    for (int k = 0; k < db.take_count(); ++k) {
+        const auto ids = db.take_phone_ids(k);
+        for (size_t j = 0; j + 1 < ids.size(); ++j) {
+            const auto occ = db.find(ids.subspan(j, 2));
+            EXPECT_NE(std::find(occ.begin(), occ.end(), Occurrence{k, static_cast<int>(j)}), occ.end());
+        }
+    }
+}
+
+TEST(UnitDatabaseAppend, RefusesADuplicateNameAndKeepsTheDatabase) {
+    SyntheticCorpusOptions o;
+    o.sentences = 4;
+    auto takes = synthetic_corpus(o);
+    auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, takes);
+    const auto text = db.index().text();
+    auto bad = takes[1];
+    bad.X.conservativeResize(Eigen::NoChange, bad.X.cols() - 3);
+    auto fresh = synthetic_take("zz_new", "the time is now exactly two pm", o, 99);
+    EXPECT_THROW(db.append({fresh, takes[0]}), Error);  // takes[0]'s name is in the database
+    fresh.name = "zz_other";
+    bad.name = "zz_bad";
+    EXPECT_THROW(db.append({fresh, bad}), Error);  // one marker short
+    EXPECT_EQ(db.take_count(), 4);
+    EXPECT_EQ(db.index().text(), text);
+}
+
+TEST(UnitDatabaseAppend, BuildInfoAndAdditionsSurviveSaveAndLoad) {
+    SyntheticCorpusOptions o;
+    o.sentences = 3;
+    auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, synthetic_corpus(o));
+    db.set_build_info({"clean", {{"jig1", Eigen::Vector3d(1.5, -2, 30)}, {"jig2", Eigen::Vector3d(0, 0.25, 7)}}});
+    db.add_addition({"2026-12-18T19:00:00Z", {"a", "b"}, 40, 43, 10, 11, {"ax-b", "b-pau", "m-ax"}});
+    const auto path = test::temp_dir("mfdb") / "units.mfdb";
+    db.save(path);
+    const auto back = UnitDatabase::load(path);
+    EXPECT_EQ(back.build_info().source, "clean");
+    ASSERT_EQ(back.build_info().head_frame.size(), 2u);
+    EXPECT_EQ(back.build_info().head_frame.at("jig1"), Eigen::Vector3d(1.5, -2, 30));
+    ASSERT_EQ(back.additions().size(), 1u);
+    EXPECT_EQ(back.additions()[0].takes, (std::vector<std::string>{"a", "b"}));
+    EXPECT_EQ(back.additions()[0].diphones_after, 43);
+    EXPECT_EQ(back.additions()[0].new_diphones.size(), 3u);
+}
