@@ -4,6 +4,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "synth/prompt_suggest.h"
 #include "synth/select.h"
 #include "synth/suffix_array.h"
 #include "synth/synthetic_corpus.h"
@@ -231,4 +232,62 @@ TEST(UnitDatabaseAppend, BuildInfoAndAdditionsSurviveSaveAndLoad) {
     EXPECT_EQ(back.additions()[0].takes, (std::vector<std::string>{"a", "b"}));
     EXPECT_EQ(back.additions()[0].diphones_after, 43);
     EXPECT_EQ(back.additions()[0].new_diphones.size(), 3u);
+}
+
+TEST(SuggestPrompts, DiphonesFirstThenWordsThenContexts) {
+    SyntheticCorpusOptions o;
+    o.sentences = 6;
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, synthetic_corpus(o));
+    // "zh" and "oy" never occur in the time grammar, so every pair with them is new; "the" is
+    // a word of every take.
+    ASSERT_LT(db.phone_id("zh"), 0);
+    ASSERT_LT(db.phone_id("oy"), 0);
+    const std::vector<PromptCandidate> c = {
+        {"zh, a known word", {"pau", "zh", "pau"}, {"the"}},          // pau-zh zh-pau
+        {"zh, a new word", {"pau", "zh", "pau"}, {"Zzz"}},            // the same + a word
+        {"oy zh", {"pau", "oy", "zh", "pau"}, {"the"}},                // pau-oy oy-zh zh-pau, context pau-oy+zh
+        {"oy zh again", {"pau", "oy", "zh", "pau"}, {"the"}},          // nothing once "oy zh" is in
+        {"oy twice", {"pau", "oy", "oy", "pau"}, {"the"}},             // oy-oy, oy-pau, contexts
+    };
+    const auto r = suggest_prompts(db, c, 0);
+    ASSERT_EQ(r.picks.size(), 3u);
+    // Step 1: "oy zh", "oy zh again" and "oy twice" add 3 diphones each, no word; "oy twice"
+    // has 2 new syllable contexts, the others 1.
+    EXPECT_EQ(r.picks[0].text, "oy twice");
+    EXPECT_EQ(r.picks[0].new_diphones, (std::vector<std::string>{"oy-oy", "oy-pau", "pau-oy"}));
+    EXPECT_EQ(r.picks[0].new_contexts, (std::vector<std::string>{"oy-oy+pau", "pau-oy+oy"}));
+    // Step 2: "oy zh" now adds oy-zh, zh-pau and a context; the zh sentences pau-zh, zh-pau:
+    // a tie on diphones that the new word breaks before any context counts.
+    EXPECT_EQ(r.picks[1].text, "zh, a new word");
+    EXPECT_EQ(r.picks[1].new_diphones, (std::vector<std::string>{"pau-zh", "zh-pau"}));
+    EXPECT_EQ(r.picks[1].new_words, (std::vector<std::string>{"zzz"}));
+    // Step 3: "oy zh" and "oy zh again" tie on everything (oy-zh, pau-oy+zh): the earlier one.
+    EXPECT_EQ(r.picks[2].text, "oy zh");
+    EXPECT_EQ(r.picks[2].new_diphones, (std::vector<std::string>{"oy-zh"}));
+    EXPECT_EQ(r.picks[2].new_contexts, (std::vector<std::string>{"pau-oy+zh"}));
+    EXPECT_EQ(r.diphones_after - r.diphones_before, 6);
+    EXPECT_EQ(r.diphones_reachable, r.diphones_after);
+    EXPECT_TRUE(r.missing_after.empty());
+    // --count 1 stops after the first.
+    EXPECT_EQ(suggest_prompts(db, c, 1).picks.size(), 1u);
+}
+
+TEST(SuggestPrompts, ContextsBreakATieOfDiphonesAndWords) {
+    SyntheticCorpusOptions o;
+    o.sentences = 6;
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, synthetic_corpus(o));
+    // After "seed", "plain" and "vowel" both add pau-zh, zh-zh and zh-pau and no word;
+    // "vowel" also has "oy" between two pauses, a syllable context "seed" lacks (its diphones
+    // pau-oy and oy-pau are in "seed").
+    const std::vector<PromptCandidate> c = {
+        {"seed", {"pau", "oy", "zh", "oy", "pau", "oy", "oy", "pau"}, {}},
+        {"plain", {"pau", "zh", "zh", "pau"}, {}},
+        {"vowel", {"pau", "zh", "zh", "pau", "oy", "pau"}, {}},
+    };
+    const auto r = suggest_prompts(db, c, 0);
+    ASSERT_EQ(r.picks.size(), 2u);
+    EXPECT_EQ(r.picks[0].text, "seed");
+    EXPECT_EQ(r.picks[1].text, "vowel");
+    EXPECT_EQ(r.picks[1].new_diphones, (std::vector<std::string>{"pau-zh", "zh-pau", "zh-zh"}));
+    EXPECT_EQ(r.picks[1].new_contexts, (std::vector<std::string>{"pau-oy+pau"}));
 }
