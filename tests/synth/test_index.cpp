@@ -4,6 +4,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "synth/prompt_suggest.h"
 #include "synth/select.h"
 #include "synth/suffix_array.h"
 #include "synth/synthetic_corpus.h"
@@ -161,4 +162,132 @@ TEST(UnitDatabase, BadInput) {
         EXPECT_NE(std::string(e.what()).find(takes[1].name), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find("does not match"), std::string::npos) << e.what();
     }
+}
+
+TEST(UnitDatabaseAppend, EqualsABuildOverAllTakes) {
+    SyntheticCorpusOptions o;
+    o.sentences = 12;
+    o.seed = 3;
+    auto takes = synthetic_corpus(o);
+    std::sort(takes.begin(), takes.end(), [](const CorpusTake& a, const CorpusTake& b) { return a.name < b.name; });
+    const auto layout = synthetic_layout(o.markers);
+    const auto full = UnitDatabase::build(layout, o.rate_hz, takes);
+    // Every other take first, then the rest appended in reverse order: the result must not
+    // depend on the order takes arrive in.
+    std::vector<CorpusTake> first, later;
+    for (size_t k = 0; k < takes.size(); ++k) (k % 2 ? later : first).push_back(takes[k]);
+    std::reverse(later.begin(), later.end());
+    auto db = UnitDatabase::build(layout, o.rate_hz, first);
+    db.append(later);
+    ASSERT_EQ(db.take_count(), full.take_count());
+    for (int k = 0; k < db.take_count(); ++k) {
+        EXPECT_EQ(db.takes()[static_cast<size_t>(k)].name, full.takes()[static_cast<size_t>(k)].name);
+        EXPECT_TRUE(db.takes()[static_cast<size_t>(k)].X == full.takes()[static_cast<size_t>(k)].X);
+    }
+    EXPECT_EQ(db.index().text(), full.index().text());
+    EXPECT_EQ(db.index().sa(), full.index().sa());
+    EXPECT_EQ(db.index().lcp(), full.index().lcp());
+    EXPECT_EQ(db.position_scale(), full.position_scale());
+    EXPECT_EQ(db.velocity_scale(), full.velocity_scale());
+    // Every diphone of every take is found where it is.
+    for (int k = 0; k < db.take_count(); ++k) {
+        const auto ids = db.take_phone_ids(k);
+        for (size_t j = 0; j + 1 < ids.size(); ++j) {
+            const auto occ = db.find(ids.subspan(j, 2));
+            EXPECT_NE(std::find(occ.begin(), occ.end(), Occurrence{k, static_cast<int>(j)}), occ.end());
+        }
+    }
+}
+
+TEST(UnitDatabaseAppend, RefusesADuplicateNameAndKeepsTheDatabase) {
+    SyntheticCorpusOptions o;
+    o.sentences = 4;
+    auto takes = synthetic_corpus(o);
+    auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, takes);
+    const auto text = db.index().text();
+    auto bad = takes[1];
+    bad.X.conservativeResize(Eigen::NoChange, bad.X.cols() - 3);
+    auto fresh = synthetic_take("zz_new", "the time is now exactly two pm", o, 99);
+    EXPECT_THROW(db.append({fresh, takes[0]}), Error);  // takes[0]'s name is in the database
+    fresh.name = "zz_other";
+    bad.name = "zz_bad";
+    EXPECT_THROW(db.append({fresh, bad}), Error);  // one marker short
+    EXPECT_EQ(db.take_count(), 4);
+    EXPECT_EQ(db.index().text(), text);
+}
+
+TEST(UnitDatabaseAppend, BuildInfoAndAdditionsSurviveSaveAndLoad) {
+    SyntheticCorpusOptions o;
+    o.sentences = 3;
+    auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, synthetic_corpus(o));
+    db.set_build_info({"clean", {{"jig1", Eigen::Vector3d(1.5, -2, 30)}, {"jig2", Eigen::Vector3d(0, 0.25, 7)}}});
+    db.add_addition({"2026-12-18T19:00:00Z", {"a", "b"}, 40, 43, 10, 11, {"ax-b", "b-pau", "m-ax"}});
+    const auto path = test::temp_dir("mfdb") / "units.mfdb";
+    db.save(path);
+    const auto back = UnitDatabase::load(path);
+    EXPECT_EQ(back.build_info().source, "clean");
+    ASSERT_EQ(back.build_info().head_frame.size(), 2u);
+    EXPECT_EQ(back.build_info().head_frame.at("jig1"), Eigen::Vector3d(1.5, -2, 30));
+    ASSERT_EQ(back.additions().size(), 1u);
+    EXPECT_EQ(back.additions()[0].takes, (std::vector<std::string>{"a", "b"}));
+    EXPECT_EQ(back.additions()[0].diphones_after, 43);
+    EXPECT_EQ(back.additions()[0].new_diphones.size(), 3u);
+}
+
+TEST(SuggestPrompts, DiphonesFirstThenWordsThenContexts) {
+    SyntheticCorpusOptions o;
+    o.sentences = 6;
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, synthetic_corpus(o));
+    // "zh" and "oy" never occur in the time grammar, so every pair with them is new; "the" is
+    // a word of every take.
+    ASSERT_LT(db.phone_id("zh"), 0);
+    ASSERT_LT(db.phone_id("oy"), 0);
+    const std::vector<PromptCandidate> c = {
+        {"zh, a known word", {"pau", "zh", "pau"}, {"the"}},          // pau-zh zh-pau
+        {"zh, a new word", {"pau", "zh", "pau"}, {"Zzz"}},            // the same + a word
+        {"oy zh", {"pau", "oy", "zh", "pau"}, {"the"}},                // pau-oy oy-zh zh-pau, context pau-oy+zh
+        {"oy zh again", {"pau", "oy", "zh", "pau"}, {"the"}},          // nothing once "oy zh" is in
+        {"oy twice", {"pau", "oy", "oy", "pau"}, {"the"}},             // oy-oy, oy-pau, contexts
+    };
+    const auto r = suggest_prompts(db, c, 0);
+    ASSERT_EQ(r.picks.size(), 3u);
+    // Step 1: "oy zh", "oy zh again" and "oy twice" add 3 diphones each, no word; "oy twice"
+    // has 2 new syllable contexts, the others 1.
+    EXPECT_EQ(r.picks[0].text, "oy twice");
+    EXPECT_EQ(r.picks[0].new_diphones, (std::vector<std::string>{"oy-oy", "oy-pau", "pau-oy"}));
+    EXPECT_EQ(r.picks[0].new_contexts, (std::vector<std::string>{"oy-oy+pau", "pau-oy+oy"}));
+    // Step 2: "oy zh" now adds oy-zh, zh-pau and a context; the zh sentences pau-zh, zh-pau:
+    // a tie on diphones that the new word breaks before any context counts.
+    EXPECT_EQ(r.picks[1].text, "zh, a new word");
+    EXPECT_EQ(r.picks[1].new_diphones, (std::vector<std::string>{"pau-zh", "zh-pau"}));
+    EXPECT_EQ(r.picks[1].new_words, (std::vector<std::string>{"zzz"}));
+    // Step 3: "oy zh" and "oy zh again" tie on everything (oy-zh, pau-oy+zh): the earlier one.
+    EXPECT_EQ(r.picks[2].text, "oy zh");
+    EXPECT_EQ(r.picks[2].new_diphones, (std::vector<std::string>{"oy-zh"}));
+    EXPECT_EQ(r.picks[2].new_contexts, (std::vector<std::string>{"pau-oy+zh"}));
+    EXPECT_EQ(r.diphones_after - r.diphones_before, 6);
+    EXPECT_EQ(r.diphones_reachable, r.diphones_after);
+    EXPECT_TRUE(r.missing_after.empty());
+    // --count 1 stops after the first.
+    EXPECT_EQ(suggest_prompts(db, c, 1).picks.size(), 1u);
+}
+
+TEST(SuggestPrompts, ContextsBreakATieOfDiphonesAndWords) {
+    SyntheticCorpusOptions o;
+    o.sentences = 6;
+    const auto db = UnitDatabase::build(synthetic_layout(o.markers), o.rate_hz, synthetic_corpus(o));
+    // After "seed", "plain" and "vowel" both add pau-zh, zh-zh and zh-pau and no word;
+    // "vowel" also has "oy" between two pauses, a syllable context "seed" lacks (its diphones
+    // pau-oy and oy-pau are in "seed").
+    const std::vector<PromptCandidate> c = {
+        {"seed", {"pau", "oy", "zh", "oy", "pau", "oy", "oy", "pau"}, {}},
+        {"plain", {"pau", "zh", "zh", "pau"}, {}},
+        {"vowel", {"pau", "zh", "zh", "pau", "oy", "pau"}, {}},
+    };
+    const auto r = suggest_prompts(db, c, 0);
+    ASSERT_EQ(r.picks.size(), 2u);
+    EXPECT_EQ(r.picks[0].text, "seed");
+    EXPECT_EQ(r.picks[1].text, "vowel");
+    EXPECT_EQ(r.picks[1].new_diphones, (std::vector<std::string>{"pau-zh", "zh-pau", "zh-zh"}));
+    EXPECT_EQ(r.picks[1].new_contexts, (std::vector<std::string>{"pau-oy+pau"}));
 }
