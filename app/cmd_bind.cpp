@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "capture/recorder.h"
 #include "bind/bind.h"
 #include "core/error.h"
 #include "replay/obj.h"
@@ -33,17 +34,21 @@ int run_bind(const BindArgs& a) {
     std::string why;
     if (!o.valid(&why)) throw UsageError(why);
     if (!a.landmarks.empty()) o.landmarks = bind::read_landmarks(a.landmarks);
+    // Both outputs are checked before the fit, and the binding is written last: a preview
+    // that cannot be written leaves no binding behind.
+    capture::check_output_writable(a.out);
+    if (!a.preview.empty()) capture::check_output_writable(a.preview);
     std::fprintf(stderr, "bind: reading %s and %s\n", a.mesh.c_str(), a.markers.c_str());
     const Mesh mesh = replay::read_obj(a.mesh);
     const Take take = replay::read_take(a.markers);
     const bind::BindResult r = bind::bind_take(mesh, a.mesh, take, a.markers, o,
                                                [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); });
-    bind::write_binding(a.out, r.binding);
     if (!a.preview.empty()) {
         Mesh mm = mesh;
         mm.V *= r.binding.mesh_units_mm;
         bind::write_preview(a.preview, mm, r);
     }
+    bind::write_binding(a.out, r.binding);
     const bind::Binding& b = r.binding;
     if (a.json) {
         nlohmann::json markers = nlohmann::json::array();

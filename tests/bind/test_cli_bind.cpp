@@ -65,5 +65,28 @@ TEST(CliBind, RealTakeBindsAndDeformsThroughTheBinding) {
     EXPECT_NE(e3.err.find("nowhere/face.obj"), std::string::npos) << e3.err;
 }
 
+// Outputs that cannot be written fail at once, before the fit, and a preview that cannot be
+// written leaves no binding behind.
+TEST(CliBind, UnwritableOutputsFailBeforeTheFitAndLeaveNothing) {
+    if (!fs::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    MOFRAG_SHARED_DATA_OR_SKIP(obj, "meshes/ict-facekit/generic_neutral_mesh.obj");
+    MOFRAG_SHARED_DATA_OR_SKIP(c3d, "c3d/sample_29__Facial-Sing.c3d");
+    const fs::path dir = test::temp_dir("cli_bind_out");
+    const std::string bin = test::mofrag_binary().string();
+    const std::string in = " bind --mesh " + q(obj) + " --markers " + q(c3d);
+    const auto e1 = test::run_command(bin + in + " --out " + q(dir / "missing" / "b.json"));
+    EXPECT_EQ(e1.exit_code, 1) << e1.err;
+    EXPECT_EQ(lines(e1.err), 1) << e1.err;
+    EXPECT_NE(e1.err.find("does not exist"), std::string::npos) << e1.err;
+    EXPECT_EQ(e1.err.find("bind: reading"), std::string::npos) << "failed after reading: " << e1.err;
+    const auto e2 = test::run_command(bin + in + " --out " + q(dir / "b.json") + " --preview " + q(dir / "missing" / "p.png"));
+    EXPECT_EQ(e2.exit_code, 1) << e2.err;
+    EXPECT_EQ(lines(e2.err), 1) << e2.err;
+    EXPECT_FALSE(fs::exists(dir / "b.json"));
+    const auto e3 = test::run_command(bin + in + " --out " + q(dir));
+    EXPECT_EQ(e3.exit_code, 1) << e3.err;
+    EXPECT_NE(e3.err.find("is a folder"), std::string::npos) << e3.err;
+}
+
 }  // namespace
 }  // namespace mofrag
