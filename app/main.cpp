@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
     add_serve_command(app, run);
     add_monitor_command(app, run);
     add_record_command(app, run);
+    add_session_command(app, run);
     add_replay_command(app, run);
     add_clean_command(app, run);
     add_deform_command(app, run);

@@ -46,6 +46,24 @@ void write_c3d(const std::filesystem::path& path, const Take& take);
 /// Same as write_c3d, into bytes in memory.
 std::string write_c3d_bytes(const Take& take);
 
+/// The analog rate at which audio of `audio_rate` Hz is stored beside points at
+/// `point_rate_hz`: a whole multiple of the point rate, as Vicon systems store it — the
+/// least common multiple of the two when it is at most 4× the audio rate (48 kHz for 16 or
+/// 48 kHz audio at 120 Hz), else the first multiple of the point rate at or above the audio
+/// rate. 0 when either rate is not positive or the point rate is not a whole number of Hz.
+int analog_rate_for_audio(int audio_rate, double point_rate_hz);
+
+/// Audio as ANALOG channels (one per audio channel, labelled "Audio", "Audio2", …, units
+/// "PCM", scale 1/32768 so 16-bit samples are stored exactly) at analog_rate_for_audio,
+/// `frames` point frames long: analog sample i is the audio at time i / analog rate
+/// (linear interpolation; where the analog rate is a whole multiple of the audio rate every
+/// audio sample is stored unchanged), silence past the audio's end. Throws UsageError for
+/// rates no analog rate fits.
+AnalogData audio_as_analog(const Audio& audio, double point_rate_hz, std::int64_t frames);
+
+/// The analog channels labelled "Audio…" as audio at the analog rate; std::nullopt if none.
+std::optional<Audio> analog_audio(const AnalogData& analog);
+
 /// What a C3D file says about itself, beyond the Take (for `mofrag inspect`).
 struct C3dInfo {
     std::string processor;        ///< "Intel", "DEC" or "MIPS"

@@ -76,4 +76,25 @@ void write_wav(const std::filesystem::path& path, const Audio& audio) {
     file.f = nullptr;
 }
 
+void write_wav_s16(const std::filesystem::path& path, const std::vector<std::int16_t>& samples, int rate, int channels) {
+    if (rate <= 0 || channels <= 0 || samples.size() % static_cast<size_t>(channels) != 0)
+        throw Error("write_wav " + path.string() + ": bad format " + std::to_string(channels) + " channels at " +
+                    std::to_string(rate) + " Hz for " + std::to_string(samples.size()) + " samples");
+    SF_INFO info{};
+    info.samplerate = rate;
+    info.channels = channels;
+    info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_16;
+    SndFile file;
+    file.f = sf_open(path.c_str(), SFM_WRITE, &info);
+    if (!file.f) throw IoError(path, std::string("cannot open for writing: ") + sf_strerror(nullptr));
+    const auto frames = static_cast<sf_count_t>(samples.size() / static_cast<size_t>(channels));
+    if (sf_writef_short(file.f, samples.data(), frames) != frames)
+        throw IoError(path, std::string("write failed: ") + sf_strerror(file.f));
+    if (sf_close(file.f) != 0) {
+        file.f = nullptr;
+        throw IoError(path, "close failed");
+    }
+    file.f = nullptr;
+}
+
 }  // namespace mofrag::replay

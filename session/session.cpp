@@ -1,0 +1,746 @@
+#include "session/session.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "capture/audio_capture.h"
+#include "capture/vicon_client.h"
+#include "core/clock.h"
+#include "core/error.h"
+#include "core/take.h"
+#include "live/engine.h"
+#include "live/sources.h"
+#include "replay/c3d.h"
+#include "replay/json_file.h"
+#include "replay/wav.h"
+
+namespace mofrag::session {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+bool SessionOptions::valid(std::string* why) const {
+    auto fail = [&](const std::string& w) {
+        if (why) *why = w;
+        return false;
+    };
+    if (host.empty()) return fail("--feed needs a host");
+    if (port <= 0 || port > 65535) return fail("--feed port must be in [1, 65535]");
+    if (corpus.empty()) return fail("--corpus is required");
+    if (prompts.empty()) return fail("--prompts is required");
+    if (!audio_in && audio_device.empty()) return fail("--audio-device must not be empty");
+    if (audio_rate < 4000 || audio_rate > 192000) return fail("--audio-rate must be in [4000, 192000] Hz");
+    if (!(feed_timeout_s > 0)) return fail("feed timeout must be > 0");
+    if (!(stall_s > 0)) return fail("stall time must be > 0");
+    if (!(vad_start_s > 0 && vad_stop_s > 0)) return fail("voice activity times must be > 0");
+    return true;
+}
+
+std::vector<std::string> read_prompts(const fs::path& path) {
+    replay::require_not_folder(path);
+    std::ifstream in(path);
+    if (!in) throw IoError(path, std::string("cannot open prompts: ") + std::strerror(errno));
+    std::vector<std::string> out;
+    std::string line;
+    while (std::getline(in, line)) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        const auto b = line.find_first_not_of(" \t");
+        if (b == std::string::npos || line[b] == '#') continue;
+        const auto e = line.find_last_not_of(" \t");
+        out.push_back(line.substr(b, e - b + 1));
+    }
+    if (out.empty()) throw Error(path.string() + ": no prompts (one a line; blank lines and # comments are skipped)");
+    return out;
+}
+
+namespace {
+
+// Writes bytes to a new file; on any failure removes it and throws IoError with the reason.
+void write_file_checked(const fs::path& path, const std::string& bytes) {
+    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) throw IoError(path, std::string("cannot create: ") + std::strerror(errno));
+    size_t done = 0;
+    while (done < bytes.size()) {
+        const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) {
+            const int e = w < 0 ? errno : ENOSPC;
+            ::close(fd);
+            std::error_code ec;
+            fs::remove(path, ec);
+            throw IoError(path, std::string("write failed: ") + std::strerror(e));
+        }
+        done += static_cast<size_t>(w);
+    }
+    if (::fsync(fd) != 0 || ::close(fd) != 0) {
+        const int e = errno;
+        std::error_code ec;
+        fs::remove(path, ec);
+        throw IoError(path, std::string("write failed: ") + std::strerror(e));
+    }
+}
+
+// Replaces a small file atomically (temp file + rename).
+void replace_file(const fs::path& path, const std::string& bytes) {
+    fs::path tmp = path;
+    tmp += ".tmp";
+    write_file_checked(tmp, bytes);
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) {
+        fs::remove(tmp, ec);
+        throw IoError(path, "cannot replace: " + ec.message());
+    }
+}
+
+// Where the take's sound comes from: a capture device, or a WAV paired with the feed.
+class AudioIn {
+public:
+    virtual ~AudioIn() = default;
+    virtual int rate() const = 0;
+    virtual int channels() const = 0;
+    virtual std::int64_t frames() const = 0;
+    virtual double time_of(std::int64_t i) const = 0;
+    virtual std::int64_t frame_at(double t) const = 0;
+    virtual std::vector<std::int16_t> samples(std::int64_t a, std::int64_t b) const = 0;
+    virtual std::string error() const = 0;
+    /// The feed's first frame arrived at clock time t (a WAV starts there).
+    virtual void feed_started(double t) { (void)t; }
+};
+
+class DeviceIn final : public AudioIn {
+public:
+    DeviceIn(const std::string& device, int rate, const Clock* clock) {
+        capture::AudioCaptureOptions o;
+        o.device = device;
+        o.rate = rate;
+        cap_ = std::make_unique<capture::AudioCapture>(o, clock);
+        cap_->start();
+    }
+    int rate() const override { return cap_->rate(); }
+    int channels() const override { return cap_->channels(); }
+    std::int64_t frames() const override { return cap_->frames(); }
+    double time_of(std::int64_t i) const override { return cap_->time_of(i); }
+    std::int64_t frame_at(double t) const override { return cap_->frame_at(t); }
+    std::vector<std::int16_t> samples(std::int64_t a, std::int64_t b) const override { return cap_->samples(a, b); }
+    std::string error() const override { return cap_->error(); }
+
+private:
+    std::unique_ptr<capture::AudioCapture> cap_;
+};
+
+class WavIn final : public AudioIn {
+public:
+    WavIn(const fs::path& path, const Clock* clock) : clock_(clock) {
+        const Audio a = replay::read_wav(path);
+        if (a.samples.empty()) throw UsageError(path.string() + ": the recording is empty");
+        rate_ = a.sample_rate;
+        channels_ = a.channels;
+        data_.resize(a.samples.size());
+        for (size_t i = 0; i < data_.size(); ++i)
+            data_[i] = static_cast<std::int16_t>(std::clamp(std::lrint(a.samples[i] * 32768.0), -32768L, 32767L));
+    }
+    int rate() const override { return rate_; }
+    int channels() const override { return channels_; }
+    std::int64_t total() const { return static_cast<std::int64_t>(data_.size()) / channels_; }
+    std::int64_t frames() const override {
+        if (!started_) return 0;
+        const auto n = static_cast<std::int64_t>((clock_->now_s() - t0_) * rate_);
+        return std::clamp<std::int64_t>(n, 0, total());
+    }
+    double time_of(std::int64_t i) const override { return t0_ + static_cast<double>(i) / rate_; }
+    std::int64_t frame_at(double t) const override {
+        return std::max<std::int64_t>(0, static_cast<std::int64_t>(std::ceil((t - t0_) * rate_ - 1e-9)));
+    }
+    std::vector<std::int16_t> samples(std::int64_t a, std::int64_t b) const override {
+        a = std::clamp<std::int64_t>(a, 0, total());
+        b = std::clamp<std::int64_t>(b, a, total());
+        return {data_.begin() + a * channels_, data_.begin() + b * channels_};
+    }
+    std::string error() const override { return ""; }
+    void feed_started(double t) override {
+        t0_ = t;
+        started_ = true;
+    }
+
+private:
+    const Clock* clock_;
+    int rate_ = 0, channels_ = 1;
+    std::vector<std::int16_t> data_;
+    std::atomic<bool> started_{false};
+    double t0_ = 0;
+};
+
+// The engine's sink that keeps the frames of the take being recorded.
+class TakeSink final : public live::Sink {
+public:
+    void frame(const live::EngineFrame& f) noexcept override {
+        std::lock_guard lock(mutex_);
+        last_receive_s_ = f.pipeline->raw.receive_time_s;
+        ++received_total_;
+        if (!recording_) return;
+        try {
+            frames_.push_back(f.pipeline->raw);
+        } catch (...) {
+            overflow_ = true;
+        }
+    }
+    void start() {
+        std::lock_guard lock(mutex_);
+        frames_.clear();
+        overflow_ = false;
+        recording_ = true;
+    }
+    std::vector<MarkerFrame> stop() {
+        std::lock_guard lock(mutex_);
+        recording_ = false;
+        return std::move(frames_);
+    }
+    std::int64_t recorded() const {
+        std::lock_guard lock(mutex_);
+        return static_cast<std::int64_t>(frames_.size());
+    }
+    double last_receive_s() const {
+        std::lock_guard lock(mutex_);
+        return last_receive_s_;
+    }
+    std::int64_t received_total() const {
+        std::lock_guard lock(mutex_);
+        return received_total_;
+    }
+
+private:
+    mutable std::mutex mutex_;
+    bool recording_ = false, overflow_ = false;
+    std::vector<MarkerFrame> frames_;
+    double last_receive_s_ = 0;
+    std::int64_t received_total_ = 0;
+};
+
+// The feed on its own thread: client → engine → take sink.
+class Feed {
+public:
+    Feed(const SessionOptions& o, const Clock* clock) : host_(o.host), port_(o.port) {
+        client_ = live::open_feed(o.host, o.port, clock, nullptr, [](const std::string&) {});
+        clock_ = clock;
+    }
+    ~Feed() { stop(); }
+    // Waits for the first frame and builds the engine; false on timeout.
+    bool start(double timeout_s) {
+        const double until = clock_->now_s() + timeout_s;
+        std::optional<MarkerFrame> first;
+        while (!first && clock_->now_s() < until) {
+            if (!client_->wait_ready(0.1)) continue;
+            first = client_->next();
+        }
+        if (!first) return false;
+        first_receive_s_ = first->receive_time_s;
+        layout_ = client_->layout();
+        rate_ = client_->rate_hz();
+        live::EngineOptions eo;
+        engine_ = std::make_unique<live::Engine>(layout_, rate_, eo, nullptr, clock_);
+        engine_->add_sink(&sink_);
+        thread_ = std::thread([this, f = std::move(*first)]() mutable {
+            engine_->process(f);
+            while (!stop_.load()) {
+                auto next = client_->next();
+                if (!next) {
+                    if (client_->finished()) break;
+                    continue;
+                }
+                if (next->size() != layout_.size()) continue;  // a changed layout is not recorded
+                engine_->process(*next);
+            }
+        });
+        return true;
+    }
+    void stop() {
+        stop_.store(true);
+        if (thread_.joinable()) thread_.join();
+        if (client_) client_->stop();
+    }
+    TakeSink& sink() { return sink_; }
+    const MarkerLayout& layout() const { return layout_; }
+    double rate() const { return rate_; }
+    double first_receive_s() const { return first_receive_s_; }
+    std::uint64_t disconnects() const { return client_->stats().disconnects; }
+    bool connected() const { return client_->connected(); }
+    std::string address() const { return host_ + ":" + std::to_string(port_); }
+
+private:
+    std::string host_;
+    int port_;
+    const Clock* clock_ = nullptr;
+    std::unique_ptr<capture::ViconClient> client_;
+    std::unique_ptr<live::Engine> engine_;
+    TakeSink sink_;
+    MarkerLayout layout_;
+    double rate_ = 0;
+    double first_receive_s_ = 0;
+    std::atomic<bool> stop_{false};
+    std::thread thread_;
+};
+
+// Lines from the command stream on a thread of their own (so voice activity and the feed
+// are watched while waiting for a key).
+class Commands {
+public:
+    explicit Commands(std::istream& in) {
+        thread_ = std::thread([this, &in] {
+            std::string line;
+            while (std::getline(in, line)) {
+                if (!line.empty() && line.back() == '\r') line.pop_back();
+                std::lock_guard lock(mutex_);
+                lines_.push_back(line);
+                cv_.notify_all();
+            }
+            std::lock_guard lock(mutex_);
+            eof_ = true;
+            cv_.notify_all();
+        });
+        thread_.detach();  // a terminal read cannot be interrupted; the thread ends with the input
+    }
+    /// The next command within timeout_s; "q" at end of input; nullopt on timeout.
+    std::optional<std::string> next(double timeout_s) {
+        std::unique_lock lock(mutex_);
+        cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return !lines_.empty() || eof_; });
+        if (!lines_.empty()) {
+            std::string l = lines_.front();
+            lines_.pop_front();
+            const auto b = l.find_first_not_of(" \t");
+            return b == std::string::npos ? std::string() : l.substr(b, l.find_last_not_of(" \t") - b + 1);
+        }
+        if (eof_) return std::string("q");
+        return std::nullopt;
+    }
+
+private:
+    std::thread thread_;
+    std::mutex mutex_;
+    std::condition_variable cv_;
+    std::deque<std::string> lines_;
+    bool eof_ = false;
+};
+
+struct PromptState {
+    std::string text;
+    std::string status = "pending";  // pending, recorded, skipped
+    std::vector<std::string> takes;  // every take of this prompt, oldest first
+    std::string accepted;            // the take accepted into the corpus, if any
+};
+
+struct State {
+    std::vector<PromptState> prompts;
+    int current = 0;
+};
+
+json state_json(const State& s, const fs::path& prompts_file) {
+    json j;
+    j["version"] = 1;
+    j["prompts_file"] = replay::json_path(prompts_file);
+    j["current"] = s.current;
+    j["prompts"] = json::array();
+    for (const auto& p : s.prompts)
+        j["prompts"].push_back({{"text", p.text}, {"status", p.status}, {"takes", p.takes}, {"accepted", p.accepted}});
+    return j;
+}
+
+// The saved state for these prompts (matched by text; new prompts are pending).
+State load_state(const fs::path& file, const std::vector<std::string>& prompts, bool* resumed) {
+    State s;
+    for (const auto& p : prompts) s.prompts.push_back({p, "pending", {}, ""});
+    *resumed = false;
+    if (!fs::exists(file)) return s;
+    const json j = replay::read_json_file(file);
+    if (!j.is_object() || !j.contains("prompts") || !j["prompts"].is_array())
+        throw FormatError(file, "not a session state file (no prompts array)");
+    std::vector<bool> used(s.prompts.size(), false);
+    for (const auto& e : j["prompts"]) {
+        const std::string text = e.value("text", "");
+        for (size_t i = 0; i < s.prompts.size(); ++i) {
+            if (used[i] || s.prompts[i].text != text) continue;
+            used[i] = true;
+            s.prompts[i].status = e.value("status", "pending");
+            s.prompts[i].takes = e.value("takes", std::vector<std::string>{});
+            s.prompts[i].accepted = e.value("accepted", "");
+            break;
+        }
+    }
+    *resumed = true;
+    return s;
+}
+
+int first_pending(const State& s, int from) {
+    const int n = static_cast<int>(s.prompts.size());
+    for (int k = 0; k < n; ++k) {
+        const int i = (from + k) % n;
+        if (s.prompts[static_cast<size_t>(i)].status == "pending") return i;
+    }
+    return -1;
+}
+
+std::string take_name(const fs::path& dir, int prompt) {
+    char stem[32];
+    for (int t = 1;; ++t) {
+        std::snprintf(stem, sizeof stem, "p%03d_t%d", prompt + 1, t);
+        const std::string s = stem;
+        if (!fs::exists(dir / (s + ".c3d")) && !fs::exists(dir / (s + ".wav")) && !fs::exists(dir / (s + ".take.json")))
+            return s;
+    }
+}
+
+json take_json(const TakeRecord& t, double rate, const std::string& feed, const std::string& audio_source) {
+    json j = {{"version", 1},
+              {"name", t.name},
+              {"prompt", t.prompt},
+              {"text", t.text},
+              {"feed", feed},
+              {"rate_hz", rate},
+              {"frames", t.frames},
+              {"received", t.received},
+              {"audio", audio_source},
+              {"audio_rate", t.audio_rate},
+              {"audio_samples", t.audio_samples},
+              {"analog_rate", t.analog_rate},
+              {"audio_offset_s", t.audio_offset_s},
+              {"motion_start_s", t.motion_start_s},
+              {"feed_dropped", t.feed_dropped},
+              {"retaken", false}};
+    if (!t.audio_error.empty()) j["audio_error"] = t.audio_error;
+    return j;
+}
+
+// Marks an earlier take's sidecar as retaken (the take's own files are left as they are).
+void mark_retaken(const fs::path& dir, const std::string& name, const std::string& by) {
+    const fs::path p = dir / (name + ".take.json");
+    if (!fs::exists(p)) return;
+    json j = replay::read_json_file(p);
+    j["retaken"] = true;
+    j["retaken_by"] = by;
+    replace_file(p, j.dump(2) + "\n");
+}
+
+// Voice activity on the audio: RMS over 20 ms windows against a threshold.
+class Vad {
+public:
+    Vad(const SessionOptions& o, const AudioIn& audio) : o_(o), audio_(audio) {
+        win_ = std::max(1, audio.rate() / 50);
+        threshold_ = 32768.0 * std::pow(10.0, o.vad_threshold_db / 20.0);
+    }
+    void reset_to(std::int64_t i) {
+        pos_ = i;
+        run_ = 0;
+        onset_ = -1;
+    }
+    /// Scans new audio; returns the sample frame where `voiced` (true: voice, false:
+    /// silence) began and lasted long enough, or -1.
+    std::int64_t scan(bool voiced) {
+        const std::int64_t avail = audio_.frames();
+        const std::int64_t need = static_cast<std::int64_t>((voiced ? o_.vad_start_s : o_.vad_stop_s) * audio_.rate());
+        while (pos_ + win_ <= avail) {
+            const auto s = audio_.samples(pos_, pos_ + win_);
+            double e = 0;
+            for (auto v : s) e += static_cast<double>(v) * v;
+            const bool is_voice = std::sqrt(e / static_cast<double>(std::max<size_t>(s.size(), 1))) >= threshold_;
+            if (is_voice == voiced) {
+                if (onset_ < 0) onset_ = pos_;
+                run_ += win_;
+            } else {
+                onset_ = -1;
+                run_ = 0;
+            }
+            pos_ += win_;
+            if (onset_ >= 0 && run_ >= need) return onset_;
+        }
+        return -1;
+    }
+
+private:
+    const SessionOptions& o_;
+    const AudioIn& audio_;
+    int win_ = 320;
+    double threshold_ = 0;
+    std::int64_t pos_ = 0, run_ = 0, onset_ = -1;
+};
+
+}  // namespace
+
+SessionSummary run_session(const SessionOptions& o, std::istream& input) {
+    std::string why;
+    if (!o.valid(&why)) throw UsageError(why);
+    const std::vector<std::string> prompts = read_prompts(o.prompts);
+    auto ui = [&](const std::string& line) {
+        if (o.ui) o.ui(line);
+    };
+    auto warn = [&](const std::string& line) {
+        if (o.warn)
+            o.warn(line);
+        else
+            std::cerr << "mofrag: warning: " << line << std::endl;
+    };
+    std::error_code ec;
+    fs::create_directories(o.corpus, ec);
+    if (!fs::is_directory(o.corpus)) throw IoError(o.corpus, "cannot create the corpus folder" + (ec ? ": " + ec.message() : std::string()));
+    const fs::path state_file = o.corpus / "session.json";
+    SessionSummary sum;
+    State state = load_state(state_file, prompts, &sum.resumed);
+    sum.prompts = static_cast<int>(prompts.size());
+    auto save = [&] { replace_file(state_file, state_json(state, o.prompts).dump(2) + "\n"); };
+    auto count = [&] {
+        sum.recorded = static_cast<int>(std::count_if(state.prompts.begin(), state.prompts.end(),
+                                                      [](const PromptState& p) { return p.status == "recorded"; }));
+        sum.skipped = static_cast<int>(std::count_if(state.prompts.begin(), state.prompts.end(),
+                                                     [](const PromptState& p) { return p.status == "skipped"; }));
+        sum.finished = first_pending(state, 0) < 0;
+    };
+    int cur = first_pending(state, 0);
+    sum.resumed_at = std::max(cur, 0);
+    count();
+    if (cur < 0) {
+        ui("every prompt is recorded or skipped; nothing to do");
+        return sum;
+    }
+
+    // Audio first (a missing device is reported before anything else), then the feed; the
+    // same monotonic clock stamps both.
+    SteadyClock clock;
+    std::unique_ptr<AudioIn> audio;
+    if (o.audio_in) {
+        audio = std::make_unique<WavIn>(*o.audio_in, &clock);
+        sum.audio_source = replay::json_path(*o.audio_in);
+    } else {
+        audio = std::make_unique<DeviceIn>(o.audio_device, o.audio_rate, &clock);
+        sum.audio_source = "device " + o.audio_device;
+    }
+    Feed feed(o, &clock);
+    if (!feed.start(o.feed_timeout_s))
+        throw Error("no feed at " + feed.address() + " (no frame within " + std::to_string(static_cast<int>(o.feed_timeout_s)) +
+                    " s)");
+    audio->feed_started(feed.first_receive_s());
+    sum.feed_rate_hz = feed.rate();
+    const double rate = feed.rate() > 0 ? feed.rate() : 120;
+    save();
+
+    Commands commands(input);
+    Vad vad(o, *audio);
+    bool recording = false;
+    double take_started_s = 0;
+    std::uint64_t disconnects0 = 0;
+    bool stalled = false;
+    auto show = [&] {
+        const auto& p = state.prompts[static_cast<size_t>(cur)];
+        ui("prompt " + std::to_string(cur + 1) + "/" + std::to_string(prompts.size()) + ": " + p.text +
+           (p.takes.empty() ? "" : "  (" + std::to_string(p.takes.size()) + " take(s))"));
+        ui(o.vad ? "  speak to record · r retake · s skip · n next · a accept · q quit"
+                 : "  Enter start/stop · r retake · s skip · n next · a accept · q quit");
+    };
+    auto start_take = [&] {
+        if (!audio->error().empty()) throw Error(audio->error());
+        feed.sink().start();
+        take_started_s = clock.now_s();
+        disconnects0 = feed.disconnects();
+        stalled = false;
+        recording = true;
+        ui("  recording …");
+    };
+    // Stops the take and writes it; returns false if the take held no frame.
+    auto stop_take = [&]() -> bool {
+        recording = false;
+        std::vector<MarkerFrame> got = feed.sink().stop();
+        const bool dropped = stalled || feed.disconnects() != disconnects0;
+        auto& p = state.prompts[static_cast<size_t>(cur)];
+        if (got.empty()) {
+            warn("no frame arrived from " + feed.address() + " during the take; nothing written");
+            return false;
+        }
+        TakeRecord t;
+        t.name = take_name(o.corpus, cur);
+        t.prompt = cur;
+        t.text = p.text;
+        t.c3d = o.corpus / (t.name + ".c3d");
+        t.wav = o.corpus / (t.name + ".wav");
+        t.sidecar = o.corpus / (t.name + ".take.json");
+        t.received = static_cast<std::int64_t>(got.size());
+        t.feed_dropped = dropped;
+        t.motion_start_s = got.front().receive_time_s;
+        // Frames by number: numbers never received become occluded frames.
+        Take take;
+        take.layout = feed.layout();
+        take.rate_hz = rate;
+        const std::int64_t first = got.front().index;
+        std::int64_t last = first;
+        for (const auto& f : got) last = std::max(last, f.index);
+        take.first_frame = 1;
+        take.frames.assign(static_cast<size_t>(last - first + 1), MarkerFrame(take.layout.size()));
+        for (std::int64_t k = 0; k <= last - first; ++k) take.frames[static_cast<size_t>(k)].index = first + k;
+        for (const auto& f : got)
+            if (f.index >= first) take.frames[static_cast<size_t>(f.index - first)] = f;
+        t.frames = take.frame_count();
+        take.metadata["prompt"] = p.text;
+        take.metadata["source"] = "mofrag session";
+        // The audio over the take: from the first frame's time, as long as the frames.
+        const int ar = audio->rate();
+        const std::int64_t a0 = audio->frame_at(t.motion_start_s);
+        const std::int64_t want = static_cast<std::int64_t>(std::llround(static_cast<double>(t.frames) * ar / rate));
+        const double deadline = clock.now_s() + 1.0;  // let the device deliver the take's end
+        while (audio->frames() < a0 + want && audio->error().empty() && clock.now_s() < deadline)
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        std::vector<std::int16_t> pcm = audio->samples(a0, a0 + want);
+        t.audio_rate = ar;
+        t.audio_samples = static_cast<std::int64_t>(pcm.size()) / audio->channels();
+        t.audio_offset_s = audio->time_of(a0) - t.motion_start_s;
+        if (!audio->error().empty())
+            t.audio_error = audio->error();
+        else if (t.audio_samples == 0)
+            t.audio_error = "no audio was captured during the take";
+        if (t.audio_samples > 0) {
+            const Audio sound = capture::to_audio(pcm, ar, audio->channels());
+            take.analog = replay::audio_as_analog(sound, rate, t.frames);
+            t.analog_rate = static_cast<int>(take.analog->rate_hz);
+        }
+        const std::string c3d_bytes = replay::write_c3d_bytes(take);
+        try {
+            write_file_checked(t.c3d, c3d_bytes);
+            if (t.audio_samples > 0) replay::write_wav_s16(t.wav, pcm, ar, audio->channels());
+            write_file_checked(t.sidecar, take_json(t, rate, feed.address(), sum.audio_source).dump(2) + "\n");
+        } catch (const Error&) {
+            fs::remove(t.c3d, ec);
+            fs::remove(t.wav, ec);
+            fs::remove(t.sidecar, ec);
+            throw;
+        }
+        if (!p.takes.empty() && p.status == "recorded") {
+            mark_retaken(o.corpus, p.takes.back(), t.name);
+            sum.retaken.push_back(p.takes.back());
+        }
+        p.takes.push_back(t.name);
+        p.status = "recorded";
+        save();
+        sum.takes.push_back(t);
+        ui("  wrote " + t.name + ": " + std::to_string(t.frames) + " frames, " + std::to_string(t.audio_samples) +
+           " audio samples" + (t.feed_dropped ? " (feed dropped during the take: marked)" : ""));
+        if (t.feed_dropped) warn("feed " + feed.address() + " dropped during take " + t.name + " (kept, marked feed_dropped)");
+        if (o.on_take) o.on_take(t);
+        if (!t.audio_error.empty()) throw Error(t.audio_error + " (take " + t.name + " written without sound, marked)");
+        return true;
+    };
+    auto move_on = [&](int from) {
+        cur = first_pending(state, from);
+        state.current = std::max(cur, 0);
+        save();
+        count();
+        if (cur >= 0) show();
+    };
+
+    show();
+    bool quit = false;
+    while (!quit && cur >= 0) {
+        const auto cmd = commands.next(0.02);
+        if (recording) {
+            const double last = feed.sink().last_receive_s();
+            if (clock.now_s() - std::max(last, take_started_s) > o.stall_s) stalled = true;
+        }
+        if (!cmd) {
+            if (o.vad) {
+                if (!recording) {
+                    const std::int64_t onset = vad.scan(true);
+                    if (onset >= 0) {
+                        start_take();
+                        vad.reset_to(audio->frames());
+                    }
+                } else if (vad.scan(false) >= 0) {
+                    stop_take();
+                }
+            }
+            continue;
+        }
+        const std::string& c = *cmd;
+        if (c.empty()) {
+            if (recording)
+                stop_take();
+            else
+                start_take();
+        } else if (c == "r") {
+            if (recording) stop_take();
+            start_take();
+        } else if (c == "s") {
+            if (recording) stop_take();
+            state.prompts[static_cast<size_t>(cur)].status = "skipped";
+            move_on(cur + 1);
+        } else if (c == "n") {
+            if (recording) stop_take();
+            const int here = cur;
+            cur = first_pending(state, here + 1);
+            if (cur < 0 && state.prompts[static_cast<size_t>(here)].status == "pending") cur = here;
+            state.current = std::max(cur, 0);
+            save();
+            count();
+            if (cur >= 0) show();
+        } else if (c == "a") {
+            if (recording) stop_take();
+            auto& p = state.prompts[static_cast<size_t>(cur)];
+            if (p.takes.empty()) {
+                ui("  nothing to accept: no take of this prompt yet");
+            } else if (!sum.takes.empty() && sum.takes.back().name == p.takes.back()) {
+                const bool ok = o.on_accept ? o.on_accept(sum.takes.back()) : true;
+                if (ok) p.accepted = p.takes.back();
+                save();
+                ui(ok ? "  accepted " + p.takes.back() : "  " + p.takes.back() + " was not accepted");
+            }
+        } else if (c == "q") {
+            if (recording) stop_take();
+            quit = true;
+        } else {
+            ui("  unknown command '" + c + "' (Enter, r, s, n, a, q)");
+        }
+        if (!recording && o.vad) vad.reset_to(audio->frames());
+    }
+    state.current = std::max(cur, 0);
+    save();
+    count();
+    feed.stop();
+    return sum;
+}
+
+std::string summary_json(const SessionSummary& s) {
+    json j;
+    j["prompts"] = s.prompts;
+    j["resumed"] = s.resumed;
+    j["resumed_at"] = s.resumed_at;
+    j["recorded"] = s.recorded;
+    j["skipped"] = s.skipped;
+    j["finished"] = s.finished;
+    j["feed_rate_hz"] = s.feed_rate_hz;
+    j["audio"] = s.audio_source;
+    j["retaken"] = s.retaken;
+    j["takes"] = json::array();
+    for (const auto& t : s.takes)
+        j["takes"].push_back({{"name", t.name},
+                              {"prompt", t.prompt},
+                              {"text", t.text},
+                              {"frames", t.frames},
+                              {"received", t.received},
+                              {"audio_rate", t.audio_rate},
+                              {"audio_samples", t.audio_samples},
+                              {"analog_rate", t.analog_rate},
+                              {"audio_offset_s", t.audio_offset_s},
+                              {"feed_dropped", t.feed_dropped},
+                              {"c3d", replay::json_path(t.c3d)}});
+    return j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+}  // namespace mofrag::session

@@ -1,0 +1,99 @@
+#pragma once
+// A recording session for extending a corpus: one take per prompt from a live feed (the
+// live path's feed source and engine, so a take holds exactly what a monitor shows) with
+// its audio on the same monotonic clock, start / stop on a command (or by voice activity),
+// retake / skip / next, resumable from a state file in the corpus folder. A take is never
+// overwritten: a retake gets a new name and the old one is kept and marked.
+//
+// Each take NAME (p<prompt>_t<take>) writes NAME.c3d (markers, and the audio as ANALOG
+// channels at a whole multiple of the frame rate), NAME.wav (the captured samples as they
+// are) and NAME.take.json (prompt, frame and sample counts, the measured audio/motion
+// offset, whether the feed dropped during the take). The folder's session.json holds the
+// prompts' state.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <istream>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace mofrag::session {
+
+/// A take as written.
+struct TakeRecord {
+    std::string name;                 ///< file stem, e.g. "p002_t1"
+    int prompt = 0;                   ///< 0-based prompt index
+    std::string text;                 ///< the prompt
+    std::filesystem::path c3d, wav, sidecar;
+    std::int64_t frames = 0;          ///< point frames in the C3D (gaps occluded)
+    std::int64_t received = 0;        ///< frames received during the take
+    std::int64_t audio_samples = 0;   ///< sample frames in NAME.wav
+    int audio_rate = 0;               ///< of NAME.wav
+    int analog_rate = 0;              ///< of the C3D's audio channel
+    /// Clock time of the first audio sample minus that of the first frame, s: audio sample i
+    /// belongs to motion time audio_offset_s + i / audio_rate after the first frame.
+    double audio_offset_s = 0;
+    double motion_start_s = 0;        ///< clock time the first frame was received
+    bool feed_dropped = false;        ///< the feed disconnected or stalled during the take
+    std::string audio_error;          ///< why there is no sound (the take is then markers only)
+};
+
+/// Settings of a session.
+struct SessionOptions {
+    std::string host = "127.0.0.1";
+    int port = 801;
+    std::filesystem::path corpus;     ///< folder the takes and session.json go to (created)
+    std::filesystem::path prompts;    ///< one prompt a line (blank lines and # comments skipped)
+    std::string audio_device = "default";
+    int audio_rate = 48000;           ///< capture rate asked of the device
+    /// A rehearsal recording instead of a device: its sample 0 is paired with the first
+    /// frame the feed delivers.
+    std::optional<std::filesystem::path> audio_in;
+    bool vad = false;                 ///< start / stop takes by voice activity
+    double vad_threshold_db = -35;    ///< RMS level over 20 ms windows that counts as voice, dBFS
+    double vad_start_s = 0.1;         ///< voice this long starts a take
+    double vad_stop_s = 0.6;          ///< silence this long stops it
+    double feed_timeout_s = 5;        ///< no first frame within this long: "no feed"
+    double stall_s = 0.5;             ///< no frame for this long during a take: the feed dropped
+    /// Called after each take is written (the seam for labelling it, e.g. NAME.TextGrid).
+    std::function<void(const TakeRecord&)> on_take;
+    /// Called on `a` (accept) for the prompt's newest take (the seam for adding it to the
+    /// corpus); its return value is recorded as accepted / not.
+    std::function<bool(const TakeRecord&)> on_accept;
+    /// Receives the terminal UI's lines (prompt, state); default none.
+    std::function<void(const std::string&)> ui;
+    /// Receives warnings ("mofrag: warning: …"); default stderr.
+    std::function<void(const std::string&)> warn;
+    bool valid(std::string* why) const;
+};
+
+/// How a session went.
+struct SessionSummary {
+    int prompts = 0;
+    int resumed_at = 0;               ///< prompt the session started at (0 unless resumed)
+    bool resumed = false;
+    int recorded = 0;                 ///< prompts with a kept take
+    int skipped = 0;
+    bool finished = false;            ///< every prompt recorded or skipped
+    std::vector<TakeRecord> takes;    ///< written in this run, in order
+    std::vector<std::string> retaken; ///< earlier takes marked as retaken in this run
+    double feed_rate_hz = 0;
+    std::string audio_source;         ///< "device NAME" or the WAV's path
+};
+
+/// The prompts of a file. Throws IoError (missing / unreadable), Error (no prompt in it).
+std::vector<std::string> read_prompts(const std::filesystem::path& path);
+
+/// Runs a session, reading commands a line at a time from `commands` (a terminal or a pipe):
+/// "" (Enter) start / stop, "r" retake, "s" skip, "n" next, "a" accept, "q" quit; end of
+/// input quits. A take in progress is stopped and written before quitting. Throws
+/// UsageError (options, prompts), IoError (a write failed: that take is removed, earlier
+/// ones are kept), Error (no feed, audio device): one line each. The state is saved after
+/// every change.
+SessionSummary run_session(const SessionOptions& options, std::istream& commands);
+
+/// The summary as JSON text (for --json).
+std::string summary_json(const SessionSummary& summary);
+
+}  // namespace mofrag::session
