@@ -129,8 +129,8 @@ public:
         o.device = device;
         o.rate = rate;
         cap_ = std::make_unique<capture::AudioCapture>(o, clock);
-        cap_->start();
     }
+    void feed_started(double) override { cap_->start(); }
     int rate() const override { return cap_->rate(); }
     int channels() const override { return cap_->channels(); }
     std::int64_t frames() const override { return cap_->frames(); }
@@ -239,8 +239,9 @@ public:
         clock_ = clock;
     }
     ~Feed() { stop(); }
-    // Waits for the first frame and builds the engine; false on timeout.
-    bool start(double timeout_s) {
+    // Waits for the first frame and builds the engine; false on timeout. `first_frame` is
+    // called with its receive time as soon as it arrives.
+    bool start(double timeout_s, const std::function<void(double)>& first_frame) {
         const double until = clock_->now_s() + timeout_s;
         std::optional<MarkerFrame> first;
         while (!first && clock_->now_s() < until) {
@@ -249,6 +250,7 @@ public:
         }
         if (!first) return false;
         first_receive_s_ = first->receive_time_s;
+        first_frame(first_receive_s_);
         layout_ = client_->layout();
         rate_ = client_->rate_hz();
         live::EngineOptions eo;
@@ -527,10 +529,11 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         sum.audio_source = "device " + o.audio_device;
     }
     Feed feed(o, &clock);
-    if (!feed.start(o.feed_timeout_s))
+    // The capture starts with the feed: the first sound and the first frame are stamped
+    // within moments of each other, and nothing is held from before the motion exists.
+    if (!feed.start(o.feed_timeout_s, [&](double t) { audio->feed_started(t); }))
         throw Error("no feed at " + feed.address() + " (no frame within " + std::to_string(static_cast<int>(o.feed_timeout_s)) +
                     " s)");
-    audio->feed_started(feed.first_receive_s());
     sum.feed_rate_hz = feed.rate();
     const double rate = feed.rate() > 0 ? feed.rate() : 120;
     save();

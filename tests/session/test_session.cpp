@@ -1,0 +1,329 @@
+// `mofrag session` as a real process against real components: a built-in take (simulated
+// by `mofrag simulate`) served by `mofrag serve` over loopback TCP, its WAV played as the
+// microphone through ALSA's `file` plugin, the session driven from a pipe. Every written
+// take is checked against the source: markers identical, audio identical after the
+// measured offset, offset error within one mocap frame. Also the session's errors (no feed,
+// missing device, missing / empty prompts, a feed that ends mid-take, a full disk) and
+// resume / retake (a take is never overwritten).
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "replay/c3d.h"
+#include "replay/wav.h"
+#include "tests/support/test_support.h"
+
+namespace mofrag {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct Source {
+    fs::path dir, c3d, wav, mic_conf;
+    Take take;
+    std::vector<std::int16_t> pcm;  // the WAV's samples
+    int rate = 0;
+};
+
+const Source& source() {
+    static const Source s = [] {
+        Source s;
+        s.dir = test::temp_dir("session_src");
+        test::write_file(s.dir / "text.txt", "the quick brown fox jumps over the lazy dog by the river\n");
+        const auto r = test::run_command(test::mofrag_binary().string() + " simulate --out " + (s.dir / "actor").string() +
+                                         " --text " + (s.dir / "text.txt").string() + " --seed 7");
+        EXPECT_EQ(r.exit_code, 0) << r.err;
+        s.c3d = s.dir / "actor" / "take_001.c3d";
+        s.wav = s.dir / "actor" / "take_001.wav";
+        replay::C3dReadOptions ro;
+        ro.warn = [](const std::string&) {};
+        s.take = replay::read_c3d(s.c3d, ro);
+        const Audio a = replay::read_wav(s.wav);
+        s.rate = a.sample_rate;
+        for (float v : a.samples) s.pcm.push_back(static_cast<std::int16_t>(std::lrint(v * 32768.f)));
+        // The microphone: the WAV's samples, raw, behind ALSA's file plugin.
+        std::ofstream(s.dir / "mic.raw", std::ios::binary)
+            .write(reinterpret_cast<const char*>(s.pcm.data()), static_cast<std::streamsize>(s.pcm.size() * 2));
+        s.mic_conf = s.dir / "asound.conf";
+        std::ofstream(s.mic_conf) << "pcm.fakemic {\n  type file\n  slave.pcm \"null\"\n  file \"/dev/null\"\n  infile \""
+                                  << (s.dir / "mic.raw").string() << "\"\n  format \"raw\"\n}\n";
+        return s;
+    }();
+    return s;
+}
+
+// `mofrag serve TAKE --port 0 --wait-client` in the background; the port it bound.
+struct Server {
+    pid_t pid = -1;
+    int port = 0;
+    explicit Server(const fs::path& take, const std::string& extra = "") {
+        const auto log = test::temp_dir("serve") / "serve.log";
+        const auto r = test::run_command(test::mofrag_binary().string() + " serve " + take.string() +
+                                         " --port 0 --wait-client " + extra + " > " + log.string() + " 2>&1 & echo $!");
+        pid = std::stoi(r.out);
+        for (int i = 0; i < 100 && port == 0; ++i) {
+            const std::string text = test::read_file(log);
+            const auto at = text.find("127.0.0.1:");
+            if (at != std::string::npos) port = std::atoi(text.c_str() + at + 10);
+            if (port == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+    }
+    ~Server() {
+        if (pid > 0) {
+            kill(pid, SIGTERM);
+            waitpid(pid, nullptr, 0);
+        }
+    }
+    std::string feed() const { return "127.0.0.1:" + std::to_string(port); }
+};
+
+// Runs the session with `script` (shell commands printing its input lines) on its stdin.
+test::CommandResult session(const std::string& script, const std::string& args, const std::string& env = "") {
+    return test::run_command("(" + script + ") | " + env + " " + test::mofrag_binary().string() + " session " + args);
+}
+
+std::string mic_env() { return "ALSA_CONFIG_PATH=/usr/share/alsa/alsa.conf:" + source().mic_conf.string(); }
+
+// The source row whose markers equal frame f exactly, or -1.
+std::int64_t source_row(const Take& src, const MarkerFrame& f) {
+    for (std::int64_t k = 0; k < src.frame_count(); ++k) {
+        const MarkerFrame& s = src.frames[static_cast<size_t>(k)];
+        if (s.state == f.state && s.P == f.P) return k;
+    }
+    return -1;
+}
+
+TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMeasuredOffset) {
+    const Source& src = source();
+    ASSERT_EQ(src.rate, 16000);
+    ASSERT_EQ(src.take.rate_hz, 120);
+    Server server(src.c3d);
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_ok");
+    test::write_file(dir / "prompts.txt", "the cat sat on the mat\n# a comment\n\na big red boat\nshe sells sea shells\n");
+    const std::string drive = "sleep 0.3; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo q";
+    const auto r = session(drive,
+                           "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "prompts.txt").string() + " --audio-device fakemic --audio-rate 16000 --json",
+                           mic_env());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 3u) << r.out;
+    EXPECT_TRUE(j["finished"].get<bool>());
+    EXPECT_NE(r.err.find("prompt 2/3: a big red boat"), std::string::npos) << r.err;
+    const double frame_s = 1.0 / 120;
+    double worst = 0;
+    std::int64_t compared = 0;
+    for (const auto& t : j["takes"]) {
+        const std::string name = t["name"];
+        SCOPED_TRACE(name);
+        const fs::path c3d = dir / "c" / (name + ".c3d");
+        replay::C3dInfo info;
+        replay::C3dReadOptions ro;
+        ro.warn = [](const std::string&) {};
+        const Take got = replay::read_c3d_info(c3d, ro, &info);
+        ASSERT_GT(got.frame_count(), 30);
+        EXPECT_FALSE(t["feed_dropped"].get<bool>());
+        // Markers: every frame is the served take's next row, exactly.
+        const std::int64_t k0 = source_row(src.take, got.frames[0]);
+        ASSERT_GE(k0, 0) << "first frame is no source frame";
+        for (std::int64_t i = 0; i < got.frame_count(); ++i) {
+            const MarkerFrame& s = src.take.frames[static_cast<size_t>(k0 + i)];
+            const MarkerFrame& g = got.frames[static_cast<size_t>(i)];
+            ASSERT_TRUE(s.state == g.state && s.P == g.P) << "frame " << i;
+        }
+        // Audio: NAME.wav is a run of the source's samples; where it starts gives the true
+        // offset between the first audio sample and the first frame.
+        const Audio wav = replay::read_wav(dir / "c" / (name + ".wav"));
+        ASSERT_EQ(wav.sample_rate, 16000);
+        std::vector<std::int16_t> w;
+        for (float v : wav.samples) w.push_back(static_cast<std::int16_t>(std::lrint(v * 32768.f)));
+        ASSERT_EQ(static_cast<std::int64_t>(w.size()), t["audio_samples"].get<std::int64_t>());
+        ASSERT_EQ(static_cast<std::int64_t>(w.size()), std::llround(got.frame_count() * 16000.0 / 120));
+        const double measured = t["audio_offset_s"];
+        // Where the source's sample at the measured offset is, and search ± 2 frames for
+        // the exact match.
+        const auto expect_j = static_cast<std::int64_t>(std::llround((static_cast<double>(k0) / 120 + measured) * 16000));
+        std::int64_t j0 = -1;
+        for (std::int64_t d = 0; d <= 2 * 16000 / 120 && j0 < 0; ++d)
+            for (std::int64_t jj : {expect_j - d, expect_j + d}) {
+                if (jj < 0 || jj + static_cast<std::int64_t>(w.size()) > static_cast<std::int64_t>(src.pcm.size())) continue;
+                if (std::equal(w.begin(), w.end(), src.pcm.begin() + jj)) {
+                    j0 = jj;
+                    break;
+                }
+            }
+        ASSERT_GE(j0, 0) << "the take's audio is no run of the source's samples within 2 frames of the measured offset";
+        const double truth = static_cast<double>(j0) / 16000 - static_cast<double>(k0) / 120;
+        const double err = std::abs(measured - truth);
+        std::printf("%s: %lld frames from source frame %lld, %zu samples from source sample %lld: offset measured "
+                    "%.3f ms, true %.3f ms\n",
+                    name.c_str(), static_cast<long long>(got.frame_count()), static_cast<long long>(k0), w.size(),
+                    static_cast<long long>(j0), measured * 1e3, truth * 1e3);
+        EXPECT_LE(err, frame_s) << "measured " << measured << " s, true " << truth << " s";
+        worst = std::max(worst, err);
+        compared += static_cast<std::int64_t>(w.size());
+        // The C3D holds the same audio as an ANALOG channel at 48 kHz (400 per frame):
+        // every third sample is a WAV sample.
+        EXPECT_EQ(info.analog_ratio, 400);
+        ASSERT_TRUE(got.analog);
+        const auto a = replay::analog_audio(*got.analog);
+        ASSERT_TRUE(a);
+        ASSERT_EQ(static_cast<std::int64_t>(a->samples.size()), got.frame_count() * 400);
+        for (size_t i = 0; 3 * i < a->samples.size(); ++i) ASSERT_EQ(std::lrint(a->samples[3 * i] * 32768.f), w[i]) << i;
+        // The sidecar.
+        const json side = json::parse(test::read_file(dir / "c" / (name + ".take.json")));
+        EXPECT_EQ(side["text"], t["text"]);
+        EXPECT_EQ(side["frames"], got.frame_count());
+    }
+    std::printf("session: 3 takes, %lld audio samples compared, worst offset error %.3f ms (limit %.3f ms)\n",
+                static_cast<long long>(compared), worst * 1e3, frame_s * 1e3);
+    RecordProperty("worst_offset_error_ms", std::to_string(worst * 1e3));
+    RecordProperty("audio_samples_compared", std::to_string(compared));
+}
+
+TEST(Session, MissingAudioDeviceIsOneLineNamingIt) {
+    const auto dir = test::temp_dir("session_nodev");
+    test::write_file(dir / "p.txt", "hello\n");
+    const auto r = session("echo q", "--feed 127.0.0.1:1 --corpus " + (dir / "c").string() + " --prompts " +
+                                         (dir / "p.txt").string() + " --audio-device no_such_mic", mic_env());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("mofrag: audio device 'no_such_mic': cannot open"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+TEST(Session, NoFeedIsOneLine) {
+    const auto dir = test::temp_dir("session_nofeed");
+    test::write_file(dir / "p.txt", "hello\n");
+    const auto r = session("echo q", "--feed 127.0.0.1:1 --corpus " + (dir / "c").string() + " --prompts " +
+                                         (dir / "p.txt").string() + " --audio-in " + source().wav.string() +
+                                         " --feed-timeout 1");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("mofrag: no feed at 127.0.0.1:1"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+TEST(Session, MissingOrEmptyPromptsAreOneLine) {
+    const auto dir = test::temp_dir("session_prompts");
+    test::write_file(dir / "empty.txt", "\n# only a comment\n  \n");
+    const std::string common = "--feed 127.0.0.1:1 --corpus " + (dir / "c").string() + " --audio-in " + source().wav.string();
+    auto r = session("echo q", common + " --prompts " + (dir / "missing.txt").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("missing.txt"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    r = session("echo q", common + " --prompts " + (dir / "empty.txt").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("empty.txt: no prompts"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+TEST(Session, FeedEndingMidTakeKeepsTheTakeMarked) {
+    const Source& src = source();
+    Server server(src.c3d);  // not looping: the feed ends after 3.975 s
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_drop");
+    test::write_file(dir / "p.txt", "a long one\nanother\n");
+    const auto r = session("sleep 0.2; echo; sleep 5; echo; echo q",
+                           "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u);
+    const auto& t = j["takes"][0];
+    EXPECT_TRUE(t["feed_dropped"].get<bool>());
+    // Every frame the feed sent after the take started is in it (the take is not lost).
+    EXPECT_GT(t["frames"].get<std::int64_t>(), 300);
+    EXPECT_LE(t["frames"].get<std::int64_t>(), src.take.frame_count());
+    const json side = json::parse(test::read_file(dir / "c" / "p001_t1.take.json"));
+    EXPECT_TRUE(side["feed_dropped"].get<bool>());
+    EXPECT_NE(r.err.find("dropped during take p001_t1"), std::string::npos) << r.err;
+}
+
+TEST(Session, FullDiskFailsTheTakeWithOneLineAndKeepsEarlierTakes) {
+    const Source& src = source();
+    Server server(src.c3d);
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_full");
+    test::write_file(dir / "p.txt", "short\nlong\n");
+    // A file-size limit of 600 blocks (300 KiB in 512-byte blocks, 600 KiB in 1024-byte
+    // ones): the first take (about 0.25 s, ~0.1 MB of C3D) fits, the second (about 2.5 s,
+    // ~0.8 MB) does not.
+    const auto r = test::run_command("(sleep 0.2; echo; sleep 0.25; echo; echo n; echo; sleep 2.5; echo; echo q) | "
+                                     "(ulimit -f 600; exec " + test::mofrag_binary().string() + " session --feed " +
+                                     server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                                     (dir / "p.txt").string() + " --audio-in " + src.wav.string() + ")");
+    EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+    EXPECT_NE(r.err.find("p002_t1.c3d"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    // The earlier take is whole; the failed one left nothing behind; the state says so.
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    const Take first = replay::read_c3d(dir / "c" / "p001_t1.c3d", ro);
+    EXPECT_GT(first.frame_count(), 10);
+    EXPECT_TRUE(fs::exists(dir / "c" / "p001_t1.wav"));
+    EXPECT_FALSE(fs::exists(dir / "c" / "p002_t1.c3d"));
+    EXPECT_FALSE(fs::exists(dir / "c" / "p002_t1.wav"));
+    const json state = json::parse(test::read_file(dir / "c" / "session.json"));
+    EXPECT_EQ(state["prompts"][0]["status"], "recorded");
+    EXPECT_EQ(state["prompts"][1]["status"], "pending");
+}
+
+TEST(Session, ResumesWhereItStoppedAndNeverOverwritesATake) {
+    const Source& src = source();
+    const auto dir = test::temp_dir("session_resume");
+    test::write_file(dir / "p.txt", "first\nsecond\nthird\n");
+    const std::string args = "--corpus " + (dir / "c").string() + " --prompts " + (dir / "p.txt").string() +
+                             " --audio-in " + src.wav.string() + " --json";
+    {
+        Server server(src.c3d);
+        // A take of prompt 1, a retake of it, then quit.
+        const auto r = session("sleep 0.2; echo; sleep 0.3; echo; echo r; sleep 0.3; echo; echo q",
+                               "--feed " + server.feed() + " " + args);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const json j = json::parse(r.out);
+        ASSERT_EQ(j["takes"].size(), 2u);
+        EXPECT_EQ(j["takes"][0]["name"], "p001_t1");
+        EXPECT_EQ(j["takes"][1]["name"], "p001_t2");
+        EXPECT_EQ(j["retaken"], json::array({"p001_t1"}));
+        EXPECT_FALSE(j["finished"].get<bool>());
+    }
+    const std::string first_c3d = test::read_file(dir / "c" / "p001_t1.c3d");
+    ASSERT_FALSE(first_c3d.empty());
+    {
+        Server server(src.c3d);
+        // Resumed at prompt 2 (prompt 1 has its take): record it, skip prompt 3.
+        const auto r = session("sleep 0.2; echo; sleep 0.3; echo; echo n; echo s", "--feed " + server.feed() + " " + args);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const json j = json::parse(r.out);
+        EXPECT_TRUE(j["resumed"].get<bool>());
+        EXPECT_EQ(j["resumed_at"], 1);
+        ASSERT_EQ(j["takes"].size(), 1u);
+        EXPECT_EQ(j["takes"][0]["name"], "p002_t1");
+        EXPECT_TRUE(j["finished"].get<bool>());
+        EXPECT_EQ(j["skipped"], 1);
+    }
+    // The retaken take is still there, unchanged, and marked.
+    EXPECT_EQ(test::read_file(dir / "c" / "p001_t1.c3d"), first_c3d);
+    const json old = json::parse(test::read_file(dir / "c" / "p001_t1.take.json"));
+    EXPECT_TRUE(old["retaken"].get<bool>());
+    EXPECT_EQ(old["retaken_by"], "p001_t2");
+    const json state = json::parse(test::read_file(dir / "c" / "session.json"));
+    EXPECT_EQ(state["prompts"][0]["takes"], json::array({"p001_t1", "p001_t2"}));
+    EXPECT_EQ(state["prompts"][2]["status"], "skipped");
+    // A third run has nothing left to do.
+    Server server(src.c3d);
+    const auto r = session("echo q", "--feed " + server.feed() + " " + args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+}  // namespace
+}  // namespace mofrag
