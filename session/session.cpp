@@ -188,10 +188,17 @@ private:
 // The engine's sink that keeps the frames of the take being recorded.
 class TakeSink final : public live::Sink {
 public:
+    explicit TakeSink(double rate) : rate_(rate > 0 ? rate : 120) {}
     void frame(const live::EngineFrame& f) noexcept override {
         std::lock_guard lock(mutex_);
-        last_receive_s_ = f.pipeline->raw.receive_time_s;
+        const MarkerFrame& raw = f.pipeline->raw;
+        last_receive_s_ = raw.receive_time_s;
         ++received_total_;
+        // The feed's frames are regular: the least delayed one of all received dates the
+        // feed's frame 0 on the clock (a renumbered feed starts over).
+        const double origin = raw.receive_time_s - static_cast<double>(raw.index) / rate_;
+        if (received_total_ == 1 || raw.index < last_index_ || origin < origin_s_) origin_s_ = origin;
+        last_index_ = raw.index;
         if (!recording_) return;
         try {
             frames_.push_back(f.pipeline->raw);
@@ -218,6 +225,11 @@ public:
         std::lock_guard lock(mutex_);
         return last_receive_s_;
     }
+    /// Clock time of feed frame `index` (from the least delayed frame so far).
+    double time_of(std::int64_t index) const {
+        std::lock_guard lock(mutex_);
+        return origin_s_ + static_cast<double>(index) / rate_;
+    }
     std::int64_t received_total() const {
         std::lock_guard lock(mutex_);
         return received_total_;
@@ -227,7 +239,10 @@ private:
     mutable std::mutex mutex_;
     bool recording_ = false, overflow_ = false;
     std::vector<MarkerFrame> frames_;
+    double rate_;
     double last_receive_s_ = 0;
+    double origin_s_ = 0;
+    std::int64_t last_index_ = 0;
     std::int64_t received_total_ = 0;
 };
 
@@ -255,7 +270,8 @@ public:
         rate_ = client_->rate_hz();
         live::EngineOptions eo;
         engine_ = std::make_unique<live::Engine>(layout_, rate_, eo, nullptr, clock_);
-        engine_->add_sink(&sink_);
+        sink_ = std::make_unique<TakeSink>(rate_);
+        engine_->add_sink(sink_.get());
         thread_ = std::thread([this, f = std::move(*first)]() mutable {
             engine_->process(f);
             while (!stop_.load()) {
@@ -275,7 +291,7 @@ public:
         if (thread_.joinable()) thread_.join();
         if (client_) client_->stop();
     }
-    TakeSink& sink() { return sink_; }
+    TakeSink& sink() { return *sink_; }
     const MarkerLayout& layout() const { return layout_; }
     double rate() const { return rate_; }
     double first_receive_s() const { return first_receive_s_; }
@@ -289,7 +305,7 @@ private:
     const Clock* clock_ = nullptr;
     std::unique_ptr<capture::ViconClient> client_;
     std::unique_ptr<live::Engine> engine_;
-    TakeSink sink_;
+    std::unique_ptr<TakeSink> sink_;
     MarkerLayout layout_;
     double rate_ = 0;
     double first_receive_s_ = 0;
@@ -579,7 +595,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         t.sidecar = o.corpus / (t.name + ".take.json");
         t.received = static_cast<std::int64_t>(got.size());
         t.feed_dropped = dropped;
-        t.motion_start_s = got.front().receive_time_s;
+        t.motion_start_s = feed.sink().time_of(got.front().index);
         // Frames by number: numbers never received become occluded frames.
         Take take;
         take.layout = feed.layout();

@@ -34,7 +34,9 @@ struct TakeRecord {
     /// Clock time of the first audio sample minus that of the first frame, s: audio sample i
     /// belongs to motion time audio_offset_s + i / audio_rate after the first frame.
     double audio_offset_s = 0;
-    double motion_start_s = 0;        ///< clock time the first frame was received
+    /// Clock time of the first frame: the feed's frame numbers at its rate, dated by the
+    /// least delayed frame received (so one late frame does not move the take).
+    double motion_start_s = 0;
     bool feed_dropped = false;        ///< the feed disconnected or stalled during the take
     std::string audio_error;          ///< why there is no sound (the take is then markers only)
 };
