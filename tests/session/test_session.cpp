@@ -190,6 +190,41 @@ TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMe
     RecordProperty("audio_samples_compared", std::to_string(compared));
 }
 
+TEST(Session, VoiceActivityStartsAndStopsATake) {
+    const Source& src = source();
+    // A rehearsal recording with known voice: 0.5 s of silence, 1 s of the source's speech
+    // (from 1 s in), 2.4 s of silence.
+    Audio rehearsal;
+    rehearsal.sample_rate = 16000;
+    rehearsal.samples.assign(8000, 0.f);
+    for (std::int64_t i = 16000; i < 32000; ++i)
+        rehearsal.samples.push_back(static_cast<float>(src.pcm[static_cast<size_t>(i)]) / 32768.f);
+    rehearsal.samples.resize(rehearsal.samples.size() + 38400, 0.f);
+    const auto dir = test::temp_dir("session_vad");
+    replay::write_wav(dir / "rehearsal.wav", rehearsal);
+    test::write_file(dir / "p.txt", "only\nsecond\n");
+    Server server(src.c3d);
+    ASSERT_GT(server.port, 0);
+    const auto r = session("sleep 3.6; echo q", "--feed " + server.feed() + " --corpus " + (dir / "c").string() +
+                                                    " --prompts " + (dir / "p.txt").string() + " --audio-in " +
+                                                    (dir / "rehearsal.wav").string() + " --vad --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u) << r.out;
+    const auto& t = j["takes"][0];
+    EXPECT_FALSE(t["feed_dropped"].get<bool>());
+    // Started after 0.1 s of voice, stopped after 0.6 s of silence: 1 − 0.1 + 0.6 s, give or
+    // take the 20 ms windows and the polling.
+    const double len = t["audio_samples"].get<double>() / 16000;
+    EXPECT_GT(len, 1.3) << len;
+    EXPECT_LT(len, 1.7) << len;
+    // Its audio is the voiced part: it starts inside the speech (0.5 s + ≥ 0.1 s in).
+    const Audio got = replay::read_wav(dir / "c" / "p001_t1.wav");
+    double energy = 0;
+    for (size_t i = 0; i < 1600 && i < got.samples.size(); ++i) energy += got.samples[i] * got.samples[i];
+    EXPECT_GT(energy, 0);
+}
+
 TEST(Session, MissingAudioDeviceIsOneLineNamingIt) {
     const auto dir = test::temp_dir("session_nodev");
     test::write_file(dir / "p.txt", "hello\n");
