@@ -317,41 +317,52 @@ private:
 // are watched while waiting for a key).
 class Commands {
 public:
-    explicit Commands(std::istream& in) {
-        thread_ = std::thread([this, &in] {
+    explicit Commands(std::istream& in) : shared_(std::make_shared<Shared>()) {
+        // The reader owns its share of the queue: a terminal read cannot be interrupted, so
+        // the thread is detached and may outlive the session (it ends with the input).
+        std::thread([sh = shared_, &in] {
             std::string line;
             while (std::getline(in, line)) {
                 if (!line.empty() && line.back() == '\r') line.pop_back();
-                std::lock_guard lock(mutex_);
-                lines_.push_back(line);
-                cv_.notify_all();
+                std::lock_guard lock(sh->mutex);
+                if (sh->closed) return;
+                sh->lines.push_back(line);
+                sh->cv.notify_all();
             }
-            std::lock_guard lock(mutex_);
-            eof_ = true;
-            cv_.notify_all();
-        });
-        thread_.detach();  // a terminal read cannot be interrupted; the thread ends with the input
+            std::lock_guard lock(sh->mutex);
+            sh->eof = true;
+            sh->cv.notify_all();
+        }).detach();
     }
+    ~Commands() {
+        std::lock_guard lock(shared_->mutex);
+        shared_->closed = true;
+    }
+    Commands(const Commands&) = delete;
+    Commands& operator=(const Commands&) = delete;
     /// The next command within timeout_s; "q" at end of input; nullopt on timeout.
     std::optional<std::string> next(double timeout_s) {
-        std::unique_lock lock(mutex_);
-        cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return !lines_.empty() || eof_; });
-        if (!lines_.empty()) {
-            std::string l = lines_.front();
-            lines_.pop_front();
+        Shared& sh = *shared_;
+        std::unique_lock lock(sh.mutex);
+        sh.cv.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return !sh.lines.empty() || sh.eof; });
+        if (!sh.lines.empty()) {
+            std::string l = sh.lines.front();
+            sh.lines.pop_front();
             const auto b = l.find_first_not_of(" \t");
             return b == std::string::npos ? std::string() : l.substr(b, l.find_last_not_of(" \t") - b + 1);
         }
-        if (eof_) return std::string("q");
+        if (sh.eof) return std::string("q");
         return std::nullopt;
     }
 
 private:
-    std::thread thread_;
-    std::mutex mutex_;
-    std::condition_variable cv_;
-    std::deque<std::string> lines_;
-    bool eof_ = false;
+    struct Shared {
+        std::mutex mutex;
+        std::condition_variable cv;
+        std::deque<std::string> lines;
+        bool eof = false, closed = false;
+    };
+    std::shared_ptr<Shared> shared_;
 };
 
 struct PromptState {
@@ -719,6 +730,8 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
                 if (ok) p.accepted = p.takes.back();
                 save();
                 ui(ok ? "  accepted " + p.takes.back() : "  " + p.takes.back() + " was not accepted");
+            } else {
+                ui("  " + p.takes.back() + " was recorded in an earlier run; accept it there or record a new take");
             }
         } else if (c == "q") {
             if (recording) stop_take();

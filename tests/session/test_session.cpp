@@ -179,6 +179,11 @@ TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMe
         ASSERT_TRUE(a);
         ASSERT_EQ(static_cast<std::int64_t>(a->samples.size()), got.frame_count() * 400);
         for (size_t i = 0; 3 * i < a->samples.size(); ++i) ASSERT_EQ(std::lrint(a->samples[3 * i] * 32768.f), w[i]) << i;
+        const auto ins = test::run_command(test::mofrag_binary().string() + " inspect " + c3d.string() + " --json");
+        ASSERT_EQ(ins.exit_code, 0) << ins.err;
+        const json ij = json::parse(ins.out);
+        EXPECT_EQ(ij["analog_count"], 1);
+        EXPECT_EQ(ij["analog_rate"], 48000.0);
         // The sidecar.
         const json side = json::parse(test::read_file(dir / "c" / (name + ".take.json")));
         EXPECT_EQ(side["text"], t["text"]);
