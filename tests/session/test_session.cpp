@@ -85,9 +85,25 @@ struct Server {
     std::string feed() const { return "127.0.0.1:" + std::to_string(port); }
 };
 
-// Runs the session with `script` (shell commands printing its input lines) on its stdin.
+// Runs `command` with `script` (shell commands printing its input lines) on its stdin. In
+// the script, READY waits until the session shows its first prompt (the feed is up), so the
+// pauses between the lines are the takes' lengths however long the start took.
+test::CommandResult piped(const std::string& script, const std::string& command) {
+    const auto dir = test::temp_dir("session_io");
+    const std::string out = (dir / "out").string(), err = (dir / "err").string();
+    std::string s = script;
+    const std::string wait = "until cat " + out + " " + err + " 2>/dev/null | grep -q 'prompt '; do sleep 0.05; done";
+    for (auto at = s.find("READY"); at != std::string::npos; at = s.find("READY")) s.replace(at, 5, wait);
+    test::CommandResult r;
+    r.exit_code = test::run_command("(" + s + ") | " + command + " > " + out + " 2> " + err).exit_code;
+    r.out = test::read_file(out);
+    r.err = test::read_file(err);
+    return r;
+}
+
+// `mofrag session ARGS` driven by `script` (see piped).
 test::CommandResult session(const std::string& script, const std::string& args, const std::string& env = "") {
-    return test::run_command("(" + script + ") | " + env + " " + test::mofrag_binary().string() + " session " + args);
+    return piped(script, env + " " + test::mofrag_binary().string() + " session " + args);
 }
 
 std::string mic_env() { return "ALSA_CONFIG_PATH=/usr/share/alsa/alsa.conf:" + source().mic_conf.string(); }
@@ -109,7 +125,7 @@ TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMe
     ASSERT_GT(server.port, 0);
     const auto dir = test::temp_dir("session_ok");
     test::write_file(dir / "prompts.txt", "the cat sat on the mat\n# a comment\n\na big red boat\nshe sells sea shells\n");
-    const std::string drive = "sleep 0.3; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo q";
+    const std::string drive = "READY; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo q";
     const auto r = session(drive,
                            "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
                                (dir / "prompts.txt").string() + " --audio-device fakemic --audio-rate 16000 --json",
@@ -210,7 +226,7 @@ TEST(Session, VoiceActivityStartsAndStopsATake) {
     test::write_file(dir / "p.txt", "only\nsecond\n");
     Server server(src.c3d);
     ASSERT_GT(server.port, 0);
-    const auto r = session("sleep 3.6; echo q", "--feed " + server.feed() + " --corpus " + (dir / "c").string() +
+    const auto r = session("READY; sleep 3.4; echo q", "--feed " + server.feed() + " --corpus " + (dir / "c").string() +
                                                     " --prompts " + (dir / "p.txt").string() + " --audio-in " +
                                                     (dir / "rehearsal.wav").string() + " --vad --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -271,7 +287,7 @@ TEST(Session, FeedEndingMidTakeKeepsTheTakeMarked) {
     ASSERT_GT(server.port, 0);
     const auto dir = test::temp_dir("session_drop");
     test::write_file(dir / "p.txt", "a long one\nanother\n");
-    const auto r = session("sleep 0.2; echo; sleep 5; echo; echo q",
+    const auto r = session("READY; echo; sleep 5; echo; echo q",
                            "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
                                (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -296,10 +312,10 @@ TEST(Session, FullDiskFailsTheTakeWithOneLineAndKeepsEarlierTakes) {
     // A file-size limit of 600 blocks (300 KiB in 512-byte blocks, 600 KiB in 1024-byte
     // ones): the first take (about 0.25 s, ~0.1 MB of C3D) fits, the second (about 2.5 s,
     // ~0.8 MB) does not.
-    const auto r = test::run_command("(sleep 0.2; echo; sleep 0.25; echo; echo n; echo; sleep 2.5; echo; echo q) | "
-                                     "(ulimit -f 600; exec " + test::mofrag_binary().string() + " session --feed " +
-                                     server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
-                                     (dir / "p.txt").string() + " --audio-in " + src.wav.string() + ")");
+    const auto r = piped("READY; echo; sleep 0.25; echo; echo n; echo; sleep 2.5; echo; echo q",
+                         "(ulimit -f 600; exec " + test::mofrag_binary().string() + " session --feed " + server.feed() +
+                             " --corpus " + (dir / "c").string() + " --prompts " + (dir / "p.txt").string() +
+                             " --audio-in " + src.wav.string() + ")");
     EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
     EXPECT_NE(r.err.find("p002_t1.c3d"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
@@ -326,7 +342,7 @@ TEST(Session, ResumesWhereItStoppedAndNeverOverwritesATake) {
     {
         Server server(src.c3d);
         // A take of prompt 1, a retake of it, then quit.
-        const auto r = session("sleep 0.2; echo; sleep 0.3; echo; echo r; sleep 0.3; echo; echo q",
+        const auto r = session("READY; echo; sleep 0.3; echo; echo r; sleep 0.3; echo; echo q",
                                "--feed " + server.feed() + " " + args);
         ASSERT_EQ(r.exit_code, 0) << r.err;
         const json j = json::parse(r.out);
@@ -341,7 +357,7 @@ TEST(Session, ResumesWhereItStoppedAndNeverOverwritesATake) {
     {
         Server server(src.c3d);
         // Resumed at prompt 2 (prompt 1 has its take): record it, skip prompt 3.
-        const auto r = session("sleep 0.2; echo; sleep 0.3; echo; echo n; echo s", "--feed " + server.feed() + " " + args);
+        const auto r = session("READY; echo; sleep 0.3; echo; echo n; echo s", "--feed " + server.feed() + " " + args);
         ASSERT_EQ(r.exit_code, 0) << r.err;
         const json j = json::parse(r.out);
         EXPECT_TRUE(j["resumed"].get<bool>());
