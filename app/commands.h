@@ -27,5 +27,6 @@ void add_render_command(CLI::App& app, Run& run);
 void add_demo_command(CLI::App& app, Run& run);
 void add_check_command(CLI::App& app, Run& run);
 void add_devices_command(CLI::App& app, Run& run);
+void add_session_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app
