@@ -26,5 +26,6 @@ void add_view_command(CLI::App& app, Run& run);
 void add_render_command(CLI::App& app, Run& run);
 void add_demo_command(CLI::App& app, Run& run);
 void add_check_command(CLI::App& app, Run& run);
+void add_label_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app

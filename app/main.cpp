@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
     add_render_command(app, run);
     add_demo_command(app, run);
     add_check_command(app, run);
+    add_label_command(app, run);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

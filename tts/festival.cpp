@@ -13,6 +13,7 @@
 #include <functional>
 #include <iostream>
 #include <locale>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -197,6 +198,9 @@ struct Festival {
     std::string init_error;  // non-empty: initialisation failed, and stays failed
     std::vector<std::string> phones;
     std::string silence = "pau";
+    std::string voice = "kal_diphone";           // the voice loaded now
+    bool hts = false;                            // its waveform synthesis is HTS
+    std::map<std::string, std::string> failed;   // voices that did not load, and why
 };
 
 Festival& festival() {
@@ -252,6 +256,30 @@ void ensure_initialised() {
     }
 }
 
+// Makes `name` the current voice (runs on the Festival thread, after ensure_initialised).
+// Loading a voice costs up to a second, so it happens only when the voice changes.
+void select_voice(const std::string& name) {
+    Festival& f = festival();
+    if (f.voice == name) return;
+    if (auto it = f.failed.find(name); it != f.failed.end()) throw Error(it->second);
+    ConsoleCapture capture;
+    if (!festival_eval_command(("(voice_" + name + ")").c_str())) {
+        const std::string why = last_line(capture.stop());
+        // Festival may have reset part of the old voice before failing: load it again.
+        festival_eval_command(("(voice_" + f.voice + ")").c_str());
+        std::string msg = "Festival cannot load the voice " + name +
+                          " (is its Debian package installed? e.g. festvox-kallpc16k, festvox-us-slt-hts)" +
+                          (why.empty() ? std::string() : ": " + why);
+        f.failed[name] = msg;
+        throw Error(msg);
+    }
+    f.voice = name;
+    f.hts = festival_eval_command("(set! mofrag_hts (eq? 'HTS (Parameter.get 'Synth_Method)))") &&
+            siod_get_lval("mofrag_hts", nullptr) != NIL;
+    if (f.hts) festival_eval_command("(set! mofrag_hts_params hts_engine_params)");
+    capture.stop();
+}
+
 // The modules of Festival's `Text` utterance type up to (not including) waveform synthesis.
 constexpr const char* kFrontEnd =
     "(begin (Initialize mofrag_utt) (Text mofrag_utt) (Token_POS mofrag_utt) (Token mofrag_utt)"
@@ -274,6 +302,17 @@ Utterance speak_on_thread(const std::string& text, const SpeakOptions& options) 
     std::ostringstream stretch;
     stretch.imbue(std::locale::classic());
     stretch << "(Parameter.set 'Duration_Stretch " << options.duration_stretch << ")";
+    // HTS voices take their durations from the HTS engine, which ignores Duration_Stretch:
+    // its speed rate (-r, > 1 faster) does the same and updates the segment times.
+    if (f.hts)
+        stretch << " (set! hts_engine_params (append mofrag_hts_params '((\"-r\" "
+                << 1.0 / options.duration_stretch << "))))";
+    for (const auto& [word, phones] : options.pronunciations) {
+        stretch << " (lex.add.entry '(" << scheme_string(word) << " nil (((";
+        for (size_t i = 0; i < phones.size(); ++i) stretch << (i ? " " : "") << phones[i];
+        stretch << ") 1))))";
+    }
+    stretch.str("(begin " + stretch.str() + ")");
     if (!festival_eval_command(stretch.str().c_str())) throw fail("cannot set Duration_Stretch");
     if (!festival_eval_command(("(set! mofrag_utt (Utterance Text " + scheme_string(text) + "))").c_str()))
         throw fail("cannot make an utterance");
@@ -281,29 +320,40 @@ Utterance speak_on_thread(const std::string& text, const SpeakOptions& options) 
 
     EST_Utterance* utt = utterance(siod_get_lval("mofrag_utt", nullptr));
     if (!utt || !utt->relation_present("Segment")) throw fail("no segments");
-    double t = 0;
-    bool any_speech = false;
-    for (EST_Item* s = utt->relation("Segment")->head(); s; s = inext(s)) {
-        const double end = s->F("end");
-        const std::string name = s->name().str();
-        if (!(end > t) || !std::isfinite(end)) continue;  // zero-length phones carry no time
-        u.phones.push_back({name, t, end});
-        t = end;
-        if (name != f.silence) any_speech = true;
-    }
-    if (!any_speech) throw fail("nothing to say (no words)");
-    if (utt->relation_present("Word")) {
-        for (EST_Item* w = utt->relation("Word")->head(); w; w = inext(w)) {
-            const double start = ffeature(w, "word_start").Float();
-            const double end = ffeature(w, "word_end").Float();
-            if (end > start) u.words.push_back({w->name().str(), start, end});
+    auto read_segments = [&] {
+        u.phones.clear();
+        u.words.clear();
+        double t = 0;
+        bool any_speech = false;
+        for (EST_Item* s = utt->relation("Segment")->head(); s; s = inext(s)) {
+            const double end = s->F("end");
+            const std::string name = s->name().str();
+            if (!(end > t) || !std::isfinite(end)) continue;  // zero-length phones carry no time
+            u.phones.push_back({name, t, end});
+            t = end;
+            if (name != f.silence) any_speech = true;
         }
-    }
+        if (!any_speech) throw fail("nothing to say (no words)");
+        if (utt->relation_present("Word")) {
+            for (EST_Item* w = utt->relation("Word")->head(); w; w = inext(w)) {
+                const double start = ffeature(w, "word_start").Float();
+                const double end = ffeature(w, "word_end").Float();
+                if (end > start) u.words.push_back({w->name().str(), start, end});
+            }
+        }
+    };
+    read_segments();
 
     if (options.audio) {
         // Festival crashes in Wave_Synth on an utterance without segments; checked above.
         if (!festival_eval_command("(Wave_Synth mofrag_utt)")) throw fail("waveform synthesis failed");
         utt = utterance(siod_get_lval("mofrag_utt", nullptr));
+        // An HTS voice decides the durations while it synthesises (its own duration model
+        // and speed), and writes them back into the segments: those are the times the audio has.
+        if (f.hts) {
+            if (!utt || !utt->relation_present("Segment")) throw fail("no segments after synthesis");
+            read_segments();
+        }
         EST_Item* wi = utt->relation_present("Wave") ? utt->relation("Wave")->head() : nullptr;
         if (!wi || !wi->f_present("wave")) throw fail("no waveform");
         EST_Wave* w = wave(wi->f("wave"));
@@ -359,10 +409,36 @@ void append_piece(Utterance& u, Utterance&& p, const std::string& silence) {
 
 }  // namespace
 
+namespace {
+bool is_name(const std::string& s, bool allow_quote) {
+    if (s.empty()) return false;
+    for (char c : s) {
+        const auto u = static_cast<unsigned char>(c);
+        if (!(std::isalnum(u) || c == '_' || (allow_quote && (c == '\'' || c == '-' || c == '.')))) return false;
+    }
+    return true;
+}
+}  // namespace
+
 bool SpeakOptions::valid(std::string* why) const {
     if (!(duration_stretch > 0.2 && duration_stretch <= 5.0)) {
         if (why) *why = "duration_stretch must be in (0.2, 5], got " + std::to_string(duration_stretch);
         return false;
+    }
+    if (!is_name(voice, false)) {
+        if (why) *why = "a Festival voice name has letters, digits and '_' only, got \"" + voice + "\"";
+        return false;
+    }
+    for (const auto& [word, phones] : pronunciations) {
+        if (!is_name(word, true) || phones.empty()) {
+            if (why) *why = "a pronunciation needs a word (letters, digits, ' - .) and phones, got \"" + word + "\"";
+            return false;
+        }
+        for (const auto& p : phones)
+            if (!is_name(p, false)) {
+                if (why) *why = "pronunciation of \"" + word + "\": bad phone name \"" + p + "\"";
+                return false;
+            }
     }
     return true;
 }
@@ -379,6 +455,7 @@ Utterance speak(const std::string& text, const SpeakOptions& options) {
     Utterance u;
     festival_thread().run([&] {
         ensure_initialised();
+        select_voice(options.voice);
         for (const auto& piece : pieces) append_piece(u, speak_on_thread(piece, options), festival().silence);
     });
     u.text = text;
@@ -401,6 +478,23 @@ std::vector<std::string> phone_set() {
         out = festival().phones;
     });
     return out;
+}
+
+bool in_lexicon(const std::string& word, const std::string& voice) {
+    SpeakOptions o;
+    o.voice = voice;
+    std::string why;
+    if (!o.valid(&why)) throw UsageError(why);
+    bool found = false;
+    festival_thread().run([&] {
+        ensure_initialised();
+        select_voice(voice);
+        ConsoleCapture capture;
+        found = festival_eval_command(("(set! mofrag_lex (lex.lookup_all " + scheme_string(word) + "))").c_str()) &&
+                siod_get_lval("mofrag_lex", nullptr) != NIL;
+        festival_eval_command("(set! mofrag_lex nil)");
+    });
+    return found;
 }
 
 std::string silence_phone() {

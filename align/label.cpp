@@ -1,0 +1,366 @@
+#include "align/label.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <numeric>
+#include <sstream>
+
+#include "align/audio_features.h"
+#include "align/dtw.h"
+#include "align/phones.h"
+#include "align/recognizer.h"
+#include "replay/json_file.h"
+#include "replay/textgrid.h"
+#include "tts/festival.h"
+
+namespace mofrag::align {
+
+namespace {
+
+constexpr int kDecodeRate = 100;  // PocketSphinx's frames per second
+constexpr int kWarpRate = 200;    // frames per second of the warp (5 ms, finer than the decoder's)
+
+std::string lower(std::string s) {
+    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+bool blank(const std::string& s) {
+    return std::all_of(s.begin(), s.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); });
+}
+
+// Word of a decoded segment without PocketSphinx's alternative-pronunciation suffix "(2)".
+std::string base_word(const std::string& w) {
+    const auto p = w.find('(');
+    return p == std::string::npos ? w : w.substr(0, p);
+}
+
+// Cepstral mean and variance normalisation over the utterance, then deltas (±2 frames at the
+// warp rate): speaker and channel differences in level cancel, transitions count.
+Eigen::MatrixXf warp_features(const Eigen::MatrixXf& c) {
+    if (c.rows() == 0) return c;
+    Eigen::MatrixXf n = c;
+    const Eigen::RowVectorXf mean = n.colwise().mean();
+    n.rowwise() -= mean;
+    Eigen::RowVectorXf sd = (n.array().square().colwise().sum() / std::max<Eigen::Index>(1, n.rows())).sqrt();
+    for (Eigen::Index j = 0; j < sd.size(); ++j) sd(j) = std::max(sd(j), 1e-3f);
+    n.array().rowwise() /= sd.array();
+    const Eigen::Index R = n.rows(), D = n.cols();
+    Eigen::MatrixXf out(R, 2 * D);
+    out.leftCols(D) = n;
+    const int K = 4;  // 20 ms each side
+    for (Eigen::Index i = 0; i < R; ++i) {
+        const Eigen::Index a = std::max<Eigen::Index>(0, i - K), b = std::min<Eigen::Index>(R - 1, i + K);
+        out.block(i, D, 1, D) = (n.row(b) - n.row(a)) / static_cast<float>(std::max<Eigen::Index>(1, b - a)) * K;
+    }
+    return out;
+}
+
+// Acoustic log-likelihood the phone loop gives to frames [a, b] (decoder frames), apportioning
+// each phone's score over its frames.
+double free_score(const Decode& free, int a, int b) {
+    double sum = 0;
+    for (const auto& s : free.segments) {
+        const int lo = std::max(a, s.first_frame), hi = std::min(b, s.last_frame);
+        if (hi < lo) continue;
+        sum += s.acoustic * (hi - lo + 1) / std::max(1, s.last_frame - s.first_frame + 1);
+    }
+    return sum;
+}
+
+struct WordSpan {
+    std::string word;
+    int first = 0, last = 0;  // decoder frames, inclusive
+    double acoustic = 0;
+};
+
+// The prompt's words in a forced decode, in order (fillers and silences left out); empty when
+// the decode does not hold every word once in order.
+std::vector<WordSpan> prompt_words(const Decode& d, const std::vector<std::string>& words) {
+    std::vector<WordSpan> out;
+    for (const auto& s : d.segments) {
+        const std::string w = base_word(s.label);
+        if (out.size() < words.size() && w == words[out.size()])
+            out.push_back({w, s.first_frame, s.last_frame, s.acoustic});
+    }
+    if (out.size() != words.size()) out.clear();
+    return out;
+}
+
+Alignment flagged(Alignment a, const std::string& reason) {
+    a.flagged = true;
+    a.reason = reason;
+    return a;
+}
+
+std::string fixed(double v, int digits) {
+    std::ostringstream o;
+    o.setf(std::ios::fixed);
+    o.precision(digits);
+    o << v;
+    return o.str();
+}
+
+std::mutex& label_mutex() {
+    static std::mutex m;
+    return m;
+}
+
+}  // namespace
+
+UnknownWordError::UnknownWordError(const std::string& word)
+    : Error("\"" + word + "\" is in neither the CMU dictionary nor Festival's lexicon: give its pronunciation with "
+            "--lexicon FILE (a line \"" + word + " PHONES…\", ARPAbet as in the CMU dictionary)"),
+      word_(word) {}
+
+Lexicon read_lexicon(const std::filesystem::path& path) {
+    replay::require_not_folder(path);
+    std::ifstream in(path);
+    if (!in) throw IoError(path, "cannot open the lexicon");
+    Lexicon out;
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) {
+        ++n;
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        std::istringstream words(line);
+        std::string word;
+        if (!(words >> word) || word[0] == '#' || word.rfind(";;", 0) == 0) continue;
+        std::vector<std::string> phones;
+        std::string p;
+        while (words >> p) {
+            auto f = festival_of(p);
+            if (!f || *f == "pau" || *f == "h#" || *f == "brth")
+                throw FormatError(path, "line " + std::to_string(n) + ": \"" + p + "\" is neither an ARPAbet nor a Festival phone");
+            phones.push_back(*f);
+        }
+        if (phones.empty()) throw FormatError(path, "line " + std::to_string(n) + ": \"" + word + "\" has no phones");
+        out[lower(word)] = phones;
+    }
+    if (in.bad()) throw IoError(path, "read error");
+    return out;
+}
+
+bool LabelOptions::valid(std::string* why) const {
+    tts::SpeakOptions o;
+    o.voice = voice;
+    o.pronunciations = lexicon;
+    if (!o.valid(why)) return false;
+    if (!(word_slack_s >= 0.01 && word_slack_s <= 1.0)) {
+        if (why) *why = "word_slack_s must be in [0.01, 1] s, got " + std::to_string(word_slack_s);
+        return false;
+    }
+    if (!(min_speech_coverage >= 0 && min_speech_coverage <= 1)) {
+        if (why) *why = "min_speech_coverage must be in [0, 1], got " + std::to_string(min_speech_coverage);
+        return false;
+    }
+    if (!std::isfinite(min_word_score) || !std::isfinite(min_score)) {
+        if (why) *why = "the score thresholds must be finite";
+        return false;
+    }
+    return true;
+}
+
+Alignment label(const Audio& audio, const std::string& text, const LabelOptions& options) {
+    std::string why;
+    if (!options.valid(&why)) throw UsageError(why);
+    if (blank(text)) throw UsageError("no prompt text to align the recording to (--text)");
+    std::lock_guard<std::mutex> lock(label_mutex());
+
+    Alignment a;
+    a.text = text;
+    a.voice = options.voice;
+    a.duration_s = audio.duration_s();
+
+    // 1. The reference rendering, and the words with their pronunciations.
+    tts::SpeakOptions so;
+    so.voice = options.voice;
+    so.pronunciations = options.lexicon;
+    const tts::Utterance ref = tts::speak(text, so);
+    a.warnings = ref.warnings;
+    std::vector<std::string> words;
+    std::vector<std::pair<std::string, std::vector<std::string>>> extra;
+    for (const auto& w : ref.words) {
+        std::string word = lower(w.label);
+        words.push_back(word);
+        if (auto it = options.lexicon.find(word); it != options.lexicon.end()) {
+            extra.emplace_back(word, arpabet_of(it->second));
+            continue;
+        }
+        if (cmu_pronunciation(word)) continue;
+        if (!tts::in_lexicon(word, options.voice)) throw UnknownWordError(word);
+        // Festival knows it, the CMU dictionary does not: PocketSphinx gets what Festival said.
+        std::vector<std::string> said;
+        for (const auto& p : ref.phones)
+            if (p.start_s >= w.start_s - 1e-6 && p.end_s <= w.end_s + 1e-6) said.push_back(p.label);
+        extra.emplace_back(word, arpabet_of(said));
+        a.warnings.push_back("\"" + word + "\" is not in the CMU dictionary: aligned with Festival's pronunciation");
+    }
+    for (auto& [word, phones] : extra)
+        if (phones.empty()) throw UnknownWordError(word);
+
+    // 2. The recording.
+    if (audio.samples.empty() || a.duration_s <= 0) return flagged(a, "the recording is empty");
+    const Audio rec = mono_16k(audio);
+    const Eigen::VectorXf energy = frame_energy_db(rec, kWarpRate);
+    const float loudest = energy.size() ? energy.maxCoeff() : -120.f;
+    if (loudest < -55.f)
+        return flagged(a, "the recording is silent (loudest 25 ms at " + fixed(loudest, 0) + " dBFS)");
+
+    // 3. PocketSphinx: the prompt forced on the recording, and a free phone loop.
+    const std::vector<std::int16_t> pcm = pcm16(rec);
+    const Decode forced = forced_alignment(pcm, words, extra);
+    const Decode free = phone_loop(pcm);
+    const std::vector<WordSpan> spans = prompt_words(forced, words);
+
+    // 4. Scores: per word, the forced alignment's acoustic log-likelihood against the free
+    // decode's over the same frames. A recording of the prompt scores near 0 (the phone loop
+    // is free to pick any phones, so it is never much worse); a word that was not said scores
+    // well below.
+    double sum = 0;
+    int frames = 0;
+    a.worst_word_score = 0;
+    for (const auto& s : spans) {
+        const int n = s.last - s.first + 1;
+        const double llr = (s.acoustic - free_score(free, s.first, s.last)) / n;
+        sum += llr * n;
+        frames += n;
+        if (a.worst_word.empty() || llr < a.worst_word_score) {
+            a.worst_word_score = llr;
+            a.worst_word = s.word;
+        }
+    }
+    a.score = frames > 0 ? sum / frames : 0;
+
+    // Speech the words do not cover: frames within 30 dB of the loudest outside every word.
+    int speech = 0, covered = 0;
+    for (Eigen::Index f = 0; f < energy.size(); ++f) {
+        if (energy(f) < loudest - 30.f) continue;
+        ++speech;
+        const double t = (static_cast<double>(f) + 0.5) / kWarpRate;
+        for (const auto& s : spans)
+            if (t >= static_cast<double>(s.first) / kDecodeRate - 0.02 && t <= static_cast<double>(s.last + 1) / kDecodeRate + 0.02) {
+                ++covered;
+                break;
+            }
+    }
+    a.speech_coverage = speech > 0 ? static_cast<double>(covered) / speech : 0;
+
+    // 5. The warp: reference frames within word i may only meet recording frames within the
+    // slack of PocketSphinx's span of word i; pauses between words likewise between the spans.
+    const Audio ref16 = mono_16k(ref.audio);
+    const Eigen::MatrixXf F = warp_features(mfcc(ref16, kWarpRate));
+    const Eigen::MatrixXf G = warp_features(mfcc(rec, kWarpRate));
+    const int R = static_cast<int>(F.rows()), Q = static_cast<int>(G.rows());
+    if (R == 0 || Q == 0) return flagged(a, "the recording is too short to align");
+    const int slack = static_cast<int>(std::lround(options.word_slack_s * kWarpRate));
+    std::vector<BandRow> band(static_cast<size_t>(R), BandRow{0, Q - 1});
+    const bool anchored = spans.size() == ref.words.size() && !spans.empty();
+    if (anchored) {
+        auto rec_frame = [&](int decoder_frame) { return decoder_frame * kWarpRate / kDecodeRate; };
+        for (int j = 0; j < R; ++j) {
+            const double t = (static_cast<double>(j) + 0.5) / kWarpRate;
+            int lo = 0, hi = Q - 1;
+            size_t i = 0;
+            while (i < ref.words.size() && ref.words[i].end_s <= t) ++i;
+            if (i < ref.words.size() && ref.words[i].start_s <= t) {  // inside word i
+                lo = rec_frame(spans[i].first) - slack;
+                hi = rec_frame(spans[i].last + 1) + slack;
+            } else {  // the pause before word i (i == size: after the last word)
+                lo = i == 0 ? 0 : rec_frame(spans[i - 1].last + 1) - slack;
+                hi = i == spans.size() ? Q - 1 : rec_frame(spans[i].first) + slack;
+            }
+            band[static_cast<size_t>(j)] = {std::max(0, lo), std::min(Q - 1, hi)};
+        }
+    }
+    WarpPath path = dtw_path(F, G, band);
+    if (!path.ok) path = dtw_path(F, G, std::vector<BandRow>(static_cast<size_t>(R), BandRow{0, Q - 1}));
+    a.dtw_cost = path.cost_per_step;
+
+    // 6. Festival's boundaries through the warp.
+    const double rec_end = rec.duration_s();
+    auto map_time = [&](double t) {
+        const double x = std::clamp(t * kWarpRate, 0.0, static_cast<double>(R - 1));
+        const auto j = static_cast<size_t>(std::floor(x));
+        const size_t k = std::min(j + 1, static_cast<size_t>(R - 1));
+        const double frac = x - static_cast<double>(j);
+        const double q = path.rec_of_ref[j] * (1 - frac) + path.rec_of_ref[k] * frac;
+        return std::clamp(q / kWarpRate, 0.0, rec_end);
+    };
+    std::vector<double> ends;
+    for (size_t i = 0; i + 1 < ref.phones.size(); ++i) ends.push_back(map_time(ref.phones[i].end_s));
+    constexpr double kMinPhone = 1.0 / kWarpRate;
+    double t = 0;
+    for (size_t i = 0; i < ref.phones.size(); ++i) {
+        const double room = rec_end - kMinPhone * static_cast<double>(ref.phones.size() - 1 - i);
+        const double end = i + 1 == ref.phones.size() ? rec_end : std::clamp(ends[i], t + kMinPhone, std::max(t + kMinPhone, room));
+        a.phones.push_back({ref.phones[i].label, t, std::min(end, rec_end)});
+        t = a.phones.back().end_s;
+    }
+    for (const auto& w : ref.words) {
+        // A word starts where its first phone starts and ends where its last phone ends.
+        double start = map_time(w.start_s), end = map_time(w.end_s);
+        for (size_t i = 0; i < ref.phones.size(); ++i) {
+            if (std::abs(ref.phones[i].start_s - w.start_s) < 1e-6) start = a.phones[i].start_s;
+            if (std::abs(ref.phones[i].end_s - w.end_s) < 1e-6) end = a.phones[i].end_s;
+        }
+        a.words.push_back({w.label, start, std::max(start, end)});
+    }
+
+    // 7. Flagging, the clearest reason first.
+    if (!anchored) {
+        return flagged(a, "the recording does not match the prompt: PocketSphinx finds no path through its words");
+    }
+    if (a.worst_word_score < options.min_word_score)
+        return flagged(a, "the recording does not match the prompt: \"" + a.worst_word + "\" scores " +
+                              fixed(a.worst_word_score, 2) + " per frame (below " + fixed(options.min_word_score, 2) + ")");
+    if (a.score < options.min_score)
+        return flagged(a, "the recording does not match the prompt: it scores " + fixed(a.score, 2) +
+                              " per frame (below " + fixed(options.min_score, 2) + ")");
+    if (a.speech_coverage < options.min_speech_coverage)
+        return flagged(a, "the recording has speech the prompt does not account for: only " +
+                              fixed(100 * a.speech_coverage, 0) + "% of it lies in the prompt's words");
+    return a;
+}
+
+nlohmann::json label_json(const Alignment& a) {
+    auto segs = [](const std::vector<Segment>& v) {
+        nlohmann::json out = nlohmann::json::array();
+        for (const auto& s : v) out.push_back({{"label", s.label}, {"start_s", s.start_s}, {"end_s", s.end_s}});
+        return out;
+    };
+    return {{"text", a.text},
+            {"voice", a.voice},
+            {"duration_s", a.duration_s},
+            {"score", a.score},
+            {"worst_word_score", a.worst_word_score},
+            {"worst_word", a.worst_word},
+            {"speech_coverage", a.speech_coverage},
+            {"dtw_cost", a.dtw_cost},
+            {"flagged", a.flagged},
+            {"reason", a.reason},
+            {"warnings", a.warnings},
+            {"words", segs(a.words)},
+            {"phones", segs(a.phones)}};
+}
+
+LabelFiles label_files(const std::filesystem::path& take) {
+    std::filesystem::path stem = take;
+    stem.replace_extension();
+    return {std::filesystem::path(stem.string() + ".TextGrid"), std::filesystem::path(stem.string() + ".label.json")};
+}
+
+void write_label(const LabelFiles& files, const Alignment& a) {
+    if (!a.phones.empty())
+        replay::write_textgrid(files.textgrid, replay::textgrid_from_segments(a.phones, a.words, a.duration_s));
+    std::ofstream out(files.json, std::ios::binary | std::ios::trunc);
+    if (!out) throw IoError(files.json, "cannot write the label file");
+    out << label_json(a).dump(2) << '\n';
+    out.flush();
+    if (!out) throw IoError(files.json, "write error (disk full?)");
+}
+
+}  // namespace mofrag::align
