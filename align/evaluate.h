@@ -30,7 +30,7 @@ struct SentenceResult {
     double stretch = 1, lead_s = 0, trail_s = 0;
     int boundaries = 0;             ///< phone boundaries compared (0: the phone sequences differ in length)
     double max_error_ms = 0;
-    double score = 0;
+    double score = 0, worst_word_score = 0;
     bool flagged = false;           ///< the correct take was flagged (a false flag)
     std::string reason;
     std::string wrong_text;         ///< the prompt the wrong take was labelled with

@@ -220,17 +220,34 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
     // decode's over the same frames. A recording of the prompt scores near 0 (the phone loop
     // is free to pick any phones, so it is never much worse); a word that was not said scores
     // well below.
+    // Short words (a few frames) score noisily on their own, so each word is scored together
+    // with its neighbours until the window holds kScoreWindow frames.
+    constexpr int kScoreWindow = 30;
+    std::vector<double> llr_sum(spans.size());
+    std::vector<int> nframes(spans.size());
     double sum = 0;
     int frames = 0;
+    for (size_t i = 0; i < spans.size(); ++i) {
+        nframes[i] = spans[i].last - spans[i].first + 1;
+        llr_sum[i] = spans[i].acoustic - free_score(free, spans[i].first, spans[i].last);
+        sum += llr_sum[i];
+        frames += nframes[i];
+    }
     a.worst_word_score = 0;
-    for (const auto& s : spans) {
-        const int n = s.last - s.first + 1;
-        const double llr = (s.acoustic - free_score(free, s.first, s.last)) / n;
-        sum += llr * n;
-        frames += n;
+    for (size_t i = 0; i < spans.size(); ++i) {
+        size_t lo = i, hi = i;
+        double s = llr_sum[i];
+        int n = nframes[i];
+        while (n < kScoreWindow && (lo > 0 || hi + 1 < spans.size())) {
+            const bool left = lo > 0 && (hi + 1 >= spans.size() || nframes[lo - 1] <= nframes[hi + 1]);
+            const size_t k = left ? --lo : ++hi;
+            s += llr_sum[k];
+            n += nframes[k];
+        }
+        const double llr = s / std::max(1, n);
         if (a.worst_word.empty() || llr < a.worst_word_score) {
             a.worst_word_score = llr;
-            a.worst_word = s.word;
+            a.worst_word = spans[i].word;
         }
     }
     a.score = frames > 0 ? sum / frames : 0;

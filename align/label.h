@@ -47,8 +47,9 @@ struct LabelOptions {
     Lexicon lexicon;                    ///< pronunciations for words the dictionaries lack (or to override Festival's)
     double word_slack_s = 0.06;         ///< how far phone boundaries may move past PocketSphinx's word boundaries, s
     /// Flag when the worst word's score (acoustic log-likelihood per 10 ms frame of the
-    /// forced alignment minus the free phone loop's over the same frames) is below this.
-    double min_word_score = -1.5;
+    /// forced alignment minus the free phone loop's over the same frames; a word shorter than
+    /// 300 ms is scored with its neighbours up to 300 ms) is below this.
+    double min_word_score = -2.0;
     /// Flag when the whole take's score (same measure over all the prompt's words) is below this.
     double min_score = -0.5;
     /// Flag when less than this share of the recording's speech (frames within 30 dB of the

@@ -101,7 +101,9 @@ std::optional<std::string> festival_of(const std::string& phone) {
     if (stress == '0' && up == "ER") return "axr";
     const std::string lo = lower(p);
     for (const auto& m : phone_table()) {
-        if (lo == m.festival && (stress == 0 || std::string(m.arpabet) == up)) return lo;
+        // A stress digit belongs on an ARPAbet vowel only ("T1" is no phone).
+        if (lo == m.festival && (stress == 0 || (std::string(m.arpabet) == up && std::string("AEIOU").find(up[0]) != std::string::npos)))
+            return lo;
     }
     return std::nullopt;
 }
