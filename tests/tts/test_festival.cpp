@@ -18,6 +18,12 @@ std::vector<std::string> labels(const std::vector<Segment>& s) {
     return out;
 }
 
+tts::SpeakOptions audio_option(bool audio) {
+    tts::SpeakOptions o;
+    o.audio = audio;
+    return o;
+}
+
 double rms(const std::vector<float>& x) {
     double sum = 0;
     for (float v : x) sum += static_cast<double>(v) * v;
@@ -96,7 +102,7 @@ TEST(Festival, PhonesBelongToThePhoneSet) {
                           "f", "g", "hh", "ih", "iy", "jh", "k", "l", "m", "n", "ng", "ow", "oy", "p",
                           "r", "s", "sh", "t", "th", "uh", "uw", "v", "w", "y", "z", "zh"})
         EXPECT_TRUE(names.count(p)) << p;
-    for (const auto& p : tts::speak("a quick brown fox jumps over the lazy dog", {1.0, false}).phones)
+    for (const auto& p : tts::speak("a quick brown fox jumps over the lazy dog", audio_option(false)).phones)
         EXPECT_TRUE(names.count(p.label)) << p.label;
 }
 
@@ -107,21 +113,21 @@ TEST(Festival, LexiconPronunciation) {
 }
 
 TEST(Festival, NumbersAreExpanded) {
-    const auto u = tts::speak("at 12 o'clock", {1.0, false});
+    const auto u = tts::speak("at 12 o'clock", audio_option(false));
     const auto w = labels(u.words);
     EXPECT_NE(std::find(w.begin(), w.end(), "twelve"), w.end());
 }
 
 TEST(Festival, UnknownWordsGoThroughLetterToSound) {
-    const auto u = tts::speak("zorblaxify", {1.0, false});
+    const auto u = tts::speak("zorblaxify", audio_option(false));
     ASSERT_EQ(u.words.size(), 1u);
     EXPECT_GT(u.phones.size(), 4u);  // pau + several phones + pau
 }
 
 TEST(Festival, QuotesAndBackslashesAreText) {
-    const auto u = tts::speak("say \"hello\" now", {1.0, false});
+    const auto u = tts::speak("say \"hello\" now", audio_option(false));
     EXPECT_EQ(labels(u.words), (std::vector<std::string>{"say", "hello", "now"}));
-    EXPECT_NO_THROW(tts::speak("a \\ b \"", {1.0, false}));
+    EXPECT_NO_THROW(tts::speak("a \\ b \"", audio_option(false)));
 }
 
 TEST(Festival, ManyUtterancesSurviveGarbageCollection) {
@@ -129,8 +135,8 @@ TEST(Festival, ManyUtterancesSurviveGarbageCollection) {
     const std::string text =
         "the time is now a little after quarter to twelve in the afternoon, and 1234 people "
         "are waiting outside the station for the 5:45 train";
-    const auto first = labels(tts::speak(text, {1.0, false}).phones);
-    for (int i = 0; i < 30; ++i) ASSERT_EQ(labels(tts::speak(text, {1.0, i % 3 == 0}).phones), first) << i;
+    const auto first = labels(tts::speak(text, audio_option(false)).phones);
+    for (int i = 0; i < 30; ++i) ASSERT_EQ(labels(tts::speak(text, audio_option(i % 3 == 0)).phones), first) << i;
 }
 
 TEST(Festival, NonAsciiTextAsTheFirstUtterance) {
@@ -143,8 +149,8 @@ TEST(Festival, NonAsciiTextAsTheFirstUtterance) {
 
 TEST(Festival, AccentedLettersAreSpokenAsTheirBaseLetters) {
     // "café" was spoken as "caf": Festival drops bytes it does not know.
-    const auto accented = tts::speak("caf\xC3\xA9 na\xC3\xAFve", {1.0, false});
-    const auto plain = tts::speak("cafe naive", {1.0, false});
+    const auto accented = tts::speak("caf\xC3\xA9 na\xC3\xAFve", audio_option(false));
+    const auto plain = tts::speak("cafe naive", audio_option(false));
     EXPECT_EQ(labels(accented.phones), labels(plain.phones));
     EXPECT_EQ(labels(accented.words), labels(plain.words));
     EXPECT_EQ(accented.warnings.size(), 2u);
@@ -153,8 +159,8 @@ TEST(Festival, AccentedLettersAreSpokenAsTheirBaseLetters) {
 }
 
 TEST(Festival, InvalidUtf8IsAUsageError) {
-    EXPECT_THROW(tts::speak("caf\xE9", {1.0, false}), UsageError);
-    EXPECT_THROW(tts::speak("\xE6\x97\xA5\xE6\x9C\xAC", {1.0, false}), Error);  // nothing speakable
+    EXPECT_THROW(tts::speak("caf\xE9", audio_option(false)), UsageError);
+    EXPECT_THROW(tts::speak("\xE6\x97\xA5\xE6\x9C\xAC", audio_option(false)), Error);  // nothing speakable
 }
 
 TEST(Festival, LongTextIsSpokenSentenceBySentence) {
@@ -165,7 +171,7 @@ TEST(Festival, LongTextIsSpokenSentenceBySentence) {
     std::vector<std::string> words;
     for (const auto& s : sentences) {
         text += (text.empty() ? "" : " ") + s;
-        for (const auto& w : labels(tts::speak(s, {1.0, false}).words)) words.push_back(w);
+        for (const auto& w : labels(tts::speak(s, audio_option(false)).words)) words.push_back(w);
     }
     const auto u = tts::speak(text);
     EXPECT_EQ(labels(u.words), words);
@@ -191,12 +197,15 @@ TEST(Festival, EmptyTextThrows) {
 }
 
 TEST(Festival, BadStretchIsAUsageError) {
-    EXPECT_THROW(tts::speak("one", {0.0, false}), UsageError);
-    EXPECT_THROW(tts::speak("one", {std::nan(""), false}), UsageError);
+    for (double stretch : {0.0, std::nan("")}) {
+        tts::SpeakOptions o = audio_option(false);
+        o.duration_stretch = stretch;
+        EXPECT_THROW(tts::speak("one", o), UsageError);
+    }
 }
 
 TEST(Festival, CallersOnSeveralThreadsAreSerialised) {
-    auto job = [] { return tts::speak("the time is now one", {1.0, false}); };
+    auto job = [] { return tts::speak("the time is now one", audio_option(false)); };
     auto f1 = std::async(std::launch::async, job);
     auto f2 = std::async(std::launch::async, job);
     auto f3 = std::async(std::launch::async, job);
@@ -204,4 +213,39 @@ TEST(Festival, CallersOnSeveralThreadsAreSerialised) {
     EXPECT_EQ(labels(a.phones), labels(b.phones));
     EXPECT_EQ(labels(a.phones), labels(c.phones));
     EXPECT_EQ(a.phones.back().end_s, c.phones.back().end_s);
+}
+
+// A second voice (Debian's festvox-us-slt-hts): its own rate and timing, the HTS engine's
+// durations in the phones (they must tile its audio), the stretch honoured through the engine's
+// speed, and the default voice unchanged afterwards.
+TEST(Festival, SecondVoiceHts) {
+    const std::string text = "the time is now ten past four";
+    const auto kal = tts::speak(text);
+    tts::SpeakOptions o;
+    o.voice = "cmu_us_slt_arctic_hts";
+    const auto slt = tts::speak(text, o);
+    EXPECT_EQ(slt.audio.sample_rate, 32000);
+    EXPECT_EQ(labels(slt.words), labels(kal.words));
+    EXPECT_NEAR(slt.phones.back().end_s, slt.audio.duration_s(), 1e-6);
+    EXPECT_EQ(slt.phones.front().label, "pau");
+    o.duration_stretch = 1.25;
+    const auto slow = tts::speak(text, o);
+    // Speech (without the pauses, which HTS does not scale the same way) lasts about 1.25 times as long.
+    auto speech = [](const tts::Utterance& u) { return u.phones[u.phones.size() - 2].end_s - u.phones[0].end_s; };
+    EXPECT_NEAR(speech(slow) / speech(slt), 1.25, 0.08);
+    const auto again = tts::speak(text);
+    EXPECT_EQ(again.audio.sample_rate, 16000);
+    ASSERT_EQ(again.phones.size(), kal.phones.size());
+    for (size_t i = 0; i < kal.phones.size(); ++i) EXPECT_DOUBLE_EQ(again.phones[i].end_s, kal.phones[i].end_s);
+    EXPECT_EQ(again.audio.samples, kal.audio.samples);
+    o.voice = "no_such_voice";
+    try {
+        tts::speak(text, o);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("no_such_voice"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(tts::speak(text).phones.size(), kal.phones.size());
+    o.voice = "bad voice";
+    EXPECT_THROW(tts::speak(text, o), UsageError);
 }
