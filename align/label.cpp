@@ -293,8 +293,21 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
             band[static_cast<size_t>(j)] = {std::max(0, lo), std::min(Q - 1, hi)};
         }
     }
+    // Without word spans (or when they leave no path) the warp keeps to a wide band around the
+    // diagonal: the full R × Q table of a minute-long take would need gigabytes.
+    auto diagonal_band = [&] {
+        const int half = std::max(kWarpRate, Q / 4);
+        std::vector<BandRow> b(static_cast<size_t>(R));
+        for (int j = 0; j < R; ++j) {
+            const int c = static_cast<int>(static_cast<long>(j) * (Q - 1) / std::max(1, R - 1));
+            b[static_cast<size_t>(j)] = {std::max(0, c - half), std::min(Q - 1, c + half)};
+        }
+        return b;
+    };
+    if (!anchored) band = diagonal_band();
     WarpPath path = dtw_path(F, G, band);
-    if (!path.ok) path = dtw_path(F, G, std::vector<BandRow>(static_cast<size_t>(R), BandRow{0, Q - 1}));
+    if (!path.ok && anchored) path = dtw_path(F, G, diagonal_band());
+    if (!path.ok) return flagged(a, "the recording cannot be warped onto the prompt's rendering");
     a.dtw_cost = path.cost_per_step;
 
     // 6. Festival's boundaries through the warp.

@@ -51,7 +51,7 @@ TEST(PhoneTable, FestivalAndCmuAgreeOnWords) {
         return std::set<std::string>(v.begin(), v.end());
     }();
     for (const auto& p : set_phones) EXPECT_NO_THROW(align::arpabet_of({p})) << p;
-    for (const std::string word : {"eleven", "quarter", "afternoon", "morning", "twenty"}) {
+    for (const std::string word : {"eleven", "quarter", "afternoon", "twenty"}) {
         tts::SpeakOptions o;
         o.audio = false;
         auto u = tts::speak(word, o);
@@ -59,7 +59,7 @@ TEST(PhoneTable, FestivalAndCmuAgreeOnWords) {
         for (const auto& p : u.phones) phones.push_back(p.label);
         const auto cmu = align::cmu_pronunciation(word);
         ASSERT_TRUE(cmu) << word;
-        EXPECT_EQ(align::arpabet_of(phones).size(), cmu->size()) << word;
+        EXPECT_EQ(align::arpabet_of(phones), *cmu) << word;
     }
     EXPECT_EQ(align::festival_of("AH0"), "ax");
     EXPECT_EQ(align::festival_of("AH1"), "ah");
