@@ -28,5 +28,6 @@ void add_demo_command(CLI::App& app, Run& run);
 void add_check_command(CLI::App& app, Run& run);
 void add_devices_command(CLI::App& app, Run& run);
 void add_session_command(CLI::App& app, Run& run);
+void add_label_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app
