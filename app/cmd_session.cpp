@@ -1,12 +1,19 @@
 #include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <vector>
 #include <iostream>
 #include <memory>
 #include <string>
 
+#include "align/label.h"
 #include "app/commands.h"
 #include "capture/vicon_client.h"
 #include "core/error.h"
+#include "replay/wav.h"
 #include "session/session.h"
+#include "synth/corpus_build.h"
 
 namespace mofrag::app {
 
@@ -23,7 +30,30 @@ struct SessionArgs {
     double vad_db = -35;
     double feed_timeout_s = 5;
     bool json = false;
+    bool no_label = false;
+    std::string voice = "kal_diphone";
+    std::vector<std::string> lexicons;
+    std::string add_to;
 };
+
+/// Labels a take as it is written (NAME.TextGrid + NAME.label.json beside it). A take that
+/// cannot be labelled (an unknown word, no sound) is kept and said so; the session goes on.
+void label_take(const session::TakeRecord& t, const align::LabelOptions& options,
+                const std::function<void(const std::string&)>& ui) {
+    if (!t.audio_error.empty()) {
+        ui("label " + t.name + ": not labelled (no sound: " + t.audio_error + ")");
+        return;
+    }
+    try {
+        const align::Alignment a = align::label(replay::read_wav(t.wav), t.text, options);
+        align::write_label(align::label_files(t.c3d), a);
+        char score[32];
+        std::snprintf(score, sizeof score, "%.2f", a.score);
+        ui("label " + t.name + ": score " + score + (a.flagged ? ", FLAGGED: " + a.reason : ", ok"));
+    } catch (const Error& e) {
+        ui("label " + t.name + ": not labelled: " + e.what());
+    }
+}
 
 int run_session_command(const SessionArgs& a) {
     session::SessionOptions o;
@@ -40,6 +70,33 @@ int run_session_command(const SessionArgs& a) {
     o.feed_timeout_s = a.feed_timeout_s;
     const bool json = a.json;
     o.ui = [json](const std::string& line) { (json ? std::cerr : std::cout) << line << std::endl; };
+    align::LabelOptions lo;
+    lo.voice = a.voice;
+    for (const auto& f : a.lexicons)
+        for (const auto& [word, phones] : align::read_lexicon(f)) lo.lexicon[word] = phones;
+    std::string why;
+    if (!lo.valid(&why)) throw UsageError(why);
+    if (!a.no_label) o.on_take = [lo, ui = o.ui](const session::TakeRecord& t) { label_take(t, lo, ui); };
+    if (!a.add_to.empty()) {
+        const std::filesystem::path corpus = a.add_to;
+        if (!std::filesystem::exists(corpus / "units.mfdb"))
+            throw UsageError("--add-to " + a.add_to + ": no units.mfdb there (build the corpus first with `mofrag corpus build`)");
+        // Accepting is the operator's word: a flagged take accepted on the key is added.
+        o.on_accept = [corpus, ui = o.ui](const session::TakeRecord& t) {
+            try {
+                synth::AddOptions ao;
+                ao.accept = true;
+                ao.rename = true;
+                const auto r = synth::add_to_corpus(corpus, {t.c3d}, ao);
+                ui("corpus: " + t.name + " added as " + r.takes.at(0).name + ", diphones " +
+                   std::to_string(r.before.distinct_diphones) + " -> " + std::to_string(r.after.distinct_diphones));
+                return true;
+            } catch (const Error& e) {
+                ui("corpus: " + t.name + " not added: " + e.what());
+                return false;
+            }
+        };
+    }
     // A file-size limit makes writes fail with EFBIG (reported) instead of killing the process.
     std::signal(SIGXFSZ, SIG_IGN);
     const auto s = session::run_session(o, std::cin);
@@ -66,6 +123,10 @@ void add_session_command(CLI::App& app, Run& run) {
     sub->add_option("--vad-db", a->vad_db, "voice level, dBFS RMS (default -35)");
     sub->add_option("--feed-timeout", a->feed_timeout_s, "seconds to wait for the first frame (default 5)");
     sub->add_flag("--json", a->json, "print the summary as JSON (the prompts go to stderr)");
+    sub->add_flag("--no-label", a->no_label, "do not label the takes (NAME.TextGrid, NAME.label.json) as they are written");
+    sub->add_option("--voice", a->voice, "Festival voice of the labelling reference (default kal_diphone)");
+    sub->add_option("--lexicon", a->lexicons, "file of `word PHONES` lines for words no dictionary holds (repeatable)");
+    sub->add_option("--add-to", a->add_to, "corpus folder (with units.mfdb) that an accepted take (key a) is added to");
     sub->callback([a, &run] { run = [a] { return run_session_command(*a); }; });
 }
 

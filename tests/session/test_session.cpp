@@ -383,3 +383,51 @@ TEST(Session, ResumesWhereItStoppedAndNeverOverwritesATake) {
 
 }  // namespace
 }  // namespace mofrag
+
+namespace mofrag {
+namespace {
+
+// The whole corpus-extension loop: a take recorded in a session is labelled from its audio
+// as it is written (NAME.TextGrid + NAME.label.json, from the prompt) and, accepted on the
+// key, added to a corpus whose units.mfdb grows by that take.
+TEST(Session, TakesAreLabelledAndAnAcceptedTakeJoinsTheCorpus) {
+    const Source& src = source();
+    const auto dir = test::temp_dir("session_corpus");
+    const std::string bin = test::mofrag_binary().string();
+    const auto sim = test::run_command(bin + " simulate --out " + (dir / "corpus").string() + " --sentences 10 --seed 3");
+    ASSERT_EQ(sim.exit_code, 0) << sim.err;
+    const auto build = test::run_command(bin + " corpus build " + (dir / "corpus").string() + " --source clean");
+    ASSERT_EQ(build.exit_code, 0) << build.err;
+    const auto before = test::run_command(bin + " corpus info " + (dir / "corpus").string() + " --json");
+    ASSERT_EQ(before.exit_code, 0) << before.err;
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    test::write_file(dir / "p.txt", "the quick brown fox jumps over the lazy dog by the river\n");
+    const auto r = session("READY; echo; sleep 3.6; echo; sleep 0.2; echo a; echo q",
+                           "--feed " + server.feed() + " --corpus " + (dir / "takes").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --add-to " +
+                               (dir / "corpus").string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u) << r.out;
+    const std::string name = j["takes"][0]["name"];
+    // Labelled: the label file and a TextGrid whose words are the prompt's.
+    const json label = json::parse(test::read_file(dir / "takes" / (name + ".label.json")));
+    EXPECT_EQ(label["text"], "the quick brown fox jumps over the lazy dog by the river");
+    const std::string grid = test::read_file(dir / "takes" / (name + ".TextGrid"));
+    for (const char* w : {"\"quick\"", "\"fox\"", "\"lazy\""}) EXPECT_NE(grid.find(w), std::string::npos) << w;
+    EXPECT_NE(r.err.find("label " + name + ": score"), std::string::npos) << r.err;
+    // Accepted into the corpus: the take is there under its name and the database has it.
+    EXPECT_NE(r.err.find("corpus: " + name + " added"), std::string::npos) << r.err;
+    EXPECT_TRUE(fs::exists(dir / "corpus" / (name + ".c3d")));
+    EXPECT_TRUE(fs::exists(dir / "corpus" / (name + ".TextGrid")));
+    const auto after = test::run_command(bin + " corpus info " + (dir / "corpus").string() + " --json");
+    ASSERT_EQ(after.exit_code, 0) << after.err;
+    const json jb = json::parse(before.out), ja = json::parse(after.out);
+    EXPECT_EQ(ja["takes"].get<int>(), jb["takes"].get<int>() + 1) << after.out;
+    const json state = json::parse(test::read_file(dir / "takes" / "session.json"));
+    EXPECT_EQ(state["prompts"][0]["accepted"], name);
+}
+
+}  // namespace
+}  // namespace mofrag
