@@ -10,6 +10,7 @@
 #include "align/label.h"
 #include "app/commands.h"
 #include "capture/vicon_client.h"
+#include "hardware/trigger.h"
 #include "core/error.h"
 #include "replay/wav.h"
 #include "session/session.h"
@@ -34,6 +35,7 @@ struct SessionArgs {
     std::string voice = "kal_diphone";
     std::vector<std::string> lexicons;
     std::string add_to;
+    std::string trigger;
 };
 
 /// Labels a take as it is written (NAME.TextGrid + NAME.label.json beside it). A take that
@@ -77,6 +79,27 @@ int run_session_command(const SessionArgs& a) {
     std::string why;
     if (!lo.valid(&why)) throw UsageError(why);
     if (!a.no_label) o.on_take = [lo, ui = o.ui](const session::TakeRecord& t) { label_take(t, lo, ui); };
+    // A pedal fails at once, before the feed is reached, and nothing is recorded without it.
+    std::shared_ptr<hardware::UsbTrigger> trigger;
+    if (!a.trigger.empty()) {
+        const hardware::TriggerSpec spec = hardware::parse_trigger_spec(a.trigger);
+        trigger = std::make_shared<hardware::UsbTrigger>(
+            spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
+        o.external_commands = [trigger, ui = o.ui] {
+            for (const auto& m : trigger->messages()) ui(m);
+            std::vector<std::string> out;
+            for (hardware::TriggerAction act : trigger->poll()) {
+                switch (act) {
+                    case hardware::TriggerAction::toggle: out.push_back(""); break;
+                    case hardware::TriggerAction::next: out.push_back("n"); break;
+                    case hardware::TriggerAction::retake: out.push_back("r"); break;
+                    case hardware::TriggerAction::skip: out.push_back("s"); break;
+                    default: out.push_back(std::string(hardware::action_name(act))); break;
+                }
+            }
+            return out;
+        };
+    }
     if (!a.add_to.empty()) {
         const std::filesystem::path corpus = a.add_to;
         if (!std::filesystem::exists(corpus / "units.mfdb"))
@@ -126,6 +149,7 @@ void add_session_command(CLI::App& app, Run& run) {
     sub->add_flag("--no-label", a->no_label, "do not label the takes (NAME.TextGrid, NAME.label.json) as they are written");
     sub->add_option("--voice", a->voice, "Festival voice of the labelling reference (default kal_diphone)");
     sub->add_option("--lexicon", a->lexicons, "file of `word PHONES` lines for words no dictionary holds (repeatable)");
+    sub->add_option("--trigger", a->trigger, "USB HID pedal or button box VID:PID[:MAP.json] (see `mofrag devices`)");
     sub->add_option("--add-to", a->add_to, "corpus folder (with units.mfdb) that an accepted take (key a) is added to");
     sub->callback([a, &run] { run = [a] { return run_session_command(*a); }; });
 }

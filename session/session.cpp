@@ -448,6 +448,7 @@ json take_json(const TakeRecord& t, double rate, const std::string& feed, const 
               {"audio_offset_s", t.audio_offset_s},
               {"motion_start_s", t.motion_start_s},
               {"feed_dropped", t.feed_dropped},
+              {"marks_s", t.marks_s},
               {"retaken", false}};
     if (!t.audio_error.empty()) j["audio_error"] = t.audio_error;
     return j;
@@ -576,11 +577,13 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         ui("prompt " + std::to_string(cur + 1) + "/" + std::to_string(prompts.size()) + ": " + p.text +
            (p.takes.empty() ? "" : "  (" + std::to_string(p.takes.size()) + " take(s))"));
         ui(o.vad ? "  speak to record · r retake · s skip · n next · a accept · q quit"
-                 : "  Enter start/stop · r retake · s skip · n next · a accept · q quit");
+                 : "  Enter start/stop · r retake · s skip · n next · a accept · m mark · q quit");
     };
+    std::vector<double> marks;  // clock times of the marks in the take being recorded
     auto start_take = [&] {
         if (!audio->error().empty()) throw Error(audio->error());
         feed.sink().start();
+        marks.clear();
         take_started_s = clock.now_s();
         disconnects0 = feed.disconnects();
         stalled = false;
@@ -620,6 +623,10 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         for (const auto& f : got)
             if (f.index >= first) take.frames[static_cast<size_t>(f.index - first)] = f;
         t.frames = take.frame_count();
+        for (double m : marks) {
+            t.marks_s.push_back(std::max(0.0, m - t.motion_start_s));
+            take.events.push_back({"Mark", "General", "marked during the take", t.marks_s.back()});
+        }
         take.metadata["prompt"] = p.text;
         take.metadata["source"] = "mofrag session";
         // The audio over the take: from the first frame's time, as long as the frames.
@@ -678,8 +685,17 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
 
     show();
     bool quit = false;
+    std::deque<std::string> external;
     while (!quit && cur >= 0) {
-        const auto cmd = commands.next(0.02);
+        if (o.external_commands)
+            for (auto& c : o.external_commands()) external.push_back(std::move(c));
+        std::optional<std::string> cmd;
+        if (!external.empty()) {
+            cmd = external.front();
+            external.pop_front();
+        } else {
+            cmd = commands.next(0.02);
+        }
         if (recording) {
             const double last = feed.sink().last_receive_s();
             if (clock.now_s() - std::max(last, take_started_s) > o.stall_s) stalled = true;
@@ -699,7 +715,19 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             continue;
         }
         const std::string& c = *cmd;
-        if (c.empty()) {
+        if (c == "start" || c == "stop") {
+            if (recording == (c == "stop")) {
+                if (recording) stop_take();
+                else start_take();
+            }
+        } else if (c == "mark" || c == "m") {
+            if (recording) {
+                marks.push_back(clock.now_s());
+                ui("  mark " + std::to_string(marks.size()));
+            } else {
+                ui("  mark: no take is being recorded");
+            }
+        } else if (c.empty()) {
             if (recording)
                 stop_take();
             else
@@ -737,7 +765,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             if (recording) stop_take();
             quit = true;
         } else {
-            ui("  unknown command '" + c + "' (Enter, r, s, n, a, q)");
+            ui("  unknown command '" + c + "' (Enter, r, s, n, a, m, q)");
         }
         if (!recording && o.vad) vad.reset_to(audio->frames());
     }

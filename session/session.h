@@ -38,6 +38,9 @@ struct TakeRecord {
     /// least delayed frame received (so one late frame does not move the take).
     double motion_start_s = 0;
     bool feed_dropped = false;        ///< the feed disconnected or stalled during the take
+    /// Marks made during the take (`mark`, e.g. a pedal), s after its first frame; written as
+    /// C3D events labelled "Mark" and into the sidecar.
+    std::vector<double> marks_s;
     std::string audio_error;          ///< why there is no sound (the take is then markers only)
 };
 
@@ -63,6 +66,11 @@ struct SessionOptions {
     /// Called on `a` (accept) for the prompt's newest take (the seam for adding it to the
     /// corpus); its return value is recorded as accepted / not.
     std::function<bool(const TakeRecord&)> on_accept;
+    /// Polled while the session runs (never blocking): commands from elsewhere than the input
+    /// stream (a pedal), taken before the next input line. Besides the keys' commands ("" =
+    /// Enter, "r", "s", "n", "a", "q") they may be "start" and "stop" (only in the other
+    /// state) and "mark" (a mark in the take being recorded).
+    std::function<std::vector<std::string>()> external_commands;
     /// Receives the terminal UI's lines (prompt, state); default none.
     std::function<void(const std::string&)> ui;
     /// Receives warnings ("mofrag: warning: …"); default stderr.

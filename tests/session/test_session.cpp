@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -427,6 +428,59 @@ TEST(Session, TakesAreLabelledAndAnAcceptedTakeJoinsTheCorpus) {
     EXPECT_EQ(ja["takes"].get<int>(), jb["takes"].get<int>() + 1) << after.out;
     const json state = json::parse(test::read_file(dir / "takes" / "session.json"));
     EXPECT_EQ(state["prompts"][0]["accepted"], name);
+}
+
+}  // namespace
+}  // namespace mofrag
+
+namespace mofrag {
+namespace {
+
+// A mark during a take (the `m` key, or a pedal mapped to `mark`) is a C3D event "Mark" at
+// its time in the take and is listed in the sidecar.
+TEST(Session, MarksGoIntoTheTakeAsC3dEvents) {
+    const Source& src = source();
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_marks");
+    test::write_file(dir / "p.txt", "one prompt\n");
+    const auto r = session("READY; echo; sleep 0.5; echo m; sleep 0.5; echo; echo q",
+                           "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --no-label --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u);
+    const std::string name = j["takes"][0]["name"];
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    const Take t = replay::read_c3d(dir / "c" / (name + ".c3d"), ro);
+    ASSERT_EQ(t.events.size(), 1u);
+    EXPECT_EQ(t.events[0].label, "Mark");
+    // Typed 0.5 s after the take started (the pipe's sleep): within 0.2 s of that.
+    EXPECT_NEAR(t.events[0].time_s, 0.5, 0.2);
+    const json side = json::parse(test::read_file(dir / "c" / (name + ".take.json")));
+    ASSERT_EQ(side["marks_s"].size(), 1u);
+    EXPECT_NEAR(side["marks_s"][0].get<double>(), t.events[0].time_s, 1e-3);
+}
+
+// --trigger with no such device fails at once, before the feed is reached, with one line
+// naming the device and the reason; nothing is recorded without it.
+TEST(Session, TriggerWithoutItsDeviceFailsAtOnceAndRecordsNothing) {
+    const auto dir = test::temp_dir("session_trigger");
+    test::write_file(dir / "p.txt", "one prompt\n");
+    const std::string base = "--feed 127.0.0.1:9 --corpus " + (dir / "c").string() + " --prompts " + (dir / "p.txt").string() +
+                             " --audio-in " + source().wav.string();
+    const auto r = session("echo q", base + " --trigger 0c45:7403");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("trigger 0c45:7403"), std::string::npos) << r.err;
+    const bool reason = r.err.find("no such USB device") != std::string::npos || r.err.find("no USB on this machine") != std::string::npos;
+    EXPECT_TRUE(reason) << r.err;
+    EXPECT_EQ(r.err.find("no feed"), std::string::npos) << "the feed was tried first: " << r.err;
+    EXPECT_FALSE(fs::exists(dir / "c" / "session.json"));
+    const auto bad = session("echo q", base + " --trigger pedal");
+    EXPECT_EQ(bad.exit_code, 2) << bad.err;
+    EXPECT_NE(bad.err.find("VID:PID"), std::string::npos) << bad.err;
 }
 
 }  // namespace
