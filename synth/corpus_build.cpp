@@ -9,6 +9,7 @@
 
 #include "clean/clean.h"
 #include "core/error.h"
+#include "replay/json_file.h"
 #include "replay/c3d.h"
 #include "replay/layout_json.h"
 #include "replay/take_io.h"
@@ -126,14 +127,7 @@ struct LabelVerdict {
 };
 
 LabelVerdict read_label_json(const fs::path& path) {
-    std::ifstream in(path);
-    if (!in) throw IoError(path, "cannot open");
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::exception& e) {
-        throw FormatError(path, std::string("not JSON: ") + e.what());
-    }
+    const nlohmann::json j = replay::read_json_file(path);
     if (!j.is_object() || !j.contains("flagged") || !j["flagged"].is_boolean())
         throw FormatError(path, "expected an object with a boolean \"flagged\"");
     LabelVerdict v;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "replay/json_file.h"
 #include "core/rigid_alignment.h"
 #include "replay/c3d.h"
 #include "replay/layout_json.h"
@@ -82,14 +83,7 @@ std::map<std::string, Eigen::Vector3d> declared_jig_positions(const fs::path& di
     std::map<std::string, Eigen::Vector3d> out;
     const fs::path path = dir / "manifest.json";
     if (!fs::exists(path)) return out;
-    std::ifstream in(path);
-    if (!in) throw IoError(path, "cannot open");
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::exception& e) {
-        throw FormatError(path, std::string("not JSON: ") + e.what());
-    }
+    const nlohmann::json j = replay::read_json_file(path);
     if (!j.contains("layout") || !j["layout"].is_object() || !j["layout"].contains("markers") ||
         !j["layout"]["markers"].is_array())
         return out;
