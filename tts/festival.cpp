@@ -42,7 +42,9 @@ extern long stack_size;
 // with use. Every program that links this library speaks through it, so the suppression
 // lives here.
 extern "C" const char* __lsan_default_suppressions() {
-    return "leak:libestbase.so\nleak:libestools.so\n";
+    // SphinxBase's JSGF parser (used by align/ through PocketSphinx) keeps part of each
+    // grammar it parses after jsgf_grammar_free; the binaries that label speech link this file.
+    return "leak:libestbase.so\nleak:libestools.so\nleak:libsphinxbase.so\n";
 }
 #endif
 
