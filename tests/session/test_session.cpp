@@ -128,7 +128,7 @@ TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMe
     test::write_file(dir / "prompts.txt", "the cat sat on the mat\n# a comment\n\na big red boat\nshe sells sea shells\n");
     const std::string drive = "READY; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo n; echo; sleep 0.6; echo; echo q";
     const auto r = session(drive,
-                           "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                           "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
                                (dir / "prompts.txt").string() + " --audio-device fakemic --audio-rate 16000 --json",
                            mic_env());
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -227,7 +227,7 @@ TEST(Session, VoiceActivityStartsAndStopsATake) {
     test::write_file(dir / "p.txt", "only\nsecond\n");
     Server server(src.c3d);
     ASSERT_GT(server.port, 0);
-    const auto r = session("READY; sleep 3.4; echo q", "--feed " + server.feed() + " --corpus " + (dir / "c").string() +
+    const auto r = session("READY; sleep 3.4; echo q", "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() +
                                                     " --prompts " + (dir / "p.txt").string() + " --audio-in " +
                                                     (dir / "rehearsal.wav").string() + " --vad --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -289,7 +289,7 @@ TEST(Session, FeedEndingMidTakeKeepsTheTakeMarked) {
     const auto dir = test::temp_dir("session_drop");
     test::write_file(dir / "p.txt", "a long one\nanother\n");
     const auto r = session("READY; echo; sleep 5; echo; echo q",
-                           "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                           "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
                                (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json j = json::parse(r.out);
@@ -344,7 +344,7 @@ TEST(Session, ResumesWhereItStoppedAndNeverOverwritesATake) {
         Server server(src.c3d);
         // A take of prompt 1, a retake of it, then quit.
         const auto r = session("READY; echo; sleep 0.3; echo; echo r; sleep 0.3; echo; echo q",
-                               "--feed " + server.feed() + " " + args);
+                               "--no-label --feed " + server.feed() + " " + args);
         ASSERT_EQ(r.exit_code, 0) << r.err;
         const json j = json::parse(r.out);
         ASSERT_EQ(j["takes"].size(), 2u);
@@ -358,7 +358,7 @@ TEST(Session, ResumesWhereItStoppedAndNeverOverwritesATake) {
     {
         Server server(src.c3d);
         // Resumed at prompt 2 (prompt 1 has its take): record it, skip prompt 3.
-        const auto r = session("READY; echo; sleep 0.3; echo; echo n; echo s", "--feed " + server.feed() + " " + args);
+        const auto r = session("READY; echo; sleep 0.3; echo; echo n; echo s", "--no-label --feed " + server.feed() + " " + args);
         ASSERT_EQ(r.exit_code, 0) << r.err;
         const json j = json::parse(r.out);
         EXPECT_TRUE(j["resumed"].get<bool>());
@@ -378,7 +378,7 @@ TEST(Session, ResumesWhereItStoppedAndNeverOverwritesATake) {
     EXPECT_EQ(state["prompts"][2]["status"], "skipped");
     // A third run has nothing left to do.
     Server server(src.c3d);
-    const auto r = session("echo q", "--feed " + server.feed() + " " + args);
+    const auto r = session("echo q", "--no-label --feed " + server.feed() + " " + args);
     EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
@@ -445,8 +445,8 @@ TEST(Session, MarksGoIntoTheTakeAsC3dEvents) {
     const auto dir = test::temp_dir("session_marks");
     test::write_file(dir / "p.txt", "one prompt\n");
     const auto r = session("READY; echo; sleep 0.5; echo m; sleep 0.5; echo; echo q",
-                           "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
-                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --no-label --json");
+                           "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json j = json::parse(r.out);
     ASSERT_EQ(j["takes"].size(), 1u);
