@@ -195,7 +195,12 @@ TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMe
         const auto a = replay::analog_audio(*got.analog);
         ASSERT_TRUE(a);
         ASSERT_EQ(static_cast<std::int64_t>(a->samples.size()), got.frame_count() * 400);
-        for (size_t i = 0; 3 * i < a->samples.size(); ++i) ASSERT_EQ(std::lrint(a->samples[3 * i] * 32768.f), w[i]) << i;
+        // (When the take's frames do not hold a whole number of WAV samples, the channel's last
+        // samples lie past the WAV's end: they are silence.)
+        for (size_t i = 0; 3 * i < a->samples.size(); ++i) {
+            if (i < w.size()) ASSERT_EQ(std::lrint(a->samples[3 * i] * 32768.f), w[i]) << i;
+            else ASSERT_EQ(a->samples[3 * i], 0.f) << i;
+        }
         const auto ins = test::run_command(test::mofrag_binary().string() + " inspect " + c3d.string() + " --json");
         ASSERT_EQ(ins.exit_code, 0) << ins.err;
         const json ij = json::parse(ins.out);
