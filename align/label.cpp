@@ -14,6 +14,7 @@
 #include "align/recognizer.h"
 #include "replay/json_file.h"
 #include "replay/textgrid.h"
+#include "replay/wav.h"
 #include "tts/festival.h"
 
 namespace mofrag::align {
@@ -391,6 +392,12 @@ void write_label(const LabelFiles& files, const Alignment& a) {
     out << label_json(a).dump(2) << '\n';
     out.flush();
     if (!out) throw IoError(files.json, "write error (disk full?)");
+}
+
+Alignment label_take(const std::filesystem::path& wav, const std::string& text, const LabelOptions& options) {
+    Alignment a = label(replay::read_wav(wav), text, options);
+    write_label(label_files(wav), a);
+    return a;
 }
 
 }  // namespace mofrag::align

@@ -99,4 +99,8 @@ LabelFiles label_files(const std::filesystem::path& take);
 /// Throws IoError.
 void write_label(const LabelFiles& files, const Alignment& a);
 
+/// Labels the recording `wav` of `text` and writes its labels beside it (label_files(wav)).
+/// Throws what read_wav, label and write_label throw.
+Alignment label_take(const std::filesystem::path& wav, const std::string& text, const LabelOptions& options = {});
+
 }  // namespace mofrag::align

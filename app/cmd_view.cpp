@@ -1,15 +1,19 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <exception>
 #include <iostream>
+#include <thread>
 
 #include "app/commands.h"
+#include "app/session_args.h"
 #include "capture/vicon_client.h"
 #include "core/error.h"
 #include "live/faces.h"
 #include "live/player.h"
 #include "live/sources.h"
 #include "replay/wav.h"
+#include "session/session.h"
 #include "viewer/audio_player.h"
 #include "viewer/viewer.h"
 
@@ -22,6 +26,8 @@ struct ViewArgs {
     std::string screenshot, record_dir = ".", record, audio_device = "default", up_axis = "auto";
     std::int64_t after_frames = 30, record_after_frames = -1, exit_after_frames = -1, resize_after_frames = -1;
     bool no_audio = false, wireframe = false, show_surface = false, no_triangulation = false, json = false;
+    bool keep_open = false;
+    SessionArgs session;  ///< --session DIR: a recording session on the feed, with its panel
 };
 
 viewer::ViewerOptions viewer_options(const ViewArgs& a) {
@@ -38,6 +44,7 @@ viewer::ViewerOptions viewer_options(const ViewArgs& a) {
     vo.record_after_frames = a.record_after_frames;
     vo.exit_after_frames = a.exit_after_frames;
     vo.resize_after_frames = a.resize_after_frames;
+    vo.keep_open = a.keep_open;
     vo.render.wireframe = a.wireframe;
     vo.render.control_surface = a.show_surface;
     vo.render.triangulation = !a.no_triangulation;
@@ -118,9 +125,67 @@ TakeAudio open_audio(const ViewArgs& a, const std::optional<std::filesystem::pat
     return t;
 }
 
+// A recording session on the feed with its panel in the monitor: the session's own engine
+// drives the window (so the monitor shows what the takes record); its keys and buttons, and
+// lines on stdin, give its commands; closing the window ends it.
+int run_view_session(const ViewArgs& a, viewer::ViewerOptions vo) {
+    session::SessionOptions o = session_options(a.session, a.feed);
+    const live::PlayerOptions po = player_options(a, "feed " + a.feed);
+    o.face = po.face;
+    o.engine = po.engine;
+    auto panel = std::make_shared<session::PanelCommands>();
+    o.panel = panel;
+    o.end_of_input_quits = false;
+    const bool json = a.json;
+    o.ui = [json](const std::string& line) { (json ? std::cerr : std::cout) << line << std::endl; };
+    vo.title = "mofrag view - session " + a.session.corpus + " - feed " + a.feed;
+    vo.first_state_timeout_s = 0;  // the session gives up on a silent feed itself
+    viewer::Viewer v(vo);           // fails early (no display) before connecting
+    o.monitor = [&v](std::shared_ptr<const ViewState> s) { v.publish(std::move(s)); };
+    session::SessionSummary sum;
+    std::exception_ptr error;
+    std::thread worker([&] {
+        try {
+            sum = session::run_session(o, std::cin);
+        } catch (...) {
+            error = std::current_exception();
+        }
+        v.close();
+    });
+    viewer::ViewerSummary vs;
+    try {
+        vs = v.run(panel.get());
+    } catch (...) {
+        panel->push("q");
+        worker.join();
+        throw;
+    }
+    panel->push("q");  // the window closed: a take in progress is written, then the session ends
+    worker.join();
+    if (error) std::rethrow_exception(error);
+    if (json) {
+        nlohmann::json j = nlohmann::json::parse(session::summary_json(sum));
+        j["view"] = {{"ui_frames", vs.ui_frames}, {"states_seen", vs.states_seen}, {"seconds", vs.seconds},
+                     {"ui_fps", vs.ui_fps},       {"gl_renderer", vs.gl_renderer}, {"screenshot", vs.screenshot_written ? a.screenshot : ""}};
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+    } else {
+        std::cout << session_summary_line(sum) << '\n';
+        std::printf("view: %lld UI frames in %.1f s (%.1f fps, %s)\n", static_cast<long long>(vs.ui_frames), vs.seconds,
+                    vs.ui_fps, vs.gl_renderer.c_str());
+        if (vs.screenshot_written) std::printf("screenshot: %s\n", a.screenshot.c_str());
+    }
+    return 0;
+}
+
 int run_view(const ViewArgs& a) {
     if (a.input.empty() == a.feed.empty()) throw UsageError("view needs exactly one of INPUT or --feed HOST[:PORT]");
     viewer::ViewerOptions vo = viewer_options(a);
+    if (!a.session.corpus.empty() || !a.session.prompts.empty()) {
+        if (a.feed.empty()) throw UsageError("--session needs --feed HOST[:PORT] (a session records a live feed)");
+        if (a.session.corpus.empty() || a.session.prompts.empty()) throw UsageError("--session DIR needs --prompts FILE, and --prompts needs --session");
+        if (!a.record.empty()) throw UsageError("--record does not go with --session (the session writes the takes)");
+        return run_view_session(a, vo);
+    }
     if (!a.feed.empty()) {
         auto [host, port] = capture::parse_feed_address(a.feed);
         live::PlayerOptions po = player_options(a, "feed " + a.feed);
@@ -181,10 +246,12 @@ void add_view_command(CLI::App& app, Run& run) {
     sub->add_flag("--no-audio", a->no_audio, "Do not play the audio");
     sub->add_option("--up-axis", a->up_axis, "Display up: auto (takes and feeds are Z-up), y or z")
         ->capture_default_str();
+    sub->add_flag("--keep-open", a->keep_open, "Stay open after the --screenshot")->group("");
     sub->add_flag("--wireframe", a->wireframe, "Start with the wireframe on");
     sub->add_flag("--show-surface", a->show_surface, "Start with the Bezier control surface drawn (key S)");
     sub->add_flag("--no-triangulation", a->no_triangulation, "Start with the control triangulation hidden (key T)");
     sub->add_flag("--json", a->json, "Print the summary as JSON");
+    add_session_options(sub, a->session, "--session", false, "--capture-device");
     sub->callback([&run, a] { run = [a] { return run_view(*a); }; });
 }
 

@@ -1,3 +1,4 @@
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
@@ -6,6 +7,9 @@
 
 int main(int argc, char** argv) {
     using namespace mofrag::app;
+    // A file-size limit (ulimit -f) makes a write fail with EFBIG, reported like a full disk,
+    // instead of killing the process part-way through a file.
+    std::signal(SIGXFSZ, SIG_IGN);
     CLI::App app{"mofrag: facial motion capture, BIDs face deformation and visual speech from motion fragments"};
     app.name("mofrag");
     app.require_subcommand(1);

@@ -29,6 +29,23 @@ struct FeedStats {
     std::int64_t reconnects = 0;   ///< times a live feed came back after a drop
 };
 
+/// A recording session's state for the monitor's session panel (session/ fills it, the
+/// viewer draws it).
+struct SessionView {
+    int prompt = 0;                ///< 0-based index of the current prompt (-1: none left)
+    int prompts = 0;
+    std::string text;              ///< the current prompt
+    int takes = 0;                 ///< takes of the current prompt so far
+    int recorded = 0, skipped = 0; ///< prompts recorded / skipped
+    bool recording = false;
+    double take_s = 0;             ///< seconds into the take being recorded
+    int marks = 0;                 ///< marks in the take being recorded
+    bool vad = false;              ///< takes start and stop by voice activity
+    bool finished = false;         ///< every prompt recorded or skipped, or the session ended
+    std::string corpus;            ///< folder the takes go to
+    std::vector<std::string> log;  ///< the newest lines (takes written, labels, warnings), oldest first
+};
+
 /// Everything the viewer draws for one instant. Immutable once published: the producer
 /// builds a new one per frame and hands it over as std::shared_ptr<const ViewState>.
 /// All positions are in one display space (mm); the producer decides which (capture space
@@ -85,6 +102,7 @@ struct ViewState {
 
     std::string status;                ///< one-line status message (errors, reconnects), may be empty
     std::string audio;                 ///< one-line audio status for the panel ("" = the source has no audio)
+    std::shared_ptr<const SessionView> session;  ///< a recording session's panel; null = none
 
     int marker_count() const { return static_cast<int>(markers.rows()); }
 };
@@ -102,6 +120,9 @@ public:
     virtual void seek(std::int64_t position) { (void)position; }
     /// Starts or stops recording the incoming frames to a take file.
     virtual void set_recording(bool on) { (void)on; }
+    /// A recording session's command from the session panel: "" (start / stop), "r" retake,
+    /// "s" skip, "n" next, "a" accept, "m" mark, "q" quit.
+    virtual void session_command(const std::string& command) { (void)command; }
 };
 
 /// A sequence of states to render at given times (a take through the live path, a point

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "live/faces.h"
 #include "live/sources.h"
+#include "live/stats.h"
 
 namespace mofrag::live {
 
@@ -240,10 +241,12 @@ void Player::run_feed() {
     Engine& engine = *engine_;
     const std::uint64_t connects0 = 1;
     const std::string note = face_note();
+    RateMeter rate;
     auto decorate = [&](ViewState& v) {
         const capture::ClientStats cs = client->stats();
         v.feed.source = source;
         v.feed.live = true;
+        v.feed.rate_hz = rate.update(clock_.now_s(), static_cast<std::int64_t>(cs.frames));
         v.feed.connected = client->connected();
         v.feed.nominal_rate_hz = client->rate_hz();
         v.feed.received = static_cast<std::int64_t>(cs.frames);

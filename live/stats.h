@@ -39,6 +39,28 @@ struct LatencySummary {
 };
 LatencySummary summarize(const LatencyHistogram& h);
 
+/// A count's rate over windows of at least half a second (a feed's measured frame rate for
+/// the panels): update() with the running count, read the last full window's rate.
+class RateMeter {
+public:
+    /// Returns the rate of the last completed window, per second (0 until one completes).
+    double update(double now_s, std::int64_t count) noexcept {
+        if (t0_ < 0) {
+            t0_ = now_s;
+            n0_ = count;
+        } else if (now_s - t0_ >= 0.5) {
+            rate_ = static_cast<double>(count - n0_) / (now_s - t0_);
+            t0_ = now_s;
+            n0_ = count;
+        }
+        return rate_;
+    }
+
+private:
+    double t0_ = -1, rate_ = 0;
+    std::int64_t n0_ = 0;
+};
+
 /// Everything a run reports.
 struct RunReport {
     std::int64_t frames = 0;           ///< frames through the engine

@@ -1,8 +1,5 @@
 #include "session/session.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
@@ -17,21 +14,41 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "align/label.h"
 #include "capture/audio_capture.h"
 #include "capture/vicon_client.h"
 #include "core/clock.h"
 #include "core/error.h"
 #include "core/take.h"
+#include "hardware/hid.h"
+#include "hardware/trigger.h"
 #include "live/engine.h"
+#include "live/faces.h"
+#include "live/sinks.h"
+#include "live/stats.h"
 #include "live/sources.h"
 #include "replay/c3d.h"
+#include "replay/file_write.h"
 #include "replay/json_file.h"
 #include "replay/wav.h"
+#include "synth/corpus_build.h"
 
 namespace mofrag::session {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+
+void PanelCommands::push(std::string command) {
+    std::lock_guard lock(mutex_);
+    queue_.push_back(std::move(command));
+}
+
+std::vector<std::string> PanelCommands::take() {
+    std::lock_guard lock(mutex_);
+    std::vector<std::string> out;
+    out.swap(queue_);
+    return out;
+}
 
 bool SessionOptions::valid(std::string* why) const {
     auto fail = [&](const std::string& w) {
@@ -47,6 +64,8 @@ bool SessionOptions::valid(std::string* why) const {
     if (!(feed_timeout_s > 0)) return fail("feed timeout must be > 0");
     if (!(stall_s > 0)) return fail("stall time must be > 0");
     if (!(vad_start_s > 0 && vad_stop_s > 0)) return fail("voice activity times must be > 0");
+    if (monitor && !(monitor_hz > 0)) return fail("monitor rate must be > 0");
+    if (label && !labelling.valid(why)) return false;
     return true;
 }
 
@@ -68,44 +87,6 @@ std::vector<std::string> read_prompts(const fs::path& path) {
 }
 
 namespace {
-
-// Writes bytes to a new file; on any failure removes it and throws IoError with the reason.
-void write_file_checked(const fs::path& path, const std::string& bytes) {
-    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) throw IoError(path, std::string("cannot create: ") + std::strerror(errno));
-    size_t done = 0;
-    while (done < bytes.size()) {
-        const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) {
-            const int e = w < 0 ? errno : ENOSPC;
-            ::close(fd);
-            std::error_code ec;
-            fs::remove(path, ec);
-            throw IoError(path, std::string("write failed: ") + std::strerror(e));
-        }
-        done += static_cast<size_t>(w);
-    }
-    if (::fsync(fd) != 0 || ::close(fd) != 0) {
-        const int e = errno;
-        std::error_code ec;
-        fs::remove(path, ec);
-        throw IoError(path, std::string("write failed: ") + std::strerror(e));
-    }
-}
-
-// Replaces a small file atomically (temp file + rename).
-void replace_file(const fs::path& path, const std::string& bytes) {
-    fs::path tmp = path;
-    tmp += ".tmp";
-    write_file_checked(tmp, bytes);
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        throw IoError(path, "cannot replace: " + ec.message());
-    }
-}
 
 // Where the take's sound comes from: a capture device, or a WAV paired with the feed.
 class AudioIn {
@@ -254,9 +235,12 @@ public:
         clock_ = clock;
     }
     ~Feed() { stop(); }
-    // Waits for the first frame and builds the engine; false on timeout. `first_frame` is
-    // called with its receive time as soon as it arrives.
-    bool start(double timeout_s, const std::function<void(double)>& first_frame) {
+    // Waits for the first frame and builds the engine (with the monitor's face and view sink
+    // when there is a monitor); false on timeout. `first_frame` is called with its receive
+    // time as soon as it arrives; `decorate` fills in the monitor's states.
+    bool start(const SessionOptions& o, const std::function<void(double)>& first_frame,
+               const std::function<void(ViewState&)>& decorate) {
+        const double timeout_s = o.feed_timeout_s;
         const double until = clock_->now_s() + timeout_s;
         std::optional<MarkerFrame> first;
         while (!first && clock_->now_s() < until) {
@@ -268,10 +252,18 @@ public:
         first_frame(first_receive_s_);
         layout_ = client_->layout();
         rate_ = client_->rate_hz();
-        live::EngineOptions eo;
-        engine_ = std::make_unique<live::Engine>(layout_, rate_, eo, nullptr, clock_);
+        if (o.monitor) {
+            engine_ = live::make_engine(layout_, rate_, o.engine, o.face, clock_, &face_note_);
+        } else {
+            engine_ = std::make_unique<live::Engine>(layout_, rate_, o.engine, nullptr, clock_);
+        }
         sink_ = std::make_unique<TakeSink>(rate_);
         engine_->add_sink(sink_.get());
+        if (o.monitor) {
+            view_ = std::make_unique<live::ViewSink>(o.monitor, o.monitor_hz, decorate);
+            engine_->add_sink(view_.get());
+            view_->begin(*engine_);
+        }
         thread_ = std::thread([this, f = std::move(*first)]() mutable {
             engine_->process(f);
             while (!stop_.load()) {
@@ -296,6 +288,9 @@ public:
     double rate() const { return rate_; }
     double first_receive_s() const { return first_receive_s_; }
     std::uint64_t disconnects() const { return client_->stats().disconnects; }
+    capture::ClientStats stats() const { return client_->stats(); }
+    /// Why the monitor shows markers only ("" when it shows the face).
+    const std::string& face_note() const { return face_note_; }
     bool connected() const { return client_->connected(); }
     std::string address() const { return host_ + ":" + std::to_string(port_); }
 
@@ -306,6 +301,8 @@ private:
     std::unique_ptr<capture::ViconClient> client_;
     std::unique_ptr<live::Engine> engine_;
     std::unique_ptr<TakeSink> sink_;
+    std::unique_ptr<live::ViewSink> view_;
+    std::string face_note_;
     MarkerLayout layout_;
     double rate_ = 0;
     double first_receive_s_ = 0;
@@ -340,18 +337,20 @@ public:
     }
     Commands(const Commands&) = delete;
     Commands& operator=(const Commands&) = delete;
-    /// The next command within timeout_s; "q" at end of input; nullopt on timeout.
-    std::optional<std::string> next(double timeout_s) {
+    /// The next command within timeout_s; nullopt on timeout; at the end of input "q" if
+    /// `eof_quits`, else nothing more.
+    std::optional<std::string> next(double timeout_s, bool eof_quits) {
         Shared& sh = *shared_;
         std::unique_lock lock(sh.mutex);
-        sh.cv.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return !sh.lines.empty() || sh.eof; });
+        sh.cv.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                       [&] { return !sh.lines.empty() || (sh.eof && eof_quits); });
         if (!sh.lines.empty()) {
             std::string l = sh.lines.front();
             sh.lines.pop_front();
             const auto b = l.find_first_not_of(" \t");
             return b == std::string::npos ? std::string() : l.substr(b, l.find_last_not_of(" \t") - b + 1);
         }
-        if (sh.eof) return std::string("q");
+        if (sh.eof && eof_quits) return std::string("q");
         return std::nullopt;
     }
 
@@ -461,7 +460,7 @@ void mark_retaken(const fs::path& dir, const std::string& name, const std::strin
     json j = replay::read_json_file(p);
     j["retaken"] = true;
     j["retaken_by"] = by;
-    replace_file(p, j.dump(2) + "\n");
+    replay::replace_file_bytes(p, j.dump(2) + "\n");
 }
 
 // Voice activity on the audio: RMS over 20 ms windows against a threshold.
@@ -507,20 +506,154 @@ private:
     std::int64_t pos_ = 0, run_ = 0, onset_ = -1;
 };
 
+// Labels the takes on a thread of its own, in the order they were written, so the next take
+// can start while the last one is aligned (a second or more).
+class Labeller {
+public:
+    using Line = std::function<void(const std::string&)>;
+    Labeller(const align::LabelOptions& options, Line ui, Line warn)
+        : options_(options), ui_(std::move(ui)), warn_(std::move(warn)), thread_([this] { work(); }) {}
+    ~Labeller() { finish(); }
+    Labeller(const Labeller&) = delete;
+    Labeller& operator=(const Labeller&) = delete;
+    void add(const TakeRecord& t) {
+        std::lock_guard lock(mutex_);
+        queue_.push_back(t);
+        cv_.notify_all();
+    }
+    /// Waits until take `name` is labelled (or could not be); false if it was never queued.
+    bool wait(const std::string& name) {
+        std::unique_lock lock(mutex_);
+        const auto queued = [&] {
+            if (busy_ == name) return true;
+            return std::any_of(queue_.begin(), queue_.end(), [&](const TakeRecord& t) { return t.name == name; });
+        };
+        if (!queued() && std::find(done_.begin(), done_.end(), name) == done_.end()) return false;
+        cv_.wait(lock, [&] { return !queued(); });
+        return true;
+    }
+    /// Labels what is queued, then stops the thread.
+    void finish() {
+        {
+            std::lock_guard lock(mutex_);
+            stop_ = true;
+            cv_.notify_all();
+        }
+        if (thread_.joinable()) thread_.join();
+    }
+    int labelled() const {
+        std::lock_guard lock(mutex_);
+        return labelled_;
+    }
+    int flagged() const {
+        std::lock_guard lock(mutex_);
+        return flagged_;
+    }
+
+private:
+    void work() {
+        std::unique_lock lock(mutex_);
+        for (;;) {
+            cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+            if (queue_.empty()) return;
+            const TakeRecord t = queue_.front();
+            queue_.pop_front();
+            busy_ = t.name;
+            lock.unlock();
+            const int result = label(t);
+            lock.lock();
+            busy_.clear();
+            done_.push_back(t.name);
+            if (result >= 0) ++labelled_;
+            if (result > 0) ++flagged_;
+            cv_.notify_all();
+        }
+    }
+    // -1: not labelled, 0: labelled, 1: labelled and flagged.
+    int label(const TakeRecord& t) {
+        if (!t.audio_error.empty()) {
+            warn_("take " + t.name + " not labelled (no sound: " + t.audio_error + ")");
+            return -1;
+        }
+        try {
+            const align::Alignment a = align::label_take(t.wav, t.text, options_);
+            char score[32];
+            std::snprintf(score, sizeof score, "%.2f", a.score);
+            if (a.flagged) {
+                warn_("take " + t.name + " FLAGGED (score " + score + "): " + a.reason + "; kept out of the corpus until accepted");
+                return 1;
+            }
+            ui_("  labelled " + t.name + ": score " + score + ", ok");
+            return 0;
+        } catch (const std::exception& e) {
+            warn_("take " + t.name + " not labelled: " + e.what());
+            return -1;
+        }
+    }
+
+    align::LabelOptions options_;
+    Line ui_, warn_;
+    mutable std::mutex mutex_;
+    std::condition_variable cv_;
+    std::deque<TakeRecord> queue_;
+    std::vector<std::string> done_;
+    std::string busy_;
+    bool stop_ = false;
+    int labelled_ = 0, flagged_ = 0;
+    std::thread thread_;  // last: starts once the rest is built
+};
+
+// The session's command for a pedal's button.
+std::string trigger_command(hardware::TriggerAction a) {
+    switch (a) {
+        case hardware::TriggerAction::toggle: return "";
+        case hardware::TriggerAction::next: return "n";
+        case hardware::TriggerAction::retake: return "r";
+        case hardware::TriggerAction::skip: return "s";
+        default: return std::string(hardware::action_name(a));  // start, stop, mark
+    }
+}
+
 }  // namespace
 
 SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     std::string why;
     if (!o.valid(&why)) throw UsageError(why);
     const std::vector<std::string> prompts = read_prompts(o.prompts);
+    if (!o.add_to.empty() && !fs::exists(o.add_to / "units.mfdb"))
+        throw UsageError("--add-to " + o.add_to.string() + ": no units.mfdb there (build the corpus first with `mofrag corpus build`)");
+    // A pedal fails at once, before the feed is reached, and nothing is recorded without it.
+    std::unique_ptr<hardware::UsbTrigger> trigger;
+    if (!o.trigger.empty()) {
+        const hardware::TriggerSpec spec = hardware::parse_trigger_spec(o.trigger);
+        trigger = std::make_unique<hardware::UsbTrigger>(
+            spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
+    }
+    // The UI's lines come from this thread and the labelling worker; the newest are kept for
+    // the monitor's session panel.
+    std::mutex ui_mutex;
+    std::deque<std::string> log;
+    auto remember = [&](const std::string& line) {
+        const auto b = line.find_first_not_of(' ');
+        const std::string text = b == std::string::npos ? line : line.substr(b);
+        // The panel shows the prompt and has the commands' buttons: their lines are not news.
+        for (const char* skip : {"prompt ", "Enter start/stop", "speak to record"})
+            if (text.rfind(skip, 0) == 0) return;
+        log.push_back(text);
+        while (log.size() > 8) log.pop_front();
+    };
     auto ui = [&](const std::string& line) {
+        std::lock_guard lock(ui_mutex);
         if (o.ui) o.ui(line);
+        remember(line);
     };
     auto warn = [&](const std::string& line) {
+        std::lock_guard lock(ui_mutex);
         if (o.warn)
             o.warn(line);
         else
             std::cerr << "mofrag: warning: " << line << std::endl;
+        remember("warning: " + line);
     };
     std::error_code ec;
     fs::create_directories(o.corpus, ec);
@@ -529,7 +662,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     SessionSummary sum;
     State state = load_state(state_file, prompts, &sum.resumed);
     sum.prompts = static_cast<int>(prompts.size());
-    auto save = [&] { replace_file(state_file, state_json(state, o.prompts).dump(2) + "\n"); };
+    auto save = [&] { replay::replace_file_bytes(state_file, state_json(state, o.prompts).dump(2) + "\n"); };
     auto count = [&] {
         sum.recorded = static_cast<int>(std::count_if(state.prompts.begin(), state.prompts.end(),
                                                       [](const PromptState& p) { return p.status == "recorded"; }));
@@ -556,20 +689,49 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         audio = std::make_unique<DeviceIn>(o.audio_device, o.audio_rate, &clock);
         sum.audio_source = "device " + o.audio_device;
     }
+    // The session panel's state, rebuilt on this thread and read by the monitor's.
+    std::mutex panel_mutex;
+    std::shared_ptr<const SessionView> panel_view;
+    bool recording = false;
+    double take_started_s = 0;
+    std::vector<double> marks;  // clock times of the marks in the take being recorded
     Feed feed(o, &clock);
+    const std::string feed_line = "feed " + feed.address();
+    live::RateMeter feed_rate;
+    auto decorate = [&](ViewState& v) {
+        const capture::ClientStats cs = feed.stats();
+        v.feed.source = feed_line;
+        v.feed.live = true;
+        v.feed.rate_hz = feed_rate.update(clock.now_s(), static_cast<std::int64_t>(cs.frames));
+        v.feed.connected = feed.connected();
+        v.feed.nominal_rate_hz = feed.rate();
+        v.feed.received = static_cast<std::int64_t>(cs.frames);
+        v.feed.dropped = static_cast<std::int64_t>(cs.dropped);
+        v.feed.reconnects = cs.connects > 1 ? static_cast<std::int64_t>(cs.connects - 1) : 0;
+        {
+            std::lock_guard lock(panel_mutex);
+            v.session = panel_view;
+        }
+        if (v.session) {
+            v.recording = v.session->recording;
+            if (v.recording) v.recorded_frames = feed.sink().recorded();
+        }
+        if (!feed.face_note().empty()) v.status = "markers only: " + feed.face_note();
+    };
     // The capture starts with the feed: the first sound and the first frame are stamped
     // within moments of each other, and nothing is held from before the motion exists.
-    if (!feed.start(o.feed_timeout_s, [&](double t) { audio->feed_started(t); }))
+    if (!feed.start(o, [&](double t) { audio->feed_started(t); }, decorate))
         throw Error("no feed at " + feed.address() + " (no frame within " + std::to_string(static_cast<int>(o.feed_timeout_s)) +
                     " s)");
     sum.feed_rate_hz = feed.rate();
     const double rate = feed.rate() > 0 ? feed.rate() : 120;
+    if (o.monitor && !feed.face_note().empty()) warn("the monitor shows markers only: " + feed.face_note());
     save();
 
+    std::unique_ptr<Labeller> labeller;
+    if (o.label) labeller = std::make_unique<Labeller>(o.labelling, ui, warn);
     Commands commands(input);
     Vad vad(o, *audio);
-    bool recording = false;
-    double take_started_s = 0;
     std::uint64_t disconnects0 = 0;
     bool stalled = false;
     auto show = [&] {
@@ -579,7 +741,31 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         ui(o.vad ? "  speak to record · r retake · s skip · n next · a accept · q quit"
                  : "  Enter start/stop · r retake · s skip · n next · a accept · m mark · q quit");
     };
-    std::vector<double> marks;  // clock times of the marks in the take being recorded
+    auto publish_panel = [&] {
+        if (!o.monitor) return;
+        auto v = std::make_shared<SessionView>();
+        v->prompt = cur;
+        v->prompts = static_cast<int>(prompts.size());
+        if (cur >= 0) {
+            const auto& p = state.prompts[static_cast<size_t>(cur)];
+            v->text = p.text;
+            v->takes = static_cast<int>(p.takes.size());
+        }
+        v->recorded = sum.recorded;
+        v->skipped = sum.skipped;
+        v->recording = recording;
+        v->take_s = recording ? clock.now_s() - take_started_s : 0;
+        v->marks = recording ? static_cast<int>(marks.size()) : 0;
+        v->vad = o.vad;
+        v->finished = cur < 0;
+        v->corpus = o.corpus.string();
+        {
+            std::lock_guard lock(ui_mutex);
+            v->log.assign(log.begin(), log.end());
+        }
+        std::lock_guard lock(panel_mutex);
+        panel_view = std::move(v);
+    };
     auto start_take = [&] {
         if (!audio->error().empty()) throw Error(audio->error());
         feed.sink().start();
@@ -651,9 +837,9 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         }
         const std::string c3d_bytes = replay::write_c3d_bytes(take);
         try {
-            write_file_checked(t.c3d, c3d_bytes);
+            replay::write_file_bytes(t.c3d, c3d_bytes);
             if (t.audio_samples > 0) replay::write_wav_s16(t.wav, pcm, ar, audio->channels());
-            write_file_checked(t.sidecar, take_json(t, rate, feed.address(), sum.audio_source).dump(2) + "\n");
+            replay::write_file_bytes(t.sidecar, take_json(t, rate, feed.address(), sum.audio_source).dump(2) + "\n");
         } catch (const Error&) {
             fs::remove(t.c3d, ec);
             fs::remove(t.wav, ec);
@@ -672,6 +858,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
            " audio samples" + (t.feed_dropped ? " (feed dropped during the take: marked)" : ""));
         if (t.feed_dropped) warn("feed " + feed.address() + " dropped during take " + t.name + " (kept, marked feed_dropped)");
         if (o.on_take) o.on_take(t);
+        if (labeller) labeller->add(t);
         if (!t.audio_error.empty()) throw Error(t.audio_error + " (take " + t.name + " written without sound, marked)");
         return true;
     };
@@ -680,22 +867,68 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         state.current = std::max(cur, 0);
         save();
         count();
-        if (cur >= 0) show();
+        if (cur >= 0)
+            show();
+        else
+            ui("every prompt is recorded or skipped: " + std::to_string(sum.recorded) + " recorded, " +
+               std::to_string(sum.skipped) + " skipped");
+    };
+
+    // Accepting: the take's label first, then the corpus (or the caller's hook).
+    auto add_to_corpus = [&](const TakeRecord& t) {
+        try {
+            synth::AddOptions ao;
+            ao.accept = true;  // accepting is the operator's word: a flagged take accepted on the key is added
+            ao.rename = true;
+            std::vector<std::string> warnings;
+            const auto r = synth::add_to_corpus(o.add_to, {t.c3d}, ao, &warnings);
+            for (const auto& w : warnings) warn(w);
+            ui("  corpus: " + t.name + " added to " + o.add_to.string() + " as " + r.takes.at(0).name + ", diphones " +
+               std::to_string(r.before.distinct_diphones) + " -> " + std::to_string(r.after.distinct_diphones));
+            ++sum.added;
+            return true;
+        } catch (const Error& e) {
+            warn("take " + t.name + " not added to " + o.add_to.string() + ": " + e.what());
+            return false;
+        }
+    };
+    auto accept = [&](const TakeRecord& t) {
+        if (labeller) labeller->wait(t.name);
+        if (o.on_accept) return o.on_accept(t);
+        if (!o.add_to.empty()) return add_to_corpus(t);
+        return true;
     };
 
     show();
     bool quit = false;
     std::deque<std::string> external;
-    while (!quit && cur >= 0) {
+    double panel_t = -1;
+    while (!quit && (cur >= 0 || !o.end_of_input_quits)) {
         if (o.external_commands)
             for (auto& c : o.external_commands()) external.push_back(std::move(c));
+        if (trigger) {
+            for (const auto& m : trigger->messages()) ui(m);
+            for (hardware::TriggerAction a : trigger->poll()) external.push_back(trigger_command(a));
+        }
+        if (o.panel)
+            for (auto& c : o.panel->take()) external.push_back(std::move(c));
+        if (o.monitor && clock.now_s() - panel_t >= 0.1) {
+            publish_panel();
+            panel_t = clock.now_s();
+        }
         std::optional<std::string> cmd;
         if (!external.empty()) {
             cmd = external.front();
             external.pop_front();
         } else {
-            cmd = commands.next(0.02);
+            cmd = commands.next(0.02, o.end_of_input_quits);
         }
+        if (cur < 0) {  // every prompt done; the monitor stays up until quit
+            if (cmd && *cmd == "q") quit = true;
+            else if (cmd) ui("  every prompt is recorded or skipped (q quits)");
+            continue;
+        }
+        if (cmd) panel_t = -1;  // something may change: the panel follows at once
         if (recording) {
             const double last = feed.sink().last_receive_s();
             if (clock.now_s() - std::max(last, take_started_s) > o.stall_s) stalled = true;
@@ -754,7 +987,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             if (p.takes.empty()) {
                 ui("  nothing to accept: no take of this prompt yet");
             } else if (!sum.takes.empty() && sum.takes.back().name == p.takes.back()) {
-                const bool ok = o.on_accept ? o.on_accept(sum.takes.back()) : true;
+                const bool ok = accept(sum.takes.back());
                 if (ok) p.accepted = p.takes.back();
                 save();
                 ui(ok ? "  accepted " + p.takes.back() : "  " + p.takes.back() + " was not accepted");
@@ -772,6 +1005,11 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     state.current = std::max(cur, 0);
     save();
     count();
+    if (labeller) {
+        labeller->finish();
+        sum.labelled = labeller->labelled();
+        sum.flagged = labeller->flagged();
+    }
     feed.stop();
     return sum;
 }
@@ -787,6 +1025,9 @@ std::string summary_json(const SessionSummary& s) {
     j["feed_rate_hz"] = s.feed_rate_hz;
     j["audio"] = s.audio_source;
     j["retaken"] = s.retaken;
+    j["labelled"] = s.labelled;
+    j["flagged"] = s.flagged;
+    j["added"] = s.added;
     j["takes"] = json::array();
     for (const auto& t : s.takes)
         j["takes"].push_back({{"name", t.name},

@@ -9,16 +9,46 @@
 // channels at a whole multiple of the frame rate), NAME.wav (the captured samples as they
 // are) and NAME.take.json (prompt, frame and sample counts, the measured audio/motion
 // offset, whether the feed dropped during the take). The folder's session.json holds the
-// prompts' state.
+// prompts' state. Each take is labelled from its prompt (NAME.TextGrid, NAME.label.json) on a
+// worker thread while the next one records; an accepted take joins a corpus (`add_to`).
+//
+// The same session runs under a monitor: `monitor` receives the view states of the session's
+// own engine (so the monitor shows exactly what a take records) with the session panel's
+// state in ViewState::session, and the panel's commands come back through a PanelCommands.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <istream>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "align/label.h"
+#include "core/view_state.h"
+#include "live/engine.h"
+
+namespace mofrag::deform {
+struct FaceBinding;
+}
+
 namespace mofrag::session {
+
+/// The monitor's controls for a session: the session panel's commands (and the monitor's
+/// record button as start / stop), queued from the UI thread for run_session.
+class PanelCommands final : public ViewController {
+public:
+    void session_command(const std::string& command) override { push(command); }
+    void set_recording(bool on) override { push(on ? "start" : "stop"); }
+    void push(std::string command);
+    /// The commands queued since the last call, oldest first.
+    std::vector<std::string> take();
+
+private:
+    std::mutex mutex_;
+    std::vector<std::string> queue_;
+};
 
 /// A take as written.
 struct TakeRecord {
@@ -61,19 +91,41 @@ struct SessionOptions {
     double vad_stop_s = 0.6;          ///< silence this long stops it
     double feed_timeout_s = 5;        ///< no first frame within this long: "no feed"
     double stall_s = 0.5;             ///< no frame for this long during a take: the feed dropped
-    /// Called after each take is written (the seam for labelling it, e.g. NAME.TextGrid).
+    /// Label each take from its prompt as it is written (NAME.TextGrid, NAME.label.json), on a
+    /// worker thread; a take that cannot be labelled is kept and said so.
+    bool label = true;
+    align::LabelOptions labelling;
+    /// Corpus folder (with units.mfdb) that a take accepted with `a` is added to, after its
+    /// label is written (flagged or not: accepting is the operator's word); empty: none.
+    std::filesystem::path add_to;
+    /// A USB pedal or button box, VID:PID[:MAP.json] (hardware::parse_trigger_spec), opened
+    /// before anything else; its buttons give start / stop / next / retake / skip / mark.
+    std::string trigger;
+    /// A monitor of the session: receives the view states of the session's engine (≤
+    /// monitor_hz), the face deformed when `face` is given, ViewState::session filled in.
+    std::function<void(std::shared_ptr<const ViewState>)> monitor;
+    double monitor_hz = 60;
+    std::shared_ptr<const deform::FaceBinding> face;
+    live::EngineOptions engine;
+    /// The monitor's session panel (its commands are taken like the input stream's).
+    std::shared_ptr<PanelCommands> panel;
+    /// False: the input stream's end does not quit (a monitor's panel or `q` does), and the
+    /// session stays up after the last prompt until quit.
+    bool end_of_input_quits = true;
+    /// Called after each take is written, on the session's thread.
     std::function<void(const TakeRecord&)> on_take;
-    /// Called on `a` (accept) for the prompt's newest take (the seam for adding it to the
-    /// corpus); its return value is recorded as accepted / not.
+    /// Called on `a` (accept) for the prompt's newest take, after its label is written,
+    /// instead of adding it to `add_to`; its return value is recorded as accepted / not.
     std::function<bool(const TakeRecord&)> on_accept;
     /// Polled while the session runs (never blocking): commands from elsewhere than the input
     /// stream (a pedal), taken before the next input line. Besides the keys' commands ("" =
     /// Enter, "r", "s", "n", "a", "q") they may be "start" and "stop" (only in the other
     /// state) and "mark" (a mark in the take being recorded).
     std::function<std::vector<std::string>()> external_commands;
-    /// Receives the terminal UI's lines (prompt, state); default none.
+    /// Receives the terminal UI's lines (prompt, state); default none. Called from the session's
+    /// thread and the labelling worker, never at once.
     std::function<void(const std::string&)> ui;
-    /// Receives warnings ("mofrag: warning: …"); default stderr.
+    /// Receives warnings ("mofrag: warning: …"); default stderr. Same threads as `ui`.
     std::function<void(const std::string&)> warn;
     bool valid(std::string* why) const;
 };
@@ -90,6 +142,9 @@ struct SessionSummary {
     std::vector<std::string> retaken; ///< earlier takes marked as retaken in this run
     double feed_rate_hz = 0;
     std::string audio_source;         ///< "device NAME" or the WAV's path
+    int labelled = 0;                 ///< takes labelled in this run
+    int flagged = 0;                  ///< of those, flagged as not matching their prompt
+    int added = 0;                    ///< takes added to the `add_to` corpus
 };
 
 /// The prompts of a file. Throws IoError (missing / unreadable), Error (no prompt in it).

@@ -1,6 +1,11 @@
 #include "synth/corpus_build.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
@@ -177,9 +182,39 @@ public:
     }
     void copy(const fs::path& from, const fs::path& dst) {
         const fs::path tmp = stage(dst);
-        std::error_code ec;
-        fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
-        if (ec) throw IoError(tmp, "cannot copy " + from.string() + ": " + ec.message());
+        copy_bytes(from, tmp);
+    }
+    // A plain read / write copy, so that a failing write says why (a full disk, a size limit).
+    static void copy_bytes(const fs::path& from, const fs::path& to) {
+        const int in = ::open(from.c_str(), O_RDONLY | O_CLOEXEC);
+        if (in < 0) throw IoError(from, std::string("cannot open: ") + std::strerror(errno));
+        const int out = ::open(to.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+        if (out < 0) {
+            const int e = errno;
+            ::close(in);
+            throw IoError(to, std::string("cannot create: ") + std::strerror(e));
+        }
+        std::vector<char> buf(1 << 16);
+        int error = 0;
+        for (;;) {
+            const ssize_t n = ::read(in, buf.data(), buf.size());
+            if (n < 0 && errno == EINTR) continue;
+            if (n < 0) {
+                error = errno;
+                break;
+            }
+            if (n == 0) break;
+            for (ssize_t done = 0; done < n && error == 0;) {
+                const ssize_t w = ::write(out, buf.data() + done, static_cast<size_t>(n - done));
+                if (w < 0 && errno == EINTR) continue;
+                if (w <= 0) error = w < 0 ? errno : ENOSPC;
+                else done += w;
+            }
+            if (error) break;
+        }
+        ::close(in);
+        if (::close(out) != 0 && error == 0) error = errno;
+        if (error) throw IoError(to, "cannot copy " + from.string() + ": " + std::strerror(error));
     }
     /// Moves every staged file into place, the last one staged (the database) last.
     void commit() {

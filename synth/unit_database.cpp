@@ -23,6 +23,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "replay/file_write.h"
 #include "synth/phones.h"
 
 namespace mofrag::synth {
@@ -234,7 +235,7 @@ Coverage UnitDatabase::coverage(const std::vector<std::string>& phone_set) const
 namespace {
 
 template <typename T>
-void put(std::ofstream& out, const T& v) {
+void put(std::ostream& out, const T& v) {
     out.write(reinterpret_cast<const char*>(&v), sizeof(T));
 }
 
@@ -318,26 +319,20 @@ void UnitDatabase::save(const std::filesystem::path& path) const {
                         {"words_after", a.words_after}, {"new_diphones", a.new_diphones}});
     if (!additions_.empty()) h["additions"] = adds;
     const std::string header = h.dump();
-    const auto tmp = std::filesystem::path(path.string() + ".tmp");
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        if (!out) throw IoError(tmp, "cannot open for writing");
-        out.write(kMagic, 4);
-        put(out, kVersion);
-        put(out, static_cast<std::uint64_t>(header.size()));
-        out.write(header.data(), static_cast<std::streamsize>(header.size()));
-        for (const auto& t : takes_) {
-            const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R = t.X;
-            out.write(reinterpret_cast<const char*>(R.data()), static_cast<std::streamsize>(R.size() * sizeof(double)));
-        }
-        put(out, static_cast<std::uint64_t>(index_.size()));
-        for (const auto* v : {&index_.text(), &index_.sa(), &index_.lcp()})
-            out.write(reinterpret_cast<const char*>(v->data()), static_cast<std::streamsize>(v->size() * 4));
-        if (!out.good()) throw IoError(tmp, "write failed");
+    std::ostringstream out(std::ios::binary);
+    out.write(kMagic, 4);
+    put(out, kVersion);
+    put(out, static_cast<std::uint64_t>(header.size()));
+    out.write(header.data(), static_cast<std::streamsize>(header.size()));
+    for (const auto& t : takes_) {
+        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R = t.X;
+        out.write(reinterpret_cast<const char*>(R.data()), static_cast<std::streamsize>(R.size() * sizeof(double)));
     }
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) throw IoError(path, "cannot replace: " + ec.message());
+    put(out, static_cast<std::uint64_t>(index_.size()));
+    for (const auto* v : {&index_.text(), &index_.sa(), &index_.lcp()})
+        out.write(reinterpret_cast<const char*>(v->data()), static_cast<std::streamsize>(v->size() * 4));
+    // PATH.tmp, renamed over PATH: a failed write leaves the old database and no temp file.
+    replay::replace_file_bytes(path, out.view());
 }
 
 UnitDatabase UnitDatabase::load(const std::filesystem::path& path) {

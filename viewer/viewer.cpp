@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -175,6 +177,8 @@ private:
     void display_toggles();
     void markers_panel(const ViewState& s, const FrameSize& fs);
     void selected_marker_panel(const ViewState& s, const FrameSize& fs);
+    void session_panel(const ViewState& s, const FrameSize& fs);
+    bool session_keys(const ViewState& s);
     bool scripted_hooks(const FrameSize& fs);
     void write_screenshot(const FrameSize& fs);
     void count_fps();
@@ -288,6 +292,7 @@ bool UiLoop::draw_frame(const ViewState& s, const FrameSize& fs) {
     capture_panel(s, fs);
     markers_panel(s, fs);
     selected_marker_panel(s, fs);
+    if (s.session) session_panel(s, fs);
 
     ImGui::Render();
     const auto t_swap = Clock::now();
@@ -320,18 +325,19 @@ void UiLoop::camera_input(const ImGuiIO& io) {
 }
 
 void UiLoop::key_input(const ViewState& s) {
+    const bool session = session_keys(s);
     if (ImGui::IsKeyPressed(GLFW_KEY_SPACE) && controller_) controller_->set_playing(!s.playing);
     if (ImGui::IsKeyPressed(GLFW_KEY_RIGHT) && controller_) controller_->step(1);
     if (ImGui::IsKeyPressed(GLFW_KEY_LEFT) && controller_) controller_->step(-1);
-    if (ImGui::IsKeyPressed(GLFW_KEY_R, false) && controller_) {
+    if (!session && ImGui::IsKeyPressed(GLFW_KEY_R, false) && controller_) {
         recording_requested_ = !s.recording;
         controller_->set_recording(recording_requested_);
         summary_.record_pressed = true;
     }
     if (ImGui::IsKeyPressed(GLFW_KEY_W, false)) ro_.wireframe = !ro_.wireframe;
-    if (ImGui::IsKeyPressed(GLFW_KEY_M, false)) ro_.mesh = !ro_.mesh;
+    if (!session && ImGui::IsKeyPressed(GLFW_KEY_M, false)) ro_.mesh = !ro_.mesh;
     if (ImGui::IsKeyPressed(GLFW_KEY_T, false)) ro_.triangulation = !ro_.triangulation;
-    if (ImGui::IsKeyPressed(GLFW_KEY_S, false)) ro_.control_surface = !ro_.control_surface;
+    if (!session && ImGui::IsKeyPressed(GLFW_KEY_S, false)) ro_.control_surface = !ro_.control_surface;
     if (ImGui::IsKeyPressed(GLFW_KEY_F, false)) camera_ = Camera::framing(s, o_.up_axis);
     if (ImGui::IsKeyPressed(GLFW_KEY_ESCAPE, false)) glfwSetWindowShouldClose(window_, GLFW_TRUE);
 }
@@ -522,6 +528,87 @@ void UiLoop::selected_marker_panel(const ViewState& s, const FrameSize& fs) {
         }
     } else {
         ImGui::TextDisabled("no marker selected");
+    }
+    ImGui::End();
+}
+
+// The panel's font has ASCII only: the UI's typographic characters in plain letters.
+std::string ascii_text(const std::string& in) {
+    static const std::pair<const char*, const char*> map[] = {{"\u00b7", "-"}, {"\u2026", "..."}, {"\u2192", "->"},
+                                                              {"\u2013", "-"}, {"\u2014", "-"}, {"\u00d7", "x"}};
+    std::string out = in;
+    for (const auto& [from, to] : map)
+        for (auto at = out.find(from); at != std::string::npos; at = out.find(from, at)) {
+            out.replace(at, std::strlen(from), to);
+            at += std::strlen(to);
+        }
+    return out;
+}
+
+// In a recording session the keys are the session's, as in `mofrag session`: Enter start /
+// stop, R retake, S skip, N next, A accept, M mark (the display toggles stay on the panel's
+// check boxes). Returns true when a session is shown.
+bool UiLoop::session_keys(const ViewState& s) {
+    if (!s.session || !controller_) return false;
+    const std::pair<int, const char*> keys[] = {{GLFW_KEY_ENTER, ""},  {GLFW_KEY_KP_ENTER, ""}, {GLFW_KEY_R, "r"},
+                                                {GLFW_KEY_S, "s"},     {GLFW_KEY_N, "n"},       {GLFW_KEY_A, "a"},
+                                                {GLFW_KEY_M, "m"}};
+    for (const auto& [key, command] : keys)
+        if (ImGui::IsKeyPressed(key, false)) controller_->session_command(command);
+    return true;
+}
+
+// Bottom, between the side panels: the prompt to read, the take's state and the session's
+// controls and log.
+void UiLoop::session_panel(const ViewState& s, const FrameSize& fs) {
+    const SessionView& v = *s.session;
+    const float x = kLeftPanelWidth + 16, w = std::max(240.f, static_cast<float>(fs.win_w) - x - kRightPanelWidth - 16);
+    ImGui::SetNextWindowPos(ImVec2(x, static_cast<float>(fs.win_h) - 8), ImGuiCond_Always, ImVec2(0, 1));
+    ImGui::SetNextWindowSize(ImVec2(w, 0), ImGuiCond_Always);
+    ImGui::Begin("Session", nullptr, kFixedPanel);
+    if (v.finished || v.prompt < 0) {
+        ImGui::TextColored(ImVec4(0.3f, 0.9f, 0.3f, 1), "session finished: %d recorded, %d skipped of %d", v.recorded,
+                           v.skipped, v.prompts);
+    } else {
+        ImGui::Text("prompt %d/%d   (%d recorded, %d skipped)", v.prompt + 1, v.prompts, v.recorded, v.skipped);
+        ImGui::SetWindowFontScale(1.6f);
+        ImGui::TextWrapped("%s", ascii_text(v.text).c_str());
+        ImGui::SetWindowFontScale(1.f);
+        if (v.recording)
+            ImGui::TextColored(ImVec4(1, 0.15f, 0.15f, 1), "REC take %d   %.1f s   %d mark(s)", v.takes + 1, v.take_s, v.marks);
+        else
+            ImGui::TextDisabled("%s   %d take(s) of this prompt", v.vad ? "speak to record" : "ready", v.takes);
+        if (controller_) {
+            const std::pair<const char*, const char*> buttons[] = {
+                {v.recording ? "Stop (Enter)" : "Start (Enter)", ""}, {"Retake (R)", "r"}, {"Skip (S)", "s"},
+                {"Next (N)", "n"}, {"Accept (A)", "a"}, {"Mark (M)", "m"}};
+            const ImGuiStyle& style = ImGui::GetStyle();
+            float left = ImGui::GetContentRegionAvail().x;
+            for (const auto& [label, command] : buttons) {
+                const float bw = ImGui::CalcTextSize(label).x + 2 * style.FramePadding.x;
+                if (label != buttons[0].first) {  // on this row if it fits, else the next
+                    if (bw + style.ItemSpacing.x <= left) {
+                        ImGui::SameLine();
+                        left -= style.ItemSpacing.x;
+                    } else {
+                        left = ImGui::GetContentRegionAvail().x;
+                    }
+                }
+                if (ImGui::Button(label)) controller_->session_command(command);
+                left -= bw;
+            }
+        }
+    }
+    if (!v.corpus.empty()) ImGui::TextDisabled("%s", v.corpus.c_str());
+    const size_t shown = std::min<size_t>(v.log.size(), 4);
+    for (size_t i = v.log.size() - shown; i < v.log.size(); ++i) {
+        const std::string line = ascii_text(v.log[i]);
+        const bool bad = line.find("FLAGGED") != std::string::npos || line.find("warning") != std::string::npos ||
+                         line.find("not ") != std::string::npos;
+        if (bad)
+            ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", line.c_str());
+        else
+            ImGui::TextUnformatted(line.c_str());
     }
     ImGui::End();
 }

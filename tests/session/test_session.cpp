@@ -319,7 +319,7 @@ TEST(Session, FullDiskFailsTheTakeWithOneLineAndKeepsEarlierTakes) {
     // ones): the first take (about 0.25 s, ~0.1 MB of C3D) fits, the second (about 2.5 s,
     // ~0.8 MB) does not.
     const auto r = piped("READY; echo; sleep 0.25; echo; echo n; echo; sleep 2.5; echo; echo q",
-                         "(ulimit -f 600; exec " + test::mofrag_binary().string() + " session --feed " + server.feed() +
+                         "(ulimit -f 600; exec " + test::mofrag_binary().string() + " session --no-label --feed " + server.feed() +
                              " --corpus " + (dir / "c").string() + " --prompts " + (dir / "p.txt").string() +
                              " --audio-in " + src.wav.string() + ")");
     EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
@@ -422,7 +422,11 @@ TEST(Session, TakesAreLabelledAndAnAcceptedTakeJoinsTheCorpus) {
     EXPECT_EQ(label["text"], "the quick brown fox jumps over the lazy dog by the river");
     const std::string grid = test::read_file(dir / "takes" / (name + ".TextGrid"));
     for (const char* w : {"\"quick\"", "\"fox\"", "\"lazy\""}) EXPECT_NE(grid.find(w), std::string::npos) << w;
-    EXPECT_NE(r.err.find("label " + name + ": score"), std::string::npos) << r.err;
+    const bool said = r.err.find("labelled " + name + ": score") != std::string::npos ||
+                      r.err.find("take " + name + " FLAGGED (score") != std::string::npos;
+    EXPECT_TRUE(said) << r.err;
+    EXPECT_EQ(j["labelled"], 1) << r.out;
+    EXPECT_EQ(j["added"], 1) << r.out;
     // Accepted into the corpus: the take is there under its name and the database has it.
     EXPECT_NE(r.err.find("corpus: " + name + " added"), std::string::npos) << r.err;
     EXPECT_TRUE(fs::exists(dir / "corpus" / (name + ".c3d")));
@@ -486,6 +490,39 @@ TEST(Session, TriggerWithoutItsDeviceFailsAtOnceAndRecordsNothing) {
     const auto bad = session("echo q", base + " --trigger pedal");
     EXPECT_EQ(bad.exit_code, 2) << bad.err;
     EXPECT_NE(bad.err.find("VID:PID"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace mofrag
+
+namespace mofrag {
+namespace {
+
+// Labelling runs beside the session: the next take starts and stops on the operator's keys
+// while the last one is aligned (aligning takes a second or more), and every take is
+// labelled by the end.
+TEST(Session, LabellingDoesNotHoldTheNextTake) {
+    const Source& src = source();
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_label_thread");
+    test::write_file(dir / "p.txt", "the quick brown fox jumps over the lazy dog\nthe cat sat on the mat\n");
+    // Take 1 is 3 s; take 2 starts at once and lasts 1.5 s, while take 1 is being labelled.
+    const auto r = session("READY; echo; sleep 3; echo; echo n; echo; sleep 1.5; echo; echo q",
+                           "--feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 2u) << r.out;
+    // Take 2 holds the time between its keys (1.5 s at 120 Hz), not what labelling left of it.
+    const auto frames2 = j["takes"][1]["frames"].get<std::int64_t>();
+    EXPECT_GE(frames2, 120) << "take 2 was cut short: the session waited for take 1's label";
+    EXPECT_LE(frames2, 240);
+    EXPECT_EQ(j["labelled"], 2) << r.err;
+    for (const auto& t : j["takes"]) {
+        const std::string name = t["name"];
+        EXPECT_TRUE(fs::exists(dir / "c" / (name + ".label.json"))) << name;
+    }
 }
 
 }  // namespace

@@ -334,3 +334,33 @@ TEST_F(CorpusAdd, SuggestErrorsNameTheInput) {
     r = test::run_command(mofrag_cmd() + " corpus suggest " + dir.string());
     EXPECT_EQ(r.exit_code, 2) << r.err;
 }
+
+// A write that fails part-way (a full disk; here a file-size limit, which makes writes fail
+// with EFBIG as ENOSPC would) is one line naming the file, and the corpus folder is left as
+// it was: nothing staged stays behind, the database is the old one. Once with the limit
+// below the first file copied, once above every take file but below the new database (the
+// last file written).
+TEST_F(CorpusAdd, FailingWriteLeavesTheCorpusAsItWas) {
+    const auto src = extra();
+    std::uintmax_t largest_take_file = 0;
+    for (const auto& e : fs::directory_iterator(src))
+        if (e.is_regular_file()) largest_take_file = std::max(largest_take_file, e.file_size());
+    const std::uintmax_t db_size = fs::file_size(synth::database_path(base()));
+    const std::uintmax_t late_kb = largest_take_file / 1024 + 2;
+    ASSERT_LT(late_kb * 1024, db_size) << "the database must be the largest file for the late case";
+    for (const std::uintmax_t kb : {std::uintmax_t{1}, late_kb}) {
+        SCOPED_TRACE("ulimit -f " + std::to_string(kb));
+        const auto dir = copy_folder(base(), "full_" + std::to_string(kb));
+        const auto before = snapshot(dir);
+        const auto r = test::run_command("bash -c 'ulimit -f " + std::to_string(kb) + "; exec " + mofrag_cmd() +
+                                         " corpus add " + dir.string() + " " + (src / "take_001").string() + " --rename'");
+        EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
+        EXPECT_TRUE(snapshot(dir) == before) << "the corpus folder changed";
+        // The same add succeeds once there is room.
+        const auto ok = test::run_command(mofrag_cmd() + " corpus add " + dir.string() + " " + (src / "take_001").string() +
+                                          " --rename");
+        EXPECT_EQ(ok.exit_code, 0) << ok.err;
+    }
+}

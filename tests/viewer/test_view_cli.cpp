@@ -375,3 +375,63 @@ TEST(RenderCli, PointCacheOfAnotherMeshIsAUsageError) {
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find("--mesh"), std::string::npos) << r.err;
 }
+
+// `view --feed … --session DIR --prompts FILE`: a recording session whose own engine drives
+// the monitor, with its panel at the bottom of the window. Takes are started and stopped on
+// stdin's Enter (as the panel's keys would) and `q` ends the session, which closes the
+// window. Both takes hold the served frames exactly.
+TEST(ViewCli, SessionPanelRecordsTheFeedTheMonitorShows) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    auto dir = test::temp_dir("view_session");
+    // Served from a C3D as a studio's take would be (the file's float32 values are the truth).
+    replay::write_c3d(dir / "src.c3d", face_take(120, 480, 10, 470));
+    const Take src = replay::read_c3d(dir / "src.c3d");
+    capture::ServerOptions so;
+    so.port = 0;
+    so.loop = true;
+    so.log = [](const std::string&) {};
+    capture::ViconServer server(capture::take_script(src, "face"), so);
+    server.start();
+    Audio sound;
+    sound.sample_rate = 16000;
+    sound.channels = 1;
+    for (int i = 0; i < 16000 * 8; ++i) sound.samples.push_back(0.2f * static_cast<float>(std::sin(2 * M_PI * 220 * i / 16000.0)));
+    replay::write_wav(dir / "mic.wav", sound);
+    test::write_file(dir / "p.txt", "she sells sea shells\nthe cat sat on the mat\n");
+    const std::string out = (dir / "out").string(), err = (dir / "err").string();
+    const std::string ready = "until grep -q 'prompt ' " + out + " 2>/dev/null; do sleep 0.05; done";
+    const auto r = test::run_command("(" + ready + "; echo; sleep 1; echo; echo n; echo; sleep 1; echo q) | " + bin() +
+                                     " view --feed 127.0.0.1:" + std::to_string(server.port()) + " --session " +
+                                     (dir / "c").string() + " --prompts " + (dir / "p.txt").string() + " --audio-in " +
+                                     (dir / "mic.wav").string() + " --no-label --size 1024x700 --screenshot " +
+                                     (dir / "shot.png").string() + " --after-frames 40 --keep-open > " + out + " 2> " + err);
+    server.stop();
+    const std::string text = test::read_file(out), errors = test::read_file(err);
+    ASSERT_EQ(r.exit_code, 0) << errors;
+    EXPECT_NE(text.find("prompt 2/2: the cat sat on the mat"), std::string::npos) << text;
+    EXPECT_NE(text.find("mofrag session: 2 take(s) written"), std::string::npos) << text;
+    for (const char* name : {"p001_t1", "p002_t1"}) {
+        SCOPED_TRACE(name);
+        replay::C3dReadOptions ro;
+        ro.warn = [](const std::string&) {};
+        const Take got = replay::read_c3d(dir / "c" / (std::string(name) + ".c3d"), ro);
+        ASSERT_GT(got.frame_count(), 10);
+        // Every frame is the served take's next frame, exactly (the feed loops the take).
+        std::int64_t k0 = -1;
+        for (std::int64_t k = 0; k < src.frame_count() && k0 < 0; ++k)
+            if (src.frames[static_cast<size_t>(k)].P == got.frames[0].P) k0 = k;
+        ASSERT_GE(k0, 0) << "the first frame is no served frame";
+        for (std::int64_t i = 0; i < got.frame_count(); ++i) {
+            const MarkerFrame& s = src.frames[static_cast<size_t>((k0 + i) % src.frame_count())];
+            const MarkerFrame& g = got.frames[static_cast<size_t>(i)];
+            ASSERT_TRUE(s.state == g.state && s.P == g.P) << "frame " << i;
+        }
+        EXPECT_TRUE(fs::exists(dir / "c" / (std::string(name) + ".wav")));
+    }
+    // The monitor showed the face and, at the bottom between the side panels, the session panel.
+    expect_face_screenshot(dir / "shot.png");
+    viewer::Image im = load_png(dir / "shot.png");
+    EXPECT_GT(test::grey_variance(im, 360, im.height - 70, im.width - 330, im.height - 12), 30.0) << "no session panel";
+    if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP"))
+        fs::copy_file(dir / "shot.png", fs::path(keep) / "view_session.png", fs::copy_options::overwrite_existing);
+}
