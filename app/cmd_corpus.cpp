@@ -150,7 +150,10 @@ int run_suggest(const CorpusArgs& a) {
     if (!a.out.empty()) {
         std::ofstream out(a.out);
         if (!out) throw IoError(a.out, "cannot create");
-        for (const auto& p : r.picks) out << p.text << '\n';
+        // The prompt is what is to be read aloud: a grammar sentence as the actor reads it
+        // ("two a.m.", not the word "am"), so a reader, the simulator and the labelling of the
+        // recording all say the same phones.
+        for (const auto& p : r.picks) out << spoken[static_cast<size_t>(p.candidate)] << '\n';
         if (!out) throw IoError(a.out, "write failed");
     }
     if (a.json) {
@@ -158,6 +161,7 @@ int run_suggest(const CorpusArgs& a) {
         for (size_t k = 0; k < r.picks.size(); ++k) {
             const auto& p = r.picks[k];
             picks.push_back({{"rank", k + 1}, {"candidate", p.candidate + 1}, {"text", p.text},
+                             {"prompt", spoken[static_cast<size_t>(p.candidate)]},
                              {"new_diphones", p.new_diphones}, {"new_words", p.new_words},
                              {"new_contexts", p.new_contexts}, {"diphones_after", p.diphones_after},
                              {"words_after", p.words_after}, {"contexts_after", p.contexts_after}});

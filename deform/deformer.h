@@ -46,6 +46,9 @@ struct DeformOptions {
     int rbf_exponent = 3;
     /// Threads for per-frame reconstruction (OpenMP); 0 = all available.
     int threads = 0;
+    /// The live face stage (live::Face): skin that folds over (a mesh triangle turned against
+    /// its rest normal) has its displacement relaxed towards its neighbours' until it unfolds.
+    bool unfold = true;
 
     /// False and the reason in *why for a bad value or combination.
     bool valid(std::string* why) const;

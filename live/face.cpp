@@ -81,6 +81,135 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     jaw_weights_.assign(jaw_markers_.size(), 1.0);
     for (Eigen::Index j = 0; j < nj; ++j) jaw_from_.col(j) = b.rest.row(jaw_markers_[static_cast<size_t>(j)]).transpose();
     find_eye_seam();
+    unfold_ = options.unfold;
+    if (unfold_) setup_unfold();
+}
+
+void Face::setup_unfold() {
+    const Mesh& m = *binding_->mesh;
+    const int nv = m.vertex_count();
+    const Eigen::Index nt = m.F.rows();
+    rest_normals_.resize(nt, 3);
+    std::vector<std::vector<int>> nb(static_cast<size_t>(nv));
+    std::vector<int> tri_count(static_cast<size_t>(nv) + 1, 0);
+    for (Eigen::Index t = 0; t < nt; ++t) {
+        const Eigen::Vector3d a = m.V.row(m.F(t, 0)), b = m.V.row(m.F(t, 1)), c = m.V.row(m.F(t, 2));
+        rest_normals_.row(t) = (b - a).cross(c - a).transpose();
+        for (int k = 0; k < 3; ++k) {
+            const int v = m.F(t, k);
+            ++tri_count[static_cast<size_t>(v) + 1];
+            for (int j = 1; j < 3; ++j) nb[static_cast<size_t>(v)].push_back(m.F(t, (k + j) % 3));
+        }
+    }
+    adj_start_.assign(static_cast<size_t>(nv) + 1, 0);
+    for (int v = 0; v < nv; ++v) {
+        auto& n = nb[static_cast<size_t>(v)];
+        std::sort(n.begin(), n.end());
+        n.erase(std::unique(n.begin(), n.end()), n.end());
+        adj_start_[static_cast<size_t>(v) + 1] = adj_start_[static_cast<size_t>(v)] + static_cast<int>(n.size());
+    }
+    adj_.reserve(static_cast<size_t>(adj_start_.back()));
+    for (const auto& n : nb) adj_.insert(adj_.end(), n.begin(), n.end());
+    tri_start_.assign(static_cast<size_t>(nv) + 1, 0);
+    for (int v = 0; v < nv; ++v) tri_start_[static_cast<size_t>(v) + 1] = tri_start_[static_cast<size_t>(v)] + tri_count[static_cast<size_t>(v) + 1];
+    tris_.assign(static_cast<size_t>(tri_start_.back()), 0);
+    std::vector<int> fill(tri_start_.begin(), tri_start_.end() - 1);
+    for (Eigen::Index t = 0; t < nt; ++t)
+        for (int k = 0; k < 3; ++k) tris_[static_cast<size_t>(fill[static_cast<size_t>(m.F(t, k))]++)] = static_cast<int>(t);
+    movable_.assign(static_cast<size_t>(nv), 1);
+    for (int v : head_vertices_) movable_[static_cast<size_t>(v)] = 0;
+    for (int v : jaw_vertices_) movable_[static_cast<size_t>(v)] = 0;
+    in_region_.assign(static_cast<size_t>(nv), 0);
+    region_.reserve(static_cast<size_t>(nv));
+}
+
+bool Face::turned(int t) const noexcept {
+    const Eigen::MatrixX3i& F = binding_->mesh->F;
+    const Eigen::Vector3d a = V_.row(F(t, 0)), b = V_.row(F(t, 1)), c = V_.row(F(t, 2));
+    return (b - a).cross(c - a).dot(rest_normals_.row(t).transpose()) < 0;
+}
+
+int Face::count_turned_in_region() const noexcept {
+    int n = 0;
+    for (int v : region_)
+        for (int i = tri_start_[static_cast<size_t>(v)]; i < tri_start_[static_cast<size_t>(v) + 1]; ++i) {
+            const int t = tris_[static_cast<size_t>(i)];
+            const Eigen::MatrixX3i& F = binding_->mesh->F;
+            // Each triangle once: from its lowest corner in the region.
+            int first = -1;
+            for (int k = 0; k < 3 && first < 0; ++k)
+                if (in_region_[static_cast<size_t>(F(t, k))]) first = F(t, k);
+            if (first == v && turned(t)) ++n;
+        }
+    return n;
+}
+
+void Face::grow_region() noexcept {
+    const size_t n = region_.size();
+    for (size_t i = 0; i < n; ++i) {
+        const int v = region_[i];
+        for (int j = adj_start_[static_cast<size_t>(v)]; j < adj_start_[static_cast<size_t>(v) + 1]; ++j) {
+            const int u = adj_[static_cast<size_t>(j)];
+            if (!in_region_[static_cast<size_t>(u)] && movable_[static_cast<size_t>(u)]) {
+                in_region_[static_cast<size_t>(u)] = 1;
+                region_.push_back(u);
+            }
+        }
+    }
+}
+
+namespace {
+constexpr int kUnfoldSteps = 100;
+}  // namespace
+
+void Face::unfold() noexcept {
+    const Mesh& m = *binding_->mesh;
+    const Eigen::MatrixX3d& rest = m.V;
+    for (int v : region_) in_region_[static_cast<size_t>(v)] = 0;
+    region_.clear();
+    folded_before_ = 0;
+    for (Eigen::Index t = 0; t < m.F.rows(); ++t) {
+        if (!turned(static_cast<int>(t))) continue;
+        ++folded_before_;
+        for (int k = 0; k < 3; ++k) {
+            const int v = m.F(t, k);
+            if (movable_[static_cast<size_t>(v)] && !in_region_[static_cast<size_t>(v)]) {
+                in_region_[static_cast<size_t>(v)] = 1;
+                region_.push_back(v);
+            }
+        }
+    }
+    folded_after_ = folded_before_;
+    if (folded_before_ == 0 || region_.empty()) return;
+    grow_region();
+    grow_region();
+    // Gauss–Seidel with over-relaxation: the displacement field inside the region converges
+    // to the harmonic one fixed by its rim far faster than plain averaging.
+    constexpr double omega = 1.7;
+    int since_growth = 0;
+    for (int step = 1; step <= kUnfoldSteps; ++step) {
+        for (int v : region_) {
+            Eigen::Vector3d d = Eigen::Vector3d::Zero();
+            const int b = adj_start_[static_cast<size_t>(v)], e = adj_start_[static_cast<size_t>(v) + 1];
+            if (e == b) continue;
+            for (int j = b; j < e; ++j) {
+                const int u = adj_[static_cast<size_t>(j)];
+                d += (V_.row(u) - rest.row(u)).transpose();
+            }
+            const Eigen::Vector3d cur = (V_.row(v) - rest.row(v)).transpose();
+            const Eigen::Vector3d target = d / (e - b);
+            V_.row(v) = (rest.row(v).transpose() + cur + omega * (target - cur)).transpose();
+        }
+        if (step % 10 == 0) {
+            folded_after_ = count_turned_in_region();
+            if (folded_after_ == 0) return;
+            since_growth += 10;
+            if (since_growth >= 30) {  // not yet: widen the region by a ring
+                grow_region();
+                since_growth = 0;
+            }
+        }
+    }
 }
 
 namespace {
@@ -178,6 +307,7 @@ void Face::drive(const MarkerFrame& head) noexcept {
         deformer_->deform(P_, state_, V_);
         apply_rigid_parts(P_);
     }
+    if (unfold_) unfold();
 }
 
 }  // namespace mofrag::live

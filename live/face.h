@@ -15,6 +15,13 @@
 // between; skin near a marker still follows it (weight at least 1 − smoothstep(0,
 // eye_seam_outer_mm, distance to the nearest marker at rest), so a marker on a lid moves the
 // lid). So the lids stay closed over the eyes however far the cheeks below them move.
+// Skin that folds over (options.unfold): after the deformer and the rigid parts, each mesh
+// triangle is checked against its rest normal; where any has turned over (dot < 0), the
+// skin vertices of those triangles and two rings round them are relaxed: their displacement
+// from rest moves towards the mean of their neighbours' (Gauss–Seidel steps with
+// over-relaxation, the region's rim held), until no triangle there is turned over (checked
+// every 10 steps, at most 100; the region grows by a ring after 30 steps without success).
+// Rigid parts are never moved. Where nothing folds this costs one pass over the triangles.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <memory>
@@ -63,6 +70,10 @@ public:
     const std::vector<int>& eye_seam_vertices() const { return seam_vertices_; }
     const std::vector<double>& eye_seam_weights() const { return seam_weights_; }
 
+    /// Triangles turned over in the last frame before / after unfolding.
+    int folded_before() const { return folded_before_; }
+    int folded_after() const { return folded_after_; }
+
     static constexpr double eye_seam_inner_mm = 1.5;
     static constexpr double eye_seam_outer_mm = 12;
 
@@ -83,6 +94,20 @@ private:
     std::vector<double> seam_weights_;
     void find_eye_seam();
     void apply_rigid_parts(const Positions& markers) noexcept;
+    // Unfolding (set up once; per-frame scratch preallocated).
+    bool unfold_ = true;
+    Eigen::MatrixX3d rest_normals_;            // per triangle, unnormalised
+    std::vector<int> adj_start_, adj_;         // vertex → neighbouring vertices (CSR)
+    std::vector<int> tri_start_, tris_;        // vertex → its triangles (CSR)
+    std::vector<char> movable_;                // skin vertex (not a rigid part)
+    std::vector<char> in_region_;              // per vertex, this frame
+    std::vector<int> region_;
+    int folded_before_ = 0, folded_after_ = 0;
+    void setup_unfold();
+    bool turned(int t) const noexcept;
+    int count_turned_in_region() const noexcept;
+    void grow_region() noexcept;
+    void unfold() noexcept;
 };
 
 /// Checks a take against a face as `deform` checks its markers (deform::check_markers_on_mesh):

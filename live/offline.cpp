@@ -257,6 +257,7 @@ DeformSummary deform_take(const DeformJob& job) {
     const Mesh& mesh = *face->mesh;
     o.method = job.method;
     o.deform.threads = job.threads;
+    o.deform.unfold = job.unfold;
     SteadyClock clock;
     const double t0 = clock.now_s();
     Engine engine(take.layout, take.rate_hz, o, face, &clock);

@@ -105,7 +105,11 @@ TEST(LiveSinks, PointCacheHoldsTheDeformedFaceOfEveryFrame) {
         sim::marker_positions(rig(), k == 0 ? Eigen::VectorXd::Zero(rig().shape_count()) : rt.weights[k], P);
         rt.take.frames[k].P = P;  // head space
     }
-    const live::RunReport r = live::write_face_pc2(rt.take, face(), dir / "face.pc2");
+    // Unfolding off: the point cache is then the deformer's answer exactly (unfolding has its
+    // own tests, test_face_unfold.cpp).
+    live::EngineOptions eo = live::clean_input_options();
+    eo.deform.unfold = false;
+    const live::RunReport r = live::write_face_pc2(rt.take, face(), dir / "face.pc2", eo);
     EXPECT_EQ(r.frames, 12);
     replay::Pc2Header h;
     const auto frames = replay::read_pc2(dir / "face.pc2", &h);
