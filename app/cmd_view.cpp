@@ -9,6 +9,8 @@
 #include "app/session_args.h"
 #include "capture/vicon_client.h"
 #include "core/error.h"
+#include "hardware/hid.h"
+#include "hardware/trigger.h"
 #include "live/faces.h"
 #include "live/player.h"
 #include "live/sources.h"
@@ -125,6 +127,13 @@ TakeAudio open_audio(const ViewArgs& a, const std::optional<std::filesystem::pat
     return t;
 }
 
+// A pedal or button box, VID:PID[:MAP.json]; throws (one line) without it.
+std::shared_ptr<hardware::UsbTrigger> open_trigger(const std::string& spec_text) {
+    const hardware::TriggerSpec spec = hardware::parse_trigger_spec(spec_text);
+    return std::make_shared<hardware::UsbTrigger>(
+        spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
+}
+
 // A recording session on the feed with its panel in the monitor: the session's own engine
 // drives the window (so the monitor shows what the takes record); its keys and buttons, and
 // lines on stdin, give its commands; closing the window ends it.
@@ -138,6 +147,7 @@ int run_view_session(const ViewArgs& a, viewer::ViewerOptions vo) {
     o.end_of_input_quits = false;
     const bool json = a.json;
     o.ui = [json](const std::string& line) { (json ? std::cerr : std::cout) << line << std::endl; };
+    if (!o.trigger.empty()) o.trigger_device = open_trigger(o.trigger);  // fails before the window opens
     vo.title = "mofrag view - session " + a.session.corpus + " - feed " + a.feed;
     vo.first_state_timeout_s = 0;  // the session gives up on a silent feed itself
     viewer::Viewer v(vo);           // fails early (no display) before connecting
@@ -186,9 +196,21 @@ int run_view(const ViewArgs& a) {
         if (!a.record.empty()) throw UsageError("--record does not go with --session (the session writes the takes)");
         return run_view_session(a, vo);
     }
+    if (!a.session.trigger.empty() && a.feed.empty())
+        throw UsageError("--trigger needs --feed HOST[:PORT] (a pedal starts and stops recordings of a live feed)");
     if (!a.feed.empty()) {
         auto [host, port] = capture::parse_feed_address(a.feed);
         live::PlayerOptions po = player_options(a, "feed " + a.feed);
+        // A pedal fails at once, before the window opens; its buttons record and mark.
+        if (!a.session.trigger.empty()) {
+            const std::shared_ptr<hardware::UsbTrigger> trigger = open_trigger(a.session.trigger);
+            po.commands = [trigger] {
+                for (const auto& m : trigger->messages()) std::fprintf(stderr, "mofrag: view: %s\n", m.c_str());
+                std::vector<std::string> out;
+                for (hardware::TriggerAction act : trigger->poll()) out.emplace_back(hardware::action_name(act));
+                return out;
+            };
+        }
         vo.title = "mofrag view - feed " + a.feed;
         vo.first_state_timeout_s = 30;
         viewer::Viewer v(vo);  // fails early (no display) before connecting

@@ -10,6 +10,7 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "replay/file_write.h"
 
 namespace mofrag::capture {
 
@@ -131,7 +132,25 @@ void Recorder::tick(double now_s) {
 }
 
 void Recorder::close() {
-    if (writer_.is_open()) writer_.close();
+    if (!writer_.is_open()) return;
+    writer_.close();
+    if (marks_.empty()) return;
+    // The streaming writer has no room for events: the finished file is rewritten once with
+    // them, through a temporary file, so the recording stays whole if that fails.
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    Take take = replay::read_c3d(path_, ro);
+    take.events.insert(take.events.end(), marks_.begin(), marks_.end());
+    replay::replace_file_bytes(path_, replay::write_c3d_bytes(take));
+    marks_.clear();
+}
+
+double Recorder::mark(const std::string& label, const std::string& description) {
+    if (!writer_.is_open() || writer_.frame_count() == 0 || !(rate_hz_ > 0)) return -1;
+    if (marks_.size() >= 255) return -1;  // a C3D holds 255 events
+    const double t = static_cast<double>(writer_.frame_count() - 1) / rate_hz_;
+    marks_.push_back({label, "General", description, t});
+    return t;
 }
 
 }  // namespace mofrag::capture

@@ -7,9 +7,11 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/marker_frame.h"
 #include "core/marker_layout.h"
+#include "core/take.h"
 #include "replay/c3d.h"
 
 namespace mofrag::capture {
@@ -51,8 +53,15 @@ public:
     void append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz, bool new_segment = false);
     /// Flushes if flush_every_s passed since the last flush (call on idle timeouts too).
     void tick(double now_s);
-    /// Flushes and finalises the file. Safe to call twice.
+    /// Flushes and finalises the file. Safe to call twice. With marks, the file is then
+    /// rewritten once with them as C3D events (through a temporary file renamed over it).
     void close();
+    /// A mark at the newest frame written (a pedal, a key): on close() a C3D event `label`
+    /// ("Mark", context "General") at that frame's time in the file. Ignored before the first
+    /// frame. Returns the event's time in the file, s (-1 if ignored).
+    double mark(const std::string& label = "Mark", const std::string& description = "marked during the take");
+    /// The marks so far.
+    const std::vector<Event>& marks() const { return marks_; }
     bool is_open() const { return writer_.is_open(); }
     const RecorderStats& stats() const { return stats_; }
 
@@ -68,6 +77,7 @@ private:
     double last_receive_s_ = 0;
     double last_flush_s_ = -1;
     MarkerFrame scratch_;
+    std::vector<Event> marks_;
 };
 
 }  // namespace mofrag::capture

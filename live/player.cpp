@@ -109,6 +109,16 @@ std::string Player::face_note() const {
     return face_note_;
 }
 
+void Player::poll_commands() {
+    if (!options_.commands) return;
+    for (const std::string& c : options_.commands()) {
+        if (c == "toggle") record_.request(!record_.recording());
+        else if (c == "start") record_.request(true);
+        else if (c == "stop") record_.request(false);
+        else if (c == "mark") record_.request_mark();
+    }
+}
+
 void Player::add_sinks(Engine& engine, ViewSink& view) {
     engine.add_sink(&stats_);
     engine.add_sink(&record_);
@@ -283,6 +293,7 @@ void Player::run_feed() {
             continue;
         }
         shown_connected = true;
+        poll_commands();
         engine.process(*f);
         processed_.fetch_add(1);
     }

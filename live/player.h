@@ -5,11 +5,13 @@
 // cleaning chain; the face is deformed for the states that are published (≤ publish_hz).
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "core/clock.h"
 #include "core/take.h"
@@ -49,6 +51,9 @@ struct PlayerOptions {
     std::optional<std::filesystem::path> record_path;  ///< record here instead of record_dir
     bool loop = true;                  ///< takes: start again at the end
     std::string source;                ///< one line for the panels ("take.c3d", "feed host:801")
+    /// Polled on the player's thread between frames (never blocking): commands from a pedal,
+    /// "toggle" / "start" / "stop" the recording, "mark" (a C3D event in the recording).
+    std::function<std::vector<std::string>()> commands;
 };
 
 class Player final : public ViewController {
@@ -89,6 +94,7 @@ public:
 private:
     void run_take();
     void run_feed();
+    void poll_commands();
     void add_sinks(Engine& engine, ViewSink& view);
 
     PlayerOptions options_;

@@ -65,6 +65,8 @@ void RecordSink::frame(const EngineFrame& f) noexcept {
                 path_ = p.string();
             }
             frames_.store(0);
+            marks_.store(0);
+            marks_requested_.store(0);
             open_.store(true);
         } else if (!want && recorder_) {
             close();
@@ -73,6 +75,10 @@ void RecordSink::frame(const EngineFrame& f) noexcept {
         if (recorder_) {
             recorder_->append(f.pipeline->raw, *layout_, rate_hz_);
             frames_.fetch_add(1);
+            for (int m = marks_requested_.exchange(0); m > 0; --m)
+                if (recorder_->mark() >= 0) marks_.fetch_add(1);
+        } else {
+            marks_requested_.store(0);  // not recording: a mark has nothing to go into
         }
     } catch (const std::exception& e) {
         {

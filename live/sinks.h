@@ -36,6 +36,11 @@ public:
                bool on = false);
     ~RecordSink() override;
     void request(bool on) { requested_.store(on); }
+    /// A mark in the recording at the next frame (any thread): a C3D event "Mark" in the file.
+    /// Ignored while not recording.
+    void request_mark() { marks_requested_.fetch_add(1); }
+    /// Marks written into the current (or last) recording.
+    std::int64_t marks() const { return marks_.load(); }
     void begin(const Engine& engine) override;
     void frame(const EngineFrame& f) noexcept override;
     void end() override;
@@ -54,6 +59,8 @@ private:
     const MarkerLayout* layout_ = nullptr;
     double rate_hz_ = 60;
     std::atomic<std::int64_t> frames_{0};
+    std::atomic<int> marks_requested_{0};
+    std::atomic<std::int64_t> marks_{0};
     mutable std::mutex mutex_;  // path_, error_
     std::string path_, error_;
 };

@@ -623,10 +623,10 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     if (!o.add_to.empty() && !fs::exists(o.add_to / "units.mfdb"))
         throw UsageError("--add-to " + o.add_to.string() + ": no units.mfdb there (build the corpus first with `mofrag corpus build`)");
     // A pedal fails at once, before the feed is reached, and nothing is recorded without it.
-    std::unique_ptr<hardware::UsbTrigger> trigger;
-    if (!o.trigger.empty()) {
+    std::shared_ptr<hardware::UsbTrigger> trigger = o.trigger_device;
+    if (!trigger && !o.trigger.empty()) {
         const hardware::TriggerSpec spec = hardware::parse_trigger_spec(o.trigger);
-        trigger = std::make_unique<hardware::UsbTrigger>(
+        trigger = std::make_shared<hardware::UsbTrigger>(
             spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
     }
     // The UI's lines come from this thread and the labelling worker; the newest are kept for

@@ -32,6 +32,9 @@
 namespace mofrag::deform {
 struct FaceBinding;
 }
+namespace mofrag::hardware {
+class UsbTrigger;
+}
 
 namespace mofrag::session {
 
@@ -101,6 +104,9 @@ struct SessionOptions {
     /// A USB pedal or button box, VID:PID[:MAP.json] (hardware::parse_trigger_spec), opened
     /// before anything else; its buttons give start / stop / next / retake / skip / mark.
     std::string trigger;
+    /// The same pedal already opened (a monitor opens it before its window); used instead of
+    /// opening `trigger`.
+    std::shared_ptr<hardware::UsbTrigger> trigger_device;
     /// A monitor of the session: receives the view states of the session's engine (≤
     /// monitor_hz), the face deformed when `face` is given, ViewState::session filled in.
     std::function<void(std::shared_ptr<const ViewState>)> monitor;

@@ -2,6 +2,7 @@
 // devices send them (boot keyboard reports; bitfield reports), and mapped to actions.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -134,4 +135,27 @@ TEST(DevicesCommand, ListsTheVideoNodesOfThisMachine) {
     EXPECT_EQ(j.at("video").size(), nodes);
     EXPECT_TRUE(j.at("usb_hid").is_array());
     for (const auto& d : j.at("usb_hid")) EXPECT_EQ(d.at("id").get<std::string>().size(), 9u);
+}
+
+// `view --feed --trigger` and `view … --session --trigger` with no such pedal fail at once,
+// before the window opens or the feed is reached, with one line naming the device and why;
+// a pedal on a take file (no feed to record) is a usage error.
+TEST(TriggerCommand, ViewWithoutThePedalFailsAtOnce) {
+    const std::string bin = test::mofrag_binary().string();
+    const auto r = test::run_command(bin + " view --feed 127.0.0.1:9 --trigger 0c45:7403");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("trigger 0c45:7403"), std::string::npos) << r.err;
+    const bool reason = r.err.find("no such USB device") != std::string::npos || r.err.find("no USB on this machine") != std::string::npos;
+    EXPECT_TRUE(reason) << r.err;
+    const auto dir = test::temp_dir("view_trigger");
+    test::write_file(dir / "p.txt", "one prompt\n");
+    const auto s = test::run_command(bin + " view --feed 127.0.0.1:9 --session " + (dir / "c").string() + " --prompts " +
+                                     (dir / "p.txt").string() + " --audio-in /nonexistent.wav --trigger 0c45:7403");
+    EXPECT_EQ(s.exit_code, 1) << s.err;
+    EXPECT_NE(s.err.find("trigger 0c45:7403"), std::string::npos) << s.err;
+    EXPECT_FALSE(std::filesystem::exists(dir / "c"));
+    const auto t = test::run_command(bin + " view take.c3d --trigger 0c45:7403");
+    EXPECT_EQ(t.exit_code, 2) << t.err;
+    EXPECT_NE(t.err.find("--trigger needs --feed"), std::string::npos) << t.err;
 }

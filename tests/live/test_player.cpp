@@ -2,6 +2,7 @@
 // loopback feed whose published face follows the markers.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <mutex>
 #include <thread>
@@ -10,6 +11,7 @@
 #include "live/faces.h"
 #include "live/loopback.h"
 #include "live/player.h"
+#include "replay/c3d.h"
 #include "tests/live/fixture.h"
 #include "tests/support/test_support.h"
 
@@ -116,4 +118,43 @@ TEST(LivePlayer, LoopbackRunMeasuresTheLivePath) {
     EXPECT_GT(r.published.count, 10);
     EXPECT_GT(r.published.p99_ms, 0);
     EXPECT_GE(r.published.p99_ms, r.published.p50_ms);
+}
+
+// A pedal's commands (PlayerOptions::commands, as `view --feed --trigger` feeds them): start
+// records the feed, mark puts a C3D event "Mark" into the recording at the frame it came
+// with, stop closes the file. Scripted by the number of polls (one a frame).
+TEST(LivePlayer, PedalCommandsRecordAndMarkTheFeed) {
+    const auto dir = test::temp_dir("player_pedal");
+    const test::RigTake rt = test::rig_take(rig(), 360, 120, false);
+    capture::ServerOptions so;
+    so.port = 0;
+    so.loop = true;
+    so.log = [](const std::string&) {};
+    capture::ViconServer server(capture::take_script(rt.take, "face"), so);
+    server.start();
+    live::PlayerOptions po;
+    po.record_path = dir / "pedal.c3d";
+    std::atomic<int> polls{0};
+    po.commands = [&polls]() -> std::vector<std::string> {
+        const int k = polls.fetch_add(1);
+        if (k == 10) return {"start"};
+        if (k == 70) return {"mark"};
+        if (k == 130) return {"mark"};
+        if (k == 190) return {"stop"};
+        return {};
+    };
+    live::Player player("127.0.0.1", server.port(), po, [](std::shared_ptr<const ViewState>) {});
+    player.start();
+    for (int i = 0; i < 1000 && polls.load() < 200; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    player.stop();
+    server.stop();
+    ASSERT_GE(polls.load(), 200) << "the feed did not deliver 200 frames";
+    ASSERT_TRUE(player.record_error().empty()) << player.record_error();
+    const Take rec = replay::read_c3d(dir / "pedal.c3d");
+    // Started at poll 10, stopped at 190: 180 frames, the marks 60 and 120 frames in.
+    EXPECT_NEAR(static_cast<double>(rec.frame_count()), 180, 2);
+    ASSERT_EQ(rec.events.size(), 2u);
+    EXPECT_EQ(rec.events[0].label, "Mark");
+    EXPECT_NEAR(rec.events[0].time_s, 60 / 120.0, 2 / 120.0);
+    EXPECT_NEAR(rec.events[1].time_s, 120 / 120.0, 2 / 120.0);
 }
