@@ -1,6 +1,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -10,7 +11,9 @@
 #include "app/feed_args.h"
 #include "capture/feed_record.h"
 #include "capture/feed_stop.h"
+#include "core/clock.h"
 #include "core/error.h"
+#include "hardware/video.h"
 
 namespace mofrag::app {
 
@@ -19,8 +22,16 @@ namespace {
 struct RecordArgs : FeedArgs {
     std::string out;
     std::string raw;
+    std::string video;       ///< /dev/videoN or a video file; empty: no video
+    std::string video_size;  ///< WxH@FPS for a camera
     bool json = false;
 };
+
+// TAKE.c3d → TAKE<ext> beside it.
+std::filesystem::path beside(const std::string& out, const std::string& ext) {
+    std::filesystem::path p(out);
+    return p.parent_path() / (p.stem().string() + ext);
+}
 
 int run_record(const RecordArgs& a) {
     capture::FeedRecordOptions o;
@@ -32,9 +43,49 @@ int run_record(const RecordArgs& a) {
     o.seconds = a.seconds;
     o.idle_s = a.idle_s;
     o.progress = isatty(2) != 0;
+    // Markers and video are stamped on this one clock, so the table can put them side by side.
+    SteadyClock clock;
+    o.client.clock = &clock;
+    std::unique_ptr<hardware::VideoSource> video;
+    std::unique_ptr<hardware::VideoRecorder> video_recorder;
+    if (!a.video_size.empty() && a.video.empty()) throw UsageError("--video-size needs --video");
+    if (!a.video.empty()) {
+        std::string why;
+        if (!o.valid(&why)) throw UsageError(why);
+        const auto mp4 = beside(a.out, ".mp4");
+        if (std::filesystem::path(a.video) == mp4 || std::filesystem::path(a.video) == std::filesystem::path(a.out))
+            throw UsageError("--video " + a.video + " would be overwritten by the recording");
+        // The video must work before anything is recorded: a failure here is the one line the
+        // user sees.
+        video = hardware::open_video_source(a.video, clock,
+                                            a.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(a.video_size));
+        video_recorder = std::make_unique<hardware::VideoRecorder>(*video, mp4);
+        if (!video_recorder->note().empty()) std::fprintf(stderr, "mofrag: record: %s\n", video_recorder->note().c_str());
+        if (!a.json) std::fprintf(stderr, "mofrag record: video %s\n", video->info().format.c_str());
+        o.on_first_frame = [&](double) { video_recorder->start(); };
+        o.on_end = [&] { video_recorder->stop(); };
+    }
     capture::install_stop_signals();
     const auto s = capture::record_feed(o);
     const auto& r = s.file;
+    hardware::VideoRecordResult vr;
+    std::filesystem::path table;
+    std::string video_problem;
+    if (video_recorder) {
+        video_recorder->stop();
+        vr = video_recorder->result();
+        if (r.frames > 0 && s.first_receive_s && vr.frames_written > 0) {
+            table = beside(a.out, ".video.json");
+            hardware::MocapTimeline timeline;
+            timeline.first_frame_time_s = *s.first_receive_s;
+            timeline.rate_hz = r.rate_hz;
+            timeline.first_frame = r.first_frame;
+            timeline.frame_count = r.frames;
+            hardware::write_frame_table(table, vr, timeline);
+        }
+        if (!vr.error.empty()) video_problem = vr.error;
+        else if (r.frames > 0 && vr.frames_written == 0) video_problem = a.video + ": no video frame was captured";
+    }
     if (a.json) {
         auto j = nlohmann::json::parse(capture::summary_json(s.feed));
         j["out"] = a.out;
@@ -47,6 +98,18 @@ int run_record(const RecordArgs& a) {
             j["raw_records"] = s.raw_records;
             j["raw_failures"] = s.raw_failures;
         }
+        if (video_recorder)
+            j["video"] = {{"source", a.video},
+                          {"file", vr.file.string()},
+                          {"table", table.string()},
+                          {"format", vr.source.format},
+                          {"encoder", vr.encoder},
+                          {"fps", vr.fps},
+                          {"frames_captured", vr.frames_captured},
+                          {"frames_written", vr.frames_written},
+                          {"frames_dropped", vr.frames_dropped},
+                          {"frames_lost", vr.frames_lost},
+                          {"error", video_problem}};
         std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     } else {
         std::cout << "mofrag record: " << a.out << ": " << r.frames << " frames (" << r.gap_frames
@@ -54,6 +117,10 @@ int run_record(const RecordArgs& a) {
         if (r.segments > 1)
             std::cout << "; " << r.segments << " segments, " << r.outage_frames << " outage frames occluded";
         std::cout << "); " << capture::summary_line(s.feed) << '\n';
+        if (video_recorder && vr.frames_written > 0)
+            std::cout << "mofrag record: " << vr.file.string() << ": " << vr.frames_written << " video frames ("
+                      << vr.frames_dropped << " dropped by the encoder, " << vr.frames_lost << " lost by the source); "
+                      << table.string() << '\n';
     }
     if (s.raw_failures > 0) {
         std::fprintf(stderr, "mofrag: %s: cannot write the raw session log: %s; recording stopped\n", a.raw.c_str(),
@@ -64,6 +131,10 @@ int run_record(const RecordArgs& a) {
         std::fprintf(stderr, "mofrag: record: no frames received from %s\n", a.feed.c_str());
         return 1;
     }
+    if (!video_problem.empty()) {
+        std::fprintf(stderr, "mofrag: %s\n", video_problem.c_str());
+        return 1;
+    }
     return 0;
 }
 
@@ -71,10 +142,14 @@ int run_record(const RecordArgs& a) {
 
 void add_record_command(CLI::App& app, Run& run) {
     auto a = std::make_shared<RecordArgs>();
-    auto* sub = app.add_subcommand("record", "Record a Vicon DataStream feed to C3D (and a raw session log)");
+    auto* sub = app.add_subcommand("record", "Record a Vicon DataStream feed to C3D (and a raw session log, a reference video)");
     add_feed_options(sub, *a);
     sub->add_option("--out", a->out, "C3D file to write")->required();
     sub->add_option("--raw", a->raw, "also write a raw session log (.mfl)");
+    sub->add_option("--video", a->video,
+                    "record reference video from a camera (/dev/videoN) or a video file played as one: TAKE.mp4 and "
+                    "its frame-time table TAKE.video.json beside --out");
+    sub->add_option("--video-size", a->video_size, "camera format WxH@FPS, WxH or @FPS (default: the camera's own)");
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([a, &run] { run = [a] { return run_record(*a); }; });
 }

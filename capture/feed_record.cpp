@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <memory>
 
 #include "capture/feed_stop.h"
@@ -46,29 +47,50 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     std::int64_t count = 0;
     auto since = [&](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
     auto raw_failed = [&] { return raw && raw->failures() > 0; };
+    std::optional<double> first_receive_s;
     auto take = [&](const MarkerFrame& f) {
+        if (!first_receive_s) {
+            first_receive_s = f.receive_time_s;
+            if (options.on_first_frame) options.on_first_frame(f.receive_time_s);
+        }
         recorder.append(f, client.layout(), client.rate_hz(), client.restarted());
         monitor.add(f, client.layout());
         ++count;
     };
-    while (!stop_requested() && !raw_failed()) {
-        if (options.seconds > 0 && since(t0) >= options.seconds) break;
-        if (options.idle_s > 0 && since(last_frame) >= options.idle_s) break;
-        auto f = client.next();
-        if (f) {
-            take(*f);
-            last_frame = clock::now();
-        } else if (client.finished()) {
-            break;
+    // A failing companion (on_first_frame) ends the recording like a stop condition: the C3D
+    // is closed with what it holds, then the error goes to the caller.
+    std::exception_ptr companion_error;
+    try {
+        while (!stop_requested() && !raw_failed()) {
+            if (options.seconds > 0 && since(t0) >= options.seconds) break;
+            if (options.idle_s > 0 && since(last_frame) >= options.idle_s) break;
+            auto f = client.next();
+            if (f) {
+                take(*f);
+                last_frame = clock::now();
+            } else if (client.finished()) {
+                break;
+            }
+            recorder.tick(since(t0));
+            if (options.frames > 0 && count >= options.frames) break;
+            if (options.progress && since(last_print) >= 1.0) {
+                last_print = clock::now();
+                std::fprintf(stderr, "\rrecording: %s", summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
+            }
         }
-        recorder.tick(since(t0));
-        if (options.frames > 0 && count >= options.frames) break;
-        if (options.progress && since(last_print) >= 1.0) {
-            last_print = clock::now();
-            std::fprintf(stderr, "\rrecording: %s", summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
-        }
+    } catch (const Error&) {
+        companion_error = std::current_exception();
     }
+    if (options.on_end) options.on_end();
     client.stop();
+    if (companion_error) {
+        try {
+            recorder.close();
+        } catch (const Error&) {
+            // The first error is the one to report.
+        }
+        std::rethrow_exception(companion_error);
+    }
     // Frames still queued in the client were received: keep them (unless a frame limit says no).
     while (!raw_failed() && (options.frames == 0 || count < options.frames)) {
         auto f = client.next();
@@ -80,6 +102,7 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     FeedRecordSummary s;
     s.feed = monitor.summary(client.stats(), client.rate_hz());
     s.file = recorder.stats();
+    s.first_receive_s = first_receive_s;
     if (raw) {
         s.raw = true;
         s.raw_records = raw->records();

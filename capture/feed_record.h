@@ -4,6 +4,8 @@
 // of the feed or SIGINT / SIGTERM. Also the conversion of a session log back to C3D.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <optional>
 #include <string>
 
 #include "capture/feed_monitor.h"
@@ -24,6 +26,14 @@ struct FeedRecordOptions {
     double seconds = 0;                ///< stop after this long, s (0: no limit)
     double idle_s = 0;                 ///< stop when no frame came for this long, s (0: never)
     bool progress = false;             ///< a live status line on stderr
+    /// Called on the recording thread when the first frame is taken, before it is written,
+    /// with its receive time (s, on client.clock): where a companion recording (a reference
+    /// video on the same clock) starts. An exception from it ends the recording and is
+    /// rethrown by record_feed after the C3D is closed.
+    std::function<void(double first_receive_s)> on_first_frame;
+    /// Called on the recording thread once no more frames are received (a stop condition was
+    /// met), before the frames still queued are written: where a companion recording stops.
+    std::function<void()> on_end;
     bool valid(std::string* why) const;
 };
 
@@ -31,6 +41,9 @@ struct FeedRecordOptions {
 struct FeedRecordSummary {
     FeedSummary feed;                  ///< what the client saw
     RecorderStats file;                ///< what went into the C3D
+    /// Receive time of the take's first frame (C3D frame file.first_frame), s on
+    /// options.client.clock; std::nullopt if no frame came.
+    std::optional<double> first_receive_s;
     bool raw = false;                  ///< a raw log was written
     std::uint64_t raw_records = 0;
     std::uint64_t raw_failures = 0;    ///< records that could not be written (the log stops there)

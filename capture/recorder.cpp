@@ -59,6 +59,8 @@ void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, doub
         offset_ = 0;
         scratch_ = MarkerFrame(markers_);
         stats_.segments = 1;
+        stats_.first_frame = frame.index;
+        stats_.rate_hz = rate_hz;
     } else if (new_segment) {
         // The outage is known only by the clock: fill it at the file's rate, so the new
         // segment lands where its receive time puts it.

@@ -31,6 +31,8 @@ struct RecorderStats {
     std::int64_t segments = 0;     ///< runs of source numbering in the file (1 + restarts)
     std::int64_t outage_frames = 0;  ///< occluded frames written for outages between segments
     double outage_s = 0;           ///< receive-time length of those outages, s
+    std::int64_t first_frame = 0;  ///< C3D frame number of the file's first frame (0: no file yet)
+    double rate_hz = 0;            ///< the file's frame rate, Hz (0: no file yet)
 };
 
 /// Throws IoError (path and why: missing folder, not a folder, permission, read-only) unless

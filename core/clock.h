@@ -1,6 +1,7 @@
 #pragma once
 #include <atomic>
 #include <chrono>
+#include <optional>
 
 namespace mofrag {
 
@@ -10,6 +11,10 @@ class Clock {
 public:
     virtual ~Clock() = default;
     virtual double now_s() const = 0;
+    /// This clock's reading, s, at an instant of std::chrono::steady_clock (CLOCK_MONOTONIC on
+    /// Linux: the clock of V4L2 buffer time stamps), for a clock that runs on it; std::nullopt
+    /// for any other clock (manual, playback).
+    virtual std::optional<double> at_steady(std::chrono::steady_clock::time_point) const { return std::nullopt; }
 };
 
 /// Monotonic wall time since construction.
@@ -19,6 +24,11 @@ public:
     double now_s() const override {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
     }
+    std::optional<double> at_steady(std::chrono::steady_clock::time_point t) const override {
+        return std::chrono::duration<double>(t - t0_).count();
+    }
+    /// The steady_clock instant this clock reads 0 at.
+    std::chrono::steady_clock::time_point origin() const { return t0_; }
 
 private:
     std::chrono::steady_clock::time_point t0_;
