@@ -1,0 +1,440 @@
+// Reference video: a clip made by ffmpeg played as a camera, recorded beside a take served
+// over real TCP; the frame-time table checked against the receive times in the raw session
+// log and the MP4 against ffprobe; the recorder with an encoder that falls behind; the error
+// lines of missing and wrong devices and unreadable files; the table's reader.
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "capture/feed_record.h"
+#include "capture/session_log.h"
+#include "capture/vicon_frames.h"
+#include "capture/vicon_wire.h"
+#include "core/clock.h"
+#include "core/error.h"
+#include "hardware/video.h"
+#include "replay/c3d.h"
+#include "tests/support/test_support.h"
+
+using namespace mofrag;
+using namespace mofrag::hardware;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A test-pattern clip: `seconds` at `fps`, 320×240, H.264 in MP4.
+fs::path make_clip(const std::string& tag, double seconds, int fps) {
+    const auto path = test::temp_dir(tag) / "clip.mp4";
+    const auto r = test::run_command("ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc=size=320x240:rate=" +
+                                     std::to_string(fps) + " -t " + std::to_string(seconds) +
+                                     " -pix_fmt yuv420p " + path.string());
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return path;
+}
+
+// Frames in a video file as ffprobe decodes them, and its duration (s).
+std::pair<std::int64_t, double> probe(const fs::path& video) {
+    const auto r = test::run_command("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                                     "stream=nb_read_frames:format=duration -of json " + video.string());
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    return {std::stoll(j["streams"][0]["nb_read_frames"].get<std::string>()), std::stod(j["format"]["duration"].get<std::string>())};
+}
+
+// `mofrag serve TAKE --port 0 --wait-client` in the background; the port it bound.
+struct Server {
+    pid_t pid = -1;
+    int port = 0;
+    explicit Server(const fs::path& take) {
+        const auto log = test::temp_dir("video_serve") / "serve.log";
+        const auto r = test::run_command(test::mofrag_binary().string() + " serve " + take.string() +
+                                         " --port 0 --wait-client > " + log.string() + " 2>&1 & echo $!");
+        pid = std::stoi(r.out);
+        for (int i = 0; i < 200 && port == 0; ++i) {
+            const std::string text = test::read_file(log);
+            const auto at = text.find("127.0.0.1:");
+            if (at != std::string::npos) port = std::atoi(text.c_str() + at + 10);
+            if (port == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+    }
+    ~Server() {
+        if (pid > 0) {
+            kill(pid, SIGTERM);
+            waitpid(pid, nullptr, 0);
+        }
+    }
+    std::string feed() const { return "127.0.0.1:" + std::to_string(port); }
+};
+
+// The built-in actor speaking one sentence at 60 Hz (about 4.7 s).
+fs::path actor_take() {
+    static const fs::path take = [] {
+        const auto dir = test::temp_dir("video_actor");
+        test::write_file(dir / "text.txt", "the quick brown fox jumps over the lazy dog by the river bank today\n");
+        const auto r = test::run_command(test::mofrag_binary().string() + " simulate --out " + (dir / "actor").string() +
+                                         " --text " + (dir / "text.txt").string() + " --seed 7 --rate 60");
+        EXPECT_EQ(r.exit_code, 0) << r.err;
+        return dir / "actor" / "take_001.c3d";
+    }();
+    return take;
+}
+
+int lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+}  // namespace
+
+// The whole path: a 4 s clip played as the camera while `mofrag record` takes a served 60 Hz
+// take for 3 s. Each video frame's time (from the table) is put against the mocap frames'
+// receive times in the raw session log, on the same clock: the table's mocap frame must be
+// the one received nearest that time, within one frame. ffprobe decodes the MP4: as many
+// frames as the table says, lasting frames_written / fps.
+TEST(VideoRecord, TableMapsEveryVideoFrameToTheMocapFrameReceivedThenAndTheMp4HasItsFrames) {
+    const auto clip = make_clip("video_e2e_clip", 4, 30);
+    const auto take = actor_take();
+    Server server(take);
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("video_e2e");
+    const auto r = test::run_command(test::mofrag_binary().string() + " record --feed " + server.feed() + " --out " +
+                                     (dir / "take.c3d").string() + " --raw " + (dir / "take.mfl").string() +
+                                     " --seconds 3 --video " + clip.string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    const auto summary = nlohmann::json::parse(r.out);
+    ASSERT_TRUE(summary.contains("video")) << r.out;
+    const auto& jv = summary["video"];
+
+    const VideoFrameTable table = read_frame_table(dir / "take.video.json");
+    EXPECT_EQ(table.video, "take.mp4");
+    EXPECT_EQ(table.source, clip.string());
+    EXPECT_NE(table.format.find("320x240 at 30 fps"), std::string::npos) << table.format;
+    EXPECT_EQ(table.width, 320);
+    EXPECT_EQ(table.height, 240);
+    EXPECT_EQ(table.fps_nominal, 30);
+    EXPECT_EQ(jv["frames_written"], table.frames_written);
+    EXPECT_EQ(jv["frames_captured"], table.frames_captured);
+    EXPECT_EQ(jv["frames_dropped"], table.frames_dropped);
+    EXPECT_EQ(jv["file"], (dir / "take.mp4").string());
+    // 3 s of a 30 fps clip: most of its 90 frames (the recording's 3 s start before the first frame).
+    EXPECT_GT(table.frames_written, 45);
+
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    const Take c3d = replay::read_c3d(dir / "take.c3d", ro);
+    EXPECT_EQ(table.mocap_first_frame, c3d.first_frame);
+    EXPECT_EQ(table.mocap_rate_hz, c3d.rate_hz);
+    EXPECT_EQ(c3d.rate_hz, 60);
+
+    // Receive time of every mocap frame of the take, from the raw log.
+    const auto log = capture::read_session_log(dir / "take.mfl");
+    std::int64_t malformed = 0;
+    std::map<std::int64_t, double> received;
+    capture::wire::ServerPacket p;
+    capture::FrameAssembler assembler;  // frame numbers as the SDK and the C3D count them
+    MarkerFrame f;
+    for (const auto& tp : capture::session_frame_packets(log, &malformed)) {
+        ASSERT_TRUE(capture::wire::decode_server_packet(tp.bytes.data(), tp.bytes.size(), p).ok());
+        ASSERT_TRUE(assembler.assemble(p, tp.time_s, f));
+        if (f.index >= c3d.first_frame && f.index < c3d.first_frame + c3d.frame_count())
+            received.emplace(f.index, f.receive_time_s);
+    }
+    EXPECT_EQ(malformed, 0);
+    ASSERT_EQ(static_cast<std::int64_t>(received.size()), c3d.frame_count());
+    const double t0 = received.at(c3d.first_frame);
+    const double period = 1 / c3d.rate_hz;
+    int far = 0;
+    for (const auto& row : table.frames) {
+        EXPECT_GE(row.time_s, 0) << "video frame " << row.video_frame << " before the take's first frame";
+        const double t = t0 + row.time_s;
+        std::int64_t nearest = received.begin()->first;
+        for (const auto& [id, rt] : received)
+            if (std::abs(rt - t) < std::abs(received.at(nearest) - t)) nearest = id;
+        EXPECT_LE(std::abs(row.mocap_frame - nearest), 1) << "video frame " << row.video_frame << " at " << row.time_s;
+        // …and the mocap frame the table names was received within one frame period of it,
+        // unless the video ran past the take's last frame (clamped).
+        if (row.mocap_frame < c3d.first_frame + c3d.frame_count() - 1 &&
+            std::abs(received.at(row.mocap_frame) - t) > period)
+            ++far;
+    }
+    EXPECT_EQ(far, 0);
+
+    const auto [frames, duration] = probe(dir / "take.mp4");
+    EXPECT_EQ(frames, table.frames_written);
+    EXPECT_NEAR(duration, static_cast<double>(table.frames_written) / table.fps_nominal, 1 / table.fps_nominal);
+}
+
+// An encoder held until the whole clip was captured: the capture thread goes on (it takes
+// every frame of the file) and the queue keeps only what it can hold; frames beyond it are
+// dropped and counted. The one frame the encoder held plus the queue are written, in order.
+TEST(VideoRecorder, HeldEncoderNeverBlocksCaptureAndDropsWhatTheQueueCannotHold) {
+    const auto clip = make_clip("video_held", 2, 30);
+    SteadyClock clock;
+    auto source = open_video_file(clip, clock);
+    const auto out = test::temp_dir("video_held_out") / "held.mp4";
+    VideoRecorderOptions o;
+    o.queue_frames = 4;
+    VideoRecorder* rec = nullptr;
+    bool capture_was_done = false;
+    o.before_write = [&](std::int64_t written) {
+        if (written != 0) return;
+        // Held until the capture thread is done; 60 s is far beyond the clip's 2 s.
+        for (int i = 0; i < 12000 && !rec->progress().capture_ended; ++i)
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        capture_was_done = rec->progress().capture_ended;
+    };
+    VideoRecorder recorder(*source, out, o);
+    rec = &recorder;
+    recorder.start();
+    for (int i = 0; i < 12000 && !recorder.progress().capture_ended; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    recorder.stop();
+    EXPECT_TRUE(capture_was_done);
+    const auto r = recorder.result();
+    EXPECT_EQ(r.frames_captured + r.frames_lost, 60);  // every frame of the clip reached the capture thread
+    EXPECT_EQ(r.frames_written, 1 + o.queue_frames);
+    EXPECT_EQ(r.frames_dropped, r.frames_captured - r.frames_written);
+    EXPECT_GT(r.frames_dropped, 40);
+    ASSERT_EQ(static_cast<std::int64_t>(r.times_s.size()), r.frames_written);
+    for (std::size_t k = 1; k < r.times_s.size(); ++k) EXPECT_GT(r.times_s[k], r.times_s[k - 1]);
+    EXPECT_EQ(r.file, out);
+    EXPECT_EQ(probe(out).first, r.frames_written);
+}
+
+// An encoder slower than the camera (5 frames a second against 30): frames are dropped, the
+// ones written keep increasing times, and captured = written + dropped.
+TEST(VideoRecorder, SlowEncoderDropsAndCountsFrames) {
+    const auto clip = make_clip("video_slow", 2, 30);
+    SteadyClock clock;
+    auto source = open_video_file(clip, clock);
+    const auto out = test::temp_dir("video_slow_out") / "slow.mp4";
+    VideoRecorderOptions o;
+    o.queue_frames = 3;
+    o.before_write = [](std::int64_t) { std::this_thread::sleep_for(std::chrono::milliseconds(200)); };
+    VideoRecorder recorder(*source, out, o);
+    recorder.start();
+    for (int i = 0; i < 12000 && !recorder.progress().capture_ended; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    recorder.stop();
+    const auto r = recorder.result();
+    EXPECT_GT(r.frames_dropped, 0);
+    EXPECT_EQ(r.frames_captured, r.frames_written + r.frames_dropped);
+    EXPECT_EQ(r.frames_captured + r.frames_lost, 60);
+    for (std::size_t k = 1; k < r.times_s.size(); ++k) EXPECT_GT(r.times_s[k], r.times_s[k - 1]);
+    EXPECT_EQ(probe(out).first, r.frames_written);
+}
+
+// The file source stamps each frame with the clock time it was delivered and numbers frames
+// by their index in the file.
+TEST(VideoFile, DeliversEveryFrameInOrderWithItsSizeAndRate) {
+    const auto clip = make_clip("video_file", 1, 25);
+    SteadyClock clock;
+    auto source = open_video_file(clip, clock);
+    EXPECT_EQ(source->info().width, 320);
+    EXPECT_EQ(source->info().height, 240);
+    EXPECT_EQ(source->info().fps, 25);
+    EXPECT_FALSE(source->info().device_timestamps);
+    source->start();
+    VideoFrame f;
+    std::vector<VideoFrame> got;
+    while (!source->finished() && got.size() < 100)
+        if (source->next(&f, 1.0)) got.push_back(f);
+    ASSERT_EQ(static_cast<int>(got.size()) + source->lost(), 25);
+    for (std::size_t k = 0; k < got.size(); ++k) {
+        EXPECT_EQ(got[k].width, 320);
+        EXPECT_EQ(got[k].bgr.size(), 320u * 240 * 3);
+        if (k > 0) {
+            EXPECT_GT(got[k].sequence, got[k - 1].sequence);
+            EXPECT_GT(got[k].time_s, got[k - 1].time_s);
+        }
+    }
+    EXPECT_FALSE(source->next(&f, 0.1));
+}
+
+// The error lines: one line naming what was asked and why.
+TEST(VideoSources, MissingAndWrongDevicesAndFilesAreRefusedWithOneLine) {
+    SteadyClock clock;
+    auto message = [&](const std::string& spec) -> std::string {
+        try {
+            open_video_source(spec, clock);
+        } catch (const IoError& e) {
+            return e.what();
+        }
+        return "(opened)";
+    };
+    const auto dir = test::temp_dir("video_errors");
+    test::write_file(dir / "notes.mp4", "not a video at all\n");
+    test::write_file(dir / "empty.mp4", "");
+    const std::map<std::string, std::string> expected = {
+        {"/dev/video99", "/dev/video99: no such video device"},
+        {"/dev/null", "/dev/null: not a video capture device (not a V4L2 node"},
+        {"/dev/", "/dev/: not a video capture device (not a device node)"},
+        {(dir / "missing.mp4").string(), "missing.mp4: no such video file"},
+        {(dir / "notes.mp4").string(), "notes.mp4: not a video file OpenCV can read"},
+        {(dir / "empty.mp4").string(), "empty.mp4: not a video file OpenCV can read"},
+        {dir.string(), ": is a folder, not a video file"},
+    };
+    for (const auto& [spec, want] : expected) {
+        const std::string got = message(spec);
+        EXPECT_NE(got.find(want), std::string::npos) << spec << ": " << got;
+        EXPECT_EQ(got.find('\n'), std::string::npos) << got;
+    }
+    EXPECT_THROW(open_video_source((dir / "notes.mp4").string(), clock, VideoMode{640, 480, 0}), UsageError);
+}
+
+// `record --video` with a source that does not open fails at once, before the feed is read:
+// one line on stderr, exit 1, no take, no video, no table.
+TEST(VideoRecord, SourceThatDoesNotOpenFailsBeforeAnythingIsRecorded) {
+    const auto take = actor_take();
+    const auto dir = test::temp_dir("video_cli_errors");
+    test::write_file(dir / "notes.mp4", "not a video\n");
+    Server server(take);
+    ASSERT_GT(server.port, 0);
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"/dev/video99", "no such video device"},
+        {"/dev/null", "not a video capture device"},
+        {(dir / "notes.mp4").string(), "not a video file"},
+        {(dir / "missing.mp4").string(), "no such video file"},
+    };
+    for (const auto& [spec, want] : cases) {
+        const auto r = test::run_command(test::mofrag_binary().string() + " record --feed " + server.feed() +
+                                         " --out " + (dir / "take.c3d").string() + " --raw " +
+                                         (dir / "take.mfl").string() + " --seconds 2 --video " + spec);
+        EXPECT_EQ(r.exit_code, 1) << spec;
+        EXPECT_EQ(lines(r.err), 1) << r.err;
+        EXPECT_EQ(r.err.rfind("mofrag: " + spec + ": ", 0), 0u) << r.err;
+        EXPECT_NE(r.err.find(want), std::string::npos) << r.err;
+        EXPECT_TRUE(r.out.empty()) << r.out;
+        for (const char* f : {"take.c3d", "take.mfl", "take.mp4", "take.avi", "take.video.json"})
+            EXPECT_FALSE(fs::exists(dir / f)) << spec << ": " << f;
+    }
+    const auto r = test::run_command(test::mofrag_binary().string() + " record --feed " + server.feed() + " --out " +
+                                     (dir / "take.c3d").string() + " --video " + (dir / "notes.mp4").string() +
+                                     " --video-size 640x480@30");
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "take.c3d"));
+}
+
+// The table of a made-up recording: times and mocap frames by hand (100 Hz, first frame 1,
+// 50 frames, the first frame received at 10 s), then written and read back unchanged.
+TEST(VideoFrameTable, MapsTimesToNearestMocapFrameClampedAndRoundTrips) {
+    const auto dir = test::temp_dir("video_table");
+    VideoRecordResult v;
+    v.file = dir / "take.mp4";
+    v.source.source = "/dev/video0";
+    v.source.format = "/dev/video0 (Cam): MJPG 1280x720 at 30 fps, 4 mmap buffers, driver time stamps (monotonic)";
+    v.source.width = 1280;
+    v.source.height = 720;
+    v.fps = 30;
+    v.times_s = {9.99, 10.0, 10.004, 10.006, 10.2449, 10.2451, 10.5};
+    v.frames_captured = 9;
+    v.frames_written = 7;
+    v.frames_dropped = 2;
+    MocapTimeline m{10.0, 100, 1, 50};
+    const auto t = frame_table(v, m, dir / "take.video.json");
+    EXPECT_EQ(t.video, "take.mp4");
+    const std::vector<std::int64_t> want = {1, 1, 1, 2, 25, 26, 50};
+    ASSERT_EQ(t.frames.size(), want.size());
+    for (std::size_t k = 0; k < want.size(); ++k) {
+        EXPECT_EQ(t.frames[k].video_frame, static_cast<std::int64_t>(k));
+        EXPECT_DOUBLE_EQ(t.frames[k].time_s, v.times_s[k] - 10.0);
+        EXPECT_EQ(t.frames[k].mocap_frame, want[k]) << k;
+    }
+    write_frame_table(dir / "take.video.json", t);
+    const auto back = read_frame_table(dir / "take.video.json");
+    EXPECT_EQ(back.version, 1);
+    EXPECT_EQ(back.video, t.video);
+    EXPECT_EQ(back.source, t.source);
+    EXPECT_EQ(back.format, t.format);
+    EXPECT_EQ(back.width, 1280);
+    EXPECT_EQ(back.height, 720);
+    EXPECT_EQ(back.fps_nominal, 30);
+    EXPECT_EQ(back.frames_captured, 9);
+    EXPECT_EQ(back.frames_written, 7);
+    EXPECT_EQ(back.frames_dropped, 2);
+    EXPECT_EQ(back.mocap_rate_hz, 100);
+    EXPECT_EQ(back.mocap_first_frame, 1);
+    ASSERT_EQ(back.frames.size(), t.frames.size());
+    for (std::size_t k = 0; k < t.frames.size(); ++k) {
+        EXPECT_EQ(back.frames[k].video_frame, t.frames[k].video_frame);
+        EXPECT_EQ(back.frames[k].time_s, t.frames[k].time_s);  // exact: shortest round-trip digits
+        EXPECT_EQ(back.frames[k].mocap_frame, t.frames[k].mocap_frame);
+    }
+    // The documented keys, as another program reads them.
+    const auto j = nlohmann::json::parse(test::read_file(dir / "take.video.json"));
+    for (const char* key : {"version", "video", "source", "format", "width", "height", "fps_nominal", "frames_captured",
+                            "frames_written", "frames_dropped", "mocap_rate_hz", "mocap_first_frame", "frames"})
+        EXPECT_TRUE(j.contains(key)) << key;
+    EXPECT_EQ(j.size(), 13u);
+    EXPECT_EQ(j["frames"][3], nlohmann::json::parse("[3, " + nlohmann::json(v.times_s[3] - 10.0).dump() + ", 2]"));
+
+    // A video in another folder is named relative to the table.
+    v.file = dir / "video" / "take.mp4";
+    EXPECT_EQ(frame_table(v, m, dir / "take.video.json").video, "video/take.mp4");
+    EXPECT_THROW(frame_table(v, MocapTimeline{0, 0, 1, 50}, dir / "x.json"), UsageError);
+}
+
+TEST(VideoFrameTable, CorruptTablesAreRefusedWithOneLine) {
+    const auto dir = test::temp_dir("video_table_bad");
+    const std::string good = R"({"version": 1, "video": "t.mp4", "source": "clip.mp4", "format": "f", "width": 320,
+        "height": 240, "fps_nominal": 30, "frames_captured": 3, "frames_written": 2, "frames_dropped": 1,
+        "mocap_rate_hz": 120, "mocap_first_frame": 1, "frames": [[0, 0.01, 2], [1, 0.04, 6]]})";
+    test::write_file(dir / "good.json", good);
+    EXPECT_EQ(read_frame_table(dir / "good.json").frames.size(), 2u);
+    auto edit = [&](const std::string& from, const std::string& to) {
+        std::string s = good;
+        const auto at = s.find(from);
+        EXPECT_NE(at, std::string::npos) << from;
+        return s.replace(at, from.size(), to);
+    };
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {good.substr(0, 120), "not valid JSON"},
+        {"[]", "not a JSON object"},
+        {edit("\"version\": 1", "\"version\": 2"), "\"version\" must be 1"},
+        {edit("\"video\": \"t.mp4\", ", ""), "\"video\" is missing"},
+        {edit("\"width\": 320", "\"width\": -320"), "\"width\" must be an integer"},
+        {edit("\"fps_nominal\": 30", "\"fps_nominal\": 0"), "\"fps_nominal\" must be a number > 0"},
+        {edit("\"frames_captured\": 3", "\"frames_captured\": 4"), "must be frames_written + frames_dropped"},
+        {edit("[[0, 0.01, 2], [1, 0.04, 6]]", "[[0, 0.01, 2]]"), "\"frames\" has 1 rows, frames_written says 2"},
+        {edit("[1, 0.04, 6]", "[2, 0.04, 6]"), "frames[1]: video_frame is 2, expected 1"},
+        {edit("[1, 0.04, 6]", "[1, 0.001, 6]"), "frames[1]: time_s goes back"},
+        {edit("[1, 0.04, 6]", "[1, 0.04, 0]"), "frames[1]: mocap_frame 0 is before mocap_first_frame 1"},
+        {edit("[1, 0.04, 6]", "[1, \"0.04\", 6]"), "frames[1] must be [video_frame, time_s, mocap_frame]"},
+        {edit("\"mocap_rate_hz\": 120", "\"mocap_rate_hz\": null"), "\"mocap_rate_hz\" must be a number > 0"},
+    };
+    for (std::size_t k = 0; k < cases.size(); ++k) {
+        const auto path = dir / ("bad" + std::to_string(k) + ".video.json");
+        test::write_file(path, cases[k].first);
+        try {
+            read_frame_table(path);
+            ADD_FAILURE() << "accepted: " << cases[k].first;
+        } catch (const FormatError& e) {
+            const std::string what = e.what();
+            EXPECT_NE(what.find(cases[k].second), std::string::npos) << what;
+            EXPECT_EQ(what.rfind(path.string(), 0), 0u) << what;
+            EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+        }
+    }
+    EXPECT_THROW(read_frame_table(dir / "missing.video.json"), IoError);
+}
+
+TEST(VideoMode, ParsesSizeAndRate) {
+    auto m = parse_video_mode("1280x720@30");
+    EXPECT_EQ(m.width, 1280);
+    EXPECT_EQ(m.height, 720);
+    EXPECT_EQ(m.fps, 30);
+    m = parse_video_mode("640x480");
+    EXPECT_EQ(m.width, 640);
+    EXPECT_EQ(m.fps, 0);
+    m = parse_video_mode("@59.94");
+    EXPECT_EQ(m.width, 0);
+    EXPECT_DOUBLE_EQ(m.fps, 59.94);
+    for (const char* bad : {"", "1280", "1280x", "x720", "1280x720@", "1280x720@0", "0x0", "1280x720@30fps", "axb"})
+        EXPECT_THROW(parse_video_mode(bad), UsageError) << bad;
+}
