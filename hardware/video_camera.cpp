@@ -111,7 +111,7 @@ private:
         std::size_t length = 0;
     };
     std::vector<Buffer> buffers_;
-    bool streaming_ = false, failed_ = false;
+    bool streaming_ = false, failed_ = false, stopped_once_ = false;
     std::int64_t lost_ = 0, last_sequence_ = -1;
     std::string error_;
     cv::Mat decoded_;
@@ -300,7 +300,17 @@ CameraSource::~CameraSource() {
 }
 
 void CameraSource::start() {
-    if (streaming_) return;
+    if (streaming_ || failed_) return;
+    if (stopped_once_) {
+        // STREAMOFF handed every buffer back; the driver needs them queued again.
+        for (std::uint32_t i = 0; i < buffers_.size(); ++i) {
+            v4l2_buffer b{};
+            b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+            b.memory = V4L2_MEMORY_MMAP;
+            b.index = i;
+            if (vioctl(fd_, VIDIOC_QBUF, &b) < 0) fail_errno(device_, "VIDIOC_QBUF", errno);
+        }
+    }
     v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if (vioctl(fd_, VIDIOC_STREAMON, &type) < 0) fail_errno(device_, "VIDIOC_STREAMON", errno);
     streaming_ = true;
@@ -311,6 +321,7 @@ void CameraSource::stop() {
     v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     vioctl(fd_, VIDIOC_STREAMOFF, &type);
     streaming_ = false;
+    stopped_once_ = true;
 }
 
 bool CameraSource::decode(const std::uint8_t* data, std::size_t size, VideoFrame* out) {
