@@ -74,10 +74,10 @@ int run_record(const RecordArgs& a) {
     if (video_recorder) {
         video_recorder->stop();
         vr = video_recorder->result();
-        if (r.frames > 0 && s.first_receive_s && vr.frames_written > 0) {
+        if (r.frames > 0 && s.first_frame_time_s && vr.frames_written > 0) {
             table = beside(a.out, ".video.json");
             hardware::MocapTimeline timeline;
-            timeline.first_frame_time_s = *s.first_receive_s;
+            timeline.first_frame_time_s = *s.first_frame_time_s;
             timeline.rate_hz = r.rate_hz;
             timeline.first_frame = r.first_frame;
             timeline.frame_count = r.frames;
