@@ -138,7 +138,8 @@ CameraSource::CameraSource(const std::string& device, const Clock& clock, const 
         ::close(raw);
         throw IoError(device, std::string("not a video capture device (not a V4L2 node: ") + std::strerror(err) + ")");
     }
-    const std::string card = reinterpret_cast<const char*>(cap.card);
+    const auto* card_bytes = reinterpret_cast<const char*>(cap.card);
+    const std::string card(card_bytes, strnlen(card_bytes, sizeof cap.card));  // not terminated when it fills the field
     const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
     if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) {
         ::close(raw);
