@@ -24,6 +24,10 @@ void add_session_options(CLI::App* sub, SessionArgs& a, const std::string& corpu
     sub->add_option("--voice", a.voice, "Festival voice of the labelling reference (default kal_diphone)");
     sub->add_option("--lexicon", a.lexicons, "file of `word PHONES` lines for words no dictionary holds (repeatable)");
     sub->add_option("--trigger", a.trigger, "USB HID pedal or button box VID:PID[:MAP.json] (see `mofrag devices`)");
+    sub->add_option("--video", a.video,
+                    "reference video from a camera (/dev/videoN) or a video file played as one: NAME.mp4 and its "
+                    "frame-time table NAME.video.json per take");
+    sub->add_option("--video-size", a.video_size, "camera format WxH@FPS, WxH or @FPS (default: the camera's own)");
     sub->add_option("--add-to", a.add_to, "corpus folder (with units.mfdb) that an accepted take (key a) is added to");
 }
 
@@ -46,6 +50,8 @@ session::SessionOptions session_options(const SessionArgs& a, const std::string&
         for (const auto& [word, phones] : align::read_lexicon(f)) o.labelling.lexicon[word] = phones;
     o.add_to = a.add_to;
     o.trigger = a.trigger;
+    o.video = a.video;
+    o.video_size = a.video_size;
     std::string why;
     if (!o.valid(&why)) throw UsageError(why);
     return o;

@@ -23,6 +23,8 @@ struct SessionArgs {
     std::vector<std::string> lexicons;
     std::string add_to;
     std::string trigger;
+    std::string video;
+    std::string video_size;
 };
 
 /// Adds the session's flags to `sub`. `corpus_flag` is the flag naming the takes' folder

@@ -80,7 +80,8 @@ public:
 std::unique_ptr<VideoSource> open_camera(const std::string& device, const Clock& clock, const VideoMode& mode = {});
 
 /// A video file (anything OpenCV's FFmpeg backend reads) played as a camera: its frames are
-/// delivered at the file's frame rate on `clock` from start(), each stamped with the clock time
+/// delivered at the file's frame rate on `clock` from start() (after a stop, a start goes on from
+/// the next frame), each stamped with the clock time
 /// it was delivered; frames whose time passed while nobody asked are skipped and counted as
 /// lost, as a camera would. Throws IoError: missing, unreadable, not a video, no frames.
 std::unique_ptr<VideoSource> open_video_file(const std::filesystem::path& path, const Clock& clock);

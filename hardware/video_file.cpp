@@ -99,7 +99,9 @@ bool FileSource::read_retrieved() {
 void FileSource::start() {
     if (started_ || ended_) return;
     started_ = true;
-    start_s_ = clock_.now_s();
+    // Started again after a stop (the next take of a session): the file goes on from where it
+    // was, its next frame due now, as a camera's stream goes on.
+    start_s_ = clock_.now_s() - static_cast<double>(ahead_index_) / info_.fps;
 }
 
 bool FileSource::next(VideoFrame* out, double timeout_s) {

@@ -22,6 +22,7 @@
 #include "core/take.h"
 #include "hardware/hid.h"
 #include "hardware/trigger.h"
+#include "hardware/video.h"
 #include "live/engine.h"
 #include "live/faces.h"
 #include "live/sinks.h"
@@ -450,6 +451,9 @@ json take_json(const TakeRecord& t, double rate, const std::string& feed, const 
               {"marks_s", t.marks_s},
               {"retaken", false}};
     if (!t.audio_error.empty()) j["audio_error"] = t.audio_error;
+    if (!t.video.empty() || !t.video_error.empty())
+        j["video"] = {{"file", t.video.filename().string()}, {"table", t.video_table.filename().string()},
+                      {"frames", t.video_frames}, {"dropped", t.video_dropped}, {"error", t.video_error}};
     return j;
 }
 
@@ -629,6 +633,15 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         trigger = std::make_shared<hardware::UsbTrigger>(
             spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
     }
+    // One monotonic clock stamps the frames, the sound and the video.
+    SteadyClock clock;
+    // A camera fails at once too: nothing is recorded without the video asked for.
+    std::unique_ptr<hardware::VideoSource> video;
+    if (!o.video.empty())
+        video = hardware::open_video_source(o.video, clock,
+                                            o.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(o.video_size));
+    else if (!o.video_size.empty())
+        throw UsageError("--video-size needs --video");
     // The UI's lines come from this thread and the labelling worker; the newest are kept for
     // the monitor's session panel.
     std::mutex ui_mutex;
@@ -680,7 +693,6 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
 
     // Audio first (a missing device is reported before anything else), then the feed; the
     // same monotonic clock stamps both.
-    SteadyClock clock;
     std::unique_ptr<AudioIn> audio;
     if (o.audio_in) {
         audio = std::make_unique<WavIn>(*o.audio_in, &clock);
@@ -766,8 +778,16 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         std::lock_guard lock(panel_mutex);
         panel_view = std::move(v);
     };
+    std::unique_ptr<hardware::VideoRecorder> video_recorder;
+    std::string video_name;  // the take the video is being recorded for
     auto start_take = [&] {
         if (!audio->error().empty()) throw Error(audio->error());
+        if (video) {
+            video_name = take_name(o.corpus, cur);
+            video_recorder = std::make_unique<hardware::VideoRecorder>(*video, o.corpus / (video_name + ".mp4"));
+            if (!video_recorder->note().empty()) warn(video_recorder->note());
+            video_recorder->start();
+        }
         feed.sink().start();
         marks.clear();
         take_started_s = clock.now_s();
@@ -780,9 +800,16 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     auto stop_take = [&]() -> bool {
         recording = false;
         std::vector<MarkerFrame> got = feed.sink().stop();
+        hardware::VideoRecordResult vr;
+        if (video_recorder) {
+            video_recorder->stop();
+            vr = video_recorder->result();
+            video_recorder.reset();
+        }
         const bool dropped = stalled || feed.disconnects() != disconnects0;
         auto& p = state.prompts[static_cast<size_t>(cur)];
         if (got.empty()) {
+            if (!vr.file.empty()) fs::remove(vr.file, ec);
             warn("no frame arrived from " + feed.address() + " during the take; nothing written");
             return false;
         }
@@ -835,15 +862,27 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             take.analog = replay::audio_as_analog(sound, rate, t.frames);
             t.analog_rate = static_cast<int>(take.analog->rate_hz);
         }
+        if (video) {
+            t.video_frames = vr.frames_written;
+            t.video_dropped = vr.frames_dropped;
+            t.video_error = !vr.error.empty() ? vr.error : vr.frames_written == 0 ? o.video + ": no video frame was captured" : "";
+            if (vr.frames_written > 0) {
+                t.video = vr.file;
+                t.video_table = o.corpus / (t.name + ".video.json");
+            }
+        }
         const std::string c3d_bytes = replay::write_c3d_bytes(take);
         try {
+            if (!t.video_table.empty()) {
+                if (video_name != t.name) throw Error("take name changed while recording (" + video_name + " -> " + t.name + ")");
+                hardware::write_frame_table(t.video_table, vr, {t.motion_start_s, rate, take.first_frame, t.frames});
+            }
             replay::write_file_bytes(t.c3d, c3d_bytes);
             if (t.audio_samples > 0) replay::write_wav_s16(t.wav, pcm, ar, audio->channels());
             replay::write_file_bytes(t.sidecar, take_json(t, rate, feed.address(), sum.audio_source).dump(2) + "\n");
         } catch (const Error&) {
-            fs::remove(t.c3d, ec);
-            fs::remove(t.wav, ec);
-            fs::remove(t.sidecar, ec);
+            for (const fs::path& f : {t.c3d, t.wav, t.sidecar, t.video, t.video_table, vr.file})
+                if (!f.empty()) fs::remove(f, ec);
             throw;
         }
         if (!p.takes.empty() && p.status == "recorded") {
@@ -857,6 +896,9 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         ui("  wrote " + t.name + ": " + std::to_string(t.frames) + " frames, " + std::to_string(t.audio_samples) +
            " audio samples" + (t.feed_dropped ? " (feed dropped during the take: marked)" : ""));
         if (t.feed_dropped) warn("feed " + feed.address() + " dropped during take " + t.name + " (kept, marked feed_dropped)");
+        if (!t.video_error.empty()) warn("take " + t.name + " video: " + t.video_error);
+        else if (t.video_dropped > 0)
+            warn("take " + t.name + " video: " + std::to_string(t.video_dropped) + " frame(s) dropped (the encoder fell behind)");
         if (o.on_take) o.on_take(t);
         if (labeller) labeller->add(t);
         if (!t.audio_error.empty()) throw Error(t.audio_error + " (take " + t.name + " written without sound, marked)");
@@ -1040,6 +1082,8 @@ std::string summary_json(const SessionSummary& s) {
                               {"analog_rate", t.analog_rate},
                               {"audio_offset_s", t.audio_offset_s},
                               {"feed_dropped", t.feed_dropped},
+                              {"video_frames", t.video_frames},
+                              {"video_dropped", t.video_dropped},
                               {"c3d", replay::json_path(t.c3d)}});
     return j.dump(-1, ' ', false, json::error_handler_t::replace);
 }

@@ -75,6 +75,10 @@ struct TakeRecord {
     /// C3D events labelled "Mark" and into the sidecar.
     std::vector<double> marks_s;
     std::string audio_error;          ///< why there is no sound (the take is then markers only)
+    std::filesystem::path video, video_table;  ///< NAME.mp4 and NAME.video.json (empty: no video)
+    std::int64_t video_frames = 0;    ///< frames in the video
+    std::int64_t video_dropped = 0;   ///< frames the encoder could not keep up with
+    std::string video_error;          ///< why the video stopped or has no frame ("" if it did not)
 };
 
 /// Settings of a session.
@@ -104,6 +108,11 @@ struct SessionOptions {
     /// A USB pedal or button box, VID:PID[:MAP.json] (hardware::parse_trigger_spec), opened
     /// before anything else; its buttons give start / stop / next / retake / skip / mark.
     std::string trigger;
+    /// Reference video: a camera (/dev/videoN) or a video file played as one
+    /// (hardware::open_video_source), opened before anything else; each take writes NAME.mp4
+    /// and its frame-time table NAME.video.json. Empty: none.
+    std::string video;
+    std::string video_size;           ///< a camera's WxH@FPS (hardware::parse_video_mode); empty: its own
     /// The same pedal already opened (a monitor opens it before its window); used instead of
     /// opening `trigger`.
     std::shared_ptr<hardware::UsbTrigger> trigger_device;

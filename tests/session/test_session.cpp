@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "hardware/video.h"
 #include "replay/c3d.h"
 #include "replay/wav.h"
 #include "tests/support/test_support.h"
@@ -523,6 +524,76 @@ TEST(Session, LabellingDoesNotHoldTheNextTake) {
         const std::string name = t["name"];
         EXPECT_TRUE(fs::exists(dir / "c" / (name + ".label.json"))) << name;
     }
+}
+
+}  // namespace
+}  // namespace mofrag
+
+namespace mofrag {
+namespace {
+
+// --video: each take records the reference video with it (a clip played as the camera, on
+// the session's clock): NAME.mp4 and NAME.video.json, whose rows map every video frame to
+// the mocap frame of its time in the take. A camera that is not there fails at once and
+// nothing is recorded.
+TEST(Session, ReferenceVideoIsRecordedWithEachTake) {
+    const Source& src = source();
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_video");
+    const auto clip = dir / "clip.mp4";
+    const auto ff = test::run_command("ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc=size=320x240:rate=30 -t 8 "
+                                      "-pix_fmt yuv420p " + clip.string());
+    ASSERT_EQ(ff.exit_code, 0) << ff.err;
+    test::write_file(dir / "p.txt", "she sells sea shells\nthe cat sat on the mat\n");
+    const auto r = session("READY; echo; sleep 1.5; echo; echo n; echo; sleep 1; echo; echo q",
+                           "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --video " + clip.string() +
+                               " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 2u) << r.out;
+    EXPECT_EQ(r.err.find("video"), std::string::npos) << r.err;
+    for (const auto& t : j["takes"]) {
+        const std::string name = t["name"];
+        SCOPED_TRACE(name);
+        const auto frames = t["frames"].get<std::int64_t>();
+        ASSERT_TRUE(fs::exists(dir / "c" / (name + ".video.json"))) << r.err;
+        const hardware::VideoFrameTable table = hardware::read_frame_table(dir / "c" / (name + ".video.json"));
+        EXPECT_EQ(table.video, name + ".mp4");
+        EXPECT_EQ(table.mocap_rate_hz, 120);
+        ASSERT_EQ(static_cast<std::int64_t>(table.frames.size()), table.frames_written);
+        ASSERT_EQ(table.frames_written, t["video_frames"].get<std::int64_t>());
+        // About a frame of video per 4 mocap frames (30 Hz against 120 Hz).
+        EXPECT_NEAR(static_cast<double>(table.frames_written), frames / 4.0, frames / 16.0 + 3);
+        // Rows: increasing times from the take's start, each at the mocap frame of its time.
+        EXPECT_GE(table.frames.front().time_s, -0.1);
+        EXPECT_LE(table.frames.front().time_s, 0.1);
+        for (size_t i = 0; i < table.frames.size(); ++i) {
+            const auto& row = table.frames[i];
+            EXPECT_EQ(row.video_frame, static_cast<std::int64_t>(i));
+            if (i > 0) {
+                EXPECT_GT(row.time_s, table.frames[i - 1].time_s);
+            }
+            const std::int64_t want = std::clamp<std::int64_t>(1 + std::llround(row.time_s * 120), 1, frames);
+            EXPECT_EQ(row.mocap_frame, want) << "row " << i;
+        }
+        EXPECT_LE(table.frames.back().time_s, frames / 120.0 + 0.1);
+        // The video file holds those frames.
+        const auto probe = test::run_command("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                                             "stream=nb_read_frames -of csv=p=0 " + (dir / "c" / (name + ".mp4")).string());
+        ASSERT_EQ(probe.exit_code, 0) << probe.err;
+        EXPECT_EQ(std::stoll(probe.out), table.frames_written);
+        const json side = json::parse(test::read_file(dir / "c" / (name + ".take.json")));
+        EXPECT_EQ(side["video"]["frames"], table.frames_written);
+    }
+    // No such camera: one line naming it, before the feed, and no folder.
+    const auto bad = session("echo q", "--no-label --feed 127.0.0.1:9 --corpus " + (dir / "none").string() + " --prompts " +
+                                           (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --video /dev/video99");
+    EXPECT_EQ(bad.exit_code, 1) << bad.err;
+    EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+    EXPECT_NE(bad.err.find("/dev/video99"), std::string::npos) << bad.err;
+    EXPECT_FALSE(fs::exists(dir / "none"));
 }
 
 }  // namespace
