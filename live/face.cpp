@@ -1,5 +1,7 @@
 #include "live/face.h"
 
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -117,25 +119,48 @@ void Face::setup_unfold() {
     for (Eigen::Index t = 0; t < nt; ++t)
         for (int k = 0; k < 3; ++k) tris_[static_cast<size_t>(fill[static_cast<size_t>(m.F(t, k))]++)] = static_cast<int>(t);
     movable_.assign(static_cast<size_t>(nv), 1);
+    // The lips (and what lies behind them, the mouth's inside) are left alone: lips pressed
+    // together turn triangles over as real skin does, and unfolding them would part the lips.
+    const deform::FaceBinding& b = *binding_;
+    for (int v = 0; v < nv; ++v) {
+        double best = std::numeric_limits<double>::infinity();
+        MarkerGroup group = MarkerGroup::Other;
+        for (int k = 0; k < b.face.size(); ++k) {
+            const double d = (m.V.row(v) - b.rest.row(k)).squaredNorm();
+            if (d < best) best = d, group = b.face[k].group;
+        }
+        if (group == MarkerGroup::LipUpper || group == MarkerGroup::LipLower) movable_[static_cast<size_t>(v)] = 0;
+    }
     for (int v : head_vertices_) movable_[static_cast<size_t>(v)] = 0;
     for (int v : jaw_vertices_) movable_[static_cast<size_t>(v)] = 0;
     in_region_.assign(static_cast<size_t>(nv), 0);
     region_.reserve(static_cast<size_t>(nv));
+    piece_.reserve(static_cast<size_t>(nv));
+    taken_.assign(static_cast<size_t>(nv), 0);
+    V_before_ = V_;
+}
+
+double Face::turn_depth(int t) const noexcept {
+    const Eigen::MatrixX3i& F = binding_->mesh->F;
+    const Eigen::Vector3d a = V_.row(F(t, 0)), b = V_.row(F(t, 1)), c = V_.row(F(t, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a), n0 = rot_ * rest_normals_.row(t).transpose();
+    const double l = n.norm() * n0.norm();
+    return l > 0 ? std::max(0.0, -n.dot(n0) / l) : 0.0;
 }
 
 bool Face::turned(int t) const noexcept {
     const Eigen::MatrixX3i& F = binding_->mesh->F;
     const Eigen::Vector3d a = V_.row(F(t, 0)), b = V_.row(F(t, 1)), c = V_.row(F(t, 2));
-    return (b - a).cross(c - a).dot(rest_normals_.row(t).transpose()) < 0;
+    return (b - a).cross(c - a).dot(rot_ * rest_normals_.row(t).transpose()) < 0;
 }
 
-int Face::count_turned_in_region() const noexcept {
+int Face::count_turned(const std::vector<int>& vertices) const noexcept {
+    const Eigen::MatrixX3i& F = binding_->mesh->F;
     int n = 0;
-    for (int v : region_)
+    for (int v : vertices)
         for (int i = tri_start_[static_cast<size_t>(v)]; i < tri_start_[static_cast<size_t>(v) + 1]; ++i) {
             const int t = tris_[static_cast<size_t>(i)];
-            const Eigen::MatrixX3i& F = binding_->mesh->F;
-            // Each triangle once: from its lowest corner in the region.
+            // Each triangle once: from its first corner in the region.
             int first = -1;
             for (int k = 0; k < 3 && first < 0; ++k)
                 if (in_region_[static_cast<size_t>(F(t, k))]) first = F(t, k);
@@ -144,15 +169,15 @@ int Face::count_turned_in_region() const noexcept {
     return n;
 }
 
-void Face::grow_region() noexcept {
-    const size_t n = region_.size();
+void Face::grow(std::vector<int>& vertices) noexcept {
+    const size_t n = vertices.size();
     for (size_t i = 0; i < n; ++i) {
-        const int v = region_[i];
+        const int v = vertices[i];
         for (int j = adj_start_[static_cast<size_t>(v)]; j < adj_start_[static_cast<size_t>(v) + 1]; ++j) {
             const int u = adj_[static_cast<size_t>(j)];
             if (!in_region_[static_cast<size_t>(u)] && movable_[static_cast<size_t>(u)]) {
                 in_region_[static_cast<size_t>(u)] = 1;
-                region_.push_back(u);
+                vertices.push_back(u);
             }
         }
     }
@@ -160,11 +185,62 @@ void Face::grow_region() noexcept {
 
 namespace {
 constexpr int kUnfoldSteps = 100;
+constexpr double kFullUnfoldDepth = 0.5;  // −cos of the turn: 120° and more is relaxed fully
 }  // namespace
+
+int Face::relax(std::vector<int>& vertices) noexcept {
+    const Eigen::MatrixX3d& rest = binding_->mesh->V;
+    // Gauss–Seidel with over-relaxation: the displacement field inside the region converges
+    // to the harmonic one fixed by its rim far faster than plain averaging.
+    constexpr double omega = 1.7;
+    int since_growth = 0, left = -1;
+    for (int step = 1; step <= kUnfoldSteps; ++step) {
+        for (int v : vertices) {
+            Eigen::Vector3d d = Eigen::Vector3d::Zero();
+            const int b = adj_start_[static_cast<size_t>(v)], e = adj_start_[static_cast<size_t>(v) + 1];
+            if (e == b) continue;
+            for (int j = b; j < e; ++j) {
+                const int u = adj_[static_cast<size_t>(j)];
+                d += (V_.row(u) - rest.row(u)).transpose();
+            }
+            const Eigen::Vector3d cur = (V_.row(v) - rest.row(v)).transpose();
+            const Eigen::Vector3d target = d / (e - b);
+            V_.row(v) = (rest.row(v).transpose() + cur + omega * (target - cur)).transpose();
+        }
+        if (step % 10 == 0) {
+            left = count_turned(vertices);
+            if (left == 0) return 0;
+            since_growth += 10;
+            if (since_growth >= 30) {  // not yet: widen the region by a ring
+                grow(vertices);
+                since_growth = 0;
+            }
+        }
+    }
+    return left < 0 ? count_turned(vertices) : left;
+}
 
 void Face::unfold() noexcept {
     const Mesh& m = *binding_->mesh;
-    const Eigen::MatrixX3d& rest = m.V;
+    // The mesh's rotation from rest (a face whose mesh space is not head space turns with the
+    // head): triangles are judged against their rest normals turned with it.
+    // (From about 2,000 of its vertices: the rotation of the whole, not of any detail.)
+    const Eigen::Index nv = m.V.rows(), stride = std::max<Eigen::Index>(1, nv / 2000);
+    Eigen::Vector3d c = Eigen::Vector3d::Zero(), c0 = Eigen::Vector3d::Zero();
+    Eigen::Index used = 0;
+    for (Eigen::Index v = 0; v < nv; v += stride, ++used) {
+        c += V_.row(v).transpose();
+        c0 += m.V.row(v).transpose();
+    }
+    c /= static_cast<double>(std::max<Eigen::Index>(used, 1));
+    c0 /= static_cast<double>(std::max<Eigen::Index>(used, 1));
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (Eigen::Index v = 0; v < nv; v += stride) H += (m.V.row(v).transpose() - c0) * (V_.row(v).transpose() - c).transpose();
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
+    rot_ = svd.matrixV() * D * svd.matrixU().transpose();
+    if (!rot_.allFinite()) rot_.setIdentity();
     for (int v : region_) in_region_[static_cast<size_t>(v)] = 0;
     region_.clear();
     folded_before_ = 0;
@@ -181,35 +257,47 @@ void Face::unfold() noexcept {
     }
     folded_after_ = folded_before_;
     if (folded_before_ == 0 || region_.empty()) return;
-    grow_region();
-    grow_region();
-    // Gauss–Seidel with over-relaxation: the displacement field inside the region converges
-    // to the harmonic one fixed by its rim far faster than plain averaging.
-    constexpr double omega = 1.7;
-    int since_growth = 0;
-    for (int step = 1; step <= kUnfoldSteps; ++step) {
-        for (int v : region_) {
-            Eigen::Vector3d d = Eigen::Vector3d::Zero();
-            const int b = adj_start_[static_cast<size_t>(v)], e = adj_start_[static_cast<size_t>(v) + 1];
-            if (e == b) continue;
-            for (int j = b; j < e; ++j) {
+    V_before_ = V_;  // same size: no allocation
+    grow(region_);
+    grow(region_);
+    // Each connected piece of the region on its own, so that how one fold is relaxed never
+    // depends on another elsewhere on the face.
+    folded_after_ = 0;
+    const size_t seeds = region_.size();
+    for (size_t s = 0; s < seeds; ++s) {
+        const int v0 = region_[s];
+        if (taken_[static_cast<size_t>(v0)]) continue;
+        piece_.clear();
+        piece_.push_back(v0);
+        taken_[static_cast<size_t>(v0)] = 1;
+        for (size_t i = 0; i < piece_.size(); ++i) {
+            const int v = piece_[i];
+            for (int j = adj_start_[static_cast<size_t>(v)]; j < adj_start_[static_cast<size_t>(v) + 1]; ++j) {
                 const int u = adj_[static_cast<size_t>(j)];
-                d += (V_.row(u) - rest.row(u)).transpose();
+                if (in_region_[static_cast<size_t>(u)] && !taken_[static_cast<size_t>(u)]) {
+                    taken_[static_cast<size_t>(u)] = 1;
+                    piece_.push_back(u);
+                }
             }
-            const Eigen::Vector3d cur = (V_.row(v) - rest.row(v)).transpose();
-            const Eigen::Vector3d target = d / (e - b);
-            V_.row(v) = (rest.row(v).transpose() + cur + omega * (target - cur)).transpose();
         }
-        if (step % 10 == 0) {
-            folded_after_ = count_turned_in_region();
-            if (folded_after_ == 0) return;
-            since_growth += 10;
-            if (since_growth >= 30) {  // not yet: widen the region by a ring
-                grow_region();
-                since_growth = 0;
-            }
+        // How far the piece's worst triangle has turned (0: edge on, 1: right over): a fold
+        // that has barely turned is relaxed barely, so the result does not jump when a
+        // triangle tips past edge-on.
+        double depth = 0;
+        for (int v : piece_)
+            for (int i = tri_start_[static_cast<size_t>(v)]; i < tri_start_[static_cast<size_t>(v) + 1]; ++i)
+                depth = std::max(depth, turn_depth(tris_[static_cast<size_t>(i)]));
+        const size_t before = piece_.size();
+        folded_after_ += relax(piece_);
+        const double w = deform::smoothstep(0, kFullUnfoldDepth, depth);
+        if (w < 1)
+            for (int v : piece_) V_.row(v) = V_before_.row(v) + w * (V_.row(v) - V_before_.row(v));
+        for (size_t i = before; i < piece_.size(); ++i) {  // rings it grew belong to the region now
+            taken_[static_cast<size_t>(piece_[i])] = 1;
+            region_.push_back(piece_[i]);
         }
     }
+    for (int v : region_) taken_[static_cast<size_t>(v)] = 0;
 }
 
 namespace {

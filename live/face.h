@@ -20,8 +20,12 @@
 // skin vertices of those triangles and two rings round them are relaxed: their displacement
 // from rest moves towards the mean of their neighbours' (Gauss–Seidel steps with
 // over-relaxation, the region's rim held), until no triangle there is turned over (checked
-// every 10 steps, at most 100; the region grows by a ring after 30 steps without success).
-// Rigid parts are never moved. Where nothing folds this costs one pass over the triangles.
+// every 10 steps, at most 100; the region grows by a ring after 30 steps without success),
+// each connected piece of the region on its own; a piece whose worst triangle has barely
+// turned is relaxed in proportion (smoothstep of −cos of the turn up to 0.5), so the mesh
+// does not jump when a triangle tips past edge-on.
+// Rigid parts and the lips (vertices whose nearest skin marker at rest is a lip marker: lips
+// pressed together fold as real skin does) are never moved. Where nothing folds this costs one pass over the triangles.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <memory>
@@ -101,12 +105,17 @@ private:
     std::vector<int> tri_start_, tris_;        // vertex → its triangles (CSR)
     std::vector<char> movable_;                // skin vertex (not a rigid part)
     std::vector<char> in_region_;              // per vertex, this frame
-    std::vector<int> region_;
+    std::vector<int> region_, piece_;
+    std::vector<char> taken_;                  // per vertex: in a piece already
+    Eigen::MatrixX3d V_before_;                // the mesh before unfolding, this frame
+    Eigen::Matrix3d rot_ = Eigen::Matrix3d::Identity();  // the mesh's rotation from rest, this frame
     int folded_before_ = 0, folded_after_ = 0;
     void setup_unfold();
     bool turned(int t) const noexcept;
-    int count_turned_in_region() const noexcept;
-    void grow_region() noexcept;
+    double turn_depth(int t) const noexcept;
+    int count_turned(const std::vector<int>& vertices) const noexcept;
+    void grow(std::vector<int>& vertices) noexcept;
+    int relax(std::vector<int>& vertices) noexcept;
     void unfold() noexcept;
 };
 

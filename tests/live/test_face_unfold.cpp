@@ -17,9 +17,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int turned_triangles(const Mesh& rest, const Eigen::MatrixX3d& V) {
+// Triangles of `V` turned over against their rest normals; with `skip`, triangles with a
+// corner in it are not counted.
+int turned_triangles(const Mesh& rest, const Eigen::MatrixX3d& V, const std::vector<char>* skip = nullptr) {
     int n = 0;
     for (Eigen::Index t = 0; t < rest.F.rows(); ++t) {
+        if (skip && ((*skip)[rest.F(t, 0)] || (*skip)[rest.F(t, 1)] || (*skip)[rest.F(t, 2)])) continue;
         const Eigen::Vector3d a0 = rest.V.row(rest.F(t, 0)), b0 = rest.V.row(rest.F(t, 1)), c0 = rest.V.row(rest.F(t, 2));
         const Eigen::Vector3d a = V.row(rest.F(t, 0)), b = V.row(rest.F(t, 1)), c = V.row(rest.F(t, 2));
         if ((b - a).cross(c - a).dot((b0 - a0).cross(c0 - a0)) < 0) ++n;
@@ -34,8 +37,20 @@ TEST(FaceUnfold, ProceduralRigAgainstItsTrueMeshes) {
     live::Face plain(test::face(), rig.layout, deform::Method::Bids, off);
     live::Face unfolded(test::face(), rig.layout, deform::Method::Bids, {});
     const test::RigTake rt = test::rig_take(rig, 240, 120, false);
+    // The lips are left to fold (pressed together they do): vertices whose nearest marker is a
+    // lip marker.
+    std::vector<char> lips(static_cast<size_t>(rig.neutral.vertex_count()), 0);
+    for (int v = 0; v < rig.neutral.vertex_count(); ++v) {
+        double best = 1e300;
+        MarkerGroup g = MarkerGroup::Other;
+        for (int k = 0; k < test::face()->face.size(); ++k) {
+            const double d = (rig.neutral.V.row(v) - test::face()->rest.row(k)).squaredNorm();
+            if (d < best) best = d, g = test::face()->face[k].group;
+        }
+        lips[static_cast<size_t>(v)] = g == MarkerGroup::LipUpper || g == MarkerGroup::LipLower;
+    }
     double err_plain = 0, err_unfold = 0;
-    int turned_plain = 0, turned_unfold = 0, turned_truth = 0;
+    int turned_plain = 0, turned_unfold = 0, turned_truth = 0, off_lips_plain = 0, off_lips_unfold = 0;
     Positions P;
     for (size_t k = 0; k < rt.weights.size(); k += 8) {
         sim::marker_positions(rig, rt.weights[k], P);
@@ -49,12 +64,16 @@ TEST(FaceUnfold, ProceduralRigAgainstItsTrueMeshes) {
         turned_plain += turned_triangles(rig.neutral, plain.vertices());
         turned_unfold += turned_triangles(rig.neutral, unfolded.vertices());
         turned_truth += turned_triangles(rig.neutral, truth);
+        off_lips_plain += turned_triangles(rig.neutral, plain.vertices(), &lips);
+        off_lips_unfold += turned_triangles(rig.neutral, unfolded.vertices(), &lips);
     }
-    std::printf("procedural rig: mean vertex error %.4f mm plain, %.4f mm unfolded; turned triangles %d plain, %d unfolded, %d in the truth\n",
-                err_plain / 30, err_unfold / 30, turned_plain, turned_unfold, turned_truth);
-    // Unfolding takes out the deformer's folds and is no farther from the true meshes.
-    EXPECT_GT(turned_plain, 0) << "the take should fold somewhere for this test to mean anything";
-    EXPECT_LT(turned_unfold, turned_plain / 4);
+    std::printf("procedural rig: mean vertex error %.4f mm plain, %.4f mm unfolded; turned triangles %d plain, %d unfolded "
+                "(%d and %d off the lips), %d in the truth\n",
+                err_plain / 30, err_unfold / 30, turned_plain, turned_unfold, off_lips_plain, off_lips_unfold, turned_truth);
+    // Unfolding takes out the deformer's folds off the lips and is no farther from the true meshes.
+    EXPECT_GT(off_lips_plain, 0) << "the take should fold off the lips for this test to mean anything";
+    EXPECT_EQ(off_lips_unfold, 0);
+    EXPECT_LE(turned_unfold, turned_plain);
     EXPECT_LE(err_unfold, err_plain * 1.01);
 }
 
