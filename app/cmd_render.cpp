@@ -7,6 +7,7 @@
 #include "app/commands.h"
 #include "core/error.h"
 #include "live/tracks.h"
+#include "replay/video_table.h"
 #include "viewer/video.h"
 
 namespace mofrag::app {
@@ -16,9 +17,26 @@ namespace {
 struct RenderArgs {
     std::string input, out, side, audio, rig = "procedural", mesh, layout, binding, method = "bids", size = "1280x720";
     std::string up_axis = "auto", camera = "front";
+    std::string video_table;            // --side-by-side-video's value ("" = beside the input)
+    CLI::Option* side_video = nullptr;  // given at all?
     double fps = 30, rate = 0;
     bool markers = false, json = false;
 };
+
+// The reference video's table for --side-by-side-video: the one named, else TAKE.video.json
+// beside the take. Throws IoError / FormatError / UsageError (one line).
+std::shared_ptr<const VideoTable> side_video_table(const RenderArgs& a) {
+    std::filesystem::path table = a.video_table;
+    if (table.empty()) {
+        std::error_code ec;
+        if (std::filesystem::is_directory(a.input, ec))
+            throw UsageError("--side-by-side-video: " + a.input + " is a folder; name its TABLE.json");
+        table = replay::video_table_path_for(a.input);
+        if (!std::filesystem::exists(table, ec))
+            throw IoError(table, "no reference video table beside the take (--side-by-side-video TABLE.json names one)");
+    }
+    return std::make_shared<const VideoTable>(replay::read_video_table(table));
+}
 
 int run_render(const RenderArgs& a) {
     viewer::VideoJob job;
@@ -39,6 +57,7 @@ int run_render(const RenderArgs& a) {
     const auto method = deform::method_from_name(a.method);
     if (!method) throw UsageError("--method must be bids, rbf or linear");
     if (!(a.rate >= 0)) throw UsageError("--rate must be > 0 Hz");
+    if (a.side_video && a.side_video->count() > 0) job.reference_video = side_video_table(a);
     const auto t0 = std::chrono::steady_clock::now();
     live::RenderRequest r;
     r.input = a.input;
@@ -91,6 +110,11 @@ void add_render_command(CLI::App& app, Run& run) {
     sub->add_option("--size", a->size, "WIDTHxHEIGHT (even)")->capture_default_str();
     sub->add_option("--audio", a->audio, "WAV to mux (default: the input's own)");
     sub->add_option("--side-by-side", a->side, "Second input rendered on the right half");
+    a->side_video = sub->add_option("--side-by-side-video", a->video_table,
+                                    "Reference video on the right half, in step with the take (TABLE.json; "
+                                    "default: TAKE.video.json beside the take)")
+                        ->expected(0, 1)
+                        ->excludes("--side-by-side");
     sub->add_flag("--markers", a->markers, "Overlay the markers on the face");
     sub->add_option("--up-axis", a->up_axis,
                     "Display up: auto (takes and feeds are Z-up; a mesh alone: from its shape), y or z")

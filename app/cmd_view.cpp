@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <iostream>
+#include <limits>
 
 #include "app/commands.h"
 #include "capture/vicon_client.h"
@@ -9,6 +10,8 @@
 #include "live/faces.h"
 #include "live/player.h"
 #include "live/sources.h"
+#include "replay/json_file.h"
+#include "replay/video_table.h"
 #include "replay/wav.h"
 #include "viewer/audio_player.h"
 #include "viewer/viewer.h"
@@ -19,9 +22,12 @@ namespace {
 
 struct ViewArgs {
     std::string input, feed, rig = "procedural", mesh, layout, binding, method = "bids", size = "1280x800";
-    std::string screenshot, record_dir = ".", record, audio_device = "default", up_axis = "auto";
+    std::string screenshot, record_dir = ".", record, audio_device = "default", up_axis = "auto", video_table;
     std::int64_t after_frames = 30, record_after_frames = -1, exit_after_frames = -1, resize_after_frames = -1;
+    static constexpr std::int64_t kNoSeek = std::numeric_limits<std::int64_t>::min();
+    std::int64_t seek_frame = kNoSeek;
     bool no_audio = false, wireframe = false, show_surface = false, no_triangulation = false, json = false;
+    bool no_video = false, start_paused = false;
 };
 
 viewer::ViewerOptions viewer_options(const ViewArgs& a) {
@@ -118,8 +124,37 @@ TakeAudio open_audio(const ViewArgs& a, const std::optional<std::filesystem::pat
     return t;
 }
 
+// The reference video's table: --video-table, else TAKE.video.json beside the take when there
+// is one. A table named on the command line must read; one found beside the take that does
+// not is a warning, and the take plays without the panel.
+std::shared_ptr<const VideoTable> reference_video(const ViewArgs& a, const std::filesystem::path& take) {
+    if (a.no_video) return nullptr;
+    if (!a.video_table.empty()) return std::make_shared<const VideoTable>(replay::read_video_table(a.video_table));
+    const std::filesystem::path table = replay::video_table_path_for(take);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(table, ec)) return nullptr;
+    try {
+        return std::make_shared<const VideoTable>(replay::read_video_table(table));
+    } catch (const Error& e) {
+        std::fprintf(stderr, "mofrag: view: reference video off: %s\n", e.what());
+        return nullptr;
+    }
+}
+
+nlohmann::json reference_video_json(const VideoTable& t, const viewer::VideoPanelSummary& p) {
+    return {{"table", replay::json_path(t.table)},
+            {"video", replay::json_path(t.video)},
+            {"status", p.status},
+            {"video_frame", p.video_frame},
+            {"wanted_frame", p.wanted_frame},
+            {"mocap_frame", p.mocap_frame},
+            {"image", {p.x, p.y, p.width, p.height}}};
+}
+
 int run_view(const ViewArgs& a) {
     if (a.input.empty() == a.feed.empty()) throw UsageError("view needs exactly one of INPUT or --feed HOST[:PORT]");
+    if (!a.feed.empty() && (!a.video_table.empty() || a.seek_frame != ViewArgs::kNoSeek || a.start_paused))
+        throw UsageError("--video-table, --seek-frame and --start-paused need a take, not --feed");
     viewer::ViewerOptions vo = viewer_options(a);
     if (!a.feed.empty()) {
         auto [host, port] = capture::parse_feed_address(a.feed);
@@ -137,15 +172,28 @@ int run_view(const ViewArgs& a) {
     live::TakeInput in = live::load_take_input(a.input);
     live::PlayerOptions po = player_options(a, in.path.string());
     vo.title = "mofrag view - " + in.path.string();
+    vo.reference_video = reference_video(a, in.path);
+    std::int64_t seek_row = -1;
+    if (a.seek_frame != ViewArgs::kNoSeek && !in.take.frames.empty()) {
+        const std::int64_t first = in.take.frames.front().index;
+        seek_row = a.seek_frame - first;
+        if (seek_row < 0 || seek_row >= in.take.frame_count())
+            throw UsageError("--seek-frame " + std::to_string(a.seek_frame) + " is outside the take (frames " +
+                             std::to_string(first) + ".." + std::to_string(first + in.take.frame_count() - 1) + ")");
+    }
     viewer::Viewer v(vo);
     TakeAudio audio = open_audio(a, in.audio);
     live::Player player(std::move(in.take), po, [&v](std::shared_ptr<const ViewState> s) { v.publish(std::move(s)); },
                         audio.player.get(), audio.line);
     if (!player.face_note().empty()) std::fprintf(stderr, "mofrag: view: markers only (%s)\n", player.face_note().c_str());
+    // Before the player's thread starts, so that its first published frame is this one.
+    if (a.start_paused) player.set_playing(false);
+    if (seek_row >= 0) player.seek(seek_row);
     player.start();
     const viewer::ViewerSummary s = v.run(&player);
     player.stop();
     nlohmann::json extra = nlohmann::json::object();
+    if (vo.reference_video) extra["reference_video"] = reference_video_json(*vo.reference_video, s.reference_video);
     if (in.audio)
         extra["audio"] = {{"file", in.audio->string()},         {"device", a.audio_device},
                           {"playing", audio.player != nullptr}, {"error", audio.error},
@@ -184,6 +232,11 @@ void add_view_command(CLI::App& app, Run& run) {
     sub->add_flag("--wireframe", a->wireframe, "Start with the wireframe on");
     sub->add_flag("--show-surface", a->show_surface, "Start with the Bezier control surface drawn (key S)");
     sub->add_flag("--no-triangulation", a->no_triangulation, "Start with the control triangulation hidden (key T)");
+    sub->add_option("--video-table", a->video_table,
+                    "Reference video's frame-time table (default: TAKE.video.json beside the take, if there)");
+    sub->add_flag("--no-video", a->no_video, "Do not show the reference video panel");
+    sub->add_option("--seek-frame", a->seek_frame, "Start at this take frame number (as stored in the file)");
+    sub->add_flag("--start-paused", a->start_paused, "Start paused (on the first frame, or on --seek-frame)");
     sub->add_flag("--json", a->json, "Print the summary as JSON");
     sub->callback([&run, a] { run = [a] { return run_view(*a); }; });
 }

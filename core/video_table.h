@@ -20,16 +20,16 @@ struct VideoFrameTime {
 /// A reference video and its frame-time table. Rows rise in video_frame and time_s;
 /// mocap_frame never falls.
 struct VideoTable {
-    std::filesystem::path table;      ///< the table file ("" when built in memory)
-    std::filesystem::path video;      ///< the video file: as written in the table, resolved against the table's folder
-    std::string source;               ///< capture device ("/dev/video0")
-    std::string format;               ///< one line ("MJPEG 1280x720 @ 30 fps")
-    int width = 0, height = 0;        ///< video frame size, pixels
-    double fps_nominal = 0;           ///< the camera's announced rate, frames/s
-    std::int64_t frames_captured = 0; ///< frames the camera delivered
-    std::int64_t frames_written = 0;  ///< frames in the video file (= rows)
-    std::int64_t frames_dropped = 0;  ///< frames lost on the way
-    double mocap_rate_hz = 0;         ///< the take's frame rate, Hz
+    std::filesystem::path table;       ///< the table file ("" when built in memory)
+    std::filesystem::path video;       ///< the video file: as written in the table, resolved against the table's folder
+    std::string source;                ///< capture device ("/dev/video0")
+    std::string format;                ///< one line ("MJPEG 1280x720 @ 30 fps")
+    int width = 0, height = 0;         ///< video frame size, pixels
+    double fps_nominal = 0;            ///< the camera's announced rate, frames/s
+    std::int64_t frames_captured = 0;  ///< frames the camera delivered
+    std::int64_t frames_written = 0;   ///< frames in the video file (= rows)
+    std::int64_t frames_dropped = 0;   ///< frames lost on the way
+    double mocap_rate_hz = 0;          ///< the take's frame rate, Hz
     std::int64_t mocap_first_frame = 1;  ///< the take's first frame number
     std::vector<VideoFrameTime> frames;  ///< one row per written frame
 

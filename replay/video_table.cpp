@@ -36,8 +36,9 @@ public:
         const auto& v = at(name);
         if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<std::uint64_t>() > kInt64Max) ||
             v.get<std::int64_t>() < min)
-            throw FormatError(path_, std::string("\"") + name + "\" must be an integer" +
-                                         (min == std::numeric_limits<std::int64_t>::min() ? "" : " ≥ " + std::to_string(min)));
+            throw FormatError(path_,
+                              std::string("\"") + name + "\" must be an integer" +
+                                  (min == std::numeric_limits<std::int64_t>::min() ? "" : " ≥ " + std::to_string(min)));
         return v.get<std::int64_t>();
     }
     double positive(const char* name) const {
@@ -64,7 +65,8 @@ VideoFrameTime row_at(const fs::path& path, const nlohmann::json& r, size_t i) {
     f.video_frame = r[0].get<std::int64_t>();
     f.time_s = r[1].get<double>();
     f.mocap_frame = r[2].get<std::int64_t>();
-    if (f.video_frame < 0) throw FormatError(path, where + ": video frame " + std::to_string(f.video_frame) + " is negative");
+    if (f.video_frame < 0)
+        throw FormatError(path, where + ": video frame " + std::to_string(f.video_frame) + " is negative");
     if (!std::isfinite(f.time_s)) throw FormatError(path, where + ": time_s is not finite");
     return f;
 }
@@ -100,8 +102,8 @@ VideoTable read_video_table(const fs::path& path) {
         const VideoFrameTime r = row_at(path, rows[i], i);
         const std::string where = "frames[" + std::to_string(i) + "]";
         if (r.video_frame >= t.frames_written)
-            throw FormatError(path, where + ": video frame " + std::to_string(r.video_frame) + " but frames_written is " +
-                                        std::to_string(t.frames_written));
+            throw FormatError(path, where + ": video frame " + std::to_string(r.video_frame) +
+                                        " but frames_written is " + std::to_string(t.frames_written));
         if (!t.frames.empty()) {
             const VideoFrameTime& p = t.frames.back();
             if (r.video_frame <= p.video_frame)

@@ -8,4 +8,7 @@ find_package(glm REQUIRED)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 # Audio of synthesis outputs goes straight to ALSA's C library (libasound2-dev).
 pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
-mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL OpenGL::EGL glm::glm PkgConfig::IMGUI PkgConfig::ALSA ${CMAKE_DL_LIBS})
+# The reference video beside a take is decoded with OpenCV's VideoCapture (FFmpeg backend).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
+mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL OpenGL::EGL glm::glm PkgConfig::IMGUI PkgConfig::ALSA
+              ${OpenCV_LIBS} ${CMAKE_DL_LIBS})

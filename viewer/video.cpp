@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "viewer/offscreen.h"
+#include "viewer/video_frames.h"
 
 namespace mofrag::viewer {
 
@@ -94,6 +95,20 @@ VideoSummary render_video(const VideoJob& job) {
     if (!job.valid(&why)) throw UsageError(why);
     if (!job.main || !(job.main->duration_s() > 0)) throw UsageError("render: the input has no frames");
     if (job.side && !(job.side->duration_s() > 0)) throw UsageError("render: the --side-by-side input has no frames");
+    if (job.side && job.reference_video)
+        throw UsageError("render: --side-by-side and --side-by-side-video both fill the right half; give one");
+    std::unique_ptr<VideoFrameReader> reference;
+    if (job.reference_video) {
+        const VideoTable& table = *job.reference_video;
+        if (table.frames.empty()) throw UsageError("render: the reference video's table has no frames");
+        reference = std::make_unique<VideoFrameReader>(table.video);
+        // A file shorter than its table fails here, before anything is written.
+        Image probe;
+        const std::int64_t last = table.frames.back().video_frame;
+        if (!reference->read(last, probe, 64, 64))
+            throw IoError(table.video, "frame " + std::to_string(last) + " (the last in " + table.table.filename().string() +
+                                           ") cannot be decoded");
+    }
     VideoSummary sum;
     sum.out = job.out;
     sum.fps = job.fps;
@@ -103,7 +118,7 @@ VideoSummary render_video(const VideoJob& job) {
     sum.frames = frames;
     sum.duration_s = static_cast<double>(frames) / job.fps;
 
-    const bool side = job.side != nullptr;
+    const bool side = job.side != nullptr || reference != nullptr;
     const int w = side ? job.width / 2 : job.width;
     OffscreenRenderer renderer(w, job.height);
     sum.gl_renderer = renderer.gl_renderer();
@@ -122,11 +137,24 @@ VideoSummary render_video(const VideoJob& job) {
     frame.rgb.resize(static_cast<size_t>(job.width) * job.height * 3);
     Progress progress("render", frames);
     bool failed = false;
+    std::int64_t right_frame = -1, bad_frame = -1;  // reference video frame in `right`; one that failed
+    std::vector<fs::path> written;                  // PNGs, removed if the reference video fails
     for (std::int64_t k = 0; k < frames && !failed; ++k) {
         const double t = static_cast<double>(k) / job.fps;
-        renderer.render(*a.at(t), a.camera, a.options(job.markers), left);
-        if (side) {
+        const std::shared_ptr<const ViewState> shown = a.at(t);
+        renderer.render(*shown, a.camera, a.options(job.markers), left);
+        if (reference) {
+            const std::int64_t f = job.reference_video->video_frame_for(shown->frame_index);
+            if (f != right_frame && !reference->read_letterboxed(f, w, job.height, right)) {
+                bad_frame = f;
+                failed = true;
+                break;
+            }
+            right_frame = f;
+        } else if (side) {
             renderer.render(*b.at(t), b.camera, b.options(job.markers), right);
+        }
+        if (side) {
             const size_t half = static_cast<size_t>(w) * 3;
             for (int y = 0; y < job.height; ++y) {
                 std::memcpy(&frame.rgb[static_cast<size_t>(y) * job.width * 3], &left.rgb[y * half], half);
@@ -138,12 +166,21 @@ VideoSummary render_video(const VideoJob& job) {
             char name[32];
             std::snprintf(name, sizeof name, "frame_%06lld.png", static_cast<long long>(k + 1));
             write_png(job.out / name, img);
+            written.push_back(job.out / name);
         } else if (std::fwrite(img.rgb.data(), 1, img.rgb.size(), pipe) != img.rgb.size()) {
             failed = true;
         }
         progress.update(k + 1);
     }
     progress.finish();
+    if (bad_frame >= 0) {
+        if (pipe) ::pclose(pipe);
+        std::error_code ec;
+        if (pipe) fs::remove(job.out, ec);
+        for (const fs::path& p : written) fs::remove(p, ec);
+        throw IoError(job.reference_video->video,
+                      "frame " + std::to_string(bad_frame) + " cannot be decoded; " + job.out.string() + " not written");
+    }
     if (pipe) {
         const int rc = ::pclose(pipe);
         if (failed || rc != 0) throw IoError(job.out, "ffmpeg failed to write the video (exit " + std::to_string(rc) + ")");

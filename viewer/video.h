@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "core/video_table.h"
 #include "core/view_state.h"
 #include "viewer/renderer.h"
 
@@ -14,6 +15,9 @@ namespace mofrag::viewer {
 struct VideoJob {
     StateTrack* main = nullptr;           ///< required
     StateTrack* side = nullptr;           ///< optional right-hand half (side by side)
+    /// Optional right-hand half instead of `side`: the reference video frame its table gives
+    /// for the take frame shown on the left, scaled to fit and letterboxed.
+    std::shared_ptr<const VideoTable> reference_video;
     std::filesystem::path out;            ///< .mp4 (or any ffmpeg container), or a folder for PNGs
     std::optional<std::filesystem::path> audio;  ///< WAV to mux (its length decides the video's)
     double audio_s = 0;                   ///< its duration, s (0: the main track's length)
@@ -38,7 +42,9 @@ struct VideoSummary {
 bool is_png_sequence(const std::filesystem::path& out);
 
 /// Renders the job; length = the audio's duration rounded up to whole frames (else the main
-/// track's). Throws UsageError / IoError / mofrag::Error (no OpenGL).
+/// track's). Throws UsageError / IoError / mofrag::Error (no OpenGL). A reference video that
+/// cannot be opened, or whose table's last frame cannot be decoded, fails before anything is
+/// written; a frame that fails later removes what was written.
 VideoSummary render_video(const VideoJob& job);
 
 }  // namespace mofrag::viewer

@@ -17,6 +17,7 @@
 #include "viewer/gl.h"
 #include "viewer/glfw_context.h"
 #include "viewer/offscreen.h"
+#include "viewer/video_panel.h"
 
 namespace mofrag::viewer {
 
@@ -154,7 +155,10 @@ class UiLoop {
 public:
     UiLoop(GLFWwindow* window, Renderer& renderer, const ViewerOptions& options, ViewController* controller)
         : window_(window), renderer_(renderer), o_(options), controller_(controller), ro_(options.render),
-          selected_(options.select_marker), auto_select_(selected_ < 0) {}
+          selected_(options.select_marker), auto_select_(selected_ < 0) {
+        if (options.reference_video && !options.reference_video->frames.empty())
+            video_ = std::make_unique<VideoPanel>(options.reference_video);
+    }
 
     ViewerSummary run(const std::atomic<std::shared_ptr<const ViewState>>& latest, const std::atomic<bool>& close);
 
@@ -176,6 +180,7 @@ private:
     void markers_panel(const ViewState& s, const FrameSize& fs);
     void selected_marker_panel(const ViewState& s, const FrameSize& fs);
     bool scripted_hooks(const FrameSize& fs);
+    bool screenshot_due();
     void write_screenshot(const FrameSize& fs);
     void count_fps();
     ViewerSummary finish();
@@ -200,6 +205,8 @@ private:
     double fps_shown_ = 0;  // UI frame rate shown in the panel
     Clock::time_point fps_t0_ = Clock::now();
     int fps_frames_ = 0;
+    std::unique_ptr<VideoPanel> video_;  // reference video panel (viewer/video_panel.h), if any
+    Clock::time_point screenshot_wait_{};
 };
 
 ViewerSummary UiLoop::run(const std::atomic<std::shared_ptr<const ViewState>>& latest, const std::atomic<bool>& close) {
@@ -288,6 +295,7 @@ bool UiLoop::draw_frame(const ViewState& s, const FrameSize& fs) {
     capture_panel(s, fs);
     markers_panel(s, fs);
     selected_marker_panel(s, fs);
+    if (video_) video_->draw(s, fs.win_w, fs.win_h, fs.win_w > 0 ? static_cast<float>(fs.fb_w) / fs.win_w : 1.f);
 
     ImGui::Render();
     const auto t_swap = Clock::now();
@@ -537,13 +545,22 @@ bool UiLoop::scripted_hooks(const FrameSize& fs) {
     if (o_.resize_after_frames >= 0 && frames_with_state_ == o_.resize_after_frames + 1)
         glfwSetWindowSize(window_, o_.resize_width, o_.resize_height);
     bool exit_now = false;
-    if (!o_.screenshot.empty() && frames_with_state_ == o_.screenshot_after_frames + 1) {
+    if (!o_.screenshot.empty() && !summary_.screenshot_written && screenshot_due()) {
         write_screenshot(fs);
         summary_.screenshot_written = true;
         if (!o_.keep_open) exit_now = true;
     }
     if (o_.exit_after_frames >= 0 && frames_with_state_ >= o_.exit_after_frames) exit_now = true;
     return exit_now;
+}
+
+// After the frames asked for, and once the reference video (if any) shows the frame that
+// goes with the state drawn: its decoder runs on its own thread (at most 10 s more).
+bool UiLoop::screenshot_due() {
+    if (frames_with_state_ <= o_.screenshot_after_frames) return false;
+    if (!video_ || video_->in_step()) return true;
+    if (screenshot_wait_ == Clock::time_point{}) screenshot_wait_ = Clock::now();
+    return seconds_between(screenshot_wait_, Clock::now()) > 10;
 }
 
 // The back buffer as drawn (scene and panels), before the swap.
@@ -574,6 +591,7 @@ void UiLoop::count_fps() {
 }
 
 ViewerSummary UiLoop::finish() {
+    if (video_) summary_.reference_video = video_->summary();
     summary_.seconds = frames_with_state_ > 0 ? seconds_between(t_first_, Clock::now()) : 0;
     if (summary_.ui_frames > 0) {
         const double k = 1e3 / static_cast<double>(summary_.ui_frames);

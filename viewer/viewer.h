@@ -5,7 +5,9 @@
 #include <memory>
 #include <string>
 
+#include "core/video_table.h"
 #include "viewer/renderer.h"
+#include "viewer/video_panel.h"
 #include "viewer/view_state.h"
 
 namespace mofrag::viewer {
@@ -28,6 +30,9 @@ struct ViewerOptions {
     int select_marker = -1;      ///< marker row selected at start (strip chart, highlight); -1 = first occluded seen
     bool keep_open = false;      ///< stay open after the screenshot
     double first_state_timeout_s = 20;  ///< give up (exception) if no view state arrives in time; 0 = wait forever
+    /// Reference video shown in step with the states' frame numbers (null: no panel). The
+    /// screenshot waits (up to 10 s) until the panel shows the frame its table gives.
+    std::shared_ptr<const VideoTable> reference_video;
     bool valid(std::string* why) const;
 };
 
@@ -46,6 +51,7 @@ struct ViewerSummary {
     double upload_ms = 0, scene_ms = 0, panels_ms = 0, swap_ms = 0;
     bool screenshot_written = false;
     bool record_pressed = false;
+    VideoPanelSummary reference_video;  ///< the reference video panel at the last frame
 };
 
 /// The capture monitor window: GLFW + OpenGL 3.3 core + Dear ImGui. Producers on any thread

@@ -21,11 +21,19 @@ namespace {
 nlohmann::json example(int rows = 5) {
     nlohmann::json frames = nlohmann::json::array();
     for (int i = 0; i < rows; ++i) frames.push_back({i, i / 30.0, 1 + 4 * i});
-    return {{"version", 1},        {"video", "TAKE.mp4"},        {"source", "/dev/video0"},
-            {"format", "MJPEG 1280x720 @ 30 fps"},               {"width", 1280},
-            {"height", 720},       {"fps_nominal", 30},          {"frames_captured", rows + 2},
-            {"frames_written", rows}, {"frames_dropped", 2},     {"mocap_rate_hz", 120},
-            {"mocap_first_frame", 1}, {"frames", frames}};
+    return {{"version", 1},
+            {"video", "TAKE.mp4"},
+            {"source", "/dev/video0"},
+            {"format", "MJPEG 1280x720 @ 30 fps"},
+            {"width", 1280},
+            {"height", 720},
+            {"fps_nominal", 30},
+            {"frames_captured", rows + 2},
+            {"frames_written", rows},
+            {"frames_dropped", 2},
+            {"mocap_rate_hz", 120},
+            {"mocap_first_frame", 1},
+            {"frames", frames}};
 }
 
 fs::path write(const fs::path& dir, const std::string& name, const std::string& text) {
@@ -141,7 +149,10 @@ TEST(VideoTable, CorruptTablesAreRefusedWithOneLine) {
         {"fractional count", "\"frames_written\"", [](auto& j) { j["frames_written"] = 4.5; }},
         {"frames an object", "\"frames\"", [](auto& j) { j["frames"] = nlohmann::json::object(); }},
         {"no rows", "empty", [](auto& j) { j["frames"] = nlohmann::json::array(); }},
-        {"short row", "frames[2]", [](auto& j) { j["frames"][2] = {2, 0.066}; }},
+        {"short row", "frames[2]",
+         [](auto& j) {
+             j["frames"][2] = {2, 0.066};
+         }},
         {"text in a row", "frames[1]", [](auto& j) { j["frames"][1][2] = "5"; }},
         {"fractional video frame", "frames[3]", [](auto& j) { j["frames"][3][0] = 3.5; }},
         {"video frames fall", "frames[3]", [](auto& j) { j["frames"][3][0] = 1; }},
@@ -150,7 +161,10 @@ TEST(VideoTable, CorruptTablesAreRefusedWithOneLine) {
         {"mocap frame falls", "frames[2]", [](auto& j) { j["frames"][2][2] = 2; }},
         {"negative video frame", "frames[0]", [](auto& j) { j["frames"][0][0] = -1; }},
         {"beyond frames_written", "frames_written", [](auto& j) { j["frames_written"] = 3; }},
-        {"not an object", "object", [](auto& j) { j = nlohmann::json::array({1, 2}); }},
+        {"not an object", "object",
+         [](auto& j) {
+             j = nlohmann::json::array({1, 2});
+         }},
     };
     for (const Case& c : cases) {
         nlohmann::json j = example();

@@ -1,0 +1,290 @@
+// The reference video beside a take, end to end through the mofrag binary: `render
+// --side-by-side-video` (the output decoded frame by frame) and the monitor's "Reference
+// video" panel (screenshots under Xvfb). The videos are generated so that every frame shows
+// its own index (coded_video.h); the expected frame at each instant comes from the table's
+// formula, not from the code under test.
+#include <gtest/gtest.h>
+#include <stb_image.h>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "coded_video.h"
+#include "display.h"
+#include "image_checks.h"
+#include "replay/c3d.h"
+#include "replay/video_table.h"
+#include "sim/face_rig.h"
+#include "tests/support/test_support.h"
+
+using namespace mofrag;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kRate = 120, kFps = 30;
+constexpr int kTakeFrames = 240, kVideoFrames = 60;
+// The camera started two take frames late: video frame i shows take frame 3 + 4i (the
+// take's frames are numbered from 1). No video frame starts exactly at a rendered instant.
+constexpr std::int64_t kFirst = 1, kOffset = 2;
+
+// The video frame the table gives for take frame `f`: the last i with 3 + 4i ≤ f, else 0.
+std::int64_t expected_video_frame(std::int64_t f) {
+    std::int64_t best = 0;
+    for (std::int64_t i = 0; i < kVideoFrames; ++i)
+        if (kFirst + kOffset + 4 * i <= f) best = i;
+    return best;
+}
+
+// The procedural face opening and closing its jaw, 2 s at 120 Hz, frames numbered from 1.
+Take face_take() {
+    static const sim::FaceRig rig = sim::procedural_rig();
+    Take t;
+    t.layout = rig.layout;
+    t.rate_hz = kRate;
+    for (int k = 0; k < kTakeFrames; ++k) {
+        const double time = k / kRate;
+        Positions P = sim::marker_positions(rig, {{"jawOpen", 0.5 + 0.5 * std::sin(2 * M_PI * time)}});
+        Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
+        head.translation() = Eigen::Vector3d(0, 1500, 200);
+        MarkerFrame f(t.layout.size());
+        f.index = kFirst + k;
+        f.source_time_s = f.receive_time_s = time;
+        for (int i = 0; i < P.rows(); ++i) f.set(i, head * Eigen::Vector3d(P.row(i).transpose()));
+        t.frames.push_back(std::move(f));
+    }
+    return t;
+}
+
+// dir/take.c3d, dir/take.<ext> with `video_frames` coded frames, dir/take.video.json whose
+// table lists kVideoFrames frames.
+fs::path take_with_video(const std::string& tag, const std::string& ext = ".avi", int video_frames = kVideoFrames) {
+    const fs::path dir = test::temp_dir(tag);
+    replay::write_c3d(dir / "take.c3d", face_take());
+    EXPECT_TRUE(test::write_coded_video(dir / ("take" + ext), video_frames, 320, 240, kFps));
+    replay::write_video_table(dir / "take.video.json",
+                              test::coded_table(dir / ("take" + ext), kVideoFrames, kFps, kRate, kFirst, kOffset));
+    return dir;
+}
+
+viewer::Image load_png(const fs::path& p) {
+    int w = 0, h = 0, n = 0;
+    unsigned char* data = stbi_load(p.c_str(), &w, &h, &n, 3);
+    viewer::Image im;
+    if (!data) return im;
+    im.width = w;
+    im.height = h;
+    im.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
+    stbi_image_free(data);
+    return im;
+}
+
+viewer::Image from_bgr(const cv::Mat& bgr) {
+    viewer::Image im;
+    im.width = bgr.cols;
+    im.height = bgr.rows;
+    im.rgb.resize(static_cast<size_t>(bgr.cols) * bgr.rows * 3);
+    cv::Mat rgb(bgr.rows, bgr.cols, CV_8UC3, im.rgb.data());
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    return im;
+}
+
+// Pixels of [x0, x1) × [y0, y1) that are not the renderer's background.
+int non_background(const viewer::Image& im, int x0, int y0, int x1, int y1) {
+    const auto bg = viewer::RenderOptions{}.background;
+    int n = 0;
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+            const auto* p = im.pixel(x, y);
+            int d = 0;
+            for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(p[k] - static_cast<int>(std::lround(bg[k] * 255))));
+            n += d > 40;
+        }
+    return n;
+}
+
+std::string bin() { return test::mofrag_binary().string(); }
+
+int lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+}  // namespace
+
+TEST(ReferenceVideoRender, RightHalfIsTheTablesFrameLeftHalfTheFace) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = take_with_video("refv_render");
+    auto r = test::run_command(bin() + " render " + (dir / "take.c3d").string() + " --out " +
+                               (dir / "out.mp4").string() + " --side-by-side-video --size 640x360 --fps 30 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    cv::VideoCapture cap((dir / "out.mp4").string(), cv::CAP_FFMPEG);
+    ASSERT_TRUE(cap.isOpened());
+    std::vector<viewer::Image> frames;
+    for (cv::Mat m; cap.read(m);) frames.push_back(from_bgr(m));
+    ASSERT_EQ(frames.size(), 60u);  // 2 s at 30 fps
+    if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP"))
+        fs::copy_file(dir / "out.mp4", fs::path(keep) / "render_side_by_side_video.mp4",
+                      fs::copy_options::overwrite_existing);
+    ASSERT_EQ(frames[0].width, 640);
+    ASSERT_EQ(frames[0].height, 360);
+    for (int k : {0, 1, 2, 7, 30, 31, 59}) {
+        const viewer::Image& im = frames[static_cast<size_t>(k)];
+        // Output frame k shows take row 4k (120 Hz at 30 fps), take frame 1 + 4k.
+        const std::int64_t want = expected_video_frame(kFirst + 4 * k);
+        // 320 × 240 video letterboxed into the 320 × 360 right half: rows 60..300.
+        EXPECT_EQ(test::read_code(im, 320, 60, 320, 240), want) << "output frame " << k;
+        EXPECT_LT(test::grey_variance(im, 330, 0, 630, 50), 30.0) << "letterbox bar, frame " << k;
+        EXPECT_GT(non_background(im, 0, 0, 320, 360), 2000) << "no face on the left, frame " << k;
+    }
+}
+
+TEST(ReferenceVideoRender, PngSequenceWithATableNamedOnTheCommandLine) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = take_with_video("refv_png", ".mp4");
+    fs::rename(dir / "take.video.json", dir / "elsewhere.json");
+    // 10 fps: output frame k shows take frame 1 + 12k, video frames 3 apart (skipped through).
+    auto r =
+        test::run_command(bin() + " render " + (dir / "take.c3d").string() + " --out " + (dir / "frames").string() +
+                          "/ --side-by-side-video " + (dir / "elsewhere.json").string() + " --size 640x360 --fps 10");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (int k : {0, 1, 5, 12, 19}) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%06d.png", k + 1);
+        const viewer::Image im = load_png(dir / "frames" / name);
+        ASSERT_EQ(im.width, 640) << name;
+        EXPECT_EQ(test::read_code(im, 320, 60, 320, 240), expected_video_frame(kFirst + 12 * k)) << name;
+        EXPECT_GT(non_background(im, 0, 0, 320, 360), 2000) << name;
+    }
+}
+
+TEST(ReferenceVideoRender, MissingTableOrVideoIsOneLineAndNothingWritten) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = take_with_video("refv_bad");
+    const std::string take = (dir / "take.c3d").string();
+    auto run = [&](const std::string& extra) {
+        return test::run_command(bin() + " render " + take + " --out " + (dir / "out.mp4").string() +
+                                 " --size 320x240 " + extra);
+    };
+    // No such table.
+    auto r = run("--side-by-side-video " + (dir / "none.json").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("none.json"), std::string::npos) << r.err;
+    // No table beside the take.
+    fs::rename(dir / "take.video.json", dir / "kept.json");
+    r = run("--side-by-side-video");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("take.video.json"), std::string::npos) << r.err;
+    // A corrupt table.
+    test::write_file(dir / "take.video.json", R"({"version":1,"video":"take.avi"})");
+    r = run("--side-by-side-video");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    fs::rename(dir / "kept.json", dir / "take.video.json");
+    // The video is gone.
+    fs::rename(dir / "take.avi", dir / "moved.avi");
+    r = run("--side-by-side-video");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("take.avi"), std::string::npos) << r.err;
+    // The video holds half the frames its table lists.
+    ASSERT_TRUE(test::write_coded_video(dir / "take.avi", kVideoFrames / 2, 320, 240, kFps));
+    r = run("--side-by-side-video");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("cannot be decoded"), std::string::npos) << r.err;
+    // With --side-by-side as well.
+    r = run("--side-by-side-video --side-by-side " + take);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_FALSE(fs::exists(dir / "out.mp4"));
+}
+
+TEST(ReferenceVideoView, PanelShowsTheTablesFrameForTheShownTakeFrame) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = take_with_video("refv_view");
+    for (std::int64_t seek : {101, 2, 240, 7}) {
+        const fs::path shot = dir / ("shot_" + std::to_string(seek) + ".png");
+        auto r =
+            test::run_command(bin() + " view " + (dir / "take.c3d").string() + " --seek-frame " + std::to_string(seek) +
+                              " --start-paused --screenshot " + shot.string() + " --after-frames 5 --json");
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_EQ(r.err, "");
+        const auto j = nlohmann::json::parse(r.out);
+        ASSERT_TRUE(j.contains("reference_video")) << r.out;
+        const auto& v = j["reference_video"];
+        const std::int64_t want = expected_video_frame(seek);
+        EXPECT_EQ(v["mocap_frame"].get<std::int64_t>(), seek);
+        EXPECT_EQ(v["video_frame"].get<std::int64_t>(), want) << "seek " << seek;
+        EXPECT_EQ(v["status"], "");
+        // The panel's pixels in the screenshot show that frame.
+        const viewer::Image im = load_png(shot);
+        ASSERT_GT(im.width, 0);
+        const auto& rect = v["image"];
+        const int x = rect[0], y = rect[1], w = rect[2], h = rect[3];
+        EXPECT_GT(w, 200) << v.dump();
+        EXPECT_NEAR(static_cast<double>(h) / w, 0.75, 0.02) << v.dump();
+        EXPECT_EQ(test::read_code(im, x, y, w, h), want) << "seek " << seek << ", " << v.dump();
+        // The face is still drawn in the middle.
+        EXPECT_GT(test::grey_variance(im, im.width * 2 / 5, im.height / 4, im.width * 3 / 5, im.height * 3 / 4), 30.0);
+        if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP"))
+            fs::copy_file(shot, fs::path(keep) / ("view_reference_video_" + std::to_string(seek) + ".png"),
+                          fs::copy_options::overwrite_existing);
+    }
+}
+
+TEST(ReferenceVideoView, NoVideoHidesThePanel) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = take_with_video("refv_novideo");
+    auto r =
+        test::run_command(bin() + " view " + (dir / "take.c3d").string() + " --no-video --exit-after-frames 5 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_FALSE(nlohmann::json::parse(r.out).contains("reference_video")) << r.out;
+}
+
+TEST(ReferenceVideoView, MissingOrShortVideoIsAStatusLineAndOneWarning) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = take_with_video("refv_view_bad", ".avi", kVideoFrames / 2);
+    const std::string take = (dir / "take.c3d").string();
+    // The video holds frames 0..29 only: take frame 200 wants video frame 49.
+    auto r = test::run_command(bin() + " view " + take + " --seek-frame 200 --start-paused --screenshot " +
+                               (dir / "short.png").string() + " --after-frames 5 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("cannot be decoded"), std::string::npos) << r.err;
+    auto v = nlohmann::json::parse(r.out)["reference_video"];
+    EXPECT_EQ(v["wanted_frame"].get<int>(), 49);
+    EXPECT_NE(v["status"].get<std::string>().find("49"), std::string::npos) << v.dump();
+    // No video file at all: the take still plays, the panel says why.
+    fs::remove(dir / "take.avi");
+    r = test::run_command(bin() + " view " + take + " --screenshot " + (dir / "gone.png").string() +
+                          " --after-frames 20 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("reference video"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("take.avi"), std::string::npos) << r.err;
+    v = nlohmann::json::parse(r.out)["reference_video"];
+    EXPECT_NE(v["status"].get<std::string>().find("take.avi"), std::string::npos) << v.dump();
+    EXPECT_EQ(v["video_frame"].get<int>(), -1);
+    const viewer::Image im = load_png(dir / "gone.png");
+    ASSERT_GT(im.width, 0);
+    EXPECT_GT(test::grey_variance(im, im.width * 2 / 5, im.height / 4, im.width * 3 / 5, im.height * 3 / 4), 30.0);
+}
+
+TEST(ReferenceVideoView, BadTables) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = take_with_video("refv_table");
+    const std::string take = (dir / "take.c3d").string();
+    test::write_file(dir / "take.video.json", R"({"version":1,"video":"take.avi","frames":[]})");
+    // Found beside the take: a warning, and the take plays without the panel.
+    auto r = test::run_command(bin() + " view " + take + " --exit-after-frames 5 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("reference video off"), std::string::npos) << r.err;
+    EXPECT_FALSE(nlohmann::json::parse(r.out).contains("reference_video"));
+    // Named on the command line: it must read.
+    r = test::run_command(bin() + " view " + take + " --video-table " + (dir / "take.video.json").string() +
+                          " --exit-after-frames 5");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("take.video.json"), std::string::npos) << r.err;
+}
