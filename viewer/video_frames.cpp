@@ -21,9 +21,14 @@ namespace {
 constexpr std::int64_t kMaxSkip = 12;
 
 // FFmpeg prints its own diagnostics ("moov atom not found", several lines per bad file) from
-// inside OpenCV; the caller reports one line of its own. OpenCV reads this variable once,
-// before its first use of FFmpeg; a value the user set is kept.
-void quiet_ffmpeg() { ::setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0); }
+// inside OpenCV; the caller reports one line of its own. And it decodes on as many threads as
+// there are cores, which would take them from the monitor's (software) rasteriser: one decoder
+// thread keeps up with a camera's 30 or 60 fps. OpenCV reads these variables when it opens a
+// file; values the user set are kept.
+void configure_ffmpeg() {
+    ::setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
+    ::setenv("OPENCV_FFMPEG_THREADS", "1", 0);
+}
 
 void to_image(const cv::Mat& bgr, Image& out) {
     out.width = bgr.cols;
@@ -71,7 +76,7 @@ VideoFrameReader::VideoFrameReader(const fs::path& path) : impl_(std::make_uniqu
     std::error_code ec;
     if (!fs::exists(path, ec)) throw IoError(path, "no such file");
     if (fs::is_directory(path, ec)) throw IoError(path, "is a folder, expected a video file");
-    quiet_ffmpeg();
+    configure_ffmpeg();
     if (!impl_->capture.open(path.string(), cv::CAP_FFMPEG)) throw IoError(path, "cannot be read as a video");
     if (!impl_->decode(0)) throw IoError(path, "has no decodable video frame");
     impl_->width = impl_->frame.cols;
@@ -91,7 +96,9 @@ bool VideoFrameReader::read(std::int64_t index, Image& out, int max_width, int m
     if (k < 1) {
         const cv::Size size(std::max(1, static_cast<int>(std::lround(d.frame.cols * k))),
                             std::max(1, static_cast<int>(std::lround(d.frame.rows * k))));
-        cv::resize(d.frame, d.scaled, size, 0, 0, cv::INTER_AREA);
+        // Bilinear: area averaging costs ten times more and runs on OpenCV's worker pool,
+        // whose threads would take the cores of the monitor's software rasteriser.
+        cv::resize(d.frame, d.scaled, size, 0, 0, cv::INTER_LINEAR);
         to_image(d.scaled, out);
     } else {
         to_image(d.frame, out);

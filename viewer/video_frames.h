@@ -20,11 +20,12 @@ public:
     VideoFrameReader(const VideoFrameReader&) = delete;
     VideoFrameReader& operator=(const VideoFrameReader&) = delete;
 
-    /// Frame `index` (0-based) as RGB in `out`, scaled down (never up) to fit max_width ×
-    /// max_height pixels keeping its aspect (0 = no limit). False when the frame is past
+    /// Frame `index` (0-based) as RGB in `out`, scaled down (never up, bilinear: for a
+    /// monitor panel) to fit max_width × max_height pixels keeping its aspect (0 = no limit). False when the frame is past
     /// the end or cannot be decoded (`out` is then left as it was).
     bool read(std::int64_t index, Image& out, int max_width = 0, int max_height = 0);
-    /// Frame `index` scaled to fit width × height (up or down, aspect kept) and centred on
+    /// Frame `index` scaled to fit width × height (up or down, aspect kept; area-averaged
+    /// when down) and centred on
     /// black bars: `out` is exactly width × height. False as read().
     bool read_letterboxed(std::int64_t index, int width, int height, Image& out);
     /// Frame size of the file, pixels.

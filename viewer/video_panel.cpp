@@ -11,6 +11,11 @@
 #include <cstdio>
 #include <mutex>
 #include <thread>
+#include <vector>
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "core/error.h"
 #include "viewer/offscreen.h"
@@ -21,9 +26,30 @@ namespace mofrag::viewer {
 namespace {
 
 constexpr float kPanelWidth = 330.f;
-// Decoded frames are scaled down to this before the upload: the panel is smaller, and a full
-// 1080p upload every frame would cost the UI more than the panel is worth.
-constexpr int kMaxTextureWidth = 640, kMaxTextureHeight = 480;
+// Decoded frames are scaled down to this before the upload (the panel is about 320 pixels
+// wide): with a software rasteriser every upload is a copy on the UI thread, and a 720p one
+// at the camera's rate cost the UI several milliseconds a frame.
+constexpr int kMaxTextureWidth = 480, kMaxTextureHeight = 360;
+
+// A decoded frame as the texture takes it: RGBA rows (Mesa stores RGB textures with four
+// bytes a pixel, so RGB uploads are converted pixel by pixel on the UI thread).
+struct Rgba {
+    int width = 0, height = 0;
+    std::vector<std::uint8_t> pixels;
+    void assign(const Image& im) {
+        width = im.width;
+        height = im.height;
+        pixels.resize(static_cast<size_t>(width) * height * 4);
+        const std::uint8_t* src = im.rgb.data();
+        std::uint8_t* dst = pixels.data();
+        for (size_t i = 0, n = static_cast<size_t>(width) * height; i < n; ++i, src += 3, dst += 4) {
+            dst[0] = src[0];
+            dst[1] = src[1];
+            dst[2] = src[2];
+            dst[3] = 255;
+        }
+    }
+};
 
 void warn(const std::string& line) { std::fprintf(stderr, "mofrag: view: reference video: %s\n", line.c_str()); }
 
@@ -34,7 +60,7 @@ struct VideoPanel::Impl {
 
     // Decoder thread → UI: the newest decoded frame, under `mutex` (the UI only try-locks it).
     std::mutex mutex;
-    Image ready;
+    Rgba ready;
     std::int64_t ready_index = -1;
     bool fresh = false;
     std::string status;              // open failure or the last frame that failed
@@ -49,9 +75,13 @@ struct VideoPanel::Impl {
     std::thread thread;
 
     // UI thread only.
-    GLuint texture = 0;
-    int tex_w = 0, tex_h = 0;
-    Image uploaded;
+    struct Texture {
+        GLuint id = 0;
+        int width = 0, height = 0;
+    };
+    Texture textures[2];
+    int current = 0;  // the one drawn
+    Rgba uploaded;
     VideoPanelSummary last;
     bool ui_open_failed = false;
     std::int64_t ui_failed_index = -1;
@@ -62,6 +92,9 @@ struct VideoPanel::Impl {
 };
 
 void VideoPanel::Impl::decode_loop() {
+    // Below the UI and the rasteriser: when the machine is busy the video may lag (the panel
+    // shows the frame it is decoding towards), the face should not.
+    ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
     std::unique_ptr<VideoFrameReader> reader;
     try {
         reader = std::make_unique<VideoFrameReader>(table->video);
@@ -75,6 +108,7 @@ void VideoPanel::Impl::decode_loop() {
     bool warned = false;
     std::int64_t done = -1;
     Image image;
+    Rgba rgba;
     while (!stop) {
         const std::int64_t w = wanted.load();
         if (w < 0 || w == done) {
@@ -83,10 +117,11 @@ void VideoPanel::Impl::decode_loop() {
             continue;
         }
         const bool ok = reader->read(w, image, kMaxTextureWidth, kMaxTextureHeight);
+        if (ok) rgba.assign(image);
         done = w;
         std::lock_guard lock(mutex);
         if (ok) {
-            std::swap(ready, image);
+            std::swap(ready, rgba);
             ready_index = w;
             fresh = true;
             if (failed_index >= 0) {
@@ -118,27 +153,30 @@ void VideoPanel::Impl::take_decoded() {
     upload();
 }
 
+// Into the texture the last frame did not draw, then drawn from it: with a software
+// rasteriser, changing a texture that a frame still being rasterised reads waits for that frame.
 void VideoPanel::Impl::upload() {
     if (uploaded.width <= 0 || uploaded.height <= 0) return;
-    if (!texture) {
-        glGenTextures(1, &texture);
-        glBindTexture(GL_TEXTURE_2D, texture);
+    Texture& t = textures[1 - current];
+    if (!t.id) {
+        glGenTextures(1, &t.id);
+        glBindTexture(GL_TEXTURE_2D, t.id);
         glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
         glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
         glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
         glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     }
-    glBindTexture(GL_TEXTURE_2D, texture);
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    if (uploaded.width != tex_w || uploaded.height != tex_h) {
-        tex_w = uploaded.width;
-        tex_h = uploaded.height;
-        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, tex_w, tex_h, 0, GL_RGB, GL_UNSIGNED_BYTE, uploaded.rgb.data());
+    glBindTexture(GL_TEXTURE_2D, t.id);
+    if (uploaded.width != t.width || uploaded.height != t.height) {
+        t.width = uploaded.width;
+        t.height = uploaded.height;
+        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, t.width, t.height, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+                     uploaded.pixels.data());
     } else {
-        glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, tex_w, tex_h, GL_RGB, GL_UNSIGNED_BYTE, uploaded.rgb.data());
+        glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, t.width, t.height, GL_RGBA, GL_UNSIGNED_BYTE, uploaded.pixels.data());
     }
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
     glBindTexture(GL_TEXTURE_2D, 0);
+    current = 1 - current;
 }
 
 VideoPanel::VideoPanel(std::shared_ptr<const VideoTable> table) : impl_(std::make_unique<Impl>()) {
@@ -152,7 +190,8 @@ VideoPanel::~VideoPanel() {
     impl_->stop = true;
     impl_->wake.notify_all();
     if (impl_->thread.joinable()) impl_->thread.join();
-    if (impl_->texture) glDeleteTextures(1, &impl_->texture);
+    for (auto& t : impl_->textures)
+        if (t.id) glDeleteTextures(1, &t.id);
 }
 
 void VideoPanel::draw(const ViewState& s, int win_w, int win_h, float fb_scale) {
@@ -184,10 +223,11 @@ void VideoPanel::draw(const ViewState& s, int win_w, int win_h, float fb_scale) 
     ImGui::Text("video t = %.3f s", r.time_s);
     if (!d.last.status.empty()) ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", d.last.status.c_str());
     d.last.x = d.last.y = d.last.width = d.last.height = 0;
-    if (d.texture && d.tex_w > 0) {
+    const Impl::Texture& tex = d.textures[d.current];
+    if (tex.id && tex.width > 0) {
         const float w = ImGui::GetContentRegionAvail().x;
-        const float h = w * static_cast<float>(d.tex_h) / static_cast<float>(d.tex_w);
-        ImGui::Image(reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(d.texture)), ImVec2(w, h));
+        const float h = w * static_cast<float>(tex.height) / static_cast<float>(tex.width);
+        ImGui::Image(reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(tex.id)), ImVec2(w, h));
         const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
         d.last.x = static_cast<int>(std::lround(a.x * fb_scale));
         d.last.y = static_cast<int>(std::lround(a.y * fb_scale));
