@@ -7,6 +7,7 @@
 #include "app/commands.h"
 #include "core/error.h"
 #include "live/tracks.h"
+#include "replay/json_file.h"
 #include "replay/video_table.h"
 #include "viewer/video.h"
 
@@ -82,7 +83,8 @@ int run_render(const RenderArgs& a) {
         nlohmann::json j{{"out", s.out.string()},      {"frames", s.frames},     {"fps", s.fps},
                          {"duration_s", s.duration_s}, {"audio", audio},         {"audio_s", in.audio_s},
                          {"seconds", secs},            {"gl_renderer", s.gl_renderer},
-                         {"face", in.main->has_face()}, {"input_rate_hz", in.input_rate_hz}};
+                         {"face", in.main->has_face()}, {"input_rate_hz", in.input_rate_hz},
+                         {"reference_video", job.reference_video ? replay::json_path(job.reference_video->video) : ""}};
         std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     } else {
         std::printf("render: %lld frames at %g fps (%.3f s%s) -> %s in %.1f s\n", static_cast<long long>(s.frames),

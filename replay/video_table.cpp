@@ -32,13 +32,18 @@ public:
         if (!v.is_string()) throw FormatError(path_, std::string("\"") + name + "\" must be a string");
         return v.get<std::string>();
     }
-    std::int64_t integer(const char* name, std::int64_t min) const {
+    std::int64_t integer(const char* name, std::int64_t min,
+                         std::int64_t max = std::numeric_limits<std::int64_t>::max()) const {
         const auto& v = at(name);
         if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<std::uint64_t>() > kInt64Max) ||
-            v.get<std::int64_t>() < min)
-            throw FormatError(path_,
-                              std::string("\"") + name + "\" must be an integer" +
-                                  (min == std::numeric_limits<std::int64_t>::min() ? "" : " ≥ " + std::to_string(min)));
+            v.get<std::int64_t>() < min || v.get<std::int64_t>() > max) {
+            std::string range;
+            if (max != std::numeric_limits<std::int64_t>::max())
+                range = " in " + std::to_string(min) + ".." + std::to_string(max);
+            else if (min != std::numeric_limits<std::int64_t>::min())
+                range = " ≥ " + std::to_string(min);
+            throw FormatError(path_, std::string("\"") + name + "\" must be an integer" + range);
+        }
         return v.get<std::int64_t>();
     }
     double positive(const char* name) const {
@@ -86,8 +91,8 @@ VideoTable read_video_table(const fs::path& path) {
     t.video = fs::path(video).is_absolute() ? fs::path(video) : path.parent_path() / video;
     t.source = f.text("source");
     t.format = f.text("format");
-    t.width = static_cast<int>(std::min<std::int64_t>(f.integer("width", 1), 1 << 16));
-    t.height = static_cast<int>(std::min<std::int64_t>(f.integer("height", 1), 1 << 16));
+    t.width = static_cast<int>(f.integer("width", 1, 65535));
+    t.height = static_cast<int>(f.integer("height", 1, 65535));
     t.fps_nominal = f.positive("fps_nominal");
     t.frames_captured = f.integer("frames_captured", 0);
     t.frames_written = f.integer("frames_written", 0);

@@ -145,6 +145,7 @@ TEST(VideoTable, CorruptTablesAreRefusedWithOneLine) {
         {"empty video", "\"video\"", [](auto& j) { j["video"] = ""; }},
         {"width a string", "\"width\"", [](auto& j) { j["width"] = "1280"; }},
         {"zero height", "\"height\"", [](auto& j) { j["height"] = 0; }},
+        {"huge width", "\"width\"", [](auto& j) { j["width"] = 100000; }},
         {"negative fps", "\"fps_nominal\"", [](auto& j) { j["fps_nominal"] = -30; }},
         {"fractional count", "\"frames_written\"", [](auto& j) { j["frames_written"] = 4.5; }},
         {"frames an object", "\"frames\"", [](auto& j) { j["frames"] = nlohmann::json::object(); }},

@@ -116,6 +116,7 @@ TEST(ReferenceVideoRender, RightHalfIsTheTablesFrameLeftHalfTheFace) {
     auto r = test::run_command(bin() + " render " + (dir / "take.c3d").string() + " --out " +
                                (dir / "out.mp4").string() + " --side-by-side-video --size 640x360 --fps 30 --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(fs::path(nlohmann::json::parse(r.out)["reference_video"].get<std::string>()), dir / "take.avi");
     cv::VideoCapture cap((dir / "out.mp4").string(), cv::CAP_FFMPEG);
     ASSERT_TRUE(cap.isOpened());
     std::vector<viewer::Image> frames;
