@@ -51,15 +51,27 @@ struct VideoFrameReader::Impl {
     std::int64_t frame_count = 0;
     cv::Mat frame, scaled;
 
-    // The decoded frame `index` in `frame`.
+    // The decoded frame `index` in `frame`. OpenCV's exceptions (a corrupt packet can raise
+    // one) are a frame that cannot be decoded.
     bool decode(std::int64_t index) {
+        try {
+            return decode_or_throw(index);
+        } catch (const cv::Exception&) {
+            next = -1;
+            return false;
+        }
+    }
+    bool decode_or_throw(std::int64_t index) {
         if (index < 0) return false;
         if (next < 0 || index < next || index - next > kMaxSkip) {
             if (!capture.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(index))) return false;
             next = index;
         }
         while (next < index) {
-            if (!capture.grab()) return false;
+            if (!capture.grab()) {
+                next = -1;
+                return false;
+            }
             ++next;
         }
         if (!capture.read(frame) || frame.empty()) {
@@ -77,7 +89,12 @@ VideoFrameReader::VideoFrameReader(const fs::path& path) : impl_(std::make_uniqu
     if (!fs::exists(path, ec)) throw IoError(path, "no such file");
     if (fs::is_directory(path, ec)) throw IoError(path, "is a folder, expected a video file");
     configure_ffmpeg();
-    if (!impl_->capture.open(path.string(), cv::CAP_FFMPEG)) throw IoError(path, "cannot be read as a video");
+    bool opened = false;
+    try {
+        opened = impl_->capture.open(path.string(), cv::CAP_FFMPEG);
+    } catch (const cv::Exception&) {  // its message is several lines; ours is one
+    }
+    if (!opened) throw IoError(path, "cannot be read as a video");
     if (!impl_->decode(0)) throw IoError(path, "has no decodable video frame");
     impl_->width = impl_->frame.cols;
     impl_->height = impl_->frame.rows;

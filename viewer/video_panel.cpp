@@ -116,8 +116,13 @@ void VideoPanel::Impl::decode_loop() {
             wake.wait_for(lock, std::chrono::milliseconds(20), [&] { return stop || wanted.load() != done; });
             continue;
         }
-        const bool ok = reader->read(w, image, kMaxTextureWidth, kMaxTextureHeight);
-        if (ok) rgba.assign(image);
+        bool ok = false;
+        try {  // nothing may leave this thread
+            ok = reader->read(w, image, kMaxTextureWidth, kMaxTextureHeight);
+            if (ok) rgba.assign(image);
+        } catch (const std::exception&) {
+            ok = false;
+        }
         done = w;
         std::lock_guard lock(mutex);
         if (ok) {
@@ -221,7 +226,11 @@ void VideoPanel::draw(const ViewState& s, int win_w, int win_h, float fb_scale) 
         ImGui::TextDisabled("(-> %lld)", static_cast<long long>(r.video_frame));
     }
     ImGui::Text("video t = %.3f s", r.time_s);
-    if (!d.last.status.empty()) ImGui::TextColored(ImVec4(1, 0.7f, 0.2f, 1), "%s", d.last.status.c_str());
+    if (!d.last.status.empty()) {  // wrapped: it holds a path
+        ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1, 0.7f, 0.2f, 1));
+        ImGui::TextWrapped("%s", d.last.status.c_str());
+        ImGui::PopStyleColor();
+    }
     d.last.x = d.last.y = d.last.width = d.last.height = 0;
     const Impl::Texture& tex = d.textures[d.current];
     if (tex.id && tex.width > 0) {
