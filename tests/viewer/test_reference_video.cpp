@@ -25,31 +25,33 @@ namespace {
 
 constexpr double kRate = 120, kFps = 30;
 constexpr int kTakeFrames = 240, kVideoFrames = 60;
-// The camera started two take frames late: video frame i shows take frame 3 + 4i (the
-// take's frames are numbered from 1). No video frame starts exactly at a rendered instant.
-constexpr std::int64_t kFirst = 1, kOffset = 2;
+// The camera started two take frames late: video frame i shows take frame first + 2 + 4i,
+// where the take's frames are numbered from `first` (1 unless a test says otherwise). No
+// video frame starts exactly at a rendered instant.
+constexpr std::int64_t kOffset = 2;
 
-// The video frame the table gives for take frame `f`: the last i with 3 + 4i ≤ f, else 0.
-std::int64_t expected_video_frame(std::int64_t f) {
+// The video frame the table gives for take frame `f`: the last i with first + 2 + 4i ≤ f, else 0.
+std::int64_t expected_video_frame(std::int64_t f, std::int64_t first = 1) {
     std::int64_t best = 0;
     for (std::int64_t i = 0; i < kVideoFrames; ++i)
-        if (kFirst + kOffset + 4 * i <= f) best = i;
+        if (first + kOffset + 4 * i <= f) best = i;
     return best;
 }
 
-// The procedural face opening and closing its jaw, 2 s at 120 Hz, frames numbered from 1.
-Take face_take() {
+// The procedural face opening and closing its jaw, 2 s at 120 Hz, frames numbered from `first`.
+Take face_take(std::int64_t first) {
     static const sim::FaceRig rig = sim::procedural_rig();
     Take t;
     t.layout = rig.layout;
     t.rate_hz = kRate;
+    t.first_frame = first;
     for (int k = 0; k < kTakeFrames; ++k) {
         const double time = k / kRate;
         Positions P = sim::marker_positions(rig, {{"jawOpen", 0.5 + 0.5 * std::sin(2 * M_PI * time)}});
         Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
         head.translation() = Eigen::Vector3d(0, 1500, 200);
         MarkerFrame f(t.layout.size());
-        f.index = kFirst + k;
+        f.index = first + k;
         f.source_time_s = f.receive_time_s = time;
         for (int i = 0; i < P.rows(); ++i) f.set(i, head * Eigen::Vector3d(P.row(i).transpose()));
         t.frames.push_back(std::move(f));
@@ -59,12 +61,13 @@ Take face_take() {
 
 // dir/take.c3d, dir/take.<ext> with `video_frames` coded frames, dir/take.video.json whose
 // table lists kVideoFrames frames.
-fs::path take_with_video(const std::string& tag, const std::string& ext = ".avi", int video_frames = kVideoFrames) {
+fs::path take_with_video(const std::string& tag, const std::string& ext = ".avi", int video_frames = kVideoFrames,
+                         std::int64_t first = 1) {
     const fs::path dir = test::temp_dir(tag);
-    replay::write_c3d(dir / "take.c3d", face_take());
+    replay::write_c3d(dir / "take.c3d", face_take(first));
     EXPECT_TRUE(test::write_coded_video(dir / ("take" + ext), video_frames, 320, 240, kFps));
     replay::write_video_table(dir / "take.video.json",
-                              test::coded_table(dir / ("take" + ext), kVideoFrames, kFps, kRate, kFirst, kOffset));
+                              test::coded_table(dir / ("take" + ext), kVideoFrames, kFps, kRate, first, kOffset));
     return dir;
 }
 
@@ -130,7 +133,7 @@ TEST(ReferenceVideoRender, RightHalfIsTheTablesFrameLeftHalfTheFace) {
     for (int k : {0, 1, 2, 7, 30, 31, 59}) {
         const viewer::Image& im = frames[static_cast<size_t>(k)];
         // Output frame k shows take row 4k (120 Hz at 30 fps), take frame 1 + 4k.
-        const std::int64_t want = expected_video_frame(kFirst + 4 * k);
+        const std::int64_t want = expected_video_frame(1 + 4 * k);
         // 320 × 240 video letterboxed into the 320 × 360 right half: rows 60..300.
         EXPECT_EQ(test::read_code(im, 320, 60, 320, 240), want) << "output frame " << k;
         EXPECT_LT(test::grey_variance(im, 330, 0, 630, 50), 30.0) << "letterbox bar, frame " << k;
@@ -152,7 +155,7 @@ TEST(ReferenceVideoRender, PngSequenceWithATableNamedOnTheCommandLine) {
         std::snprintf(name, sizeof name, "frame_%06d.png", k + 1);
         const viewer::Image im = load_png(dir / "frames" / name);
         ASSERT_EQ(im.width, 640) << name;
-        EXPECT_EQ(test::read_code(im, 320, 60, 320, 240), expected_video_frame(kFirst + 12 * k)) << name;
+        EXPECT_EQ(test::read_code(im, 320, 60, 320, 240), expected_video_frame(1 + 12 * k)) << name;
         EXPECT_GT(non_background(im, 0, 0, 320, 360), 2000) << name;
     }
 }
@@ -230,6 +233,34 @@ TEST(ReferenceVideoView, PanelShowsTheTablesFrameForTheShownTakeFrame) {
         if (const char* keep = std::getenv("MOFRAG_VIEWER_DUMP"))
             fs::copy_file(shot, fs::path(keep) / ("view_reference_video_" + std::to_string(seek) + ".png"),
                           fs::copy_options::overwrite_existing);
+    }
+}
+
+TEST(ReferenceVideoView, TakeNumberedFromFrame37) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    // The table speaks of take frame numbers as stored (37, 38, ...), not of rows.
+    const fs::path dir = take_with_video("refv_first", ".avi", kVideoFrames, 37);
+    const fs::path shot = dir / "shot.png";
+    auto r = test::run_command(bin() + " view " + (dir / "take.c3d").string() +
+                               " --seek-frame 137 --start-paused --screenshot " + shot.string() +
+                               " --after-frames 5 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto v = nlohmann::json::parse(r.out)["reference_video"];
+    const std::int64_t want = expected_video_frame(137, 37);
+    ASSERT_EQ(want, 24);
+    EXPECT_EQ(v["mocap_frame"].get<std::int64_t>(), 137);
+    const auto& rect = v["image"];
+    EXPECT_EQ(test::read_code(load_png(shot), rect[0], rect[1], rect[2], rect[3]), want) << v.dump();
+    // And the renderer: output frame k at 10 fps shows take frame 37 + 12k.
+    r = test::run_command(bin() + " render " + (dir / "take.c3d").string() + " --out " + (dir / "frames").string() +
+                          "/ --side-by-side-video --size 640x360 --fps 10");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (int k : {0, 3, 17}) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%06d.png", k + 1);
+        EXPECT_EQ(test::read_code(load_png(dir / "frames" / name), 320, 60, 320, 240),
+                  expected_video_frame(37 + 12 * k, 37))
+            << name;
     }
 }
 
