@@ -17,8 +17,8 @@ struct VideoFrameTime {
     bool operator==(const VideoFrameTime&) const = default;
 };
 
-/// A reference video and its frame-time table. Rows rise in video_frame and time_s;
-/// mocap_frame never falls.
+/// A reference video and its frame-time table. Rows rise in video_frame; time_s and
+/// mocap_frame never fall.
 struct VideoTable {
     std::filesystem::path table;       ///< the table file ("" when built in memory)
     std::filesystem::path video;       ///< the video file: as written in the table, resolved against the table's folder

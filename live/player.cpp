@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "live/faces.h"
 #include "live/sources.h"
+#include "live/stats.h"
 
 namespace mofrag::live {
 
@@ -106,6 +107,16 @@ double Player::mean_build_ms() const { return view_ ? view_->mean_build_ms() : 0
 std::string Player::face_note() const {
     std::lock_guard lock(mutex_);
     return face_note_;
+}
+
+void Player::poll_commands() {
+    if (!options_.commands) return;
+    for (const std::string& c : options_.commands()) {
+        if (c == "toggle") record_.request(!record_.recording());
+        else if (c == "start") record_.request(true);
+        else if (c == "stop") record_.request(false);
+        else if (c == "mark") record_.request_mark();
+    }
 }
 
 void Player::add_sinks(Engine& engine, ViewSink& view) {
@@ -240,10 +251,12 @@ void Player::run_feed() {
     Engine& engine = *engine_;
     const std::uint64_t connects0 = 1;
     const std::string note = face_note();
+    RateMeter rate;
     auto decorate = [&](ViewState& v) {
         const capture::ClientStats cs = client->stats();
         v.feed.source = source;
         v.feed.live = true;
+        v.feed.rate_hz = rate.update(clock_.now_s(), static_cast<std::int64_t>(cs.frames));
         v.feed.connected = client->connected();
         v.feed.nominal_rate_hz = client->rate_hz();
         v.feed.received = static_cast<std::int64_t>(cs.frames);
@@ -280,6 +293,7 @@ void Player::run_feed() {
             continue;
         }
         shown_connected = true;
+        poll_commands();
         engine.process(*f);
         processed_.fetch_add(1);
     }

@@ -114,7 +114,8 @@ VideoTable read_video_table(const fs::path& path) {
             if (r.video_frame <= p.video_frame)
                 throw FormatError(path, where + ": video frame " + std::to_string(r.video_frame) + " after " +
                                             std::to_string(p.video_frame) + " (frames must be increasing)");
-            if (!(r.time_s > p.time_s))
+            // Equal times are kept: two frames delivered within one tick of a coarse clock.
+            if (r.time_s < p.time_s)
                 throw FormatError(path, where + ": time " + std::to_string(r.time_s) + " s after " +
                                             std::to_string(p.time_s) + " s (frames must be increasing)");
             if (r.mocap_frame < p.mocap_frame)

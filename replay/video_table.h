@@ -14,7 +14,7 @@ namespace mofrag::replay {
 
 /// Reads a frame-time table; `video` comes back resolved against the table's folder.
 /// Strict: every field present with its type, version 1, at least one row, rows rising in
-/// video_frame (each < frames_written) and time_s, mocap_frame never falling. Throws IoError
+/// video_frame (each < frames_written), time_s and mocap_frame never falling. Throws IoError
 /// (cannot open) or FormatError (one line: the field or row and what is wrong).
 VideoTable read_video_table(const std::filesystem::path& path);
 

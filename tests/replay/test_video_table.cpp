@@ -186,6 +186,10 @@ TEST(VideoTable, CorruptTablesAreRefusedWithOneLine) {
     EXPECT_THROW(read_video_table(write(dir, "cut.video.json", example().dump().substr(0, 120))), FormatError);
     EXPECT_THROW(read_video_table(dir / "none.video.json"), IoError);
     EXPECT_THROW(read_video_table(dir), IoError);
+    // Two frames at the same time (a coarse clock) are kept.
+    nlohmann::json same = example();
+    same["frames"][2][1] = same["frames"][1][1];
+    EXPECT_EQ(read_video_table(write(dir, "same.video.json", same.dump())).frames.size(), 5u);
     // The unedited example reads.
     EXPECT_EQ(read_video_table(write(dir, "good.video.json", example().dump())).frames.size(), 5u);
 }
