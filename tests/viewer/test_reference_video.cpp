@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "capture/vicon_server.h"
 #include "coded_video.h"
 #include "display.h"
 #include "image_checks.h"
@@ -319,4 +320,80 @@ TEST(ReferenceVideoView, BadTables) {
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_EQ(lines(r.err), 1) << r.err;
     EXPECT_NE(r.err.find("take.video.json"), std::string::npos) << r.err;
+}
+
+namespace {
+
+// The row of `t` shown at take frame `f`, found by a plain scan (not the code under test):
+// the last row whose mocap frame is at or before f, else the first.
+std::int64_t shown_video_frame(const VideoTable& t, std::int64_t f) {
+    std::int64_t best = t.frames.front().video_frame;
+    for (const VideoFrameTime& r : t.frames)
+        if (r.mocap_frame <= f) best = r.video_frame;
+    return best;
+}
+
+}  // namespace
+
+// The whole path: `record --video` takes a coded clip as its camera beside a served take and
+// writes the video and its table; `view` and `render` of the recording show, for a take
+// frame, the recorded video frame its table gives (what that file frame shows is read from
+// the recorded file itself, since the recorder re-encodes and may skip source frames).
+TEST(ReferenceVideoEndToEnd, WhatRecordWritesViewAndRenderShow) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = test::temp_dir("refv_e2e");
+    ASSERT_TRUE(test::write_coded_video(dir / "clip.avi", 120, 320, 240, kFps));
+    capture::ServerOptions so;
+    so.port = 0;
+    so.loop = true;
+    so.log = [](const std::string&) {};
+    capture::ViconServer server(capture::take_script(face_take(1), "face"), so);
+    server.start();
+    auto r = test::run_command(bin() + " record --feed 127.0.0.1:" + std::to_string(server.port()) + " --out " +
+                               (dir / "take.c3d").string() + " --seconds 2 --video " + (dir / "clip.avi").string());
+    server.stop();
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    const VideoTable table = replay::read_video_table(dir / "take.video.json");  // what record writes reads here
+    ASSERT_GT(table.frames.size(), 20u);
+    // What each frame of the recorded file shows.
+    std::vector<int> code;
+    {
+        cv::VideoCapture cap(table.video.string(), cv::CAP_FFMPEG);
+        ASSERT_TRUE(cap.isOpened()) << table.video;
+        for (cv::Mat m; cap.read(m);) {
+            const viewer::Image im = from_bgr(m);
+            code.push_back(test::read_code(im, 0, 0, im.width, im.height));
+        }
+    }
+    ASSERT_EQ(static_cast<std::int64_t>(code.size()), table.frames_written);
+    const Take take = replay::read_c3d(dir / "take.c3d");
+    ASSERT_GT(take.frame_count(), 120);
+    const std::int64_t first = take.frames.front().index;
+
+    // The monitor, paused on two take frames.
+    for (std::int64_t f : {first + 30, first + take.frame_count() - 20}) {
+        const fs::path shot = dir / ("shot_" + std::to_string(f) + ".png");
+        r = test::run_command(bin() + " view " + (dir / "take.c3d").string() + " --seek-frame " + std::to_string(f) +
+                              " --start-paused --screenshot " + shot.string() + " --after-frames 5 --json");
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const auto v = nlohmann::json::parse(r.out)["reference_video"];
+        const std::int64_t want = shown_video_frame(table, f);
+        EXPECT_EQ(v["video_frame"].get<std::int64_t>(), want);
+        const auto& rect = v["image"];
+        const int shown = test::read_code(load_png(shot), rect[0], rect[1], rect[2], rect[3]);
+        EXPECT_GE(shown, 0);
+        EXPECT_EQ(shown, code[static_cast<size_t>(want)]) << "take frame " << f << ", file frame " << want;
+    }
+    // The renderer: output frame k shows take row ⌊k · rate / 30⌋.
+    r = test::run_command(bin() + " render " + (dir / "take.c3d").string() + " --out " + (dir / "frames").string() +
+                          "/ --side-by-side-video --size 640x360 --fps 30");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (int k : {0, 10, 40}) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%06d.png", k + 1);
+        const std::int64_t row = static_cast<std::int64_t>(std::floor(k * take.rate_hz / 30 + 1e-9));
+        const std::int64_t want = shown_video_frame(table, first + row);
+        EXPECT_EQ(test::read_code(load_png(dir / "frames" / name), 320, 60, 320, 240), code[static_cast<size_t>(want)])
+            << name << ": take frame " << first + row << ", file frame " << want;
+    }
 }
