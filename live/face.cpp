@@ -133,6 +133,13 @@ void Face::setup_unfold() {
     }
     for (int v : head_vertices_) movable_[static_cast<size_t>(v)] = 0;
     for (int v : jaw_vertices_) movable_[static_cast<size_t>(v)] = 0;
+    // Only triangles with a corner that may move are worth checking.
+    for (Eigen::Index t = 0; t < nt; ++t)
+        if (movable_[static_cast<size_t>(m.F(t, 0))] || movable_[static_cast<size_t>(m.F(t, 1))] ||
+            movable_[static_cast<size_t>(m.F(t, 2))])
+            check_tris_.push_back(static_cast<int>(t));
+    // With the jig's rest known, mesh space is head space: the mesh does not turn with the head.
+    track_rotation_ = !binding_->has_jig_rest();
     in_region_.assign(static_cast<size_t>(nv), 0);
     region_.reserve(static_cast<size_t>(nv));
     piece_.reserve(static_cast<size_t>(nv));
@@ -225,6 +232,26 @@ void Face::unfold() noexcept {
     // The mesh's rotation from rest (a face whose mesh space is not head space turns with the
     // head): triangles are judged against their rest normals turned with it.
     // (From about 2,000 of its vertices: the rotation of the whole, not of any detail.)
+    if (track_rotation_) track_mesh_rotation();
+    for (int v : region_) in_region_[static_cast<size_t>(v)] = 0;
+    region_.clear();
+    folded_before_ = 0;
+    for (int t : check_tris_) {
+        if (!turned(t)) continue;
+        ++folded_before_;
+        for (int k = 0; k < 3; ++k) {
+            const int v = m.F(t, k);
+            if (movable_[static_cast<size_t>(v)] && !in_region_[static_cast<size_t>(v)]) {
+                in_region_[static_cast<size_t>(v)] = 1;
+                region_.push_back(v);
+            }
+        }
+    }
+    finish_unfold();
+}
+
+void Face::track_mesh_rotation() noexcept {
+    const Mesh& m = *binding_->mesh;
     const Eigen::Index nv = m.V.rows(), stride = std::max<Eigen::Index>(1, nv / 2000);
     Eigen::Vector3d c = Eigen::Vector3d::Zero(), c0 = Eigen::Vector3d::Zero();
     Eigen::Index used = 0;
@@ -241,20 +268,9 @@ void Face::unfold() noexcept {
     if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
     rot_ = svd.matrixV() * D * svd.matrixU().transpose();
     if (!rot_.allFinite()) rot_.setIdentity();
-    for (int v : region_) in_region_[static_cast<size_t>(v)] = 0;
-    region_.clear();
-    folded_before_ = 0;
-    for (Eigen::Index t = 0; t < m.F.rows(); ++t) {
-        if (!turned(static_cast<int>(t))) continue;
-        ++folded_before_;
-        for (int k = 0; k < 3; ++k) {
-            const int v = m.F(t, k);
-            if (movable_[static_cast<size_t>(v)] && !in_region_[static_cast<size_t>(v)]) {
-                in_region_[static_cast<size_t>(v)] = 1;
-                region_.push_back(v);
-            }
-        }
-    }
+}
+
+void Face::finish_unfold() noexcept {
     folded_after_ = folded_before_;
     if (folded_before_ == 0 || region_.empty()) return;
     V_before_ = V_;  // same size: no allocation

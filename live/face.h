@@ -117,6 +117,10 @@ private:
     void grow(std::vector<int>& vertices) noexcept;
     int relax(std::vector<int>& vertices) noexcept;
     void unfold() noexcept;
+    void track_mesh_rotation() noexcept;
+    void finish_unfold() noexcept;
+    std::vector<int> check_tris_;              // triangles with a corner that may move
+    bool track_rotation_ = true;               // mesh space is not head space (no jig rest)
 };
 
 /// Checks a take against a face as `deform` checks its markers (deform::check_markers_on_mesh):

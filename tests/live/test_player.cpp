@@ -111,7 +111,8 @@ TEST(LivePlayer, LoopbackRunMeasuresTheLivePath) {
     const test::RigTake rt = test::rig_take(rig(), 240, 120, true);
     live::PlayerOptions po;
     po.face = face();
-    const live::LoopbackReport r = live::run_loopback(rt.take, po, 1.5);
+    // 3 s: under the sanitizers setting up the face takes a good part of a second.
+    const live::LoopbackReport r = live::run_loopback(rt.take, po, 3.0);
     EXPECT_TRUE(r.face_note.empty()) << r.face_note;
     EXPECT_GT(r.run.frames, 100);
     EXPECT_GT(r.states, 10);
