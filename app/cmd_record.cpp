@@ -13,7 +13,7 @@
 #include "capture/feed_stop.h"
 #include "core/clock.h"
 #include "core/error.h"
-#include "hardware/video.h"
+#include "hardware/reference_video.h"
 
 namespace mofrag::app {
 
@@ -26,12 +26,6 @@ struct RecordArgs : FeedArgs {
     std::string video_size;  ///< WxH@FPS for a camera
     bool json = false;
 };
-
-// TAKE.c3d → TAKE<ext> beside it.
-std::filesystem::path beside(const std::string& out, const std::string& ext) {
-    std::filesystem::path p(out);
-    return p.parent_path() / (p.stem().string() + ext);
-}
 
 int run_record(const RecordArgs& a) {
     capture::FeedRecordOptions o;
@@ -46,46 +40,40 @@ int run_record(const RecordArgs& a) {
     // Markers and video are stamped on this one clock, so the table can put them side by side.
     SteadyClock clock;
     o.client.clock = &clock;
-    std::unique_ptr<hardware::VideoSource> video;
-    std::unique_ptr<hardware::VideoRecorder> video_recorder;
+    std::unique_ptr<hardware::ReferenceVideo> video;
     if (!a.video_size.empty() && a.video.empty()) throw UsageError("--video-size needs --video");
     if (!a.video.empty()) {
         std::string why;
         if (!o.valid(&why)) throw UsageError(why);
-        const auto mp4 = beside(a.out, ".mp4");
+        const auto mp4 = hardware::ReferenceVideo::video_path_for(a.out);
         if (std::filesystem::path(a.video) == mp4 || std::filesystem::path(a.video) == std::filesystem::path(a.out))
             throw UsageError("--video " + a.video + " would be overwritten by the recording");
         // The video must work before anything is recorded: a failure here is the one line the
         // user sees.
-        video = hardware::open_video_source(a.video, clock,
-                                            a.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(a.video_size));
-        video_recorder = std::make_unique<hardware::VideoRecorder>(*video, mp4);
-        if (!video_recorder->note().empty()) std::fprintf(stderr, "mofrag: record: %s\n", video_recorder->note().c_str());
+        video = std::make_unique<hardware::ReferenceVideo>(
+            a.video, clock, a.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(a.video_size));
         if (!a.json) std::fprintf(stderr, "mofrag record: video %s\n", video->info().format.c_str());
-        o.on_first_frame = [&](double) { video_recorder->start(); };
-        o.on_end = [&] { video_recorder->stop(); };
+        o.on_first_frame = [&](double) {
+            video->start(a.out);
+            if (!video->note().empty()) std::fprintf(stderr, "mofrag: record: %s\n", video->note().c_str());
+        };
+        o.on_end = [&] { video->stop(); };
     }
     capture::install_stop_signals();
     const auto s = capture::record_feed(o);
     const auto& r = s.file;
-    hardware::VideoRecordResult vr;
-    std::filesystem::path table;
-    std::string video_problem;
-    if (video_recorder) {
-        video_recorder->stop();
-        vr = video_recorder->result();
-        if (r.frames > 0 && s.first_frame_time_s && vr.frames_written > 0) {
-            table = beside(a.out, ".video.json");
-            hardware::MocapTimeline timeline;
-            timeline.first_frame_time_s = *s.first_frame_time_s;
-            timeline.rate_hz = r.rate_hz;
-            timeline.first_frame = r.first_frame;
-            timeline.frame_count = r.frames;
-            hardware::write_frame_table(table, vr, timeline);
-        }
-        if (!vr.error.empty()) video_problem = vr.error;
-        else if (r.frames > 0 && vr.frames_written == 0) video_problem = a.video + ": no video frame was captured";
+    hardware::TakeVideo tv;
+    const hardware::VideoRecordResult& vr = tv.video;
+    if (video) {
+        hardware::MocapTimeline timeline;
+        timeline.first_frame_time_s = s.first_frame_time_s.value_or(0);
+        timeline.rate_hz = r.rate_hz;
+        timeline.first_frame = r.first_frame;
+        timeline.frame_count = s.first_frame_time_s ? r.frames : 0;
+        tv = video->finish(timeline);
     }
+    const std::filesystem::path& table = tv.table;
+    const std::string video_problem = r.frames > 0 ? tv.problem : "";
     if (a.json) {
         auto j = nlohmann::json::parse(capture::summary_json(s.feed));
         j["out"] = a.out;
@@ -98,7 +86,7 @@ int run_record(const RecordArgs& a) {
             j["raw_records"] = s.raw_records;
             j["raw_failures"] = s.raw_failures;
         }
-        if (video_recorder)
+        if (video)
             j["video"] = {{"source", a.video},
                           {"file", vr.file.string()},
                           {"table", table.string()},
@@ -117,7 +105,7 @@ int run_record(const RecordArgs& a) {
         if (r.segments > 1)
             std::cout << "; " << r.segments << " segments, " << r.outage_frames << " outage frames occluded";
         std::cout << "); " << capture::summary_line(s.feed) << '\n';
-        if (video_recorder && vr.frames_written > 0)
+        if (video && vr.frames_written > 0)
             std::cout << "mofrag record: " << vr.file.string() << ": " << vr.frames_written << " video frames ("
                       << vr.frames_dropped << " dropped by the encoder, " << vr.frames_lost << " lost by the source); "
                       << table.string() << '\n';

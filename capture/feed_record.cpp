@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "capture/feed_stop.h"
+#include "capture/first_frame_time.h"
 #include "capture/vicon_frames.h"
 #include "capture/vicon_wire.h"
 #include "core/error.h"
@@ -47,7 +48,8 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     std::int64_t count = 0;
     auto since = [&](clock::time_point t) { return std::chrono::duration<double>(clock::now() - t).count(); };
     auto raw_failed = [&] { return raw && raw->failures() > 0; };
-    std::optional<double> first_receive_s, first_frame_time_s;
+    std::optional<double> first_receive_s;
+    FirstFrameTime first_frame_time;
     bool restarted = false;
     auto take = [&](const MarkerFrame& f) {
         if (!first_receive_s) {
@@ -56,15 +58,8 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
         }
         restarted = restarted || client.restarted();
         recorder.append(f, client.layout(), client.rate_hz(), client.restarted());
-        // Receive times carry the network's delay, never less than the least one: the frame
-        // that came soonest after its time places the take's frames on the clock. Only the
-        // first second counts, so the server's and this clock's drift do not add in.
-        const double rate = recorder.stats().rate_hz;
-        const double since_first = static_cast<double>(f.index - recorder.stats().first_frame) / rate;
-        if (!restarted && rate > 0 && since_first >= 0 && since_first < 1.0) {
-            const double t = f.receive_time_s - since_first;
-            if (!first_frame_time_s || t < *first_frame_time_s) first_frame_time_s = t;
-        }
+        // The take's first frame on the clock (a renumbered feed's frames do not count).
+        if (!restarted) first_frame_time.add(f.index, f.receive_time_s, recorder.stats().rate_hz);
         monitor.add(f, client.layout());
         ++count;
     };
@@ -114,7 +109,7 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     s.feed = monitor.summary(client.stats(), client.rate_hz());
     s.file = recorder.stats();
     s.first_receive_s = first_receive_s;
-    s.first_frame_time_s = first_frame_time_s;
+    s.first_frame_time_s = first_frame_time.time_s();
     if (raw) {
         s.raw = true;
         s.raw_records = raw->records();

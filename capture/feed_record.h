@@ -44,10 +44,9 @@ struct FeedRecordSummary {
     /// Receive time of the take's first frame (C3D frame file.first_frame), s on
     /// options.client.clock; std::nullopt if no frame came.
     std::optional<double> first_receive_s;
-    /// When the take's first frame happened on that clock, s: its receive time less the least
-    /// delay seen in the take's first second, min over those frames of receive − (number −
-    /// first) / rate (a first packet held up by the connection does not shift the take's
-    /// timeline). std::nullopt if no frame came.
+    /// When the take's first frame happened on that clock, s (capture::FirstFrameTime: its
+    /// receive time less the least delay seen in the take's first second). std::nullopt if no
+    /// frame came.
     std::optional<double> first_frame_time_s;
     bool raw = false;                  ///< a raw log was written
     std::uint64_t raw_records = 0;

@@ -16,13 +16,14 @@
 
 #include "align/label.h"
 #include "capture/audio_capture.h"
+#include "capture/first_frame_time.h"
 #include "capture/vicon_client.h"
 #include "core/clock.h"
 #include "core/error.h"
 #include "core/take.h"
 #include "hardware/hid.h"
 #include "hardware/trigger.h"
-#include "hardware/video.h"
+#include "hardware/reference_video.h"
 #include "live/engine.h"
 #include "live/faces.h"
 #include "live/sinks.h"
@@ -176,12 +177,8 @@ public:
         const MarkerFrame& raw = f.pipeline->raw;
         last_receive_s_ = raw.receive_time_s;
         ++received_total_;
-        // The feed's frames are regular: the least delayed one of all received dates the
-        // feed's frame 0 on the clock (a renumbered feed starts over).
-        const double origin = raw.receive_time_s - static_cast<double>(raw.index) / rate_;
-        if (received_total_ == 1 || raw.index < last_index_ || origin < origin_s_) origin_s_ = origin;
-        last_index_ = raw.index;
         if (!recording_) return;
+        first_frame_time_.add(raw.index, raw.receive_time_s, rate_);
         try {
             frames_.push_back(f.pipeline->raw);
         } catch (...) {
@@ -192,6 +189,7 @@ public:
         std::lock_guard lock(mutex_);
         frames_.clear();
         overflow_ = false;
+        first_frame_time_.reset();
         recording_ = true;
     }
     std::vector<MarkerFrame> stop() {
@@ -207,10 +205,11 @@ public:
         std::lock_guard lock(mutex_);
         return last_receive_s_;
     }
-    /// Clock time of feed frame `index` (from the least delayed frame so far).
-    double time_of(std::int64_t index) const {
+    /// Clock time of the take's first frame (capture::FirstFrameTime), or of `fallback`'s
+    /// receive when none was estimated.
+    double first_frame_time_s(double fallback) const {
         std::lock_guard lock(mutex_);
-        return origin_s_ + static_cast<double>(index) / rate_;
+        return first_frame_time_.time_s().value_or(fallback);
     }
     std::int64_t received_total() const {
         std::lock_guard lock(mutex_);
@@ -223,8 +222,7 @@ private:
     std::vector<MarkerFrame> frames_;
     double rate_;
     double last_receive_s_ = 0;
-    double origin_s_ = 0;
-    std::int64_t last_index_ = 0;
+    capture::FirstFrameTime first_frame_time_;
     std::int64_t received_total_ = 0;
 };
 
@@ -636,10 +634,10 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     // One monotonic clock stamps the frames, the sound and the video.
     SteadyClock clock;
     // A camera fails at once too: nothing is recorded without the video asked for.
-    std::unique_ptr<hardware::VideoSource> video;
+    std::unique_ptr<hardware::ReferenceVideo> video;
     if (!o.video.empty())
-        video = hardware::open_video_source(o.video, clock,
-                                            o.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(o.video_size));
+        video = std::make_unique<hardware::ReferenceVideo>(
+            o.video, clock, o.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(o.video_size));
     else if (!o.video_size.empty())
         throw UsageError("--video-size needs --video");
     // The UI's lines come from this thread and the labelling worker; the newest are kept for
@@ -778,15 +776,13 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         std::lock_guard lock(panel_mutex);
         panel_view = std::move(v);
     };
-    std::unique_ptr<hardware::VideoRecorder> video_recorder;
     std::string video_name;  // the take the video is being recorded for
     auto start_take = [&] {
         if (!audio->error().empty()) throw Error(audio->error());
         if (video) {
             video_name = take_name(o.corpus, cur);
-            video_recorder = std::make_unique<hardware::VideoRecorder>(*video, o.corpus / (video_name + ".mp4"));
-            if (!video_recorder->note().empty()) warn(video_recorder->note());
-            video_recorder->start();
+            video->start(o.corpus / (video_name + ".c3d"));
+            if (!video->note().empty()) warn(video->note());
         }
         feed.sink().start();
         marks.clear();
@@ -800,16 +796,11 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     auto stop_take = [&]() -> bool {
         recording = false;
         std::vector<MarkerFrame> got = feed.sink().stop();
-        hardware::VideoRecordResult vr;
-        if (video_recorder) {
-            video_recorder->stop();
-            vr = video_recorder->result();
-            video_recorder.reset();
-        }
+        if (video) video->stop();
         const bool dropped = stalled || feed.disconnects() != disconnects0;
         auto& p = state.prompts[static_cast<size_t>(cur)];
         if (got.empty()) {
-            if (!vr.file.empty()) fs::remove(vr.file, ec);
+            if (video) video->discard();
             warn("no frame arrived from " + feed.address() + " during the take; nothing written");
             return false;
         }
@@ -822,7 +813,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         t.sidecar = o.corpus / (t.name + ".take.json");
         t.received = static_cast<std::int64_t>(got.size());
         t.feed_dropped = dropped;
-        t.motion_start_s = feed.sink().time_of(got.front().index);
+        t.motion_start_s = feed.sink().first_frame_time_s(got.front().receive_time_s);
         // Frames by number: numbers never received become occluded frames.
         Take take;
         take.layout = feed.layout();
@@ -862,20 +853,21 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             take.analog = replay::audio_as_analog(sound, rate, t.frames);
             t.analog_rate = static_cast<int>(take.analog->rate_hz);
         }
-        if (video) {
-            t.video_frames = vr.frames_written;
-            t.video_dropped = vr.frames_dropped;
-            t.video_error = !vr.error.empty() ? vr.error : vr.frames_written == 0 ? o.video + ": no video frame was captured" : "";
-            if (vr.frames_written > 0) {
-                t.video = vr.file;
-                t.video_table = o.corpus / (t.name + ".video.json");
-            }
-        }
         const std::string c3d_bytes = replay::write_c3d_bytes(take);
+        hardware::VideoRecordResult vr;
         try {
-            if (!t.video_table.empty()) {
-                if (video_name != t.name) throw Error("take name changed while recording (" + video_name + " -> " + t.name + ")");
-                hardware::write_frame_table(t.video_table, vr, {t.motion_start_s, rate, take.first_frame, t.frames});
+            if (video) {
+                if (video_name != t.name) {
+                    video->discard();
+                    throw Error("take name changed while recording (" + video_name + " -> " + t.name + ")");
+                }
+                const hardware::TakeVideo tv = video->finish({t.motion_start_s, rate, take.first_frame, t.frames});
+                vr = tv.video;
+                t.video_frames = vr.frames_written;
+                t.video_dropped = vr.frames_dropped;
+                t.video_error = tv.problem;
+                t.video = vr.file;
+                t.video_table = tv.table;
             }
             replay::write_file_bytes(t.c3d, c3d_bytes);
             if (t.audio_samples > 0) replay::write_wav_s16(t.wav, pcm, ar, audio->channels());

@@ -22,6 +22,7 @@
 #include "capture/vicon_wire.h"
 #include "core/clock.h"
 #include "core/error.h"
+#include "hardware/reference_video.h"
 #include "hardware/video.h"
 #include "replay/c3d.h"
 #include "tests/support/test_support.h"
@@ -452,4 +453,67 @@ TEST(VideoMode, ParsesSizeAndRate) {
     EXPECT_DOUBLE_EQ(m.fps, 59.94);
     for (const char* bad : {"", "1280", "1280x", "x720", "1280x720@", "1280x720@0", "0x0", "1280x720@30fps", "axb"})
         EXPECT_THROW(parse_video_mode(bad), UsageError) << bad;
+}
+
+// The one object behind `record --video`, `session --video` and `view --feed --video`: a clip
+// played as the camera, two takes recorded from it one after the other. Each take's table maps
+// every video frame to the mocap frame of its time on the take's timeline (worked out here
+// from the frame times the recorder reports), and ffprobe finds as many frames in its MP4 as
+// the table has rows. A take kept without frames, and a discarded one, leave nothing.
+TEST(ReferenceVideo, RecordsEachTakeBesideItAndLeavesNothingForTakesNotKept) {
+    const auto clip = make_clip("refvideo_clip", 6, 30);
+    const auto dir = test::temp_dir("refvideo");
+    SteadyClock clock;
+    ReferenceVideo video(clip.string(), clock);
+    EXPECT_EQ(video.info().width, 320);
+    EXPECT_EQ(ReferenceVideo::video_path_for(dir / "a.c3d"), dir / "a.mp4");
+    EXPECT_EQ(ReferenceVideo::table_path_for(dir / "a.c3d"), dir / "a.video.json");
+    for (const char* name : {"a", "b"}) {
+        SCOPED_TRACE(name);
+        const double t0 = clock.now_s();
+        video.start(dir / (std::string(name) + ".c3d"));
+        EXPECT_TRUE(video.recording());
+        std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+        video.stop();
+        // A 100 Hz take of 1 s from t0 + 0.1 s, numbered from 5.
+        const MocapTimeline m{t0 + 0.1, 100, 5, 100};
+        const TakeVideo tv = video.finish(m);
+        EXPECT_FALSE(video.recording());
+        EXPECT_TRUE(tv.problem.empty()) << tv.problem;
+        ASSERT_EQ(tv.table, dir / (std::string(name) + ".video.json"));
+        EXPECT_EQ(tv.video.file, dir / (std::string(name) + ".mp4"));
+        EXPECT_GT(tv.video.frames_written, 20);
+        const VideoFrameTable table = read_frame_table(tv.table);
+        ASSERT_EQ(static_cast<std::int64_t>(table.frames.size()), tv.video.frames_written);
+        for (std::size_t k = 0; k < table.frames.size(); ++k) {
+            const double t = tv.video.times_s[k] - m.first_frame_time_s;
+            EXPECT_DOUBLE_EQ(table.frames[k].time_s, t);
+            const std::int64_t want = 5 + std::clamp<std::int64_t>(std::llround(t * 100), 0, 99);
+            EXPECT_EQ(table.frames[k].mocap_frame, want) << k;
+        }
+        EXPECT_EQ(probe(tv.video.file).first, table.frames_written);
+    }
+    // A take that kept no frame: no video, no table.
+    video.start(dir / "c.c3d");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const TakeVideo none = video.finish({0, 100, 1, 0});
+    EXPECT_TRUE(none.table.empty());
+    EXPECT_TRUE(none.video.file.empty());
+    EXPECT_FALSE(fs::exists(dir / "c.mp4"));
+    EXPECT_FALSE(fs::exists(dir / "c.video.json"));
+    // A discarded take: nothing either.
+    video.start(dir / "d.c3d");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    video.discard();
+    EXPECT_FALSE(fs::exists(dir / "d.mp4"));
+    // The source is opened up front: a missing one is one line, and nothing is written.
+    try {
+        ReferenceVideo missing((dir / "missing.mp4").string(), clock);
+        ADD_FAILURE() << "opened a missing file";
+    } catch (const IoError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("missing.mp4: no such video file"), std::string::npos) << what;
+        EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    }
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 4);  // a and b, video and table
 }
