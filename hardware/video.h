@@ -8,7 +8,7 @@
 //   VideoRecorder recorder(*source, "take.mp4");                  // opens the encoder
 //   recorder.start();  …  recorder.stop();                        // with the take's first / last frame
 //   write_frame_table("take.video.json", recorder.result(), timeline);
-//   VideoFrameTable table = read_frame_table("take.video.json");
+//   VideoTable table = replay::read_video_table("take.video.json");
 //
 // Every frame carries its capture time on the clock the source was opened with (a camera's
 // driver time stamp when it has one, else the time it was dequeued; a file's frames are stamped
@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/clock.h"
+#include "core/video_table.h"
 
 namespace mofrag::hardware {
 
@@ -159,42 +160,15 @@ struct MocapTimeline {
     std::int64_t frame_count = 0;   ///< frames in the take (> 0)
 };
 
-/// One row of the table.
-struct VideoFrameTime {
-    std::int64_t video_frame = 0;  ///< index of the frame in the video file, from 0
-    double time_s = 0;             ///< s after the take's first mocap frame
-    std::int64_t mocap_frame = 0;  ///< C3D frame number of the mocap frame nearest in time
-};
-
-/// NAME.video.json:
-/// {"version": 1, "video": "NAME.mp4" (relative to the table's folder), "source", "format",
-///  "width", "height", "fps_nominal", "frames_captured", "frames_written", "frames_dropped",
-///  "mocap_rate_hz", "mocap_first_frame", "frames": [[video_frame, time_s, mocap_frame], …]}
-struct VideoFrameTable {
-    int version = 1;
-    std::string video;     ///< the video file, relative to the table's folder
-    std::string source;    ///< "/dev/video0" or the file played
-    std::string format;    ///< the negotiated format line
-    int width = 0, height = 0;
-    double fps_nominal = 0;
-    std::int64_t frames_captured = 0, frames_written = 0, frames_dropped = 0;
-    double mocap_rate_hz = 0;
-    std::int64_t mocap_first_frame = 1;
-    std::vector<VideoFrameTime> frames;  ///< one per written frame, in file order
-};
-
-/// The table of a recording against a take: time_s = frame time − first_frame_time_s,
-/// mocap_frame = first_frame + round(time_s × rate_hz), clamped to the take. `table_path`
-/// fixes where `video` is relative to. Throws UsageError for a timeline without frames or rate.
-VideoFrameTable frame_table(const VideoRecordResult& video, const MocapTimeline& mocap,
-                            const std::filesystem::path& table_path);
-/// Writes a table. Throws IoError.
-void write_frame_table(const std::filesystem::path& path, const VideoFrameTable& table);
-/// frame_table + write_frame_table.
+/// The table of a recording against a take (core/video_table.h; the file is read and written
+/// by replay/video_table.h): time_s = frame time − first_frame_time_s, mocap_frame =
+/// first_frame + round(time_s × rate_hz), clamped to the take; `video` is the recording's
+/// file, `table` the table's path. Throws UsageError for a timeline without frames or rate,
+/// or a recording without frames.
+VideoTable frame_table(const VideoRecordResult& video, const MocapTimeline& mocap,
+                       const std::filesystem::path& table_path);
+/// frame_table + replay::write_video_table (the video named relative to the table's folder).
+/// Throws UsageError (as frame_table), IoError.
 void write_frame_table(const std::filesystem::path& path, const VideoRecordResult& video, const MocapTimeline& mocap);
-/// Reads and validates a table. Throws IoError (unreadable), FormatError (one line: what is wrong).
-VideoFrameTable read_frame_table(const std::filesystem::path& path);
-/// The same from text; `name` is the path given in errors.
-VideoFrameTable parse_frame_table(std::string_view json_text, const std::string& name);
 
 }  // namespace mofrag::hardware

@@ -128,11 +128,13 @@ VideoTable read_video_table(const fs::path& path) {
 }
 
 void write_video_table(const fs::path& path, const VideoTable& t) {
-    // Relative to the table's folder when the video lies in it (the usual case: side by side).
-    std::string video = t.video.string();
-    const fs::path dir = path.parent_path();
-    if (t.video.parent_path() == dir || (dir.empty() && !t.video.has_parent_path()))
-        video = t.video.filename().string();
+    // Relative to the table's folder when the video lies in it (the usual case: side by side),
+    // else absolute: read_video_table resolves it against that folder.
+    std::error_code ec;
+    const fs::path v = fs::absolute(t.video, ec).lexically_normal();
+    const fs::path dir = fs::absolute(path, ec).lexically_normal().parent_path();
+    const fs::path rel = v.lexically_relative(dir);
+    const std::string video = !rel.empty() && *rel.begin() != ".." ? rel.string() : v.string();
     nlohmann::json rows = nlohmann::json::array();
     for (const VideoFrameTime& r : t.frames) rows.push_back({r.video_frame, r.time_s, r.mocap_frame});
     const nlohmann::json j{{"version", 1},

@@ -19,7 +19,7 @@ namespace mofrag::replay {
 VideoTable read_video_table(const std::filesystem::path& path);
 
 /// Writes `table` in the same format; `video` is written relative to `path`'s folder when it
-/// lies inside it, else as it is. Throws IoError.
+/// lies inside it, else as an absolute path. Throws IoError.
 void write_video_table(const std::filesystem::path& path, const VideoTable& table);
 
 /// TAKE.video.json for TAKE.c3d (any extension), in the take's folder.

@@ -25,6 +25,8 @@
 #include "hardware/reference_video.h"
 #include "hardware/video.h"
 #include "replay/c3d.h"
+#include "replay/json_file.h"
+#include "replay/video_table.h"
 #include "tests/support/test_support.h"
 
 using namespace mofrag;
@@ -114,8 +116,9 @@ TEST(VideoRecord, TableMapsEveryVideoFrameToTheMocapFrameReceivedThenAndTheMp4Ha
     ASSERT_TRUE(summary.contains("video")) << r.out;
     const auto& jv = summary["video"];
 
-    const VideoFrameTable table = read_frame_table(dir / "take.video.json");
-    EXPECT_EQ(table.video, "take.mp4");
+    const VideoTable table = replay::read_video_table(dir / "take.video.json");
+    EXPECT_EQ(table.video, dir / "take.mp4");
+    EXPECT_EQ(replay::read_json_file(dir / "take.video.json")["video"], "take.mp4");  // named beside the table
     EXPECT_EQ(table.source, clip.string());
     EXPECT_NE(table.format.find("320x240 at 30 fps"), std::string::npos) << table.format;
     EXPECT_EQ(table.width, 320);
@@ -354,7 +357,7 @@ TEST(VideoFrameTable, MapsTimesToNearestMocapFrameClampedAndRoundTrips) {
     v.frames_dropped = 2;
     MocapTimeline m{10.0, 100, 1, 50};
     const auto t = frame_table(v, m, dir / "take.video.json");
-    EXPECT_EQ(t.video, "take.mp4");
+    EXPECT_EQ(t.video, v.file);
     const std::vector<std::int64_t> want = {1, 1, 1, 2, 25, 26, 50};
     ASSERT_EQ(t.frames.size(), want.size());
     for (std::size_t k = 0; k < want.size(); ++k) {
@@ -362,10 +365,10 @@ TEST(VideoFrameTable, MapsTimesToNearestMocapFrameClampedAndRoundTrips) {
         EXPECT_DOUBLE_EQ(t.frames[k].time_s, v.times_s[k] - 10.0);
         EXPECT_EQ(t.frames[k].mocap_frame, want[k]) << k;
     }
-    write_frame_table(dir / "take.video.json", t);
-    const auto back = read_frame_table(dir / "take.video.json");
-    EXPECT_EQ(back.version, 1);
-    EXPECT_EQ(back.video, t.video);
+    // Written and read back by the one table reader (replay/video_table.h).
+    write_frame_table(dir / "take.video.json", v, m);
+    const VideoTable back = replay::read_video_table(dir / "take.video.json");
+    EXPECT_EQ(back.video, dir / "take.mp4");
     EXPECT_EQ(back.source, t.source);
     EXPECT_EQ(back.format, t.format);
     EXPECT_EQ(back.width, 1280);
@@ -377,67 +380,22 @@ TEST(VideoFrameTable, MapsTimesToNearestMocapFrameClampedAndRoundTrips) {
     EXPECT_EQ(back.mocap_rate_hz, 100);
     EXPECT_EQ(back.mocap_first_frame, 1);
     ASSERT_EQ(back.frames.size(), t.frames.size());
-    for (std::size_t k = 0; k < t.frames.size(); ++k) {
-        EXPECT_EQ(back.frames[k].video_frame, t.frames[k].video_frame);
-        EXPECT_EQ(back.frames[k].time_s, t.frames[k].time_s);  // exact: shortest round-trip digits
-        EXPECT_EQ(back.frames[k].mocap_frame, t.frames[k].mocap_frame);
-    }
+    for (std::size_t k = 0; k < t.frames.size(); ++k) EXPECT_EQ(back.frames[k], t.frames[k]);  // exact: shortest round-trip digits
     // The documented keys, as another program reads them.
     const auto j = nlohmann::json::parse(test::read_file(dir / "take.video.json"));
     for (const char* key : {"version", "video", "source", "format", "width", "height", "fps_nominal", "frames_captured",
                             "frames_written", "frames_dropped", "mocap_rate_hz", "mocap_first_frame", "frames"})
         EXPECT_TRUE(j.contains(key)) << key;
     EXPECT_EQ(j.size(), 13u);
+    EXPECT_EQ(j["video"], "take.mp4");
     EXPECT_EQ(j["frames"][3], nlohmann::json::parse("[3, " + nlohmann::json(v.times_s[3] - 10.0).dump() + ", 2]"));
 
-    // A video in another folder is named relative to the table.
+    // A video in a folder below the table's is named relative to it, and read back there.
     v.file = dir / "video" / "take.mp4";
-    EXPECT_EQ(frame_table(v, m, dir / "take.video.json").video, "video/take.mp4");
+    write_frame_table(dir / "sub.video.json", v, m);
+    EXPECT_EQ(nlohmann::json::parse(test::read_file(dir / "sub.video.json"))["video"], "video/take.mp4");
+    EXPECT_EQ(replay::read_video_table(dir / "sub.video.json").video, dir / "video" / "take.mp4");
     EXPECT_THROW(frame_table(v, MocapTimeline{0, 0, 1, 50}, dir / "x.json"), UsageError);
-}
-
-TEST(VideoFrameTable, CorruptTablesAreRefusedWithOneLine) {
-    const auto dir = test::temp_dir("video_table_bad");
-    const std::string good = R"({"version": 1, "video": "t.mp4", "source": "clip.mp4", "format": "f", "width": 320,
-        "height": 240, "fps_nominal": 30, "frames_captured": 3, "frames_written": 2, "frames_dropped": 1,
-        "mocap_rate_hz": 120, "mocap_first_frame": 1, "frames": [[0, 0.01, 2], [1, 0.04, 6]]})";
-    test::write_file(dir / "good.json", good);
-    EXPECT_EQ(read_frame_table(dir / "good.json").frames.size(), 2u);
-    auto edit = [&](const std::string& from, const std::string& to) {
-        std::string s = good;
-        const auto at = s.find(from);
-        EXPECT_NE(at, std::string::npos) << from;
-        return s.replace(at, from.size(), to);
-    };
-    const std::vector<std::pair<std::string, std::string>> cases = {
-        {good.substr(0, 120), "not valid JSON"},
-        {"[]", "not a JSON object"},
-        {edit("\"version\": 1", "\"version\": 2"), "\"version\" must be 1"},
-        {edit("\"video\": \"t.mp4\", ", ""), "\"video\" is missing"},
-        {edit("\"width\": 320", "\"width\": -320"), "\"width\" must be an integer"},
-        {edit("\"fps_nominal\": 30", "\"fps_nominal\": 0"), "\"fps_nominal\" must be a number > 0"},
-        {edit("\"frames_captured\": 3", "\"frames_captured\": 4"), "must be frames_written + frames_dropped"},
-        {edit("[[0, 0.01, 2], [1, 0.04, 6]]", "[[0, 0.01, 2]]"), "\"frames\" has 1 rows, frames_written says 2"},
-        {edit("[1, 0.04, 6]", "[2, 0.04, 6]"), "frames[1]: video_frame is 2, expected 1"},
-        {edit("[1, 0.04, 6]", "[1, 0.001, 6]"), "frames[1]: time_s goes back"},
-        {edit("[1, 0.04, 6]", "[1, 0.04, 0]"), "frames[1]: mocap_frame 0 is before mocap_first_frame 1"},
-        {edit("[1, 0.04, 6]", "[1, \"0.04\", 6]"), "frames[1] must be [video_frame, time_s, mocap_frame]"},
-        {edit("\"mocap_rate_hz\": 120", "\"mocap_rate_hz\": null"), "\"mocap_rate_hz\" must be a number > 0"},
-    };
-    for (std::size_t k = 0; k < cases.size(); ++k) {
-        const auto path = dir / ("bad" + std::to_string(k) + ".video.json");
-        test::write_file(path, cases[k].first);
-        try {
-            read_frame_table(path);
-            ADD_FAILURE() << "accepted: " << cases[k].first;
-        } catch (const FormatError& e) {
-            const std::string what = e.what();
-            EXPECT_NE(what.find(cases[k].second), std::string::npos) << what;
-            EXPECT_EQ(what.rfind(path.string(), 0), 0u) << what;
-            EXPECT_EQ(what.find('\n'), std::string::npos) << what;
-        }
-    }
-    EXPECT_THROW(read_frame_table(dir / "missing.video.json"), IoError);
 }
 
 TEST(VideoMode, ParsesSizeAndRate) {
@@ -483,7 +441,7 @@ TEST(ReferenceVideo, RecordsEachTakeBesideItAndLeavesNothingForTakesNotKept) {
         ASSERT_EQ(tv.table, dir / (std::string(name) + ".video.json"));
         EXPECT_EQ(tv.video.file, dir / (std::string(name) + ".mp4"));
         EXPECT_GT(tv.video.frames_written, 20);
-        const VideoFrameTable table = read_frame_table(tv.table);
+        const VideoTable table = replay::read_video_table(tv.table);
         ASSERT_EQ(static_cast<std::int64_t>(table.frames.size()), tv.video.frames_written);
         for (std::size_t k = 0; k < table.frames.size(); ++k) {
             const double t = tv.video.times_s[k] - m.first_frame_time_s;

@@ -17,7 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "hardware/video.h"
+#include "replay/video_table.h"
 #include "replay/c3d.h"
 #include "replay/wav.h"
 #include "tests/support/test_support.h"
@@ -559,8 +559,8 @@ TEST(Session, ReferenceVideoIsRecordedWithEachTake) {
         SCOPED_TRACE(name);
         const auto frames = t["frames"].get<std::int64_t>();
         ASSERT_TRUE(fs::exists(dir / "c" / (name + ".video.json"))) << r.err;
-        const hardware::VideoFrameTable table = hardware::read_frame_table(dir / "c" / (name + ".video.json"));
-        EXPECT_EQ(table.video, name + ".mp4");
+        const VideoTable table = replay::read_video_table(dir / "c" / (name + ".video.json"));
+        EXPECT_EQ(table.video, dir / "c" / (name + ".mp4"));
         EXPECT_EQ(table.mocap_rate_hz, 120);
         ASSERT_EQ(static_cast<std::int64_t>(table.frames.size()), table.frames_written);
         ASSERT_EQ(table.frames_written, t["video_frames"].get<std::int64_t>());
