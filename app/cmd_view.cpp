@@ -10,7 +10,9 @@
 #include "app/session_args.h"
 #include "capture/vicon_client.h"
 #include "core/error.h"
+#include "core/clock.h"
 #include "hardware/hid.h"
+#include "hardware/reference_video.h"
 #include "hardware/trigger.h"
 #include "live/faces.h"
 #include "live/player.h"
@@ -233,9 +235,41 @@ int run_view(const ViewArgs& a) {
     }
     if (!a.session.trigger.empty() && a.feed.empty())
         throw UsageError("--trigger needs --feed HOST[:PORT] (a pedal starts and stops recordings of a live feed)");
+    if (!a.session.video.empty() && a.feed.empty())
+        throw UsageError("--video needs --feed HOST[:PORT] (the reference video is recorded beside recordings of a live feed)");
+    if (!a.session.video_size.empty() && a.session.video.empty()) throw UsageError("--video-size needs --video");
     if (!a.feed.empty()) {
         auto [host, port] = capture::parse_feed_address(a.feed);
         live::PlayerOptions po = player_options(a, "feed " + a.feed);
+        // The reference video opens before the window (a missing camera is the one line the
+        // user sees) and records beside each recording, on the clock the feed is stamped on.
+        SteadyClock clock;
+        po.clock = &clock;
+        std::unique_ptr<hardware::ReferenceVideo> video;
+        nlohmann::json videos = nlohmann::json::array();
+        if (!a.session.video.empty()) {
+            if (!a.record.empty() && std::filesystem::path(a.session.video) == hardware::ReferenceVideo::video_path_for(a.record))
+                throw UsageError("--video " + a.session.video + " would be overwritten by the recording");
+            video = std::make_unique<hardware::ReferenceVideo>(
+                a.session.video, clock,
+                a.session.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(a.session.video_size));
+            po.record_hooks.started = [&video](const std::filesystem::path& take) {
+                video->start(take);
+                if (!video->note().empty()) std::fprintf(stderr, "mofrag: view: %s\n", video->note().c_str());
+            };
+            po.record_hooks.stopped = [&video, &videos](const live::RecordedTake& t) {
+                const hardware::TakeVideo tv = video->finish({t.first_frame_time_s, t.rate_hz, t.first_frame, t.frames});
+                if (!tv.problem.empty()) std::fprintf(stderr, "mofrag: view: %s: video: %s\n", t.path.c_str(), tv.problem.c_str());
+                videos.push_back({{"take", t.path.string()},
+                                  {"file", tv.video.file.string()},
+                                  {"table", tv.table.string()},
+                                  {"frames_captured", tv.video.frames_captured},
+                                  {"frames_written", tv.video.frames_written},
+                                  {"frames_dropped", tv.video.frames_dropped},
+                                  {"frames_lost", tv.video.frames_lost},
+                                  {"error", tv.problem}});
+            };
+        }
         // A pedal fails at once, before the window opens; its buttons record and mark.
         if (!a.session.trigger.empty()) {
             const std::shared_ptr<hardware::UsbTrigger> trigger = open_trigger(a.session.trigger);
@@ -253,7 +287,15 @@ int run_view(const ViewArgs& a) {
         player.start();
         const viewer::ViewerSummary s = v.run(&player);
         player.stop();
-        print_summary(a, s, player, nlohmann::json::object());
+        nlohmann::json extra = nlohmann::json::object();
+        if (video) extra["videos"] = videos;
+        print_summary(a, s, player, extra);
+        if (!a.json)
+            for (const auto& j : videos)
+                if (j["frames_written"].get<std::int64_t>() > 0)
+                    std::printf("recorded video: %s (%lld frames), %s\n", j["file"].get<std::string>().c_str(),
+                                static_cast<long long>(j["frames_written"].get<std::int64_t>()),
+                                j["table"].get<std::string>().c_str());
         return 0;
     }
     live::TakeInput in = live::load_take_input(a.input);

@@ -56,15 +56,16 @@ private:
 Player::Player(Take take, PlayerOptions options, Publish publish, PlaybackClock* audio, std::string audio_line)
     : options_(std::move(options)),
       publish_(std::move(publish)),
-      wall_(&clock_),
+      clock_(options_.clock ? options_.clock : &own_clock_),
+      wall_(clock_),
       playback_(audio ? audio : &wall_),
       audio_line_(std::move(audio_line)),
-      record_(options_.record_dir, options_.record_path) {
+      record_(options_.record_dir, options_.record_path, false, options_.record_hooks) {
     if (take.frames.empty()) throw Error(options_.source + ": the take has no frames");
     if (!(take.rate_hz > 0)) take.rate_hz = 60;
     if (options_.face && !options_.face_source.empty())
         require_face_markers(*options_.face, take.layout, options_.source, options_.face_source);
-    engine_ = make_engine(take.layout, take.rate_hz, options_.engine, options_.face, &clock_, &face_note_);
+    engine_ = make_engine(take.layout, take.rate_hz, options_.engine, options_.face, clock_, &face_note_);
     if (engine_->face()) check_take_on_face(engine_->face()->binding(), take);  // not a torn head
     take_ = std::move(take);
 }
@@ -72,10 +73,11 @@ Player::Player(Take take, PlayerOptions options, Publish publish, PlaybackClock*
 Player::Player(std::string host, int port, PlayerOptions options, Publish publish)
     : options_(std::move(options)),
       publish_(std::move(publish)),
-      wall_(&clock_),
+      clock_(options_.clock ? options_.clock : &own_clock_),
+      wall_(clock_),
       host_(std::move(host)),
       port_(port),
-      record_(options_.record_dir, options_.record_path) {}
+      record_(options_.record_dir, options_.record_path, false, options_.record_hooks) {}
 
 Player::~Player() { stop(); }
 
@@ -138,13 +140,13 @@ void Player::run_take() {
     pacing.paced = true;
     pacing.clock = &timeline;
     pacing.origin_s = 0;  // row 0 is due at playback second 0
-    pacing.stamp_clock = &clock_;
+    pacing.stamp_clock = clock_;
     TakeSource source(take, pacing);
     std::int64_t shown = -1;
     bool playing = playing_.load();
     double speed = speed_.load();
     // Frames per wall second, over about a second, for the panel.
-    double rate_t0 = clock_.now_s(), measured_hz = 0;
+    double rate_t0 = clock_->now_s(), measured_hz = 0;
     std::int64_t rate_frames = 0;
     playback_->set_speed(speed);
     playback_->seek(0);
@@ -201,7 +203,7 @@ void Player::run_take() {
             std::this_thread::sleep_for(std::chrono::milliseconds(5));
         }
         if (f) {
-            const double now = clock_.now_s();
+            const double now = clock_->now_s();
             ++rate_frames;
             if (now - rate_t0 >= 1.0) {
                 measured_hz = static_cast<double>(rate_frames) / (now - rate_t0);
@@ -232,7 +234,7 @@ void Player::run_take() {
 }
 
 void Player::run_feed() {
-    auto client = open_feed(host_, port_, &clock_, nullptr, [](const std::string&) {});
+    auto client = open_feed(host_, port_, clock_, nullptr, [](const std::string&) {});
     std::string source = "feed ";  // appended piecewise: operator+ chains trip a GCC 12 -Wrestrict false positive
     source.append(host_).append(":").append(std::to_string(port_));
     while (!stop_ && !client->wait_ready(0.2)) {
@@ -244,7 +246,7 @@ void Player::run_feed() {
     if (!first) return;
     {
         std::string note;
-        engine_ = make_engine(client->layout(), client->rate_hz(), options_.engine, options_.face, &clock_, &note);
+        engine_ = make_engine(client->layout(), client->rate_hz(), options_.engine, options_.face, clock_, &note);
         std::lock_guard lock(mutex_);
         face_note_ = note;
     }
@@ -256,7 +258,7 @@ void Player::run_feed() {
         const capture::ClientStats cs = client->stats();
         v.feed.source = source;
         v.feed.live = true;
-        v.feed.rate_hz = rate.update(clock_.now_s(), static_cast<std::int64_t>(cs.frames));
+        v.feed.rate_hz = rate.update(clock_->now_s(), static_cast<std::int64_t>(cs.frames));
         v.feed.connected = client->connected();
         v.feed.nominal_rate_hz = client->rate_hz();
         v.feed.received = static_cast<std::int64_t>(cs.frames);
@@ -271,7 +273,7 @@ void Player::run_feed() {
     add_sinks(engine, *view_);
     // Frames queued while the face was being set up are processed but left out of the
     // latency figures: they measure the set-up, not the live path.
-    const double ready = clock_.now_s();
+    const double ready = clock_->now_s();
     stats_.count_latency_from(ready);
     view_->count_latency_from(ready);
     ready_ = true;

@@ -54,6 +54,11 @@ struct PlayerOptions {
     /// Polled on the player's thread between frames (never blocking): commands from a pedal,
     /// "toggle" / "start" / "stop" the recording, "mark" (a C3D event in the recording).
     std::function<std::vector<std::string>()> commands;
+    /// Told when a recording starts and stops (the reference video beside it).
+    RecordHooks record_hooks;
+    /// The clock frames are stamped on (not owned; outlives the player); null: the player's
+    /// own. A companion recording on the same clock shares the feed's time base.
+    const Clock* clock = nullptr;
 };
 
 class Player final : public ViewController {
@@ -99,7 +104,8 @@ private:
 
     PlayerOptions options_;
     Publish publish_;
-    SteadyClock clock_;
+    SteadyClock own_clock_;
+    const Clock* clock_;
     // take
     std::optional<Take> take_;
     std::unique_ptr<Engine> engine_;

@@ -21,8 +21,8 @@ fs::path recording_path(const fs::path& dir) {
     return p;
 }
 
-RecordSink::RecordSink(fs::path dir, std::optional<fs::path> fixed_path, bool on)
-    : dir_(std::move(dir)), fixed_(std::move(fixed_path)), requested_(on) {}
+RecordSink::RecordSink(fs::path dir, std::optional<fs::path> fixed_path, bool on, RecordHooks hooks)
+    : dir_(std::move(dir)), fixed_(std::move(fixed_path)), requested_(on), hooks_(std::move(hooks)) {}
 
 RecordSink::~RecordSink() { close(); }
 
@@ -42,14 +42,35 @@ std::string RecordSink::error() const {
 }
 
 void RecordSink::close() noexcept {
+    if (!recorder_) return;
     try {
-        if (recorder_) recorder_->close();
+        recorder_->close();
     } catch (const std::exception& e) {
         std::lock_guard lock(mutex_);
         error_ = e.what();
     }
+    RecordedTake t;
+    {
+        std::lock_guard lock(mutex_);
+        t.path = path_;
+        t.error = error_;
+    }
+    const capture::RecorderStats& st = recorder_->stats();
+    t.first_frame = st.first_frame;
+    t.frames = st.frames;
+    t.rate_hz = st.rate_hz > 0 ? st.rate_hz : rate_hz_;
+    t.first_frame_time_s = first_frame_time_.time_s().value_or(0);
+    if (!first_frame_time_.time_s()) t.frames = 0;
     recorder_.reset();
     open_.store(false);
+    if (hooks_.stopped) {
+        try {
+            hooks_.stopped(t);
+        } catch (const std::exception& e) {
+            std::lock_guard lock(mutex_);
+            if (error_.empty()) error_ = e.what();
+        }
+    }
 }
 
 void RecordSink::frame(const EngineFrame& f) noexcept {
@@ -63,7 +84,9 @@ void RecordSink::frame(const EngineFrame& f) noexcept {
             {
                 std::lock_guard lock(mutex_);
                 path_ = p.string();
+                error_.clear();
             }
+            first_frame_time_.reset();
             frames_.store(0);
             marks_.store(0);
             marks_requested_.store(0);
@@ -73,7 +96,16 @@ void RecordSink::frame(const EngineFrame& f) noexcept {
             return;
         }
         if (recorder_) {
+            if (frames_.load() == 0 && hooks_.started) {
+                try {
+                    hooks_.started(fs::path(path()));
+                } catch (const std::exception& e) {
+                    std::lock_guard lock(mutex_);
+                    error_ = e.what();  // the take goes on without its companion
+                }
+            }
             recorder_->append(f.pipeline->raw, *layout_, rate_hz_);
+            first_frame_time_.add(f.pipeline->raw.index, f.pipeline->raw.receive_time_s, rate_hz_);
             frames_.fetch_add(1);
             for (int m = marks_requested_.exchange(0); m > 0; --m)
                 if (recorder_->mark() >= 0) marks_.fetch_add(1);

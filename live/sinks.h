@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 
+#include "capture/first_frame_time.h"
 #include "core/view_state.h"
 #include "live/engine.h"
 #include "live/stats.h"
@@ -29,11 +30,31 @@ std::filesystem::path recording_path(const std::filesystem::path& dir);
 /// Records the raw frames (as received, capture space) to C3D while switched on. The switch
 /// may be flipped from any thread; a file is opened on the first frame after it goes on and
 /// closed when it goes off. A write error stops the recording and is kept in error().
+/// A recording the sink wrote, as told to RecordHooks::stopped.
+struct RecordedTake {
+    std::filesystem::path path;         ///< the C3D file
+    std::int64_t first_frame = 1;       ///< its first frame number
+    std::int64_t frames = 0;            ///< frames in it (0: nothing was kept)
+    double rate_hz = 0;                 ///< its rate, Hz
+    /// When its first frame happened on the feed's receive clock, s (capture::FirstFrameTime).
+    double first_frame_time_s = 0;
+    std::string error;                  ///< why the recording stopped early ("" if it did not)
+};
+
+/// What a companion recording (the reference video beside the take) is told, on the thread
+/// that runs the engine. A hook that throws stops nothing: what it says becomes error().
+struct RecordHooks {
+    /// A recording of `path` starts, at its first frame (before the frame is written).
+    std::function<void(const std::filesystem::path& path)> started;
+    /// It ended and the file is closed.
+    std::function<void(const RecordedTake& take)> stopped;
+};
+
 class RecordSink final : public Sink {
 public:
     /// Files go to `dir` (recording_path) or, when given, always to `fixed_path`.
     RecordSink(std::filesystem::path dir, std::optional<std::filesystem::path> fixed_path = std::nullopt,
-               bool on = false);
+               bool on = false, RecordHooks hooks = {});
     ~RecordSink() override;
     void request(bool on) { requested_.store(on); }
     /// A mark in the recording at the next frame (any thread): a C3D event "Mark" in the file.
@@ -56,6 +77,8 @@ private:
     std::optional<std::filesystem::path> fixed_;
     std::atomic<bool> requested_{false}, open_{false};
     std::unique_ptr<capture::Recorder> recorder_;
+    RecordHooks hooks_;
+    capture::FirstFrameTime first_frame_time_;
     const MarkerLayout* layout_ = nullptr;
     double rate_hz_ = 60;
     std::atomic<std::int64_t> frames_{0};

@@ -95,6 +95,64 @@ TEST(LiveSinks, RecorderWritesTheRawFramesWhileSwitchedOn) {
     EXPECT_TRUE(rec.error().empty());
 }
 
+// The hooks a companion recording (the reference video) follows: told the file at the first
+// frame of each recording, and when it closed its first frame number, length, rate and the
+// clock time of its first frame: the least-delayed frame of its first second (frames 1/120 s
+// apart, received 4 ms late, one of them only 1 ms late, one 1 ms late after the first second).
+TEST(LiveSinks, RecorderTellsItsHooksWhereEachRecordingStartsAndEnds) {
+    const fs::path dir = test::temp_dir("live_record_hooks");
+    test::RigTake rt = test::rig_take(rig(), 400, 120);
+    for (std::size_t k = 0; k < rt.take.frames.size(); ++k) {
+        const double late = k == 60 ? 0.001 : k == 200 ? 0.001 : 0.004;
+        rt.take.frames[k].receive_time_s = 5.0 + static_cast<double>(k) / 120 + late;
+    }
+    ManualClock clock;
+    live::Engine engine(rt.take.layout, rt.take.rate_hz, {}, nullptr, &clock);
+    std::vector<std::string> events;
+    std::vector<live::RecordedTake> stopped;
+    live::RecordHooks hooks;
+    hooks.started = [&](const fs::path& p) { events.push_back("started " + p.filename().string()); };
+    hooks.stopped = [&](const live::RecordedTake& t) {
+        events.push_back("stopped " + t.path.filename().string());
+        stopped.push_back(t);
+    };
+    live::RecordSink rec(dir, dir / "take.c3d", false, hooks);
+    engine.add_sink(&rec);
+    rec.begin(engine);
+    for (int k = 0; k < 400; ++k) {
+        if (k == 20 || k == 320) rec.request(true);
+        if (k == 300) rec.request(false);
+        if (k == 21) {
+            EXPECT_EQ(events.size(), 1u);  // at the recording's first frame
+        }
+        engine.process(rt.take.frames[static_cast<size_t>(k)]);
+    }
+    rec.end();
+    ASSERT_EQ(events, (std::vector<std::string>{"started take.c3d", "stopped take.c3d", "started take.c3d", "stopped take.c3d"}));
+    ASSERT_EQ(stopped.size(), 2u);
+    EXPECT_EQ(stopped[0].first_frame, rt.take.frames[20].index);
+    EXPECT_EQ(stopped[0].frames, 280);
+    EXPECT_EQ(stopped[0].rate_hz, 120);
+    EXPECT_NEAR(stopped[0].first_frame_time_s, 5.0 + 20.0 / 120 + 0.001, 1e-9);  // frame 60's delay
+    EXPECT_TRUE(stopped[0].error.empty());
+    EXPECT_EQ(stopped[1].first_frame, rt.take.frames[320].index);
+    EXPECT_EQ(stopped[1].frames, 80);
+    EXPECT_NEAR(stopped[1].first_frame_time_s, 5.0 + 320.0 / 120 + 0.004, 1e-9);
+    // A hook that throws stops nothing: the recording is written, and says why.
+    live::RecordHooks bad;
+    bad.started = [](const fs::path&) { throw IoError("cam.mp4", "cannot write the video"); };
+    live::RecordSink rec2(dir, dir / "take2.c3d", false, bad);
+    live::Engine engine2(rt.take.layout, rt.take.rate_hz, {}, nullptr, &clock);
+    engine2.add_sink(&rec2);
+    rec2.begin(engine2);
+    rec2.request(true);
+    for (int k = 0; k < 30; ++k) engine2.process(rt.take.frames[static_cast<size_t>(k)]);
+    rec2.end();
+    EXPECT_EQ(rec2.frames(), 30);
+    EXPECT_NE(rec2.error().find("cam.mp4: cannot write the video"), std::string::npos) << rec2.error();
+    EXPECT_EQ(replay::read_take(dir / "take2.c3d").frame_count(), 30);
+}
+
 TEST(LiveSinks, PointCacheHoldsTheDeformedFaceOfEveryFrame) {
     const fs::path dir = test::temp_dir("live_pc2");
     // Clean head-space markers of known expressions: the mesh at each frame is the deformer's

@@ -3,10 +3,16 @@
 // video" panel (screenshots under Xvfb). The videos are generated so that every frame shows
 // its own index (coded_video.h); the expected frame at each instant comes from the table's
 // formula, not from the code under test.
+#include <signal.h>
+#include <sys/wait.h>
+
 #include <gtest/gtest.h>
 #include <stb_image.h>
 
+#include <algorithm>
+#include <chrono>
 #include <nlohmann/json.hpp>
+#include <thread>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -396,4 +402,106 @@ TEST(ReferenceVideoEndToEnd, WhatRecordWritesViewAndRenderShow) {
         EXPECT_EQ(test::read_code(load_png(dir / "frames" / name), 320, 60, 320, 240), code[static_cast<size_t>(want)])
             << name << ": take frame " << first + row << ", file frame " << want;
     }
+}
+
+namespace {
+
+// `mofrag serve TAKE --port 0 --loop` in the background; the port it bound.
+struct Serve {
+    pid_t pid = -1;
+    int port = 0;
+    explicit Serve(const fs::path& take) {
+        const auto log = test::temp_dir("refv_serve") / "serve.log";
+        const auto r = test::run_command(bin() + " serve " + take.string() + " --port 0 --loop > " + log.string() +
+                                         " 2>&1 & echo $!");
+        pid = std::stoi(r.out);
+        for (int i = 0; i < 200 && port == 0; ++i) {
+            const std::string text = test::read_file(log);
+            const auto at = text.find("127.0.0.1:");
+            if (at != std::string::npos) port = std::atoi(text.c_str() + at + 10);
+            if (port == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+    }
+    ~Serve() {
+        if (pid > 0) {
+            kill(pid, SIGTERM);
+            waitpid(pid, nullptr, 0);
+        }
+    }
+    std::string feed() const { return "127.0.0.1:" + std::to_string(port); }
+};
+
+}  // namespace
+
+// `view --feed … --video CLIP`: a clip made by ffmpeg is the camera while the monitor's record
+// button records a served feed. Beside the recording: its video and table. Every row maps its
+// video frame to the mocap frame of its time on the recording's timeline (first frame + time ×
+// rate, within one frame), the rows span the recording, and ffprobe finds as many frames in
+// the MP4 as the table has rows.
+TEST(ReferenceVideoEndToEnd, MonitorRecordingOfAFeedRecordsTheVideoBesideIt) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = test::temp_dir("refv_view_feed");
+    replay::write_c3d(dir / "served.c3d", face_take(1));
+    const auto ff = test::run_command("ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc=size=320x240:rate=30 -t 20 "
+                                      "-pix_fmt yuv420p " + (dir / "clip.mp4").string());
+    ASSERT_EQ(ff.exit_code, 0) << ff.err;
+    Serve server(dir / "served.c3d");
+    ASSERT_GT(server.port, 0);
+    const auto r = test::run_command(bin() + " view --feed " + server.feed() + " --video " + (dir / "clip.mp4").string() +
+                                     " --record " + (dir / "rec.c3d").string() +
+                                     " --record-after-frames 10 --exit-after-frames 150 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    ASSERT_EQ(j["videos"].size(), 1u) << r.out;
+    const auto& jv = j["videos"][0];
+    EXPECT_EQ(jv["take"], (dir / "rec.c3d").string());
+    EXPECT_EQ(jv["file"], (dir / "rec.mp4").string());
+    EXPECT_EQ(jv["error"], "");
+    EXPECT_EQ(r.err.find("video"), std::string::npos) << r.err;
+
+    const Take rec = replay::read_c3d(dir / "rec.c3d");
+    ASSERT_GT(rec.frame_count(), 30);
+    const VideoTable table = replay::read_video_table(dir / "rec.video.json");
+    EXPECT_EQ(table.video, dir / "rec.mp4");
+    EXPECT_EQ(table.mocap_first_frame, rec.first_frame);
+    EXPECT_EQ(table.mocap_rate_hz, rec.rate_hz);
+    EXPECT_EQ(table.width, 320);
+    ASSERT_EQ(static_cast<std::int64_t>(table.frames.size()), table.frames_written);
+    EXPECT_EQ(jv["frames_written"], table.frames_written);
+    const double duration = static_cast<double>(rec.frame_count()) / rec.rate_hz;
+    // About 30 video frames a second of the recording.
+    EXPECT_NEAR(static_cast<double>(table.frames_written), duration * 30, duration * 30 / 4 + 3);
+    const std::int64_t last = rec.first_frame + rec.frame_count() - 1;
+    for (const auto& row : table.frames) {
+        const double at = static_cast<double>(rec.first_frame) + row.time_s * rec.rate_hz;
+        const double nearest = std::clamp(at, static_cast<double>(rec.first_frame), static_cast<double>(last));
+        EXPECT_LE(std::abs(static_cast<double>(row.mocap_frame) - nearest), 1.0)
+            << "video frame " << row.video_frame << " at " << row.time_s << " s";
+    }
+    // The video starts with the recording's first frame and ends with its last.
+    EXPECT_GE(table.frames.front().time_s, -0.1);
+    EXPECT_LE(table.frames.front().time_s, 0.1);
+    EXPECT_LE(table.frames.back().time_s, duration + 0.1);
+    EXPECT_GE(table.frames.back().time_s, duration - 0.2);
+    const auto probe = test::run_command("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                                         "stream=nb_read_frames -of csv=p=0 " + (dir / "rec.mp4").string());
+    ASSERT_EQ(probe.exit_code, 0) << probe.err;
+    EXPECT_EQ(std::stoll(probe.out), table.frames_written);
+}
+
+// A video that does not open is one line before any window or connection, and nothing is
+// written; --video without --feed is a usage error.
+TEST(ReferenceVideoEndToEnd, MonitorVideoThatDoesNotOpenIsOneLineAndNothingWritten) {
+    const fs::path dir = test::temp_dir("refv_view_feed_bad");
+    for (const std::string& spec : {(dir / "missing.mp4").string(), std::string("/dev/video99")}) {
+        const auto r = test::run_command(bin() + " view --feed 127.0.0.1:9 --video " + spec + " --record " +
+                                         (dir / "rec.c3d").string());
+        EXPECT_EQ(r.exit_code, 1) << r.err;
+        EXPECT_EQ(lines(r.err), 1) << r.err;
+        EXPECT_EQ(r.err.rfind("mofrag: " + spec + ": ", 0), 0u) << r.err;
+        EXPECT_TRUE(fs::is_empty(dir)) << spec;
+    }
+    const auto t = test::run_command(bin() + " view " + (dir / "take.c3d").string() + " --video " + (dir / "clip.mp4").string());
+    EXPECT_EQ(t.exit_code, 2) << t.err;
+    EXPECT_NE(t.err.find("--video needs --feed"), std::string::npos) << t.err;
 }
