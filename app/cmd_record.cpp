@@ -6,6 +6,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "app/commands.h"
 #include "app/feed_args.h"
@@ -13,7 +14,9 @@
 #include "capture/feed_stop.h"
 #include "core/clock.h"
 #include "core/error.h"
+#include "hardware/hid.h"
 #include "hardware/reference_video.h"
+#include "hardware/trigger.h"
 
 namespace mofrag::app {
 
@@ -24,6 +27,7 @@ struct RecordArgs : FeedArgs {
     std::string raw;
     std::string video;       ///< /dev/videoN or a video file; empty: no video
     std::string video_size;  ///< WxH@FPS for a camera
+    std::string trigger;     ///< VID:PID[:MAP.json]: a pedal starts, stops and marks the take
     bool json = false;
 };
 
@@ -40,6 +44,23 @@ int run_record(const RecordArgs& a) {
     // Markers and video are stamped on this one clock, so the table can put them side by side.
     SteadyClock clock;
     o.client.clock = &clock;
+    // A pedal fails at once, before the feed is reached, and nothing is recorded without it.
+    std::shared_ptr<hardware::UsbTrigger> trigger;
+    if (!a.trigger.empty()) {
+        std::string why;
+        if (!o.valid(&why)) throw UsageError(why);
+        const hardware::TriggerSpec spec = hardware::parse_trigger_spec(a.trigger);
+        trigger = std::make_shared<hardware::UsbTrigger>(
+            spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
+        o.wait_for_start = true;
+        o.commands = [trigger] {
+            for (const auto& m : trigger->messages()) std::fprintf(stderr, "mofrag: record: %s\n", m.c_str());
+            std::vector<std::string> out;
+            for (hardware::TriggerAction act : trigger->poll()) out.emplace_back(hardware::action_name(act));
+            return out;
+        };
+        if (!a.json) std::fprintf(stderr, "mofrag record: waiting for trigger %s to start the take\n", trigger->id().c_str());
+    }
     std::unique_ptr<hardware::ReferenceVideo> video;
     if (!a.video_size.empty() && a.video.empty()) throw UsageError("--video-size needs --video");
     if (!a.video.empty()) {
@@ -82,6 +103,10 @@ int run_record(const RecordArgs& a) {
         j["skipped"] = r.skipped;
         j["segments"] = r.segments;
         j["outage_frames"] = r.outage_frames;
+        if (trigger) {
+            j["trigger"] = {{"device", trigger->id()}, {"started", s.started}, {"stopped", s.stopped_by_command},
+                            {"marks", s.marks}};
+        }
         if (s.raw) {
             j["raw_records"] = s.raw_records;
             j["raw_failures"] = s.raw_failures;
@@ -105,6 +130,9 @@ int run_record(const RecordArgs& a) {
         if (r.segments > 1)
             std::cout << "; " << r.segments << " segments, " << r.outage_frames << " outage frames occluded";
         std::cout << "); " << capture::summary_line(s.feed) << '\n';
+        if (trigger)
+            std::cout << "mofrag record: trigger " << trigger->id() << ": " << s.marks << " marks"
+                      << (s.stopped_by_command ? ", stopped by the trigger" : "") << '\n';
         if (video && vr.frames_written > 0)
             std::cout << "mofrag record: " << vr.file.string() << ": " << vr.frames_written << " video frames ("
                       << vr.frames_dropped << " dropped by the encoder, " << vr.frames_lost << " lost by the source); "
@@ -113,6 +141,10 @@ int run_record(const RecordArgs& a) {
     if (s.raw_failures > 0) {
         std::fprintf(stderr, "mofrag: %s: cannot write the raw session log: %s; recording stopped\n", a.raw.c_str(),
                      s.raw_error.empty() ? "write failed" : s.raw_error.c_str());
+        return 1;
+    }
+    if (!s.started) {
+        std::fprintf(stderr, "mofrag: record: trigger %s never started the take; nothing recorded\n", a.trigger.c_str());
         return 1;
     }
     if (r.frames == 0) {
@@ -138,6 +170,9 @@ void add_record_command(CLI::App& app, Run& run) {
                     "record reference video from a camera (/dev/videoN) or a video file played as one: TAKE.mp4 and "
                     "its frame-time table TAKE.video.json beside --out");
     sub->add_option("--video-size", a->video_size, "camera format WxH@FPS, WxH or @FPS (default: the camera's own)");
+    sub->add_option("--trigger", a->trigger,
+                    "USB HID pedal or button box VID:PID[:MAP.json]: the take starts at its start (or toggle), ends at "
+                    "its stop (or toggle) and mark puts a C3D event in it (see `mofrag devices`)");
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([a, &run] { run = [a] { return run_record(*a); }; });
 }

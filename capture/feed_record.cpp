@@ -22,6 +22,7 @@ bool FeedRecordOptions::valid(std::string* why) const {
     if (out.empty()) return bad("--out is required");
     if (frames < 0 || !(seconds >= 0) || !(idle_s >= 0)) return bad("--frames, --seconds and --idle must be ≥ 0");
     if (!raw.empty() && raw == out) return bad("--raw and --out must be different files");
+    if (wait_for_start && !commands) return bad("waiting for a start needs the commands that give it");
     return client.valid(why);
 }
 
@@ -51,6 +52,24 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     std::optional<double> first_receive_s;
     FirstFrameTime first_frame_time;
     bool restarted = false;
+    bool recording = !options.wait_for_start, stop_command = false;
+    std::int64_t marks_wanted = 0, marks = 0;
+    auto t_start = t0;  // where --seconds counts from: the take's start when waiting for it
+    auto poll_commands = [&] {
+        if (!options.commands) return;
+        for (const std::string& c : options.commands()) {
+            if (c == "start" || (c == "toggle" && !recording)) {
+                if (!recording && !stop_command) {
+                    recording = true;
+                    t_start = clock::now();
+                }
+            } else if (c == "stop" || c == "toggle") {
+                if (recording) stop_command = true;
+            } else if (c == "mark") {
+                if (recording) ++marks_wanted;
+            }
+        }
+    };
     auto take = [&](const MarkerFrame& f) {
         if (!first_receive_s) {
             first_receive_s = f.receive_time_s;
@@ -68,20 +87,28 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     std::exception_ptr companion_error;
     try {
         while (!stop_requested() && !raw_failed()) {
-            if (options.seconds > 0 && since(t0) >= options.seconds) break;
+            if (options.seconds > 0 && recording && since(t_start) >= options.seconds) break;
             if (options.idle_s > 0 && since(last_frame) >= options.idle_s) break;
             auto f = client.next();
+            poll_commands();
+            if (stop_command) break;
             if (f) {
-                take(*f);
+                if (recording) take(*f);
                 last_frame = clock::now();
             } else if (client.finished()) {
                 break;
             }
+            // A mark goes at the newest frame written (none before the take's first).
+            for (; marks_wanted > 0; --marks_wanted)
+                if (recorder.mark() >= 0) ++marks;
             recorder.tick(since(t0));
             if (options.frames > 0 && count >= options.frames) break;
             if (options.progress && since(last_print) >= 1.0) {
                 last_print = clock::now();
-                std::fprintf(stderr, "\rrecording: %s", summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
+                if (recording)
+                    std::fprintf(stderr, "\rrecording: %s", summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
+                else
+                    std::fprintf(stderr, "\rwaiting for the trigger's start");
             }
         }
     } catch (const Error&) {
@@ -97,8 +124,9 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
         }
         std::rethrow_exception(companion_error);
     }
-    // Frames still queued in the client were received: keep them (unless a frame limit says no).
-    while (!raw_failed() && (options.frames == 0 || count < options.frames)) {
+    // Frames still queued in the client were received: keep them (unless a frame limit says no,
+    // or the take never started).
+    while (recording && !stop_command && !raw_failed() && (options.frames == 0 || count < options.frames)) {
         auto f = client.next();
         if (!f) break;
         take(*f);
@@ -110,6 +138,9 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     s.file = recorder.stats();
     s.first_receive_s = first_receive_s;
     s.first_frame_time_s = first_frame_time.time_s();
+    s.started = recording;
+    s.stopped_by_command = stop_command;
+    s.marks = marks;
     if (raw) {
         s.raw = true;
         s.raw_records = raw->records();

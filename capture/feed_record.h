@@ -7,6 +7,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "capture/feed_monitor.h"
 #include "capture/recorder.h"
@@ -34,6 +35,15 @@ struct FeedRecordOptions {
     /// Called on the recording thread once no more frames are received (a stop condition was
     /// met), before the frames still queued are written: where a companion recording stops.
     std::function<void()> on_end;
+    /// Polled on the recording thread once a loop (each frame received, each next() timeout),
+    /// never blocking: commands from a pedal. "start" (or "toggle" while waiting) begins the
+    /// take at the next frame, "stop" (or "toggle" while recording) ends it like a stop
+    /// condition, "mark" puts a C3D event "Mark" at the newest frame written (Recorder::mark).
+    /// Anything else is ignored. Empty: no commands.
+    std::function<std::vector<std::string>()> commands;
+    /// Frames are not recorded until a "start" or "toggle" command (they are received and
+    /// dropped); `frames` and `seconds` then count from the take's first frame.
+    bool wait_for_start = false;
     bool valid(std::string* why) const;
 };
 
@@ -48,6 +58,9 @@ struct FeedRecordSummary {
     /// receive time less the least delay seen in the take's first second). std::nullopt if no
     /// frame came.
     std::optional<double> first_frame_time_s;
+    bool started = true;               ///< false: wait_for_start and no start came
+    bool stopped_by_command = false;   ///< a "stop" or "toggle" command ended the take
+    std::int64_t marks = 0;            ///< "mark" commands written as C3D events
     bool raw = false;                  ///< a raw log was written
     std::uint64_t raw_records = 0;
     std::uint64_t raw_failures = 0;    ///< records that could not be written (the log stops there)

@@ -22,6 +22,7 @@
 #include "capture/vicon_wire.h"
 #include "core/clock.h"
 #include "core/error.h"
+#include "hardware/hid.h"
 #include "hardware/reference_video.h"
 #include "hardware/video.h"
 #include "replay/c3d.h"
@@ -94,6 +95,58 @@ fs::path actor_take() {
 
 int lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
 
+// Every row of `table` against the receive times of the take's frames in the raw session log
+// `mfl`, on the same clock: the row's mocap frame must be the one received nearest its time,
+// within one frame (plus, where the machine held up the feed, the lateness of the receive
+// times around it).
+void expect_rows_at_the_mocap_frame_received_then(const VideoTable& table, const Take& c3d, const fs::path& mfl) {
+    // Receive time of every mocap frame of the take, from the raw log.
+    const auto log = capture::read_session_log(mfl);
+    std::int64_t malformed = 0;
+    std::map<std::int64_t, double> received;
+    capture::wire::ServerPacket p;
+    capture::FrameAssembler assembler;  // frame numbers as the SDK and the C3D count them
+    MarkerFrame f;
+    for (const auto& tp : capture::session_frame_packets(log, &malformed)) {
+        ASSERT_TRUE(capture::wire::decode_server_packet(tp.bytes.data(), tp.bytes.size(), p).ok());
+        ASSERT_TRUE(assembler.assemble(p, tp.time_s, f));
+        if (f.index >= c3d.first_frame && f.index < c3d.first_frame + c3d.frame_count())
+            received.emplace(f.index, f.receive_time_s);
+    }
+    EXPECT_EQ(malformed, 0);
+    ASSERT_EQ(static_cast<std::int64_t>(received.size()), c3d.frame_count());
+    // The take's timeline on the clock: the first frame's time is its receive time less the
+    // least delay of the first second's frames (receive times are late, never early).
+    const double period = 1 / c3d.rate_hz;
+    double t0 = received.at(c3d.first_frame);
+    for (const auto& [id, rt] : received)
+        if (static_cast<double>(id - c3d.first_frame) * period < 1.0)
+            t0 = std::min(t0, rt - static_cast<double>(id - c3d.first_frame) * period);
+    const std::int64_t last = c3d.first_frame + c3d.frame_count() - 1;
+    auto late = [&](std::int64_t id) { return received.at(id) - (t0 + static_cast<double>(id - c3d.first_frame) * period); };
+    int strict = 0;
+    for (const auto& row : table.frames) {
+        EXPECT_GE(row.time_s, 0) << "video frame " << row.video_frame << " before the take's first frame";
+        const double t = t0 + row.time_s;
+        std::int64_t nearest = received.begin()->first;
+        for (const auto& [id, rt] : received)
+            if (std::abs(rt - t) < std::abs(received.at(nearest) - t)) nearest = id;
+        // Where the frames around it came late (this machine held up the server or the
+        // client), the receive times are displaced by that much and the truth is as uncertain:
+        // the tolerance grows by their lateness in whole frames (one frame where they are
+        // steady, as they are on an idle machine).
+        double worst = 0;
+        for (std::int64_t id = std::max(c3d.first_frame, nearest - 2); id <= std::min(last, nearest + 2); ++id)
+            worst = std::max(worst, late(id));
+        const auto tolerance = 1 + static_cast<std::int64_t>(std::floor(worst / period + 0.5));
+        if (tolerance == 1) ++strict;
+        EXPECT_LE(std::abs(row.mocap_frame - nearest), tolerance)
+            << "video frame " << row.video_frame << " at " << row.time_s << " s; frames around it late by " << worst << " s";
+    }
+    std::printf("%d of %zu video frames checked within one mocap frame (the others where receive times were late)\n",
+                strict, table.frames.size());
+}
+
 }  // namespace
 
 // The whole path: a 4 s clip played as the camera while `mofrag record` takes a served 60 Hz
@@ -138,51 +191,7 @@ TEST(VideoRecord, TableMapsEveryVideoFrameToTheMocapFrameReceivedThenAndTheMp4Ha
     EXPECT_EQ(table.mocap_rate_hz, c3d.rate_hz);
     EXPECT_EQ(c3d.rate_hz, 60);
 
-    // Receive time of every mocap frame of the take, from the raw log.
-    const auto log = capture::read_session_log(dir / "take.mfl");
-    std::int64_t malformed = 0;
-    std::map<std::int64_t, double> received;
-    capture::wire::ServerPacket p;
-    capture::FrameAssembler assembler;  // frame numbers as the SDK and the C3D count them
-    MarkerFrame f;
-    for (const auto& tp : capture::session_frame_packets(log, &malformed)) {
-        ASSERT_TRUE(capture::wire::decode_server_packet(tp.bytes.data(), tp.bytes.size(), p).ok());
-        ASSERT_TRUE(assembler.assemble(p, tp.time_s, f));
-        if (f.index >= c3d.first_frame && f.index < c3d.first_frame + c3d.frame_count())
-            received.emplace(f.index, f.receive_time_s);
-    }
-    EXPECT_EQ(malformed, 0);
-    ASSERT_EQ(static_cast<std::int64_t>(received.size()), c3d.frame_count());
-    // The take's timeline on the clock: the first frame's time is its receive time less the
-    // least delay of the first second's frames (receive times are late, never early).
-    const double period = 1 / c3d.rate_hz;
-    double t0 = received.at(c3d.first_frame);
-    for (const auto& [id, rt] : received)
-        if (static_cast<double>(id - c3d.first_frame) * period < 1.0)
-            t0 = std::min(t0, rt - static_cast<double>(id - c3d.first_frame) * period);
-    const std::int64_t last = c3d.first_frame + c3d.frame_count() - 1;
-    auto late = [&](std::int64_t id) { return received.at(id) - (t0 + static_cast<double>(id - c3d.first_frame) * period); };
-    int strict = 0;
-    for (const auto& row : table.frames) {
-        EXPECT_GE(row.time_s, 0) << "video frame " << row.video_frame << " before the take's first frame";
-        const double t = t0 + row.time_s;
-        std::int64_t nearest = received.begin()->first;
-        for (const auto& [id, rt] : received)
-            if (std::abs(rt - t) < std::abs(received.at(nearest) - t)) nearest = id;
-        // Where the frames around it came late (this machine held up the server or the
-        // client), the receive times are displaced by that much and the truth is as uncertain:
-        // the tolerance grows by their lateness in whole frames (one frame where they are
-        // steady, as they are on an idle machine).
-        double worst = 0;
-        for (std::int64_t id = std::max(c3d.first_frame, nearest - 2); id <= std::min(last, nearest + 2); ++id)
-            worst = std::max(worst, late(id));
-        const auto tolerance = 1 + static_cast<std::int64_t>(std::floor(worst / period + 0.5));
-        if (tolerance == 1) ++strict;
-        EXPECT_LE(std::abs(row.mocap_frame - nearest), tolerance)
-            << "video frame " << row.video_frame << " at " << row.time_s << " s; frames around it late by " << worst << " s";
-    }
-    std::printf("%d of %zu video frames checked within one mocap frame (the others where receive times were late)\n",
-                strict, table.frames.size());
+    expect_rows_at_the_mocap_frame_received_then(table, c3d, dir / "take.mfl");
 
     const auto [frames, duration] = probe(dir / "take.mp4");
     EXPECT_EQ(frames, table.frames_written);
@@ -474,4 +483,117 @@ TEST(ReferenceVideo, RecordsEachTakeBesideItAndLeavesNothingForTakesNotKept) {
         EXPECT_EQ(what.find('\n'), std::string::npos) << what;
     }
     EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 4);  // a and b, video and table
+}
+
+// `record --trigger`: the take waits for the pedal. A keyboard pedal's input reports, byte for
+// byte as it sends them (space pressed and released, m pressed and released), decoded with
+// the default map, are the recording's commands, one report a poll: start at poll 30, marks
+// at polls 90 and 150, stop at poll 210, while a served 60 Hz take comes over TCP (a poll per
+// frame received). The C3D starts at the frame received with the start (the raw log holds
+// the frames before it), holds 180 frames and its two marks 60 and 120 frames in; the
+// reference video, started with the take's first frame, maps every row to the mocap frame
+// received nearest its time and ffprobe finds its frames.
+TEST(TriggerRecord, PedalReportsStartMarkAndStopTheTakeAndItsVideo) {
+    const auto clip = make_clip("trigger_record_clip", 10, 30);
+    const auto take = actor_take();
+    Server server(take);
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("trigger_record");
+    const std::vector<std::uint8_t> space_down = {0, 0, 0x2c, 0, 0, 0, 0, 0}, m_down = {0, 0, 0x10, 0, 0, 0, 0, 0},
+                                    up = {0, 0, 0, 0, 0, 0, 0, 0};
+    const std::map<int, std::vector<std::uint8_t>> reports = {{30, space_down}, {31, up},  {90, m_down}, {91, up},
+                                                              {150, m_down},    {151, up}, {210, space_down}, {211, up}};
+    const ButtonMap map = default_pedal_map();
+    ReportDecoder decoder(map);
+    int polls = 0, first_frame_poll = -1;
+    std::vector<std::string> given;
+
+    SteadyClock clock;
+    ReferenceVideo video(clip.string(), clock);
+    capture::FeedRecordOptions o;
+    o.client.port = server.port;
+    o.client.clock = &clock;
+    o.client.next_timeout_s = 0.1;
+    o.out = dir / "take.c3d";
+    o.raw = dir / "take.mfl";
+    o.feed = server.feed();
+    o.wait_for_start = true;
+    o.commands = [&]() -> std::vector<std::string> {
+        const int k = polls++;
+        const auto it = reports.find(k);
+        if (it == reports.end()) return {};
+        std::vector<ButtonEvent> events;
+        EXPECT_TRUE(decoder.feed(it->second, &events));
+        std::vector<std::string> out;
+        for (TriggerAction a : actions_for(map, events)) out.emplace_back(action_name(a));
+        given.insert(given.end(), out.begin(), out.end());
+        return out;
+    };
+    o.on_first_frame = [&](double) {
+        first_frame_poll = polls - 1;
+        video.start(o.out);
+    };
+    o.on_end = [&] { video.stop(); };
+    const auto s = capture::record_feed(o);
+    EXPECT_EQ(given, (std::vector<std::string>{"toggle", "mark", "mark", "toggle"}));
+    EXPECT_TRUE(s.started);
+    EXPECT_TRUE(s.stopped_by_command);
+    EXPECT_EQ(s.marks, 2);
+    EXPECT_GE(first_frame_poll, 30);  // the poll of the start, unless the feed was silent then
+    EXPECT_LE(first_frame_poll, 32);
+    ASSERT_TRUE(s.first_frame_time_s);
+    const TakeVideo tv = video.finish({*s.first_frame_time_s, s.file.rate_hz, s.file.first_frame, s.file.frames});
+    EXPECT_TRUE(tv.problem.empty()) << tv.problem;
+
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    const Take c3d = replay::read_c3d(dir / "take.c3d", ro);
+    // Polls 30..209 took a frame each (a poll without one is a 0.1 s silence of the feed).
+    EXPECT_NEAR(static_cast<double>(c3d.frame_count()), 180, 2);
+    ASSERT_EQ(c3d.events.size(), 2u);
+    EXPECT_EQ(c3d.events[0].label, "Mark");
+    EXPECT_NEAR(c3d.events[0].time_s, 60 / c3d.rate_hz, 2 / c3d.rate_hz);
+    EXPECT_NEAR(c3d.events[1].time_s, 120 / c3d.rate_hz, 2 / c3d.rate_hz);
+    // The frames before the start were received (the raw log has them) and not recorded.
+    const auto log = capture::read_session_log(dir / "take.mfl");
+    std::int64_t malformed = 0;
+    capture::wire::ServerPacket p;
+    capture::FrameAssembler assembler;
+    MarkerFrame f;
+    std::int64_t first_received = -1;
+    for (const auto& tp : capture::session_frame_packets(log, &malformed)) {
+        ASSERT_TRUE(capture::wire::decode_server_packet(tp.bytes.data(), tp.bytes.size(), p).ok());
+        ASSERT_TRUE(assembler.assemble(p, tp.time_s, f));
+        if (first_received < 0) first_received = f.index;
+    }
+    EXPECT_NEAR(static_cast<double>(c3d.first_frame - first_received), 30, 2);
+
+    const VideoTable table = replay::read_video_table(dir / "take.video.json");
+    EXPECT_EQ(table.mocap_first_frame, c3d.first_frame);
+    expect_rows_at_the_mocap_frame_received_then(table, c3d, dir / "take.mfl");
+    EXPECT_EQ(probe(dir / "take.mp4").first, table.frames_written);
+    EXPECT_NEAR(static_cast<double>(table.frames_written), c3d.frame_count() / c3d.rate_hz * 30, 10);
+}
+
+// `record --trigger` without its device: one line naming it and why, exit 1, before the feed
+// is reached or the video opened; nothing written.
+TEST(TriggerRecord, WithoutThePedalFailsAtOnceAndRecordsNothing) {
+    const auto dir = test::temp_dir("trigger_record_missing");
+    const auto clip = make_clip("trigger_record_missing_clip", 1, 30);
+    const auto r = test::run_command(test::mofrag_binary().string() + " record --feed 127.0.0.1:9 --out " +
+                                     (dir / "take.c3d").string() + " --raw " + (dir / "take.mfl").string() +
+                                     " --video " + clip.string() + " --trigger 0c45:7403");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("mofrag: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find("trigger 0c45:7403"), std::string::npos) << r.err;
+    const bool reason = r.err.find("no such USB device") != std::string::npos || r.err.find("no USB on this machine") != std::string::npos;
+    EXPECT_TRUE(reason) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_TRUE(fs::is_empty(dir));
+    // A bad spec is a usage error.
+    const auto u = test::run_command(test::mofrag_binary().string() + " record --feed 127.0.0.1:9 --out " +
+                                     (dir / "take.c3d").string() + " --trigger pedal");
+    EXPECT_EQ(u.exit_code, 2) << u.err;
+    EXPECT_TRUE(fs::is_empty(dir));
 }
