@@ -253,11 +253,21 @@ int run_view(const ViewArgs& a) {
             video = std::make_unique<hardware::ReferenceVideo>(
                 a.session.video, clock,
                 a.session.video_size.empty() ? hardware::VideoMode{} : hardware::parse_video_mode(a.session.video_size));
-            po.record_hooks.started = [&video](const std::filesystem::path& take) {
+        }
+        // The camera in the monitor's reference video panel, live (unless --no-video).
+        std::shared_ptr<viewer::LiveVideo> live_video;
+        if (video && !a.no_video) {
+            live_video = std::make_shared<viewer::LiveVideo>(video->info().source, video->info().format);
+            vo.live_video = live_video;
+        }
+        if (video) {
+            po.record_hooks.started = [&video, live_video](const std::filesystem::path& take) {
                 video->start(take);
+                if (live_video) live_video->set_recording(true);
                 if (!video->note().empty()) std::fprintf(stderr, "mofrag: view: %s\n", video->note().c_str());
             };
-            po.record_hooks.stopped = [&video, &videos](const live::RecordedTake& t) {
+            po.record_hooks.stopped = [&video, &videos, live_video](const live::RecordedTake& t) {
+                if (live_video) live_video->set_recording(false);
                 const hardware::TakeVideo tv = video->finish({t.first_frame_time_s, t.rate_hz, t.first_frame, t.frames});
                 if (!tv.problem.empty()) std::fprintf(stderr, "mofrag: view: %s: video: %s\n", t.path.c_str(), tv.problem.c_str());
                 videos.push_back({{"take", t.path.string()},
@@ -283,12 +293,23 @@ int run_view(const ViewArgs& a) {
         vo.title = "mofrag view - feed " + a.feed;
         vo.first_state_timeout_s = 30;
         viewer::Viewer v(vo);  // fails early (no display) before connecting
+        if (live_video)
+            video->preview([live_video](const hardware::VideoFrame& f) {
+                live_video->post(f.bgr.data(), f.width, f.height, f.sequence);
+            });
         live::Player player(host, port, po, [&v](std::shared_ptr<const ViewState> s) { v.publish(std::move(s)); });
         player.start();
         const viewer::ViewerSummary s = v.run(&player);
         player.stop();
         nlohmann::json extra = nlohmann::json::object();
         if (video) extra["videos"] = videos;
+        if (live_video)
+            extra["reference_video"] = {{"live", video->info().source},
+                                        {"status", s.reference_video.status},
+                                        {"video_frame", s.reference_video.video_frame},
+                                        {"frames_shown", live_video->posted()},
+                                        {"image", {s.reference_video.x, s.reference_video.y, s.reference_video.width,
+                                                   s.reference_video.height}}};
         print_summary(a, s, player, extra);
         if (!a.json)
             for (const auto& j : videos)

@@ -18,7 +18,49 @@ ReferenceVideo::ReferenceVideo(std::unique_ptr<VideoSource> source, VideoRecorde
     if (!options_.valid(&why)) throw UsageError(why);
 }
 
-ReferenceVideo::~ReferenceVideo() { stop(); }
+ReferenceVideo::~ReferenceVideo() {
+    on_frame_ = nullptr;  // no preview after the recording stops
+    stop();
+    stop_preview();
+}
+
+void ReferenceVideo::preview(std::function<void(const VideoFrame&)> on_frame) {
+    stop_preview();
+    on_frame_ = std::move(on_frame);
+    options_.on_frame = on_frame_;
+    if (!recorder_) start_preview();
+}
+
+void ReferenceVideo::start_preview() noexcept {
+    if (!on_frame_ || preview_thread_.joinable()) return;
+    try {
+        source_->start();
+    } catch (const std::exception&) {
+        return;  // the next take's start says why
+    }
+    preview_stop_ = false;
+    preview_thread_ = std::thread([this] {
+        VideoFrame frame;
+        while (!preview_stop_.load()) {
+            if (!source_->next(&frame, 0.05)) {
+                if (source_->finished()) break;
+                continue;
+            }
+            try {
+                on_frame_(frame);
+            } catch (...) {
+                // A live view that fails changes nothing else.
+            }
+        }
+    });
+}
+
+void ReferenceVideo::stop_preview() noexcept {
+    if (!preview_thread_.joinable()) return;
+    preview_stop_ = true;
+    preview_thread_.join();
+    source_->stop();
+}
 
 const VideoSourceInfo& ReferenceVideo::info() const { return source_->info(); }
 
@@ -34,14 +76,16 @@ fs::path ReferenceVideo::table_path_for(const fs::path& take) {
 
 void ReferenceVideo::start(const fs::path& take) {
     if (recorder_) discard();
+    stop_preview();  // the recorder reads the source now
     note_.clear();
     take_ = take;
-    recorder_ = std::make_unique<VideoRecorder>(*source_, video_path_for(take), options_);
-    note_ = recorder_->note();
     try {
+        recorder_ = std::make_unique<VideoRecorder>(*source_, video_path_for(take), options_);
+        note_ = recorder_->note();
         recorder_->start();
     } catch (...) {
         discard();
+        start_preview();
         throw;
     }
 }
@@ -49,7 +93,9 @@ void ReferenceVideo::start(const fs::path& take) {
 bool ReferenceVideo::recording() const { return recorder_ != nullptr; }
 
 void ReferenceVideo::stop() {
-    if (recorder_) recorder_->stop();
+    if (!recorder_) return;
+    recorder_->stop();
+    start_preview();
 }
 
 TakeVideo ReferenceVideo::finish(const MocapTimeline& timeline) {
@@ -58,6 +104,7 @@ TakeVideo ReferenceVideo::finish(const MocapTimeline& timeline) {
     recorder_->stop();
     out.video = recorder_->result();
     recorder_.reset();
+    start_preview();
     std::error_code ec;
     if (!out.video.error.empty())
         out.problem = out.video.error;
@@ -85,6 +132,7 @@ void ReferenceVideo::discard() noexcept {
     std::error_code ec;
     fs::remove(recorder_->file(), ec);
     recorder_.reset();
+    start_preview();
 }
 
 const std::string& ReferenceVideo::note() const { return note_; }

@@ -9,9 +9,14 @@
 //   video.start("take.c3d");                             // at the take's first frame
 //   …  video.stop();                                     // at its last
 //   TakeVideo v = video.finish({first_frame_time_s, rate_hz, first_frame, frame_count});
+//
+// Used from one thread at a time (the one that runs the takes).
+#include <atomic>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "core/clock.h"
 #include "hardware/video.h"
@@ -62,13 +67,24 @@ public:
     void discard() noexcept;
     /// "" or the line saying the last start fell back to AVI.
     const std::string& note() const;
+    /// A live view from now on: `on_frame` gets every frame the source delivers, recording
+    /// or not (between takes a thread of this object reads the source; during a take the
+    /// recorder's capture thread does), on one of those threads at a time. Must be quick;
+    /// what it throws is ignored. A source that will not start leaves the view without frames.
+    void preview(std::function<void(const VideoFrame& frame)> on_frame);
 
 private:
+    void start_preview() noexcept;
+    void stop_preview() noexcept;
+
     std::unique_ptr<VideoSource> source_;
     VideoRecorderOptions options_;
     std::unique_ptr<VideoRecorder> recorder_;
     std::filesystem::path take_;
     std::string note_;
+    std::function<void(const VideoFrame&)> on_frame_;
+    std::thread preview_thread_;
+    std::atomic<bool> preview_stop_{false};
 };
 
 }  // namespace mofrag::hardware

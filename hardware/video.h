@@ -97,6 +97,9 @@ struct VideoRecorderOptions {
     /// Called on the encoder thread before each frame is written, with the number written so
     /// far (tests slow or hold the encoder with it).
     std::function<void(std::int64_t written)> before_write;
+    /// Called on the capture thread with each frame captured, before it is queued (a live
+    /// view). Must be quick; what it throws is ignored.
+    std::function<void(const VideoFrame& frame)> on_frame;
     bool valid(std::string* why) const;
 };
 

@@ -60,6 +60,13 @@ void VideoRecorder::Impl::capture_loop() {
             if (source.finished()) break;
             continue;
         }
+        if (options.on_frame) {
+            try {
+                options.on_frame(frame);
+            } catch (...) {
+                // A live view that fails does not stop the recording.
+            }
+        }
         std::lock_guard lock(mutex);
         ++captured;
         // The encoder is behind: this frame is dropped (its buffer reused), the capture goes on.

@@ -3,6 +3,7 @@
 #include <imgui.h>
 #include "viewer/gl.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -12,6 +13,9 @@
 #include <mutex>
 #include <thread>
 #include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
@@ -51,12 +55,66 @@ struct Rgba {
     }
 };
 
+// Fits width × height into the texture's limits, keeping the aspect.
+void fit(int width, int height, int* w, int* h) {
+    const double k = std::min({1.0, static_cast<double>(kMaxTextureWidth) / width, static_cast<double>(kMaxTextureHeight) / height});
+    *w = std::max(1, static_cast<int>(std::lround(width * k)));
+    *h = std::max(1, static_cast<int>(std::lround(height * k)));
+}
+
 void warn(const std::string& line) { std::fprintf(stderr, "mofrag: view: reference video: %s\n", line.c_str()); }
 
 }  // namespace
 
+struct LiveVideo::Impl {
+    std::string source, format;
+    std::atomic<bool> recording{false};
+    std::atomic<std::int64_t> posted{0};
+    std::mutex mutex;  // below; the UI only try-locks it
+    Rgba ready;
+    std::int64_t ready_sequence = -1;
+    bool fresh = false;
+};
+
+LiveVideo::LiveVideo(std::string source, std::string format) : impl_(std::make_unique<Impl>()) {
+    impl_->source = std::move(source);
+    impl_->format = std::move(format);
+}
+
+LiveVideo::~LiveVideo() = default;
+
+void LiveVideo::post(const std::uint8_t* bgr, int width, int height, std::int64_t sequence) noexcept {
+    if (!bgr || width <= 0 || height <= 0) return;
+    try {
+        int w = 0, h = 0;
+        fit(width, height, &w, &h);
+        const cv::Mat in(height, width, CV_8UC3, const_cast<std::uint8_t*>(bgr));
+        cv::Mat small;
+        if (w != width || h != height) cv::resize(in, small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+        else small = in;
+        Rgba rgba;
+        rgba.width = w;
+        rgba.height = h;
+        rgba.pixels.resize(static_cast<size_t>(w) * h * 4);
+        cv::Mat out(h, w, CV_8UC4, rgba.pixels.data());
+        cv::cvtColor(small, out, cv::COLOR_BGR2RGBA);
+        std::lock_guard lock(impl_->mutex);
+        std::swap(impl_->ready, rgba);
+        impl_->ready_sequence = sequence;
+        impl_->fresh = true;
+        impl_->posted.fetch_add(1);
+    } catch (...) {
+        // A frame that cannot be converted is not shown.
+    }
+}
+
+void LiveVideo::set_recording(bool on) noexcept { impl_->recording.store(on); }
+
+std::int64_t LiveVideo::posted() const noexcept { return impl_->posted.load(); }
+
 struct VideoPanel::Impl {
     std::shared_ptr<const VideoTable> table;
+    std::shared_ptr<LiveVideo> live;  // instead of a table
 
     // Decoder thread → UI: the newest decoded frame, under `mutex` (the UI only try-locks it).
     std::mutex mutex;
@@ -88,8 +146,22 @@ struct VideoPanel::Impl {
 
     void decode_loop();
     void take_decoded();
+    void take_live();
     void upload();
+    void draw_image(float fb_scale);
 };
+
+// Takes the camera's newest frame if the poster is not holding it right now.
+void VideoPanel::Impl::take_live() {
+    LiveVideo::Impl& l = *live->impl_;
+    std::unique_lock lock(l.mutex, std::try_to_lock);
+    if (!lock.owns_lock() || !l.fresh) return;
+    std::swap(uploaded, l.ready);
+    last.video_frame = l.ready_sequence;
+    l.fresh = false;
+    lock.unlock();
+    upload();
+}
 
 void VideoPanel::Impl::decode_loop() {
     // Below the UI and the rasteriser: when the machine is busy the video may lag (the panel
@@ -191,6 +263,12 @@ VideoPanel::VideoPanel(std::shared_ptr<const VideoTable> table) : impl_(std::mak
     impl_->thread = std::thread([d = impl_.get()] { d->decode_loop(); });
 }
 
+VideoPanel::VideoPanel(std::shared_ptr<LiveVideo> live) : impl_(std::make_unique<Impl>()) {
+    MOFRAG_ASSERT(live);
+    impl_->live = std::move(live);
+    impl_->last.shown = true;
+}
+
 VideoPanel::~VideoPanel() {
     impl_->stop = true;
     impl_->wake.notify_all();
@@ -199,8 +277,47 @@ VideoPanel::~VideoPanel() {
         if (t.id) glDeleteTextures(1, &t.id);
 }
 
+// The texture drawn (full panel width), and where it landed on the framebuffer.
+void VideoPanel::Impl::draw_image(float fb_scale) {
+    last.x = last.y = last.width = last.height = 0;
+    const Texture& tex = textures[current];
+    if (!tex.id || tex.width <= 0) return;
+    const float w = ImGui::GetContentRegionAvail().x;
+    const float h = w * static_cast<float>(tex.height) / static_cast<float>(tex.width);
+    ImGui::Image(reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(tex.id)), ImVec2(w, h));
+    const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+    last.x = static_cast<int>(std::lround(a.x * fb_scale));
+    last.y = static_cast<int>(std::lround(a.y * fb_scale));
+    last.width = static_cast<int>(std::lround((b.x - a.x) * fb_scale));
+    last.height = static_cast<int>(std::lround((b.y - a.y) * fb_scale));
+}
+
 void VideoPanel::draw(const ViewState& s, int win_w, int win_h, float fb_scale) {
     Impl& d = *impl_;
+    if (d.live) {
+        d.take_live();
+        d.last.mocap_frame = s.frame_index;
+        d.last.wanted_frame = d.last.video_frame;
+        const LiveVideo::Impl& l = *d.live->impl_;
+        ImGui::SetNextWindowPos(ImVec2(8, static_cast<float>(win_h) - 8), ImGuiCond_Always, ImVec2(0, 1));
+        ImGui::SetNextWindowSize(ImVec2(kPanelWidth, 0), ImGuiCond_Always);
+        ImGui::Begin("Reference video", nullptr,
+                     ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+        ImGui::TextWrapped("live: %s", l.source.c_str());
+        if (!l.format.empty()) {  // wrapped: a camera's line is long
+            ImGui::PushStyleColor(ImGuiCol_Text, ImGui::GetStyleColorVec4(ImGuiCol_TextDisabled));
+            ImGui::TextWrapped("%s", l.format.c_str());
+            ImGui::PopStyleColor();
+        }
+        if (d.last.video_frame >= 0)
+            ImGui::Text("camera frame %lld%s", static_cast<long long>(d.last.video_frame),
+                        l.recording.load() ? "   recording" : "");
+        else
+            ImGui::TextDisabled("waiting for the camera");
+        d.draw_image(fb_scale);
+        ImGui::End();
+        return;
+    }
     const VideoTable& t = *d.table;
     const std::ptrdiff_t row = t.row_for_mocap_frame(s.frame_index);
     const VideoFrameTime& r = t.frames[static_cast<size_t>(row)];
@@ -231,23 +348,13 @@ void VideoPanel::draw(const ViewState& s, int win_w, int win_h, float fb_scale) 
         ImGui::TextWrapped("%s", d.last.status.c_str());
         ImGui::PopStyleColor();
     }
-    d.last.x = d.last.y = d.last.width = d.last.height = 0;
-    const Impl::Texture& tex = d.textures[d.current];
-    if (tex.id && tex.width > 0) {
-        const float w = ImGui::GetContentRegionAvail().x;
-        const float h = w * static_cast<float>(tex.height) / static_cast<float>(tex.width);
-        ImGui::Image(reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(tex.id)), ImVec2(w, h));
-        const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
-        d.last.x = static_cast<int>(std::lround(a.x * fb_scale));
-        d.last.y = static_cast<int>(std::lround(a.y * fb_scale));
-        d.last.width = static_cast<int>(std::lround((b.x - a.x) * fb_scale));
-        d.last.height = static_cast<int>(std::lround((b.y - a.y) * fb_scale));
-    }
+    d.draw_image(fb_scale);
     ImGui::End();
 }
 
 bool VideoPanel::in_step() const {
     const Impl& d = *impl_;
+    if (d.live) return d.last.video_frame >= 0;
     return d.ui_open_failed || d.last.video_frame == d.last.wanted_frame ||
            (d.ui_failed_index >= 0 && d.ui_failed_index == d.last.wanted_frame);
 }

@@ -1,9 +1,10 @@
 #pragma once
 // The monitor's "Reference video" panel: the video recorded beside a take, shown in step
-// with the take's frame through its frame-time table.
+// with the take's frame through its frame-time table, or a live camera beside a live feed.
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/video_table.h"
 #include "core/view_state.h"
@@ -21,6 +22,30 @@ struct VideoPanelSummary {
     int x = 0, y = 0, width = 0, height = 0;
 };
 
+/// A live camera for the panel (the monitor on a feed): post() hands it each frame, from any
+/// thread (the camera's capture thread); the panel shows the newest. Frames are scaled down to
+/// the panel's size on the posting thread, so the UI thread only uploads them.
+class LiveVideo {
+public:
+    /// source: what the panel names ("/dev/video0", "rehearsal.mp4"); format: one line.
+    LiveVideo(std::string source, std::string format);
+    ~LiveVideo();
+    LiveVideo(const LiveVideo&) = delete;
+    LiveVideo& operator=(const LiveVideo&) = delete;
+    /// A frame: `bgr` holds height × width × 3 bytes, rows top to bottom, B G R; `sequence` is
+    /// the camera's frame counter (a video file's frame index). Never throws.
+    void post(const std::uint8_t* bgr, int width, int height, std::int64_t sequence) noexcept;
+    /// Whether its frames are being recorded now (the panel says so). Any thread.
+    void set_recording(bool on) noexcept;
+    /// Frames posted so far.
+    std::int64_t posted() const noexcept;
+
+private:
+    friend class VideoPanel;
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
 /// Decodes the table's video on a thread of its own (sequential reads while the take plays,
 /// a seek when it jumps) and draws the newest decoded frame as an OpenGL texture. The UI
 /// thread never waits for the decoder. A video that cannot be read is one status line in the
@@ -29,6 +54,9 @@ class VideoPanel {
 public:
     /// Starts the decoder. `table` must hold at least one row.
     explicit VideoPanel(std::shared_ptr<const VideoTable> table);
+    /// A live camera instead: the panel shows its newest frame, whatever the state's frame.
+    /// summary().video_frame is the sequence number of the frame on screen.
+    explicit VideoPanel(std::shared_ptr<LiveVideo> live);
     /// Stops the decoder; call with the GL context current (frees the texture).
     ~VideoPanel();
     VideoPanel(const VideoPanel&) = delete;
@@ -38,7 +66,8 @@ public:
     /// win_w × win_h screen units; fb_scale = framebuffer pixels per screen unit.
     void draw(const ViewState& s, int win_w, int win_h, float fb_scale);
     /// True when the image on screen is the frame the table gives for the last state drawn,
-    /// or that frame (or the whole video) cannot be decoded: nothing more will come.
+    /// or that frame (or the whole video) cannot be decoded: nothing more will come. Live:
+    /// once a frame is on screen.
     bool in_step() const;
     VideoPanelSummary summary() const;
 

@@ -160,6 +160,8 @@ public:
           selected_(options.select_marker), auto_select_(selected_ < 0) {
         if (options.reference_video && !options.reference_video->frames.empty())
             video_ = std::make_unique<VideoPanel>(options.reference_video);
+        else if (options.live_video)
+            video_ = std::make_unique<VideoPanel>(options.live_video);
     }
 
     ViewerSummary run(const std::atomic<std::shared_ptr<const ViewState>>& latest, const std::atomic<bool>& close);

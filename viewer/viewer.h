@@ -33,6 +33,9 @@ struct ViewerOptions {
     /// Reference video shown in step with the states' frame numbers (null: no panel). The
     /// screenshot waits (up to 10 s) until the panel shows the frame its table gives.
     std::shared_ptr<const VideoTable> reference_video;
+    /// A live camera shown in the same panel instead (the monitor on a live feed); null: none.
+    /// The screenshot waits (up to 10 s) for its first frame.
+    std::shared_ptr<LiveVideo> live_video;
     bool valid(std::string* why) const;
 };
 

@@ -12,7 +12,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <atomic>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -596,4 +598,47 @@ TEST(TriggerRecord, WithoutThePedalFailsAtOnceAndRecordsNothing) {
                                      (dir / "take.c3d").string() + " --trigger pedal");
     EXPECT_EQ(u.exit_code, 2) << u.err;
     EXPECT_TRUE(fs::is_empty(dir));
+}
+
+// The live view of `view --feed --video`: every frame the source delivers reaches it, in order,
+// between takes (read by the object's own thread) and during one (by the recorder's capture
+// thread: every frame the recording wrote was seen), never from two threads at once.
+TEST(ReferenceVideo, PreviewGetsEveryFrameBetweenAndDuringTakes) {
+    const auto clip = make_clip("refvideo_preview_clip", 4, 30);
+    const auto dir = test::temp_dir("refvideo_preview");
+    SteadyClock clock;
+    std::mutex mutex;
+    std::vector<std::pair<std::int64_t, double>> got;  // sequence, time
+    std::atomic<int> inside{0};
+    std::atomic<bool> overlapped{false};
+    TakeVideo tv;
+    {
+        ReferenceVideo video(clip.string(), clock);
+        video.preview([&](const VideoFrame& f) {
+            if (inside.fetch_add(1) != 0) overlapped = true;
+            {
+                std::lock_guard lock(mutex);
+                got.emplace_back(f.sequence, f.time_s);
+            }
+            inside.fetch_sub(1);
+        });
+        std::this_thread::sleep_for(std::chrono::milliseconds(600));
+        video.start(dir / "a.c3d");
+        std::this_thread::sleep_for(std::chrono::milliseconds(900));
+        video.stop();
+        tv = video.finish({0, 100, 1, 100});
+        std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    }
+    std::lock_guard lock(mutex);
+    EXPECT_FALSE(overlapped.load());
+    ASSERT_GT(got.size(), 30u);
+    for (std::size_t k = 1; k < got.size(); ++k) EXPECT_GT(got[k].first, got[k - 1].first) << k;
+    ASSERT_GT(tv.video.frames_written, 10);
+    std::vector<double> seen;
+    for (const auto& g : got) seen.push_back(g.second);
+    for (double t : tv.video.times_s) EXPECT_TRUE(std::binary_search(seen.begin(), seen.end(), t)) << t;
+    const auto before = std::count_if(seen.begin(), seen.end(), [&](double t) { return t < tv.video.times_s.front(); });
+    const auto after = std::count_if(seen.begin(), seen.end(), [&](double t) { return t > tv.video.times_s.back(); });
+    EXPECT_GT(before, 5);
+    EXPECT_GT(after, 5);
 }

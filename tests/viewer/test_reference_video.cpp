@@ -505,3 +505,39 @@ TEST(ReferenceVideoEndToEnd, MonitorVideoThatDoesNotOpenIsOneLineAndNothingWritt
     EXPECT_EQ(t.exit_code, 2) << t.err;
     EXPECT_NE(t.err.find("--video needs --feed"), std::string::npos) << t.err;
 }
+
+// The camera live in the monitor: a coded clip (every frame shows its index) played as the
+// camera beside a feed served by `mofrag serve`. The screenshot, taken while the record button
+// is on (so the frames come through the recorder), shows in the panel's image the very frame
+// the panel says it shows; the recording still gets its video and table.
+TEST(ReferenceVideoEndToEnd, MonitorShowsTheCameraLiveWhileItRecords) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const fs::path dir = test::temp_dir("refv_view_live");
+    replay::write_c3d(dir / "served.c3d", face_take(1));
+    ASSERT_TRUE(test::write_coded_video(dir / "clip.avi", 900, 320, 240, kFps));
+    Serve server(dir / "served.c3d");
+    ASSERT_GT(server.port, 0);
+    const fs::path shot = dir / "live.png";
+    const auto r = test::run_command(bin() + " view --feed " + server.feed() + " --video " + (dir / "clip.avi").string() +
+                                     " --record " + (dir / "rec.c3d").string() + " --record-after-frames 10 --screenshot " +
+                                     shot.string() + " --after-frames 90 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    const auto& v = j["reference_video"];
+    EXPECT_EQ(v["live"], (dir / "clip.avi").string());
+    EXPECT_EQ(v["status"], "");
+    const std::int64_t shown = v["video_frame"].get<std::int64_t>();
+    EXPECT_GT(shown, 0);
+    EXPECT_GT(v["frames_shown"].get<std::int64_t>(), 30);
+    const auto& rect = v["image"];
+    EXPECT_GT(rect[2].get<int>(), 100);
+    EXPECT_EQ(test::read_code(load_png(shot), rect[0], rect[1], rect[2], rect[3]), shown);
+    // The recording went on under the live view.
+    ASSERT_EQ(j["videos"].size(), 1u) << r.out;
+    const VideoTable table = replay::read_video_table(dir / "rec.video.json");
+    EXPECT_GT(table.frames_written, 10);
+    const auto probe = test::run_command("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                                         "stream=nb_read_frames -of csv=p=0 " + (dir / "rec.mp4").string());
+    ASSERT_EQ(probe.exit_code, 0) << probe.err;
+    EXPECT_EQ(std::stoll(probe.out), table.frames_written);
+}
