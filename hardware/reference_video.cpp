@@ -93,18 +93,19 @@ void ReferenceVideo::start(const fs::path& take) {
 bool ReferenceVideo::recording() const { return recorder_ != nullptr; }
 
 void ReferenceVideo::stop() {
-    if (!recorder_) return;
+    if (!recorder_ || stopped_) return;
     recorder_->stop();
+    stopped_ = recorder_->result();  // before the live view reads the source again
     start_preview();
 }
 
 TakeVideo ReferenceVideo::finish(const MocapTimeline& timeline) {
     TakeVideo out;
     if (!recorder_) return out;
-    recorder_->stop();
-    out.video = recorder_->result();
+    stop();
+    out.video = std::move(*stopped_);
+    stopped_.reset();
     recorder_.reset();
-    start_preview();
     std::error_code ec;
     if (!out.video.error.empty())
         out.problem = out.video.error;
@@ -132,6 +133,7 @@ void ReferenceVideo::discard() noexcept {
     std::error_code ec;
     fs::remove(recorder_->file(), ec);
     recorder_.reset();
+    stopped_.reset();
     start_preview();
 }
 

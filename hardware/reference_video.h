@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -80,6 +81,7 @@ private:
     std::unique_ptr<VideoSource> source_;
     VideoRecorderOptions options_;
     std::unique_ptr<VideoRecorder> recorder_;
+    std::optional<VideoRecordResult> stopped_;  ///< the recording's result once stopped
     std::filesystem::path take_;
     std::string note_;
     std::function<void(const VideoFrame&)> on_frame_;
