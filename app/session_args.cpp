@@ -19,6 +19,8 @@ void add_session_options(CLI::App* sub, SessionArgs& a, const std::string& corpu
     sub->add_option("--audio-in", a.audio_in, "a rehearsal WAV paired with the feed instead of a device");
     sub->add_flag("--vad", a.vad, "start and stop takes by voice activity");
     sub->add_option("--vad-db", a.vad_db, "voice level, dBFS RMS (default -35)");
+    sub->add_option("--pre-roll", a.pre_roll_s,
+                    "seconds a take begins before its start key, pedal or voice onset (default 0.5; 0: none)");
     sub->add_option("--feed-timeout", a.feed_timeout_s, "seconds to wait for the first frame (default 5)");
     sub->add_flag("--no-label", a.no_label, "do not label the takes (NAME.TextGrid, NAME.label.json) as they are written");
     sub->add_option("--voice", a.voice, "Festival voice of the labelling reference (default kal_diphone)");
@@ -44,6 +46,7 @@ session::SessionOptions session_options(const SessionArgs& a, const std::string&
     o.vad = a.vad;
     o.vad_threshold_db = a.vad_db;
     o.feed_timeout_s = a.feed_timeout_s;
+    o.pre_roll_s = a.pre_roll_s;
     o.label = !a.no_label;
     o.labelling.voice = a.voice;
     for (const auto& f : a.lexicons)

@@ -18,6 +18,7 @@ struct SessionArgs {
     bool vad = false;
     double vad_db = -35;
     double feed_timeout_s = 5;
+    double pre_roll_s = 0.5;
     bool no_label = false;
     std::string voice = "kal_diphone";
     std::vector<std::string> lexicons;

@@ -65,6 +65,7 @@ bool SessionOptions::valid(std::string* why) const {
     if (audio_rate < 4000 || audio_rate > 192000) return fail("--audio-rate must be in [4000, 192000] Hz");
     if (!(feed_timeout_s > 0)) return fail("feed timeout must be > 0");
     if (!(stall_s > 0)) return fail("stall time must be > 0");
+    if (!(pre_roll_s >= 0 && pre_roll_s <= 10)) return fail("--pre-roll must be in [0, 10] s");
     if (!(vad_start_s > 0 && vad_stop_s > 0)) return fail("voice activity times must be > 0");
     if (monitor && !(monitor_hz > 0)) return fail("monitor rate must be > 0");
     if (label && !labelling.valid(why)) return false;
@@ -177,24 +178,50 @@ public:
         const MarkerFrame& raw = f.pipeline->raw;
         last_receive_s_ = raw.receive_time_s;
         ++received_total_;
-        if (!recording_) return;
-        first_frame_time_.add(raw.index, raw.receive_time_s, rate_);
         try {
+            if (!recording_) {
+                // The pre-roll: the newest frames since the previous take, kept for the next.
+                if (keep_ > 0) {
+                    pre_.push_back(f.pipeline->raw);
+                    while (static_cast<std::int64_t>(pre_.size()) > keep_) pre_.pop_front();
+                }
+                return;
+            }
+            first_frame_time_.add(raw.index, raw.receive_time_s, rate_);
             frames_.push_back(f.pipeline->raw);
         } catch (...) {
             overflow_ = true;
         }
     }
-    void start() {
+    /// Frames kept while no take records: the newest `keep_s` seconds' worth.
+    void set_pre_roll(double keep_s) {
+        std::lock_guard lock(mutex_);
+        keep_ = keep_s > 0 ? static_cast<std::int64_t>(std::ceil(keep_s * rate_)) + 2 : 0;
+    }
+    /// Starts a take with the kept frames dated at or after clock time `from_s`.
+    void start(double from_s) {
         std::lock_guard lock(mutex_);
         frames_.clear();
-        overflow_ = false;
         first_frame_time_.reset();
+        // The kept frames are dated as the take's are: by the least delayed of them.
+        double origin = 0;
+        for (size_t k = 0; k < pre_.size(); ++k) {
+            const double o = pre_[k].receive_time_s - static_cast<double>(pre_[k].index) / rate_;
+            origin = k == 0 ? o : std::min(origin, o);
+        }
+        for (auto& f : pre_)
+            if (origin + static_cast<double>(f.index) / rate_ >= from_s - 0.25 / rate_) {
+                first_frame_time_.add(f.index, f.receive_time_s, rate_);
+                frames_.push_back(std::move(f));
+            }
+        pre_.clear();
+        overflow_ = false;
         recording_ = true;
     }
     std::vector<MarkerFrame> stop() {
         std::lock_guard lock(mutex_);
         recording_ = false;
+        pre_.clear();  // a pre-roll never reaches back into this take
         return std::move(frames_);
     }
     std::int64_t recorded() const {
@@ -220,6 +247,8 @@ private:
     mutable std::mutex mutex_;
     bool recording_ = false, overflow_ = false;
     std::vector<MarkerFrame> frames_;
+    std::deque<MarkerFrame> pre_;
+    std::int64_t keep_ = 0;
     double rate_;
     double last_receive_s_ = 0;
     capture::FirstFrameTime first_frame_time_;
@@ -257,6 +286,8 @@ public:
             engine_ = std::make_unique<live::Engine>(layout_, rate_, o.engine, nullptr, clock_);
         }
         sink_ = std::make_unique<TakeSink>(rate_);
+        // A voice start comes vad_start_s (and a window, a poll) after the onset it dates.
+        sink_->set_pre_roll(o.pre_roll_s > 0 ? o.pre_roll_s + (o.vad ? o.vad_start_s : 0) + 0.25 : 0);
         engine_->add_sink(sink_.get());
         if (o.monitor) {
             view_ = std::make_unique<live::ViewSink>(o.monitor, o.monitor_hz, decorate);
@@ -445,6 +476,7 @@ json take_json(const TakeRecord& t, double rate, const std::string& feed, const 
               {"analog_rate", t.analog_rate},
               {"audio_offset_s", t.audio_offset_s},
               {"motion_start_s", t.motion_start_s},
+              {"pre_roll_s", t.pre_roll_s},
               {"feed_dropped", t.feed_dropped},
               {"marks_s", t.marks_s},
               {"retaken", false}};
@@ -777,16 +809,17 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         panel_view = std::move(v);
     };
     std::string video_name;  // the take the video is being recorded for
-    auto start_take = [&] {
+    // Starts a take `pre_roll_s` before clock time `at_s` (the command; a voice's onset).
+    auto start_take = [&](double at_s) {
         if (!audio->error().empty()) throw Error(audio->error());
         if (video) {
             video_name = take_name(o.corpus, cur);
             video->start(o.corpus / (video_name + ".c3d"));
             if (!video->note().empty()) warn(video->note());
         }
-        feed.sink().start();
+        feed.sink().start(at_s - o.pre_roll_s);
         marks.clear();
-        take_started_s = clock.now_s();
+        take_started_s = at_s;
         disconnects0 = feed.disconnects();
         stalled = false;
         recording = true;
@@ -814,6 +847,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         t.received = static_cast<std::int64_t>(got.size());
         t.feed_dropped = dropped;
         t.motion_start_s = feed.sink().first_frame_time_s(got.front().receive_time_s);
+        t.pre_roll_s = std::max(0.0, take_started_s - t.motion_start_s);
         // Frames by number: numbers never received become occluded frames.
         Take take;
         take.layout = feed.layout();
@@ -972,7 +1006,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
                 if (!recording) {
                     const std::int64_t onset = vad.scan(true);
                     if (onset >= 0) {
-                        start_take();
+                        start_take(audio->time_of(onset));
                         vad.reset_to(audio->frames());
                     }
                 } else if (vad.scan(false) >= 0) {
@@ -985,7 +1019,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         if (c == "start" || c == "stop") {
             if (recording == (c == "stop")) {
                 if (recording) stop_take();
-                else start_take();
+                else start_take(clock.now_s());
             }
         } else if (c == "mark" || c == "m") {
             if (recording) {
@@ -998,10 +1032,10 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             if (recording)
                 stop_take();
             else
-                start_take();
+                start_take(clock.now_s());
         } else if (c == "r") {
             if (recording) stop_take();
-            start_take();
+            start_take(clock.now_s());
         } else if (c == "s") {
             if (recording) stop_take();
             state.prompts[static_cast<size_t>(cur)].status = "skipped";
@@ -1073,6 +1107,7 @@ std::string summary_json(const SessionSummary& s) {
                               {"audio_samples", t.audio_samples},
                               {"analog_rate", t.analog_rate},
                               {"audio_offset_s", t.audio_offset_s},
+                              {"pre_roll_s", t.pre_roll_s},
                               {"feed_dropped", t.feed_dropped},
                               {"video_frames", t.video_frames},
                               {"video_dropped", t.video_dropped},

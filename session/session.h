@@ -70,6 +70,8 @@ struct TakeRecord {
     /// Clock time of the first frame: the feed's frame numbers at its rate, dated by the
     /// least delayed frame received (so one late frame does not move the take).
     double motion_start_s = 0;
+    /// Of the take, seconds before its start command (or voice onset): the pre-roll it got.
+    double pre_roll_s = 0;
     bool feed_dropped = false;        ///< the feed disconnected or stalled during the take
     /// Marks made during the take (`mark`, e.g. a pedal), s after its first frame; written as
     /// C3D events labelled "Mark" and into the sidecar.
@@ -98,6 +100,11 @@ struct SessionOptions {
     double vad_stop_s = 0.6;          ///< silence this long stops it
     double feed_timeout_s = 5;        ///< no first frame within this long: "no feed"
     double stall_s = 0.5;             ///< no frame for this long during a take: the feed dropped
+    /// A take begins this long before its start (the key, the pedal, or the onset of voice
+    /// that `vad` detected), with the frames received since the previous take ended (never
+    /// before it, nor before the feed's first frame): the actor's lead-in silence is kept
+    /// when the key comes late, and a voice start keeps the speech that set it off.
+    double pre_roll_s = 0.5;
     /// Label each take from its prompt as it is written (NAME.TextGrid, NAME.label.json), on a
     /// worker thread; a take that cannot be labelled is kept and said so.
     bool label = true;

@@ -140,6 +140,7 @@ TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMe
     const double frame_s = 1.0 / 120;
     double worst = 0;
     std::int64_t compared = 0;
+    std::int64_t previous_end = -1;  // source row after the previous take's last frame
     for (const auto& t : j["takes"]) {
         const std::string name = t["name"];
         SCOPED_TRACE(name);
@@ -153,6 +154,11 @@ TEST(Session, ServedTakeAndItsWavAsMicrophoneGiveIdenticalMarkersAndAudioAtTheMe
         // Markers: every frame is the served take's next row, exactly.
         const std::int64_t k0 = source_row(src.take, got.frames[0]);
         ASSERT_GE(k0, 0) << "first frame is no source frame";
+        // A take's pre-roll never reaches back into the take before it.
+        EXPECT_GE(k0, previous_end) << "the take overlaps the one before it";
+        previous_end = k0 + got.frame_count();
+        EXPECT_GE(t["pre_roll_s"].get<double>(), 0.0);
+        EXPECT_LE(t["pre_roll_s"].get<double>(), 0.5 + frame_s);
         for (std::int64_t i = 0; i < got.frame_count(); ++i) {
             const MarkerFrame& s = src.take.frames[static_cast<size_t>(k0 + i)];
             const MarkerFrame& g = got.frames[static_cast<size_t>(i)];
@@ -228,6 +234,8 @@ TEST(Session, VoiceActivityStartsAndStopsATake) {
     for (std::int64_t i = 16000; i < 32000; ++i)
         rehearsal.samples.push_back(static_cast<float>(src.pcm[static_cast<size_t>(i)]) / 32768.f);
     rehearsal.samples.resize(rehearsal.samples.size() + 38400, 0.f);
+    double speech_energy = 0;
+    for (float v : rehearsal.samples) speech_energy += static_cast<double>(v) * v;
     const auto dir = test::temp_dir("session_vad");
     replay::write_wav(dir / "rehearsal.wav", rehearsal);
     test::write_file(dir / "p.txt", "only\nsecond\n");
@@ -235,22 +243,63 @@ TEST(Session, VoiceActivityStartsAndStopsATake) {
     ASSERT_GT(server.port, 0);
     const auto r = session("READY; sleep 3.4; echo q", "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() +
                                                     " --prompts " + (dir / "p.txt").string() + " --audio-in " +
-                                                    (dir / "rehearsal.wav").string() + " --vad --json");
+                                                    (dir / "rehearsal.wav").string() + " --vad --pre-roll 0.2 --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json j = json::parse(r.out);
     ASSERT_EQ(j["takes"].size(), 1u) << r.out;
     const auto& t = j["takes"][0];
     EXPECT_FALSE(t["feed_dropped"].get<bool>());
-    // Started after 0.1 s of voice, stopped after 0.6 s of silence: 1 − 0.1 + 0.6 s, give or
-    // take the 20 ms windows and the polling.
+    // Voice from 0.5 s to 1.5 s; the take begins 0.2 s before its onset and stops after 0.6 s
+    // of silence: 0.2 + 1 + 0.6 s, give or take the 20 ms windows and the polling.
     const double len = t["audio_samples"].get<double>() / 16000;
-    EXPECT_GT(len, 1.3) << len;
-    EXPECT_LT(len, 1.7) << len;
-    // Its audio is the voiced part: it starts inside the speech (0.5 s + ≥ 0.1 s in).
+    EXPECT_GT(len, 1.65) << len;
+    EXPECT_LT(len, 2.0) << len;
+    EXPECT_NEAR(t["pre_roll_s"].get<double>(), 0.2, 0.03) << t.dump();
+    // The whole speech is in the take, after 0.2 s of the silence before it.
     const Audio got = replay::read_wav(dir / "c" / "p001_t1.wav");
     double energy = 0;
-    for (size_t i = 0; i < 1600 && i < got.samples.size(); ++i) energy += got.samples[i] * got.samples[i];
-    EXPECT_GT(energy, 0);
+    size_t first_voice = got.samples.size();
+    for (size_t i = 0; i < got.samples.size(); ++i) {
+        energy += static_cast<double>(got.samples[i]) * got.samples[i];
+        if (got.samples[i] != 0.f && first_voice == got.samples.size()) first_voice = i;
+    }
+    EXPECT_NEAR(energy, speech_energy, 1e-3 * speech_energy);
+    EXPECT_NEAR(static_cast<double>(first_voice) / 16000, 0.2, 0.03);
+}
+
+TEST(Session, WithoutPreRollAVoiceStartLosesTheSpeechThatSetItOff) {
+    const Source& src = source();
+    Audio rehearsal;
+    rehearsal.sample_rate = 16000;
+    rehearsal.samples.assign(8000, 0.f);
+    double speech_energy = 0;
+    for (std::int64_t i = 16000; i < 32000; ++i) {
+        rehearsal.samples.push_back(static_cast<float>(src.pcm[static_cast<size_t>(i)]) / 32768.f);
+        speech_energy += static_cast<double>(rehearsal.samples.back()) * rehearsal.samples.back();
+    }
+    rehearsal.samples.resize(rehearsal.samples.size() + 38400, 0.f);
+    const auto dir = test::temp_dir("session_vad0");
+    replay::write_wav(dir / "rehearsal.wav", rehearsal);
+    test::write_file(dir / "p.txt", "only\n");
+    Server server(src.c3d);
+    ASSERT_GT(server.port, 0);
+    const auto r = session("READY; sleep 3.4; echo q", "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() +
+                                                    " --prompts " + (dir / "p.txt").string() + " --audio-in " +
+                                                    (dir / "rehearsal.wav").string() + " --vad --pre-roll 0 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u) << r.out;
+    EXPECT_EQ(j["takes"][0]["pre_roll_s"].get<double>(), 0.0);
+    // It starts inside the speech (after ≥ 0.1 s of it): the first 20 ms are voiced, and
+    // some of the speech is missing.
+    const Audio got = replay::read_wav(dir / "c" / "p001_t1.wav");
+    double head = 0, energy = 0;
+    for (size_t i = 0; i < got.samples.size(); ++i) {
+        energy += static_cast<double>(got.samples[i]) * got.samples[i];
+        if (i < 320) head += static_cast<double>(got.samples[i]) * got.samples[i];
+    }
+    EXPECT_GT(head, 0);
+    EXPECT_LT(energy, 0.995 * speech_energy);
 }
 
 TEST(Session, MissingAudioDeviceIsOneLineNamingIt) {
