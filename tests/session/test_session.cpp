@@ -62,30 +62,7 @@ const Source& source() {
     return s;
 }
 
-// `mofrag serve TAKE --port 0 --wait-client` in the background; the port it bound.
-struct Server {
-    pid_t pid = -1;
-    int port = 0;
-    explicit Server(const fs::path& take, const std::string& extra = "") {
-        const auto log = test::temp_dir("serve") / "serve.log";
-        const auto r = test::run_command(test::mofrag_binary().string() + " serve " + take.string() +
-                                         " --port 0 --wait-client " + extra + " > " + log.string() + " 2>&1 & echo $!");
-        pid = std::stoi(r.out);
-        for (int i = 0; i < 100 && port == 0; ++i) {
-            const std::string text = test::read_file(log);
-            const auto at = text.find("127.0.0.1:");
-            if (at != std::string::npos) port = std::atoi(text.c_str() + at + 10);
-            if (port == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        }
-    }
-    ~Server() {
-        if (pid > 0) {
-            kill(pid, SIGTERM);
-            waitpid(pid, nullptr, 0);
-        }
-    }
-    std::string feed() const { return "127.0.0.1:" + std::to_string(port); }
-};
+using Server = test::ServedTake;
 
 // Runs `command` with `script` (shell commands printing its input lines) on its stdin. In
 // the script, READY waits until the session shows its first prompt (the feed is up), so the

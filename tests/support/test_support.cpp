@@ -9,6 +9,9 @@
 #include <random>
 #include <sstream>
 #include <vector>
+#include <thread>
+#include <chrono>
+#include <csignal>
 
 namespace mofrag::test {
 
@@ -83,6 +86,26 @@ CommandResult run_command(const std::string& command) {
     r.out = read_file(out);
     r.err = read_file(err);
     return r;
+}
+
+ServedTake::ServedTake(const fs::path& take, const std::string& extra) {
+    const auto log = temp_dir("serve") / "serve.log";
+    const auto r = run_command(mofrag_binary().string() + " serve '" + take.string() + "' --port 0 --wait-client " + extra +
+                               " > '" + log.string() + "' 2>&1 & echo $!");
+    pid = std::atoi(r.out.c_str());
+    for (int i = 0; i < 200 && port == 0 && pid > 0; ++i) {
+        const std::string text = read_file(log);
+        const auto at = text.find("127.0.0.1:");
+        if (at != std::string::npos) port = std::atoi(text.c_str() + at + 10);
+        if (port == 0) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+}
+
+ServedTake::~ServedTake() {
+    if (pid > 0) {
+        kill(pid, SIGTERM);
+        waitpid(pid, nullptr, 0);
+    }
 }
 
 }  // namespace mofrag::test

@@ -32,6 +32,19 @@ struct CommandResult {
 /// Runs `command` (shell syntax) and captures both streams.
 CommandResult run_command(const std::string& command);
 
+/// `mofrag serve TAKE --port 0 --wait-client EXTRA` in the background, over real loopback
+/// TCP: the port it bound (0 if it never said within 10 s), stopped (SIGTERM) when destroyed.
+struct ServedTake {
+    explicit ServedTake(const std::filesystem::path& take, const std::string& extra = "");
+    ~ServedTake();
+    ServedTake(const ServedTake&) = delete;
+    ServedTake& operator=(const ServedTake&) = delete;
+    /// "127.0.0.1:PORT".
+    std::string feed() const { return "127.0.0.1:" + std::to_string(port); }
+    int pid = -1;
+    int port = 0;
+};
+
 }  // namespace mofrag::test
 
 /// Declares `var` as the path of shared data file `rel`, or skips the test with a clear message.
