@@ -3,11 +3,27 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+
+#include <stb_image.h>
 
 #include "viewer/offscreen.h"
 #include "viewer/renderer.h"
 
 namespace mofrag::test {
+
+/// A PNG (a screenshot, a render) as RGB; empty (width 0) when it cannot be read.
+inline viewer::Image load_png(const std::filesystem::path& p) {
+    int w = 0, h = 0, n = 0;
+    unsigned char* data = stbi_load(p.c_str(), &w, &h, &n, 3);
+    viewer::Image im;
+    if (!data) return im;
+    im.width = w;
+    im.height = h;
+    im.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
+    stbi_image_free(data);
+    return im;
+}
 
 /// Variance of the grey level over the rectangle [x0, x1) × [y0, y1).
 inline double grey_variance(const viewer::Image& im, int x0, int y0, int x1, int y1) {

@@ -78,17 +78,7 @@ fs::path take_with_video(const std::string& tag, const std::string& ext = ".avi"
     return dir;
 }
 
-viewer::Image load_png(const fs::path& p) {
-    int w = 0, h = 0, n = 0;
-    unsigned char* data = stbi_load(p.c_str(), &w, &h, &n, 3);
-    viewer::Image im;
-    if (!data) return im;
-    im.width = w;
-    im.height = h;
-    im.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
-    stbi_image_free(data);
-    return im;
-}
+using test::load_png;
 
 viewer::Image from_bgr(const cv::Mat& bgr) {
     viewer::Image im;

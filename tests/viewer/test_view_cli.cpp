@@ -50,17 +50,7 @@ Take face_take(double rate = 60, int frames = 240, int occlude_row = 10, int occ
     return t;
 }
 
-viewer::Image load_png(const fs::path& p) {
-    int w = 0, h = 0, n = 0;
-    unsigned char* data = stbi_load(p.c_str(), &w, &h, &n, 3);
-    viewer::Image im;
-    if (!data) return im;
-    im.width = w;
-    im.height = h;
-    im.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
-    stbi_image_free(data);
-    return im;
-}
+using test::load_png;
 
 std::string bin() { return test::mofrag_binary().string(); }
 
