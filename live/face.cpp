@@ -66,6 +66,15 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
         // The chin rides the mandible as well as the jaw line does (on the ICT FaceKit both
         // together follow its jawOpen teeth best).
         jaw_markers_ = pick([&](int k) { return b.face[k].group == MarkerGroup::Jaw || b.face[k].group == MarkerGroup::Chin; });
+        // A few chin markers alone lie nearly in a line across the chin and leave the jaw's
+        // opening (a turn about that line) barely fixed: the lower lip rides with them then (on
+        // the real take's 3 chin markers and the ICT jawOpen, the lower teeth's error falls
+        // from 6.4 to 4.2 mm).
+        if (jaw_markers_.size() == 3)
+            jaw_markers_ = pick([&](int k) {
+                return b.face[k].group == MarkerGroup::Chin || b.face[k].group == MarkerGroup::Jaw ||
+                       b.face[k].group == MarkerGroup::LipLower;
+            });
         if (jaw_markers_.size() < 3)
             jaw_markers_ = pick([&](int k) {
                 return b.face[k].group == MarkerGroup::Chin || b.face[k].group == MarkerGroup::LipLower;
@@ -83,6 +92,9 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     jaw_weights_.assign(jaw_markers_.size(), 1.0);
     for (Eigen::Index j = 0; j < nj; ++j) jaw_from_.col(j) = b.rest.row(jaw_markers_[static_cast<size_t>(j)]).transpose();
     find_eye_seam();
+    if (!jaw_markers_.empty() && b.has_jig_rest()) {
+        find_mouth_inside();
+    }
     unfold_ = options.unfold;
     if (unfold_) setup_unfold();
 }
@@ -369,6 +381,106 @@ void Face::find_eye_seam() {
     }
 }
 
+namespace {
+
+/// The point of triangle abc nearest to p.
+Eigen::Vector3d nearest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                    const Eigen::Vector3d& c) {
+    const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+    if (d1 <= 0 && d2 <= 0) return a;
+    const Eigen::Vector3d bp = p - b;
+    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+    if (d3 >= 0 && d4 <= d3) return b;
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+    const Eigen::Vector3d cp = p - c;
+    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+    if (d6 >= 0 && d5 <= d6) return c;
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+    const double den = 1 / (va + vb + vc);
+    return a + ab * (vb * den) + ac * (vc * den);
+}
+
+bool lip(MarkerGroup g) { return g == MarkerGroup::LipUpper || g == MarkerGroup::LipLower; }
+
+}  // namespace
+
+void Face::find_mouth_inside() {
+    const deform::FaceBinding& b = *binding_;
+    const Eigen::MatrixX3d& V = b.mesh->V;
+    const int nv = b.mesh->vertex_count();
+    std::vector<char> rigid(static_cast<size_t>(nv), 0);
+    std::vector<int> mouth;
+    for (const deform::RigidPart& part : b.rigid_parts) {
+        const bool in_mouth = part.follows == deform::RigidPart::Follows::jaw || mouth_part(part.name);
+        for (int v : part.vertices)
+            if (v >= 0 && v < nv) {
+                rigid[static_cast<size_t>(v)] = 1;
+                if (in_mouth) mouth.push_back(v);
+            }
+    }
+    // The lips' meeting line and gap (mean heights of the upper and lower lip markers).
+    double up = 0, low = 0;
+    int nu = 0, nl = 0;
+    for (int k = 0; k < b.face.size(); ++k) {
+        if (rows_[static_cast<size_t>(k)] < 0) continue;
+        if (b.face[k].group == MarkerGroup::LipUpper) up += b.rest(k, 1), ++nu;
+        if (b.face[k].group == MarkerGroup::LipLower) low += b.rest(k, 1), ++nl;
+    }
+    if (mouth.empty() || nu == 0 || nl == 0) return;
+    up /= nu;
+    low /= nl;
+    const double line = 0.5 * (up + low), reach = mouth_inside_blend_gaps * std::max(1.0, up - low);
+    // The control triangles with a lip marker, each with its normal facing forward (+Z).
+    std::vector<Eigen::Matrix3d> lips;  // columns a, b, c
+    std::vector<Eigen::Vector3d> fronts;
+    const Eigen::MatrixX3i T = deformer_->control_triangles();
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+        if (!lip(b.face[T(t, 0)].group) && !lip(b.face[T(t, 1)].group) && !lip(b.face[T(t, 2)].group)) continue;
+        Eigen::Matrix3d abc;
+        for (int c = 0; c < 3; ++c) abc.col(c) = b.rest.row(T(t, c)).transpose();
+        Eigen::Vector3d n = (abc.col(1) - abc.col(0)).cross(abc.col(2) - abc.col(0));
+        if (!(n.norm() > 0)) continue;
+        n.normalize();
+        if (n.z() < 0) n = -n;
+        lips.push_back(abc);
+        fronts.push_back(n);
+    }
+    if (lips.empty()) return;
+    Eigen::Vector3d lo = V.row(mouth[0]).transpose(), hi = lo;
+    for (int v : mouth) {
+        lo = lo.cwiseMin(V.row(v).transpose());
+        hi = hi.cwiseMax(V.row(v).transpose());
+    }
+    lo.array() -= mouth_inside_reach_mm;
+    hi.array() += mouth_inside_reach_mm;
+    const double r2 = mouth_inside_reach_mm * mouth_inside_reach_mm;
+    for (int v = 0; v < nv; ++v) {
+        if (rigid[static_cast<size_t>(v)]) continue;
+        const Eigen::Vector3d x = V.row(v).transpose();
+        if ((x.array() < lo.array()).any() || (x.array() > hi.array()).any()) continue;
+        double near_mouth = r2;
+        for (int m : mouth) near_mouth = std::min(near_mouth, (V.row(m).transpose() - x).squaredNorm());
+        if (near_mouth >= r2) continue;
+        // How far behind the lips: the distance to the nearest lip triangle, on its back side.
+        double best = std::numeric_limits<double>::infinity(), depth = 0;
+        for (size_t t = 0; t < lips.size(); ++t) {
+            const Eigen::Vector3d p = nearest_on_triangle(x, lips[t].col(0), lips[t].col(1), lips[t].col(2));
+            const double d = (x - p).norm();
+            if (d < best) best = d, depth = (p - x).dot(fronts[t]) > 0 ? d : 0.0;
+        }
+        const double w = deform::smoothstep(mouth_inside_depth_start_mm, mouth_inside_depth_end_mm, depth);
+        if (w <= 0) continue;
+        mouth_vertices_.push_back(v);
+        mouth_weights_.push_back(w);
+        mouth_head_share_.push_back(deform::smoothstep(line - reach, line + reach, x.y()));
+    }
+}
+
 void Face::apply_rigid_parts(const Positions& markers) noexcept {
     const Eigen::MatrixX3d& rest = binding_->mesh->V;
     for (int v : head_vertices_) V_.row(v) = rest.row(v);
@@ -388,6 +500,13 @@ void Face::apply_rigid_parts(const Positions& markers) noexcept {
     for (int v : jaw_vertices_) {
         const Eigen::Vector3d x = rest.row(v).transpose();
         V_.row(v) = (jaw_pose_ * x).transpose();
+    }
+    for (size_t k = 0; k < mouth_vertices_.size(); ++k) {
+        const int v = mouth_vertices_[k];
+        const Eigen::Vector3d x = rest.row(v).transpose();
+        const double h = mouth_head_share_[k];
+        const Eigen::Vector3d target = h * x + (1 - h) * (jaw_pose_ * x);
+        V_.row(v) += mouth_weights_[k] * (target.transpose() - V_.row(v));
     }
 }
 

@@ -5,8 +5,8 @@
 // chain with the binding's jig rest positions, so there is no second rigid fit here.
 // The binding's rigid parts are applied after the deformer: a head part keeps its rest
 // positions (head space = mesh space), a jaw part follows the rigid transform that maps the
-// jaw markers' rest positions onto their current ones (the Jaw and Chin groups; without 3 of
-// those the Chin and LipLower groups, then the markers below the top of the jaw parts). With
+// jaw markers' rest positions onto their current ones (the Jaw and Chin groups, with the
+// LipLower group when those are exactly 3; without 3 of those the Chin and LipLower groups, then the markers below the top of the jaw parts). With
 // fewer than 3 such markers, or while they are degenerate, a jaw part holds its last pose
 // (the rest pose at first).
 // Skin round the eyes (the eyelids) is blended towards the head as it nears an eye part: a
@@ -15,6 +15,15 @@
 // between; skin near a marker still follows it (weight at least 1 − smoothstep(0,
 // eye_seam_outer_mm, distance to the nearest marker at rest), so a marker on a lid moves the
 // lid). So the lids stay closed over the eyes however far the cheeks below them move.
+// The mouth's inside (the mouth socket, the inner lips' back) is blended towards the rigid
+// mouth: a skin vertex within mouth_inside_reach_mm of a mouth part (teeth, gums, tongue)
+// that lies behind the lips (behind the control triangles with a lip marker, by its distance
+// to them: smoothstep from mouth_inside_depth_start_mm to mouth_inside_depth_end_mm) moves
+// with the head above the lips' meeting line and with the jaw below it (smoothstep from
+// mouth_inside_blend_gaps lip gaps below the line to as many above; line and gap from the upper
+// and the lower lip markers' mean heights, mesh +Y up), instead of being pulled by the skin
+// surface across the open mouth. Shallower skin (the lips themselves) follows the surface.
+// It needs jaw parts (and so jaw markers) and head space = mesh space (the jig's rest known).
 // Skin that folds over (options.unfold): after the deformer and the rigid parts, each mesh
 // triangle is checked against its rest normal; where any has turned over (dot < 0), the
 // skin vertices of those triangles and two rings round them are relaxed: their displacement
@@ -78,8 +87,17 @@ public:
     int folded_before() const { return folded_before_; }
     int folded_after() const { return folded_after_; }
 
+    /// The mouth's inside blended towards the rigid mouth, its weights (1 = rigid) and the
+    /// head's share of the rigid motion (1 = head, 0 = jaw), in the same order.
+    const std::vector<int>& mouth_inside_vertices() const { return mouth_vertices_; }
+    const std::vector<double>& mouth_inside_weights() const { return mouth_weights_; }
+
     static constexpr double eye_seam_inner_mm = 1.5;
     static constexpr double eye_seam_outer_mm = 12;
+    static constexpr double mouth_inside_reach_mm = 15;
+    static constexpr double mouth_inside_depth_start_mm = 8;
+    static constexpr double mouth_inside_depth_end_mm = 20;
+    static constexpr double mouth_inside_blend_gaps = 2;
 
 private:
     std::shared_ptr<const deform::FaceBinding> binding_;
@@ -96,7 +114,10 @@ private:
     Eigen::Isometry3d jaw_pose_ = Eigen::Isometry3d::Identity();
     std::vector<int> seam_vertices_;
     std::vector<double> seam_weights_;
+    std::vector<int> mouth_vertices_;
+    std::vector<double> mouth_weights_, mouth_head_share_;
     void find_eye_seam();
+    void find_mouth_inside();
     void apply_rigid_parts(const Positions& markers) noexcept;
     // Unfolding (set up once; per-frame scratch preallocated).
     bool unfold_ = true;

@@ -1,0 +1,157 @@
+// The mouth's inside and the jaw line on the ICT FaceKit bound to the real facial take: the
+// binding's own markers (its 33 skin markers on their bound vertices) moved by the ICT's
+// jawOpen shape drive the face, and the result is compared with the jawOpen mesh itself.
+// The mouth socket (ICT vertices 11248..13293) follows the teeth in the truth: its lower half
+// drops with the jaw, its upper half stays with the head. The jaw line (face-area skin below
+// the mouth corners, beyond the control surface's edge) drops with the jaw too.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "live/face.h"
+#include "live/faces.h"
+#include "live/offline.h"
+#include "replay/c3d.h"
+#include "replay/obj.h"
+#include "replay/pc2.h"
+#include "tests/support/test_support.h"
+
+namespace mofrag {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kSocketFirst = 11248, kSocketLast = 13293;  // ICT FaceKit README: the mouth socket
+
+bool in_socket(int v) { return v >= kSocketFirst && v <= kSocketLast; }
+
+// Face-area skin (vertices 0..9408) below the mouth corners and outside the chin: the jaw line
+// from the chin to below the ear (rest, mm).
+bool on_jaw_line(const Eigen::MatrixX3d& V, int v) { return v <= 9408 && V(v, 1) < -45 && std::abs(V(v, 0)) > 30; }
+
+struct Binding {
+    fs::path dir, file;
+    std::shared_ptr<const deform::FaceBinding> face;
+};
+
+const Binding& real_take_binding(const fs::path& take, const fs::path& mesh) {
+    static Binding b = [&] {
+        Binding r;
+        r.dir = test::temp_dir("face_mouth");
+        r.file = r.dir / "b.json";
+        const auto bind = test::run_command(test::mofrag_binary().string() + " bind --mesh " + mesh.string() +
+                                            " --markers " + take.string() + " --out " + r.file.string());
+        EXPECT_EQ(bind.exit_code, 0) << bind.err;
+        r.face = live::load_face("none", std::nullopt, std::nullopt, r.file);
+        return r;
+    }();
+    return b;
+}
+
+// Unit normal of triangle t of F over V.
+Eigen::Vector3d normal(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, Eigen::Index t) {
+    const Eigen::Vector3d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));
+    return (b - a).cross(c - a).normalized();
+}
+
+struct Errors {
+    double socket = 0, jaw_line = 0, face = 0;  // mean vertex error, mm
+    double socket_stretch = 0;                  // 99th percentile of socket edge length / true length
+    int jaw_creases = 0;                        // jaw-line edges bent 20° more than in the truth
+};
+
+Errors against_truth(const Eigen::MatrixX3d& rest, const Eigen::MatrixX3i& F, const Eigen::MatrixX3d& V,
+                     const Eigen::MatrixX3d& truth) {
+    Errors e;
+    int ns = 0, nj = 0, nf = 0;
+    for (int v = 0; v < rest.rows(); ++v) {
+        const double d = (V.row(v) - truth.row(v)).norm();
+        if (in_socket(v)) e.socket += d, ++ns;
+        if (on_jaw_line(rest, v)) e.jaw_line += d, ++nj;
+        if (v <= 6705) e.face += d, ++nf;
+    }
+    e.socket /= ns;
+    e.jaw_line /= nj;
+    e.face /= nf;
+    std::vector<double> ratio;
+    for (Eigen::Index t = 0; t < F.rows(); ++t)
+        for (int k = 0; k < 3; ++k) {
+            const int a = F(t, k), b = F(t, (k + 1) % 3);
+            if (!in_socket(a) || !in_socket(b)) continue;
+            ratio.push_back((V.row(a) - V.row(b)).norm() / std::max(1e-9, (truth.row(a) - truth.row(b)).norm()));
+        }
+    std::sort(ratio.begin(), ratio.end());
+    e.socket_stretch = ratio[ratio.size() * 99 / 100];
+    // Edges between two jaw-line triangles, by their corners.
+    std::map<std::pair<int, int>, std::vector<Eigen::Index>> edges;
+    for (Eigen::Index t = 0; t < F.rows(); ++t) {
+        if (!on_jaw_line(rest, F(t, 0)) || !on_jaw_line(rest, F(t, 1)) || !on_jaw_line(rest, F(t, 2))) continue;
+        for (int k = 0; k < 3; ++k) {
+            const int a = F(t, k), c = F(t, (k + 1) % 3);
+            edges[{std::min(a, c), std::max(a, c)}].push_back(t);
+        }
+    }
+    auto bend = [&](const Eigen::MatrixX3d& X, Eigen::Index s, Eigen::Index t) {
+        return std::acos(std::clamp(normal(X, F, s).dot(normal(X, F, t)), -1.0, 1.0)) * 180 / M_PI;
+    };
+    for (const auto& [edge, ts] : edges)
+        if (ts.size() == 2 && bend(V, ts[0], ts[1]) > bend(truth, ts[0], ts[1]) + 20) ++e.jaw_creases;
+    return e;
+}
+
+TEST(FaceMouth, JawOpenOnTheIctFaceKitFollowsTheTrueMouthAndJawLine) {
+    MOFRAG_SHARED_DATA_OR_SKIP(take_path, "c3d/sample_29__Facial-Sing.c3d");
+    MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
+    const Binding& b = real_take_binding(take_path, ict / "generic_neutral_mesh.obj");
+    ASSERT_TRUE(b.face);
+    // The binding's markers in mesh space, on their vertices: no warp.
+    auto face = std::make_shared<deform::FaceBinding>(*b.face);
+    face->warp = nullptr;
+    const Mesh& mesh = *face->mesh;
+    Eigen::MatrixX3d open = replay::read_obj(ict / "jawOpen.obj").V * 10.0;
+    ASSERT_EQ(open.rows(), mesh.V.rows());
+    MarkerLayout layout = face->face;
+    for (int k = 0; k < face->jig.size(); ++k) layout.add(face->jig[k]);
+    live::Face live(face, layout, deform::Method::Bids, {});
+    EXPECT_GT(live.mouth_inside_vertices().size(), 1000u);
+    int socket_inside = 0, face_inside = 0;
+    for (int v : live.mouth_inside_vertices()) socket_inside += in_socket(v), face_inside += v <= 6705;
+    Errors e[2];
+    double teeth[2] = {0, 0};
+    for (int i = 0; i < 2; ++i) {
+        const double w = i == 0 ? 0.5 : 1.0;
+        const Eigen::MatrixX3d truth = mesh.V + w * (open - mesh.V);
+        MarkerFrame f(layout.size());
+        for (int k = 0; k < face->face.size(); ++k) f.set(k, Eigen::Vector3d(truth.row(*face->face[k].vertex).transpose()));
+        for (int k = 0; k < face->jig.size(); ++k)
+            f.set(face->face.size() + k, Eigen::Vector3d(face->jig_rest.row(k).transpose()));
+        live.drive(f);
+        e[i] = against_truth(mesh.V, mesh.F, live.vertices(), truth);
+        int n = 0;
+        for (const auto& part : face->rigid_parts)
+            if (part.follows == deform::RigidPart::Follows::jaw)
+                for (int v : part.vertices) teeth[i] += (live.vertices().row(v) - truth.row(v)).norm(), ++n;
+        teeth[i] /= std::max(1, n);
+        std::printf("jawOpen %.1f: mean error socket %.2f mm, jaw parts %.2f mm, jaw line %.2f mm, face area %.3f mm; socket "
+                    "edges 99th percentile %.2f x true length; jaw-line edges bent 20 deg more than true %d\n",
+                    w, e[i].socket, teeth[i], e[i].jaw_line, e[i].face, e[i].socket_stretch, e[i].jaw_creases);
+    }
+    std::printf("mouth inside: %zu vertices, %d of them in the socket, %d in the face area\n",
+                live.mouth_inside_vertices().size(), socket_inside, face_inside);
+    // Before the mouth's inside followed the jaw and the head (the skin surface pulled it), at
+    // jawOpen 1: socket 3.39 mm, its edges 1.79 x their true length (99th percentile), the jaw
+    // parts 6.41 mm from the 3 chin markers alone, the face area 1.605 mm; at 0.5: 1.83 mm and
+    // 1.44 x. After: 2.7 mm, 1.63 x, 4.2 mm, 1.59 mm; 1.5 mm and 1.30 x.
+    EXPECT_LT(e[1].socket, 3.0);
+    EXPECT_LT(e[0].socket, 1.65);
+    EXPECT_LT(e[1].socket_stretch, 1.70);
+    EXPECT_LT(e[0].socket_stretch, 1.37);
+    EXPECT_LT(teeth[1], 5.0);
+    EXPECT_LE(e[1].face, 1.605);
+    EXPECT_LE(e[0].face, 0.832);
+}
+
+}  // namespace
+}  // namespace mofrag
