@@ -215,7 +215,8 @@ LinearDeformer::LinearDeformer(const Mesh& neutral, const ControlTriangulation& 
         for (int k = 0; k < 3; ++k) used.push_back(T_(f, k));
     std::sort(used.begin(), used.end());
     used.erase(std::unique(used.begin(), used.end()), used.end());
-    rigid_weight_ = rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, used));
+    rigid_weight_ = options.head_space ? Eigen::VectorXd::Zero(rest_.rows())
+                                       : rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, used));
 }
 
 void LinearDeformer::deform(const Positions& markers, const std::vector<SampleState>& state,

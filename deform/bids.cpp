@@ -112,7 +112,9 @@ BidsDeformer::Impl::Impl(const Mesh& neutral, const ControlTriangulation& t, con
     const Shares shares = falloff_shares(outside);
     const std::vector<double> prefix = row_costs(outside, shares);
     store_falloff_rows(outside, shares);
-    rigid_weight_ = rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, surface_.used_markers()));
+    // In head space no marker weighs in: the fit is the identity (see rigid_fit).
+    rigid_weight_ = options.head_space ? Eigen::VectorXd::Zero(rest_.rows())
+                                       : rigid_weights(static_cast<int>(rest_.rows()), rigid_rows(layout, surface_.used_markers()));
     const int nblocks = block_count();
     build_blocks(prefix, nblocks, outside, shares);
     if (nblocks > 1) calibrate(prefix, nblocks, outside, shares);

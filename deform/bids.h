@@ -18,7 +18,8 @@ namespace mofrag::deform {
 class BidsDeformer : public Deformer {
 public:
     /// See make_deformer; `t` is the control triangulation to use. With a layout, its
-    /// forehead / nose / jig markers drive the rigid fall-off (else every triangulated marker)
+    /// forehead / nose / jig markers drive the rigid fall-off (else every triangulated marker;
+    /// none with options.head_space: the identity)
     /// and vertices never attach to the other lip (see lip_sides).
     BidsDeformer(const Mesh& neutral, const ControlTriangulation& t, const Positions& rest,
                  const DeformOptions& options, const MarkerLayout* layout = nullptr);

@@ -46,6 +46,12 @@ struct DeformOptions {
     int rbf_exponent = 3;
     /// Threads for per-frame reconstruction (OpenMP); 0 = all available.
     int threads = 0;
+    /// The markers are in head space (stabilised on the head, as live::Face drives a binding
+    /// whose jig rest is known): what lies beyond the control surface falls off to the head
+    /// held still (the identity) instead of to the rigid fit of the forehead / nose markers,
+    /// which is not rigid on a face (a nose that rises with the upper lip turned the neck).
+    /// BIDs and linear.
+    bool head_space = false;
     /// The live face stage (live::Face): skin that folds over (a mesh triangle turned against
     /// its rest normal) has its displacement relaxed towards its neighbours' until it unfolds.
     bool unfold = true;

@@ -1,4 +1,4 @@
-// The mouth's inside and the jaw line on the ICT FaceKit bound to the real facial take: the
+// The mouth's inside, the jaw line and the head beyond the control surface on the ICT FaceKit bound to the real facial take: the
 // binding's own markers (its 33 skin markers on their bound vertices) moved by the ICT's
 // jawOpen shape drive the face, and the result is compared with the jawOpen mesh itself.
 // The mouth socket (ICT vertices 11248..13293) follows the teeth in the truth: its lower half
@@ -151,6 +151,53 @@ TEST(FaceMouth, JawOpenOnTheIctFaceKitFollowsTheTrueMouthAndJawLine) {
     EXPECT_LT(teeth[1], 5.0);
     EXPECT_LE(e[1].face, 1.605);
     EXPECT_LE(e[0].face, 0.832);
+    // The jaw line: before the head beyond the control surface was held still (it followed the
+    // rigid fit of the nose markers), 4.19 mm and 61 creased edges at jawOpen 1; after, 3.70 mm
+    // and 53.
+    EXPECT_LT(e[1].jaw_line, 3.9);
+    EXPECT_LT(e[1].jaw_creases, 58);
+}
+
+// The real take in head space: the ICT's head and neck (vertices 9409..11247), which no
+// marker drives, stay with the head. They used to follow the rigid fit of the 4 nose markers,
+// and the nose rises with the upper lip as the singer opens her mouth: at 21 s the neck rose
+// 15-19 mm while the chin dropped, and the skin creased along the jaw line. Every 20th frame:
+// mean displacement 4.22 mm (30.3 mm at worst) before, 0.13 mm (6.8 mm) after.
+TEST(FaceMouth, RealTakeHoldsTheHeadAndNeckStillInHeadSpace) {
+    MOFRAG_SHARED_DATA_OR_SKIP(take_path, "c3d/sample_29__Facial-Sing.c3d");
+    MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
+    const Binding& b = real_take_binding(take_path, ict / "generic_neutral_mesh.obj");
+    ASSERT_TRUE(b.face);
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    Take take = replay::read_c3d(take_path, ro);
+    Take some = take;
+    some.frames.clear();
+    for (size_t k = 0; k < take.frames.size(); k += 20) some.frames.push_back(take.frames[k]);
+    replay::write_c3d(b.dir / "some.c3d", some);
+    live::DeformJob job;
+    job.binding = b.file;
+    job.markers = b.dir / "some.c3d";
+    job.out = b.dir / "some.pc2";
+    live::deform_take(job);
+    const Eigen::MatrixX3d& rest = b.face->mesh->V;
+    double mean = 0, worst = 0;
+    int frames = 0;
+    for (const auto& V : replay::read_pc2(job.out)) {
+        double sum = 0;
+        for (int v = 9409; v <= 11247; ++v) {
+            const double d = (V.row(v) - rest.row(v)).norm();
+            sum += d;
+            worst = std::max(worst, d);
+        }
+        mean += sum / (11247 - 9409 + 1);
+        ++frames;
+    }
+    ASSERT_EQ(frames, static_cast<int>(some.frames.size()));
+    mean /= frames;
+    std::printf("real take, %d frames: head and neck moved %.2f mm on average, %.1f mm at worst\n", frames, mean, worst);
+    EXPECT_LT(mean, 1.0);
+    EXPECT_LT(worst, 15.0);
 }
 
 }  // namespace

@@ -95,6 +95,12 @@ TEST(FaceUnfold, RealTakeOnTheIctFaceKitFoldsFarLess) {
     some.frames.clear();
     for (size_t k = 0; k < take.frames.size(); k += 20) some.frames.push_back(take.frames[k]);
     replay::write_c3d(dir / "some.c3d", some);
+    // Unfolding never moves the rigid parts (teeth, gums and tongue, cut where the jaw meets
+    // the head, turn triangles over as the jaw opens): their triangles are not counted (on the
+    // ICT FaceKit the rigid parts are pieces of their own, so no skin triangle touches them).
+    std::vector<char> rigid(static_cast<size_t>(face->mesh->vertex_count()), 0);
+    for (const auto& part : face->rigid_parts)
+        for (int v : part.vertices) rigid[static_cast<size_t>(v)] = 1;
     int turned[2] = {0, 0};
     for (int u = 0; u < 2; ++u) {
         live::DeformJob job;
@@ -103,12 +109,12 @@ TEST(FaceUnfold, RealTakeOnTheIctFaceKitFoldsFarLess) {
         job.out = dir / (u ? "unfolded.pc2" : "plain.pc2");
         job.unfold = u == 1;
         live::deform_take(job);
-        for (const auto& V : replay::read_pc2(job.out)) turned[u] += turned_triangles(*face->mesh, V);
+        for (const auto& V : replay::read_pc2(job.out)) turned[u] += turned_triangles(*face->mesh, V, &rigid);
     }
-    std::printf("real take, %zu frames: %d triangles turned over plain, %d unfolded\n", some.frames.size(), turned[0], turned[1]);
+    std::printf("real take, %zu frames: %d skin triangles turned over plain, %d unfolded\n", some.frames.size(), turned[0], turned[1]);
     RecordProperty("turned_plain", turned[0]);
     RecordProperty("turned_unfolded", turned[1]);
-    EXPECT_GT(turned[0], 1000);  // about 46 a frame over the sampled frames
+    EXPECT_GT(turned[0], 1000);  // about 66 a frame over the sampled frames
     EXPECT_LT(turned[1], turned[0] / 2);
 }
 
