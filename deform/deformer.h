@@ -46,8 +46,8 @@ struct DeformOptions {
     int rbf_exponent = 3;
     /// Threads for per-frame reconstruction (OpenMP); 0 = all available.
     int threads = 0;
-    /// The markers are in head space (stabilised on the head, as live::Face drives a binding
-    /// whose jig rest is known): what lies beyond the control surface falls off to the head
+    /// The markers are in head space (stabilised on the head; make_deformer of a FaceBinding
+    /// whose jig rest is known sets it): what lies beyond the control surface falls off to the head
     /// held still (the identity) instead of to the rigid fit of the forehead / nose markers,
     /// which is not rigid on a face (a nose that rises with the upper lip turned the neck).
     /// BIDs and linear.

@@ -58,7 +58,10 @@ FaceBinding bind_layout(std::shared_ptr<const Mesh> mesh, const MarkerLayout& la
 std::unique_ptr<Deformer> make_deformer(Method method, const FaceBinding& face, const DeformOptions& options) {
     std::string why;
     if (!face.valid(&why)) throw UsageError(why);
-    return make_deformer(method, *face.mesh, face.face, face.rest, options);
+    // A face whose jig rest is known is driven in head space (live::Face).
+    DeformOptions o = options;
+    o.head_space = options.head_space || face.has_jig_rest();
+    return make_deformer(method, *face.mesh, face.face, face.rest, o);
 }
 
 }  // namespace mofrag::deform

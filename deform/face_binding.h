@@ -46,7 +46,8 @@ FaceBinding bind_layout(std::shared_ptr<const Mesh> mesh, const MarkerLayout& la
                         const Positions& jig_rest = Positions(0, 3), const std::string& name = "",
                         const std::string& layout_source = "layout");
 
-/// The deformer of a binding (its skin markers at their rest positions).
+/// The deformer of a binding (its skin markers at their rest positions). With the jig's rest
+/// known the markers are in head space (the jig is the head), and options.head_space is set.
 /// Throws UsageError for an invalid binding, mofrag::Error as make_deformer does.
 std::unique_ptr<Deformer> make_deformer(Method method, const FaceBinding& face, const DeformOptions& options = {});
 

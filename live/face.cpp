@@ -26,10 +26,7 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     if (matched_ < 3)
         throw UsageError("the source shares only " + std::to_string(matched_) + " marker names with the " + b.name +
                          " face (" + std::to_string(b.face.size()) + " markers)");
-    // Head space is mesh space when the jig's rest is known: the head beyond the surface stays.
-    deform::DeformOptions head_options = options;
-    head_options.head_space = options.head_space || b.has_jig_rest();
-    deformer_ = deform::make_deformer(method, b, head_options);
+    deformer_ = deform::make_deformer(method, b, options);  // in head space with the jig's rest known
     const Eigen::MatrixX3i T = deformer_->control_triangles();
     triangles_.resize(T.rows(), 3);
     Eigen::Index kept = 0;
