@@ -160,7 +160,7 @@ TEST(FaceMouth, JawOpenOnTheIctFaceKitFollowsTheTrueMouthAndJawLine) {
 
 // The real take in head space: the ICT's head and neck (vertices 9409..11247), which no
 // marker drives, stay with the head. They used to follow the rigid fit of the 4 nose markers,
-// and the nose rises with the upper lip as the singer opens her mouth: at 21 s the neck rose
+// and the nose rises with the upper lip as the singer's mouth opens: at 21 s the neck rose
 // 15-19 mm while the chin dropped, and the skin creased along the jaw line. Every 20th frame:
 // mean displacement 4.22 mm (30.3 mm at worst) before, 0.13 mm (6.8 mm) after.
 TEST(FaceMouth, RealTakeHoldsTheHeadAndNeckStillInHeadSpace) {
