@@ -150,7 +150,9 @@ inline IctFace ict_face() {
         else if (std::abs(p.x()) < 18 && p.y() > nose_y - 8 && p.y() < brow_y - 5) g = MarkerGroup::Nose;
         else if (p.y() < lower_lip_y - 4) g = std::abs(p.x()) < 30 ? MarkerGroup::Chin : MarkerGroup::Jaw;
         else if (p.y() < mouth_y + 12 && std::abs(p.x()) < 30) g = MarkerGroup::Other;  // around the mouth
-        add("m" + std::to_string(count++), g, v);
+        std::string name = std::to_string(count++);
+        name.insert(name.begin(), 'm');  // (GCC 12 warns falsely about "m" + std::string)
+        add(name, g, v);
         relax(v);
     }
     f.layout = MarkerLayout(info);
