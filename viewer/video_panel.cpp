@@ -164,9 +164,6 @@ void VideoPanel::Impl::take_live() {
 }
 
 void VideoPanel::Impl::decode_loop() {
-    // Below the UI and the rasteriser: when the machine is busy the video may lag (the panel
-    // shows the frame it is decoding towards), the face should not.
-    ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
     std::unique_ptr<VideoFrameReader> reader;
     try {
         reader = std::make_unique<VideoFrameReader>(table->video);
@@ -256,11 +253,16 @@ void VideoPanel::Impl::upload() {
     current = 1 - current;
 }
 
-VideoPanel::VideoPanel(std::shared_ptr<const VideoTable> table) : impl_(std::make_unique<Impl>()) {
+VideoPanel::VideoPanel(std::shared_ptr<const VideoTable> table, bool background) : impl_(std::make_unique<Impl>()) {
     MOFRAG_ASSERT(table && !table->frames.empty());
     impl_->table = std::move(table);
     impl_->last.shown = true;
-    impl_->thread = std::thread([d = impl_.get()] { d->decode_loop(); });
+    impl_->thread = std::thread([d = impl_.get(), background] {
+        // Below the UI and the rasteriser: when the machine is busy the video may lag (the
+        // panel shows the frame it is decoding towards), the face should not.
+        if (background) ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
+        d->decode_loop();
+    });
 }
 
 VideoPanel::VideoPanel(std::shared_ptr<LiveVideo> live) : impl_(std::make_unique<Impl>()) {

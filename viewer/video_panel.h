@@ -52,8 +52,10 @@ private:
 /// panel and one warning on stderr.
 class VideoPanel {
 public:
-    /// Starts the decoder. `table` must hold at least one row.
-    explicit VideoPanel(std::shared_ptr<const VideoTable> table);
+    /// Starts the decoder. `table` must hold at least one row. `background`: the decoder runs
+    /// below the UI's priority (the face before the video when the machine is busy); false
+    /// when a screenshot must show the video's frame, however busy the machine.
+    explicit VideoPanel(std::shared_ptr<const VideoTable> table, bool background = true);
     /// A live camera instead: the panel shows its newest frame, whatever the state's frame.
     /// summary().video_frame is the sequence number of the frame on screen.
     explicit VideoPanel(std::shared_ptr<LiveVideo> live);

@@ -159,7 +159,7 @@ public:
         : window_(window), renderer_(renderer), o_(options), controller_(controller), ro_(options.render),
           selected_(options.select_marker), auto_select_(selected_ < 0) {
         if (options.reference_video && !options.reference_video->frames.empty())
-            video_ = std::make_unique<VideoPanel>(options.reference_video);
+            video_ = std::make_unique<VideoPanel>(options.reference_video, options.screenshot.empty());
         else if (options.live_video)
             video_ = std::make_unique<VideoPanel>(options.live_video);
     }
@@ -644,12 +644,13 @@ bool UiLoop::scripted_hooks(const FrameSize& fs) {
 }
 
 // After the frames asked for, and once the reference video (if any) shows the frame that
-// goes with the state drawn: its decoder runs on its own thread (at most 10 s more).
+// goes with the state drawn: its decoder runs on its own thread (at most 60 s more: a
+// machine busy with other work may hold it up that long).
 bool UiLoop::screenshot_due() {
     if (frames_with_state_ <= o_.screenshot_after_frames) return false;
     if (!video_ || video_->in_step()) return true;
     if (screenshot_wait_ == Clock::time_point{}) screenshot_wait_ = Clock::now();
-    return seconds_between(screenshot_wait_, Clock::now()) > 10;
+    return seconds_between(screenshot_wait_, Clock::now()) > 60;
 }
 
 // The back buffer as drawn (scene and panels), before the swap.

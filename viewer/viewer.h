@@ -31,10 +31,10 @@ struct ViewerOptions {
     bool keep_open = false;      ///< stay open after the screenshot
     double first_state_timeout_s = 20;  ///< give up (exception) if no view state arrives in time; 0 = wait forever
     /// Reference video shown in step with the states' frame numbers (null: no panel). The
-    /// screenshot waits (up to 10 s) until the panel shows the frame its table gives.
+    /// screenshot waits (up to 60 s) until the panel shows the frame its table gives.
     std::shared_ptr<const VideoTable> reference_video;
     /// A live camera shown in the same panel instead (the monitor on a live feed); null: none.
-    /// The screenshot waits (up to 10 s) for its first frame.
+    /// The screenshot waits (up to 60 s) for its first frame.
     std::shared_ptr<LiveVideo> live_video;
     bool valid(std::string* why) const;
 };
