@@ -6,6 +6,8 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <queue>
+#include <utility>
 
 #include "core/error.h"
 #include "core/rigid_alignment.h"
@@ -94,6 +96,7 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     find_eye_seam();
     if (!jaw_markers_.empty() && b.has_jig_rest()) {
         find_mouth_inside();
+        setup_mouth_strip();
     }
     unfold_ = options.unfold;
     if (unfold_) setup_unfold();
@@ -459,6 +462,10 @@ void Face::find_mouth_inside() {
     lo.array() -= mouth_inside_reach_mm;
     hi.array() += mouth_inside_reach_mm;
     const double r2 = mouth_inside_reach_mm * mouth_inside_reach_mm;
+    // The skin near the mouth parts and its depth behind the lips (the distance to the nearest
+    // lip triangle, on its back side; 0 in front).
+    std::vector<int> near;
+    std::vector<double> depth(static_cast<size_t>(nv), -1);  // -1: not near the mouth
     for (int v = 0; v < nv; ++v) {
         if (rigid[static_cast<size_t>(v)]) continue;
         const Eigen::Vector3d x = V.row(v).transpose();
@@ -466,19 +473,91 @@ void Face::find_mouth_inside() {
         double near_mouth = r2;
         for (int m : mouth) near_mouth = std::min(near_mouth, (V.row(m).transpose() - x).squaredNorm());
         if (near_mouth >= r2) continue;
-        // How far behind the lips: the distance to the nearest lip triangle, on its back side.
-        double best = std::numeric_limits<double>::infinity(), depth = 0;
+        double best = std::numeric_limits<double>::infinity(), d_behind = 0;
         for (size_t t = 0; t < lips.size(); ++t) {
             const Eigen::Vector3d p = nearest_on_triangle(x, lips[t].col(0), lips[t].col(1), lips[t].col(2));
             const double d = (x - p).norm();
-            if (d < best) best = d, depth = (p - x).dot(fronts[t]) > 0 ? d : 0.0;
+            if (d < best) best = d, d_behind = (p - x).dot(fronts[t]) > 0 ? d : 0.0;
         }
-        const double w = deform::smoothstep(mouth_inside_depth_start_mm, mouth_inside_depth_end_mm, depth);
+        depth[static_cast<size_t>(v)] = d_behind;
+        near.push_back(v);
+    }
+    // The way along the skin from the lips' front (depth 0) to each vertex near the mouth, over
+    // mesh edges between such vertices (Dijkstra).
+    std::vector<std::vector<std::pair<int, double>>> next(static_cast<size_t>(nv));
+    const Eigen::MatrixX3i& F = b.mesh->F;
+    for (Eigen::Index t = 0; t < F.rows(); ++t)
+        for (int k = 0; k < 3; ++k) {
+            const int i = F(t, k), j = F(t, (k + 1) % 3);
+            if (i < 0 || j < 0 || i >= nv || j >= nv) continue;
+            if (depth[static_cast<size_t>(i)] < 0 || depth[static_cast<size_t>(j)] < 0) continue;
+            const double l = (V.row(i) - V.row(j)).norm();
+            next[static_cast<size_t>(i)].emplace_back(j, l);
+            next[static_cast<size_t>(j)].emplace_back(i, l);
+        }
+    std::vector<double> way(static_cast<size_t>(nv), std::numeric_limits<double>::infinity());
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
+    for (int v : near)
+        if (depth[static_cast<size_t>(v)] == 0) way[static_cast<size_t>(v)] = 0, open.emplace(0.0, v);
+    while (!open.empty()) {
+        const auto [g, v] = open.top();
+        open.pop();
+        if (g > way[static_cast<size_t>(v)]) continue;
+        for (const auto& [u, l] : next[static_cast<size_t>(v)])
+            if (g + l < way[static_cast<size_t>(u)]) way[static_cast<size_t>(u)] = g + l, open.emplace(g + l, u);
+    }
+    for (int v : near) {
+        const Eigen::Vector3d x = V.row(v).transpose();
+        const double dv = depth[static_cast<size_t>(v)], gv = way[static_cast<size_t>(v)];
+        // The strip just behind the lips, short of the rigid inside, but not the lips' front.
+        if (dv > 0 && dv < mouth_strip_depth_mm && gv > mouth_strip_behind_front_mm) strip_.push_back(v);
+        const double w = deform::smoothstep(mouth_inside_depth_start_mm, mouth_inside_depth_end_mm, dv);
         if (w <= 0) continue;
         mouth_vertices_.push_back(v);
         mouth_weights_.push_back(w);
         mouth_head_share_.push_back(deform::smoothstep(line - reach, line + reach, x.y()));
     }
+}
+
+void Face::setup_mouth_strip() {
+    const int nv = binding_->mesh->vertex_count();
+    std::vector<int> slot(static_cast<size_t>(nv), -1);
+    for (size_t k = 0; k < strip_.size(); ++k) slot[static_cast<size_t>(strip_[k])] = static_cast<int>(k);
+    std::vector<std::vector<int>> nb(strip_.size());
+    const Eigen::MatrixX3i& F = binding_->mesh->F;
+    for (Eigen::Index t = 0; t < F.rows(); ++t)
+        for (int k = 0; k < 3; ++k) {
+            const int i = F(t, k), j = F(t, (k + 1) % 3);
+            if (i < 0 || j < 0 || i >= nv || j >= nv) continue;
+            if (slot[static_cast<size_t>(i)] >= 0) nb[static_cast<size_t>(slot[static_cast<size_t>(i)])].push_back(j);
+            if (slot[static_cast<size_t>(j)] >= 0) nb[static_cast<size_t>(slot[static_cast<size_t>(j)])].push_back(i);
+        }
+    strip_start_.assign(1, 0);
+    for (auto& n : nb) {
+        std::sort(n.begin(), n.end());
+        n.erase(std::unique(n.begin(), n.end()), n.end());
+        strip_next_.insert(strip_next_.end(), n.begin(), n.end());
+        strip_start_.push_back(static_cast<int>(strip_next_.size()));
+    }
+}
+
+// A few Gauss-Seidel sweeps of the strip's displacement towards its neighbours' mean: a
+// harmonic blend between the lips (the deformer's answer) and the rigid inside, so the lips'
+// parting stretches the whole strip a little instead of a few edges where the control
+// triangles meet (at the mouth corners) a lot.
+void Face::relax_mouth_strip() noexcept {
+    const Eigen::MatrixX3d& rest = binding_->mesh->V;
+    for (int it = 0; it < mouth_strip_sweeps; ++it)
+        for (size_t k = 0; k < strip_.size(); ++k) {
+            Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+            for (int e = strip_start_[k]; e < strip_start_[k + 1]; ++e) {
+                const int u = strip_next_[static_cast<size_t>(e)];
+                sum += V_.row(u) - rest.row(u);
+            }
+            const int n = strip_start_[k + 1] - strip_start_[k];
+            if (n > 0) V_.row(strip_[k]) = rest.row(strip_[k]) + sum / n;
+        }
 }
 
 void Face::apply_rigid_parts(const Positions& markers) noexcept {
@@ -508,6 +587,7 @@ void Face::apply_rigid_parts(const Positions& markers) noexcept {
         const Eigen::Vector3d target = h * x + (1 - h) * (jaw_pose_ * x);
         V_.row(v) += mouth_weights_[k] * (target.transpose() - V_.row(v));
     }
+    if (!strip_.empty()) relax_mouth_strip();
 }
 
 void Face::drive(const MarkerFrame& head) noexcept {

@@ -22,7 +22,14 @@
 // with the head above the lips' meeting line and with the jaw below it (smoothstep from
 // mouth_inside_blend_gaps lip gaps below the line to as many above; line and gap from the upper
 // and the lower lip markers' mean heights, mesh +Y up), instead of being pulled by the skin
-// surface across the open mouth. Shallower skin (the lips themselves) follows the surface.
+// surface across the open mouth. Shallower skin (the lips themselves) follows the surface,
+// except the strip between the lips and that rigid inside: skin less than
+// mouth_strip_depth_mm behind the lip triangles and more than mouth_strip_behind_front_mm
+// along the skin (over mesh edges near the mouth parts) from the lips' front has its
+// displacement relaxed towards its neighbours' (mouth_strip_sweeps Gauss-Seidel sweeps a frame,
+// after the rigid parts), so it blends from the lips' motion to the head's and the jaw's and
+// the lips' parting stretches all of it a little rather than a few edges at the mouth corners
+// (where the deformer's lip triangles meet) a lot.
 // It needs jaw parts (and so jaw markers) and head space = mesh space (the jig's rest known).
 // Skin that folds over (options.unfold): after the deformer and the rigid parts, each mesh
 // triangle is checked against its rest normal; where any has turned over (dot < 0), the
@@ -91,6 +98,8 @@ public:
     /// head's share of the rigid motion (1 = head, 0 = jaw), in the same order.
     const std::vector<int>& mouth_inside_vertices() const { return mouth_vertices_; }
     const std::vector<double>& mouth_inside_weights() const { return mouth_weights_; }
+    /// The strip between the lips and the rigid inside, relaxed each frame.
+    const std::vector<int>& mouth_strip_vertices() const { return strip_; }
 
     static constexpr double eye_seam_inner_mm = 1.5;
     static constexpr double eye_seam_outer_mm = 12;
@@ -98,6 +107,9 @@ public:
     static constexpr double mouth_inside_depth_start_mm = 8;
     static constexpr double mouth_inside_depth_end_mm = 20;
     static constexpr double mouth_inside_blend_gaps = 2;
+    static constexpr double mouth_strip_depth_mm = 10;
+    static constexpr double mouth_strip_behind_front_mm = 4;
+    static constexpr int mouth_strip_sweeps = 5;
 
 private:
     std::shared_ptr<const deform::FaceBinding> binding_;
@@ -118,6 +130,11 @@ private:
     std::vector<double> mouth_weights_, mouth_head_share_;
     void find_eye_seam();
     void find_mouth_inside();
+    // The mouth strip (relaxed each frame) and its vertices' neighbours (strip_next_ from
+    // strip_start_[k] to strip_start_[k + 1]).
+    std::vector<int> strip_, strip_start_, strip_next_;
+    void setup_mouth_strip();
+    void relax_mouth_strip() noexcept;
     void apply_rigid_parts(const Positions& markers) noexcept;
     // Unfolding (set up once; per-frame scratch preallocated).
     bool unfold_ = true;

@@ -6,6 +6,7 @@
 // the mouth corners, beyond the control surface's edge) drops with the jaw too.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -138,19 +139,28 @@ TEST(FaceMouth, JawOpenOnTheIctFaceKitFollowsTheTrueMouthAndJawLine) {
                     "edges 99th percentile %.2f x true length; jaw-line edges bent 20 deg more than true %d\n",
                     w, e[i].socket, teeth[i], e[i].jaw_line, e[i].face, e[i].socket_stretch, e[i].jaw_creases);
     }
-    std::printf("mouth inside: %zu vertices, %d of them in the socket, %d in the face area\n",
-                live.mouth_inside_vertices().size(), socket_inside, face_inside);
+    int strip_socket = 0;
+    for (int v : live.mouth_strip_vertices()) strip_socket += in_socket(v);
+    std::printf("mouth inside: %zu vertices, %d of them in the socket, %d in the face area; strip %zu vertices, %d in "
+                "the socket\n",
+                live.mouth_inside_vertices().size(), socket_inside, face_inside, live.mouth_strip_vertices().size(),
+                strip_socket);
+    EXPECT_GT(strip_socket, 200);
     // Before the mouth's inside followed the jaw and the head (the skin surface pulled it), at
     // jawOpen 1: socket 3.39 mm, its edges 1.79 x their true length (99th percentile), the jaw
     // parts 6.41 mm from the 3 chin markers alone, the face area 1.605 mm; at 0.5: 1.83 mm and
     // 1.44 x. After: 2.7 mm, 1.63 x, 4.2 mm, 1.59 mm; 1.5 mm and 1.30 x.
     EXPECT_LT(e[1].socket, 3.0);
     EXPECT_LT(e[0].socket, 1.65);
-    EXPECT_LT(e[1].socket_stretch, 1.70);
-    EXPECT_LT(e[0].socket_stretch, 1.37);
+    // With the strip between the lips and the rigid inside relaxed (the lips' parting spread
+    // over it): 2.71 mm, 1.58 x, the face area 1.512 mm; 1.45 mm, 1.29 x and 0.788 mm.
+    EXPECT_LT(e[1].socket, 2.72);
+    EXPECT_LT(e[0].socket, 1.47);
+    EXPECT_LT(e[1].socket_stretch, 1.61);
+    EXPECT_LT(e[0].socket_stretch, 1.30);
     EXPECT_LT(teeth[1], 5.0);
-    EXPECT_LE(e[1].face, 1.605);
-    EXPECT_LE(e[0].face, 0.832);
+    EXPECT_LT(e[1].face, 1.54);
+    EXPECT_LT(e[0].face, 0.80);
     // The jaw line: before the head beyond the control surface was held still (it followed the
     // rigid fit of the nose markers), 4.19 mm and 61 creased edges at jawOpen 1; after, 3.70 mm
     // and 53.
@@ -198,6 +208,81 @@ TEST(FaceMouth, RealTakeHoldsTheHeadAndNeckStillInHeadSpace) {
     std::printf("real take, %d frames: head and neck moved %.2f mm on average, %.1f mm at worst\n", frames, mean, worst);
     EXPECT_LT(mean, 1.0);
     EXPECT_LT(worst, 15.0);
+}
+
+// The real take as the singer's lips part about 30 mm (20-22 s, every 5th frame): the mouth
+// socket's edges against their rest lengths, and the jaw line's edges bent 20° more than at rest.
+// The strip of the socket less than 8 mm behind the lips used to follow the deformer alone,
+// and where the lip triangles meet at the mouth corners a few of its edges stretched to 12.4
+// times their rest length (99th percentile 1.75, 99.9th 2.61, 2.38 in the worst frame). With
+// the strip relaxed between the lips and the rigid inside: 3.94 at most, 1.66, 2.32 and 2.21.
+// The jaw line is not changed by it (23.0 edges a frame bent 20° more than at rest, 99 at worst).
+TEST(FaceMouth, RealTakeSpreadsTheSocketStretchBehindThePartingLips) {
+    MOFRAG_SHARED_DATA_OR_SKIP(take_path, "c3d/sample_29__Facial-Sing.c3d");
+    MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
+    const Binding& b = real_take_binding(take_path, ict / "generic_neutral_mesh.obj");
+    ASSERT_TRUE(b.face);
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    Take take = replay::read_c3d(take_path, ro);
+    ASSERT_GT(take.rate_hz, 0);
+    Take some = take;
+    some.frames.clear();
+    for (size_t k = static_cast<size_t>(20 * take.rate_hz); k < take.frames.size() && k <= 22 * take.rate_hz; k += 5)
+        some.frames.push_back(take.frames[k]);
+    ASSERT_GT(some.frames.size(), 10u);
+    replay::write_c3d(b.dir / "lips.c3d", some);
+    live::DeformJob job;
+    job.binding = b.file;
+    job.markers = b.dir / "lips.c3d";
+    job.out = b.dir / "lips.pc2";
+    live::deform_take(job);
+    const Mesh& mesh = *b.face->mesh;
+    const Eigen::MatrixX3d& rest = mesh.V;
+    const Eigen::MatrixX3i& F = mesh.F;
+    std::vector<std::pair<int, int>> socket_edges;
+    std::map<std::pair<int, int>, std::vector<Eigen::Index>> jaw_edges;
+    for (Eigen::Index t = 0; t < F.rows(); ++t) {
+        const bool socket = in_socket(F(t, 0)) && in_socket(F(t, 1)) && in_socket(F(t, 2));
+        const bool jaw = on_jaw_line(rest, F(t, 0)) && on_jaw_line(rest, F(t, 1)) && on_jaw_line(rest, F(t, 2));
+        for (int k = 0; k < 3; ++k) {
+            const int a = F(t, k), c = F(t, (k + 1) % 3);
+            if (socket) socket_edges.emplace_back(a, c);
+            if (jaw) jaw_edges[{std::min(a, c), std::max(a, c)}].push_back(t);
+        }
+    }
+    auto bend = [&](const Eigen::MatrixX3d& X, Eigen::Index s, Eigen::Index t) {
+        return std::acos(std::clamp(normal(X, F, s).dot(normal(X, F, t)), -1.0, 1.0)) * 180 / M_PI;
+    };
+    std::vector<double> stretch, frame_stretch;
+    double bent = 0, worst_frame_99 = 0;
+    int bent_worst = 0, frames = 0;
+    for (const auto& V : replay::read_pc2(job.out)) {
+        frame_stretch.clear();
+        for (const auto& [a, c] : socket_edges)
+            frame_stretch.push_back((V.row(a) - V.row(c)).norm() / std::max(1e-9, (rest.row(a) - rest.row(c)).norm()));
+        stretch.insert(stretch.end(), frame_stretch.begin(), frame_stretch.end());
+        std::sort(frame_stretch.begin(), frame_stretch.end());
+        worst_frame_99 = std::max(worst_frame_99, frame_stretch[frame_stretch.size() * 99 / 100]);
+        int n = 0;
+        for (const auto& [edge, ts] : jaw_edges)
+            if (ts.size() == 2 && bend(V, ts[0], ts[1]) > bend(rest, ts[0], ts[1]) + 20) ++n;
+        bent += n;
+        bent_worst = std::max(bent_worst, n);
+        ++frames;
+    }
+    ASSERT_EQ(frames, static_cast<int>(some.frames.size()));
+    bent /= frames;
+    std::sort(stretch.begin(), stretch.end());
+    auto pct = [&](double q) { return stretch[static_cast<size_t>(q * static_cast<double>(stretch.size() - 1))]; };
+    std::printf("real take 20-22 s, %d frames: socket edges / rest, median %.2f, 90th %.2f, 99th %.2f, 99.9th %.2f, "
+                "max %.2f; 99th in the worst frame %.2f; jaw-line edges bent 20 deg more than at rest %.1f a frame (%d at worst)\n",
+                frames, pct(0.5), pct(0.9), pct(0.99), pct(0.999), stretch.back(), worst_frame_99, bent, bent_worst);
+    EXPECT_LT(stretch.back(), 8.0);
+    EXPECT_LT(pct(0.99), 1.70);
+    EXPECT_LT(pct(0.999), 2.45);
+    EXPECT_LT(worst_frame_99, 2.30);
+    EXPECT_LT(bent, 25.0);
 }
 
 }  // namespace
