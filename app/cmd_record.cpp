@@ -49,9 +49,7 @@ int run_record(const RecordArgs& a) {
     if (!a.trigger.empty()) {
         std::string why;
         if (!o.valid(&why)) throw UsageError(why);
-        const hardware::TriggerSpec spec = hardware::parse_trigger_spec(a.trigger);
-        trigger = std::make_shared<hardware::UsbTrigger>(
-            spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
+        trigger = hardware::open_trigger(a.trigger);
         o.wait_for_start = true;
         o.commands = [trigger] {
             for (const auto& m : trigger->messages()) std::fprintf(stderr, "mofrag: record: %s\n", m.c_str());

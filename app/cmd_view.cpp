@@ -162,13 +162,6 @@ nlohmann::json reference_video_json(const VideoTable& t, const viewer::VideoPane
             {"image", {p.x, p.y, p.width, p.height}}};
 }
 
-// A pedal or button box, VID:PID[:MAP.json]; throws (one line) without it.
-std::shared_ptr<hardware::UsbTrigger> open_trigger(const std::string& spec_text) {
-    const hardware::TriggerSpec spec = hardware::parse_trigger_spec(spec_text);
-    return std::make_shared<hardware::UsbTrigger>(
-        spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
-}
-
 // A recording session on the feed with its panel in the monitor: the session's own engine
 // drives the window (so the monitor shows what the takes record); its keys and buttons, and
 // lines on stdin, give its commands; closing the window ends it.
@@ -182,7 +175,7 @@ int run_view_session(const ViewArgs& a, viewer::ViewerOptions vo) {
     o.end_of_input_quits = false;
     const bool json = a.json;
     o.ui = [json](const std::string& line) { (json ? std::cerr : std::cout) << line << std::endl; };
-    if (!o.trigger.empty()) o.trigger_device = open_trigger(o.trigger);  // fails before the window opens
+    if (!o.trigger.empty()) o.trigger_device = hardware::open_trigger(o.trigger);  // fails before the window opens
     vo.title = "mofrag view - session " + a.session.corpus + " - feed " + a.feed;
     vo.first_state_timeout_s = 0;  // the session gives up on a silent feed itself
     viewer::Viewer v(vo);           // fails early (no display) before connecting
@@ -282,7 +275,7 @@ int run_view(const ViewArgs& a) {
         }
         // A pedal fails at once, before the window opens; its buttons record and mark.
         if (!a.session.trigger.empty()) {
-            const std::shared_ptr<hardware::UsbTrigger> trigger = open_trigger(a.session.trigger);
+            const std::shared_ptr<hardware::UsbTrigger> trigger = hardware::open_trigger(a.session.trigger);
             po.commands = [trigger] {
                 for (const auto& m : trigger->messages()) std::fprintf(stderr, "mofrag: view: %s\n", m.c_str());
                 std::vector<std::string> out;

@@ -5,8 +5,6 @@
 
 namespace mofrag::bind {
 
-namespace {
-
 // Closest point to p on triangle (a, b, c) (Ericson, Real-Time Collision Detection, 5.1.5).
 Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                     const Eigen::Vector3d& c) {
@@ -29,8 +27,6 @@ Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vecto
     if (!std::isfinite(denom)) return a;  // a degenerate triangle: its first corner
     return a + ab * (vb * denom) + ac * (vc * denom);
 }
-
-}  // namespace
 
 SurfaceIndex::SurfaceIndex(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, const std::vector<int>& faces)
     : V_(V), F_(F) {

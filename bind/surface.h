@@ -7,6 +7,10 @@
 
 namespace mofrag::bind {
 
+/// The point of triangle (a, b, c) closest to p (a degenerate triangle: its first corner).
+Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                    const Eigen::Vector3d& c);
+
 /// Closest-point queries against the faces `faces` of (V, F) (mesh space, mm).
 class SurfaceIndex {
 public:

@@ -181,4 +181,9 @@ std::vector<std::string> UsbTrigger::messages() {
     return out;
 }
 
+std::shared_ptr<UsbTrigger> open_trigger(const std::string& spec_text) {
+    const TriggerSpec spec = parse_trigger_spec(spec_text);
+    return std::make_shared<UsbTrigger>(spec, spec.map_path.empty() ? default_pedal_map() : read_button_map(spec.map_path));
+}
+
 }  // namespace mofrag::hardware

@@ -39,4 +39,8 @@ private:
     std::string id_;
 };
 
+/// Opens the pedal or button box `spec_text` (VID:PID[:MAP.json], parse_trigger_spec) with its
+/// map, else default_pedal_map(); throws (one line naming the device and the reason) without it.
+std::shared_ptr<UsbTrigger> open_trigger(const std::string& spec_text);
+
 }  // namespace mofrag::hardware

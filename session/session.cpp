@@ -658,11 +658,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         throw UsageError("--add-to " + o.add_to.string() + ": no units.mfdb there (build the corpus first with `mofrag corpus build`)");
     // A pedal fails at once, before the feed is reached, and nothing is recorded without it.
     std::shared_ptr<hardware::UsbTrigger> trigger = o.trigger_device;
-    if (!trigger && !o.trigger.empty()) {
-        const hardware::TriggerSpec spec = hardware::parse_trigger_spec(o.trigger);
-        trigger = std::make_shared<hardware::UsbTrigger>(
-            spec, spec.map_path.empty() ? hardware::default_pedal_map() : hardware::read_button_map(spec.map_path));
-    }
+    if (!trigger && !o.trigger.empty()) trigger = hardware::open_trigger(o.trigger);
     // One monotonic clock stamps the frames, the sound and the video.
     SteadyClock clock;
     // A camera fails at once too: nothing is recorded without the video asked for.
