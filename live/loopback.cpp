@@ -19,9 +19,10 @@ LoopbackReport run_loopback(const Take& take, PlayerOptions options, double seco
     Player player("127.0.0.1", server.port(), std::move(options),
                   [&states](std::shared_ptr<const ViewState>) { states.fetch_add(1); });
     player.start();
-    // The measured time starts once the face is built (its set-up is not the live path).
+    // The measured time starts once the face is built and the frames queued meanwhile are
+    // through (neither is the live path); a slow machine takes a while over the backlog.
     const auto t0 = std::chrono::steady_clock::now();
-    while (!player.ready() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30))
+    while (!player.caught_up() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
     std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
     player.stop();

@@ -168,6 +168,7 @@ void Player::run_take() {
     view_ = std::make_unique<ViewSink>(publish_, options_.publish_hz, decorate);
     add_sinks(engine, *view_);
     ready_ = true;
+    caught_up_ = true;  // a take has no backlog
     auto jump = [&](std::int64_t row) {
         row = std::clamp<std::int64_t>(row, 0, n - 1);
         playback_->seek(static_cast<double>(row) / rate);
@@ -296,8 +297,10 @@ void Player::run_feed() {
         }
         shown_connected = true;
         poll_commands();
+        const double received = f->receive_time_s;
         engine.process(*f);
         processed_.fetch_add(1);
+        if (received >= ready) caught_up_.store(true);
     }
     record_.end();
     client->stop();

@@ -89,6 +89,9 @@ public:
     std::int64_t frames_processed() const { return processed_.load(); }
     /// True once the engine (and its face) is built and frames are going through it.
     bool ready() const { return ready_.load(); }
+    /// True once a frame received after ready() has gone through the engine: the frames
+    /// queued while the face was set up are behind it, and the latency figures count.
+    bool caught_up() const { return caught_up_.load(); }
     /// After stop(): the run's statistics, the published states' latency and build time.
     RunReport report() const;
     LatencySummary publish_latency() const;
@@ -119,7 +122,7 @@ private:
     RecordSink record_;
     StatsSink stats_;
     std::unique_ptr<ViewSink> view_;
-    std::atomic<bool> stop_{false}, playing_{true}, ready_{false};
+    std::atomic<bool> stop_{false}, playing_{true}, ready_{false}, caught_up_{false};
     std::atomic<double> speed_{1.0};
     std::atomic<std::int64_t> seek_to_{-1};
     std::atomic<int> step_{0};
