@@ -60,7 +60,8 @@ struct BidsDeformer::Impl {
     ProjectionOptions projection_options(const Mesh& neutral, const ControlTriangulation& t,
                                          const DeformOptions& options, const MarkerLayout* layout) const;
     void project_vertices(const Mesh& neutral, const ProjectionOptions& po);
-    Outside falloff_field(double falloff_start_mm, const std::vector<signed char>& side) const;
+    Outside falloff_field(double falloff_start_mm, const std::vector<signed char>& side,
+                          const std::vector<signed char>& triangle_side) const;
     Shares falloff_shares(const Outside& outside) const;
     void store_falloff_rows(const Outside& outside, const Shares& shares);
     std::vector<double> row_costs(const Outside& outside, const Shares& shares) const;
@@ -108,7 +109,7 @@ BidsDeformer::Impl::Impl(const Mesh& neutral, const ControlTriangulation& t, con
     : surface_(t, rest), rest_(rest), current_(rest), V_rest_(neutral.V), threads_(options.threads) {
     const ProjectionOptions po = projection_options(neutral, t, options, layout);
     project_vertices(neutral, po);
-    const Outside outside = falloff_field(po.falloff_start_mm, po.vertex_side);
+    const Outside outside = falloff_field(po.falloff_start_mm, po.vertex_side, po.triangle_side);
     const Shares shares = falloff_shares(outside);
     const std::vector<double> prefix = row_costs(outside, shares);
     store_falloff_rows(outside, shares);
@@ -142,14 +143,18 @@ void BidsDeformer::Impl::project_vertices(const Mesh& neutral, const ProjectionO
     att_ = project_to_surface(surface_, neutral.V, N, po);
 }
 
-Outside BidsDeformer::Impl::falloff_field(double falloff_start_mm, const std::vector<signed char>& side) const {
+Outside BidsDeformer::Impl::falloff_field(double falloff_start_mm, const std::vector<signed char>& side,
+                                          const std::vector<signed char>& triangle_side) const {
     // Vertices beyond the surface's boundary (tangential offset in the boundary frame). Their
     // nearest boundary patch changes abruptly around a convex corner of the boundary, so
     // following it alone creases the skin there; they follow instead a smooth field: a
     // modified-Shepard average of the displacements of the nearest vertices inside the
     // surface (weights ((r − d)/(r d))², r the distance of the (K+1)-th: continuous as the
     // neighbour set changes), blended in from the boundary over falloff_start_mm. A vertex
-    // of one lip never averages the other lip's vertices (the mouth is a hole in the surface).
+    // of one lip never averages the other lip's vertices (the mouth is a hole in the surface),
+    // nor the vertices that ride the other lip's control triangles without being on that lip
+    // (teeth and mouth lining behind it: on a real take the lower lip's top followed the
+    // upper teeth up as the mouth opened).
     constexpr int K = kShepardNeighbours;
     Outside out;
     const int nv = static_cast<int>(att_.size());
@@ -171,6 +176,13 @@ Outside BidsDeformer::Impl::falloff_field(double falloff_start_mm, const std::ve
     out.nw.assign(static_cast<size_t>(nb) * K, 0.0);
     if (nb == 0 || ni == 0) return out;  // no field (the rows follow their own frame or the rigid motion)
     const bool sided = static_cast<int>(side.size()) == nv;
+    // The side a vertex moves with: its lip's, else that of the control triangle it rides.
+    auto moves_with = [&](int j) -> signed char {
+        const signed char s = side[static_cast<size_t>(j)];
+        if (s != 0) return s;
+        const int t = att_[static_cast<size_t>(j)].patch / 3;
+        return t >= 0 && t < static_cast<int>(triangle_side.size()) ? triangle_side[static_cast<size_t>(t)] : 0;
+    };
     const int kq = std::min(sided ? 6 * (K + 1) : K + 1, ni);
     std::vector<float> data(static_cast<size_t>(ni) * 3), query(static_cast<size_t>(nb) * 3);
     for (int j = 0; j < ni; ++j)
@@ -192,12 +204,28 @@ Outside BidsDeformer::Impl::falloff_field(double falloff_start_mm, const std::ve
         int n = 0;
         const signed char my_side = sided ? side[static_cast<size_t>(out.rows[static_cast<size_t>(b)])] : 0;
         int pick[K + 1];
-        for (int c = 0; c < kq && n < K + 1; ++c) {
-            if (nb_idx[c] < 0) break;
-            const int j = inside[static_cast<size_t>(nb_idx[c])];
-            if (my_side != 0 && side[static_cast<size_t>(j)] == -my_side) continue;
-            pick[n] = j;
-            d[n++] = (V_rest_.row(j).transpose() - x).norm();
+        auto collect = [&](const int* ids, int count) {
+            n = 0;
+            for (int c = 0; c < count && n < K + 1; ++c) {
+                if (ids[c] < 0) break;
+                const int j = inside[static_cast<size_t>(ids[c])];
+                if (my_side != 0 && moves_with(j) == -my_side) continue;
+                pick[n] = j;
+                d[n++] = (V_rest_.row(j).transpose() - x).norm();
+            }
+        };
+        collect(nb_idx, kq);
+        if (my_side != 0 && n < K + 1 && kq < ni) {
+            // Inside a lip, behind the other lip's front: its nearest vertices are nearly all the
+            // other lip's; look further for its own.
+            const int wide = std::min(64 * (K + 1), ni);
+            std::vector<int> widx(static_cast<size_t>(wide), -1);
+            std::vector<float> wdst(static_cast<size_t>(wide), 0.0f);
+            cvflann::Matrix<float> q1(&query[static_cast<size_t>(b) * 3], 1, 3);
+            cvflann::Matrix<int> wi(widx.data(), 1, static_cast<size_t>(wide));
+            cvflann::Matrix<float> wd(wdst.data(), 1, static_cast<size_t>(wide));
+            index.knnSearch(q1, wi, wd, wide, cvflann::SearchParams(-1, 0.0f, true));
+            collect(widx.data(), wide);
         }
         if (n == 0) continue;
         const int used = std::min(n, K);

@@ -139,6 +139,35 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
                 best_wrong_side = wrong;
             }
         }
+        // A lip's vertex whose nearest samples all lie on the other lip's patches (the inside of
+        // a lip, close behind the other lip's front) is projected onto the best of the rest.
+        if (side != 0 && best_wrong_side) {
+            for (int p = 0; p < P; ++p) {
+                if (o.triangle_side[static_cast<size_t>(p / 3)] == -side) continue;
+                int s_best = 0;
+                float d_best = INFINITY;
+                for (int s = 0; s < S; ++s) {
+                    const float* y = &samples[static_cast<size_t>((p * S + s) * 3)];
+                    const float dx = y[0] - query[static_cast<size_t>(i) * 3], dy = y[1] - query[static_cast<size_t>(i) * 3 + 1],
+                                dz = y[2] - query[static_cast<size_t>(i) * 3 + 2];
+                    const float d2 = dx * dx + dy * dy + dz * dz;
+                    if (d2 < d_best) d_best = d2, s_best = s;
+                }
+                const Eigen::Vector2d& s0 = uv[static_cast<size_t>(s_best)];
+                Candidate cand = closest_on_patch(surface.net(p), x, s0.x(), s0.y(), o.newton_iterations);
+                double score = cand.dist;
+                if (vn.squaredNorm() > 0 && o.orientation_weight > 0) {
+                    const double cs = vn.dot(patch_normal(surface.net(p), cand.u, cand.v));
+                    score *= 1 + o.orientation_weight * (1 - cs) / 2;
+                }
+                cand.score = score;
+                if (best_wrong_side || score < best.score) {
+                    best = cand;
+                    best_patch = p;
+                    best_wrong_side = false;
+                }
+            }
+        }
         SurfaceAttachment& a = out[static_cast<size_t>(i)];
         a.patch = best_patch;
         a.u = best.u;

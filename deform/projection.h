@@ -30,7 +30,8 @@ struct ProjectionOptions {
     double falloff_end_mm = 25;      ///< ... and where the vertex is fully rigid
     /// Optional lip separation: #vertices entries (+1 upper lip, −1 lower lip, 0 either) and
     /// #macro triangles entries (same code); a vertex never attaches to a patch of the other
-    /// lip when any other candidate exists. Empty = no constraint.
+    /// lip when any other patch exists (when its nearest samples are all on the other lip's
+    /// patches, every other patch is tried). Empty = no constraint.
     std::vector<signed char> vertex_side, triangle_side;
 };
 

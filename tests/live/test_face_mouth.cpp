@@ -159,8 +159,11 @@ TEST(FaceMouth, JawOpenOnTheIctFaceKitFollowsTheTrueMouthAndJawLine) {
     EXPECT_LT(e[1].socket_stretch, 1.61);
     EXPECT_LT(e[0].socket_stretch, 1.30);
     EXPECT_LT(teeth[1], 5.0);
-    EXPECT_LT(e[1].face, 1.54);
-    EXPECT_LT(e[0].face, 0.80);
+    // The inside of each lip rides its own lip: it used to take the motion of the upper teeth
+    // and lining behind the upper lip (the lower lip's top rose as the mouth opened): the face
+    // area 1.512 and 0.788 mm before, 1.114 and 0.604 mm after.
+    EXPECT_LT(e[1].face, 1.25);
+    EXPECT_LT(e[0].face, 0.68);
     // The jaw line: before the head beyond the control surface was held still (it followed the
     // rigid fit of the nose markers), 4.19 mm and 61 creased edges at jawOpen 1; after, 3.70 mm
     // and 53.
