@@ -116,6 +116,16 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
         int best_patch = 0;
         const signed char side = sided ? o.vertex_side[static_cast<size_t>(i)] : 0;
         bool best_wrong_side = true;
+        // The closest point of patch p from parameters s0, scored by distance and orientation.
+        auto candidate = [&](int p, const Eigen::Vector2d& s0) {
+            Candidate cand = closest_on_patch(surface.net(p), x, s0.x(), s0.y(), o.newton_iterations);
+            cand.score = cand.dist;
+            if (vn.squaredNorm() > 0 && o.orientation_weight > 0) {
+                const double cs = vn.dot(patch_normal(surface.net(p), cand.u, cand.v));
+                cand.score *= 1 + o.orientation_weight * (1 - cs) / 2;
+            }
+            return cand;
+        };
         for (int c = 0; c < k; ++c) {
             const int sidx = idx_data[static_cast<size_t>(i) * static_cast<size_t>(k) + static_cast<size_t>(c)];
             if (sidx < 0 || sidx >= P * S) continue;
@@ -124,16 +134,9 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
             for (int q = 0; q < nseen; ++q) dup |= seen[q] == p;
             if (dup || nseen >= 64) continue;
             seen[nseen++] = p;
-            const Eigen::Vector2d& s0 = uv[static_cast<size_t>(sidx % S)];
-            Candidate cand = closest_on_patch(surface.net(p), x, s0.x(), s0.y(), o.newton_iterations);
-            double score = cand.dist;
-            if (vn.squaredNorm() > 0 && o.orientation_weight > 0) {
-                const double cs = vn.dot(patch_normal(surface.net(p), cand.u, cand.v));
-                score *= 1 + o.orientation_weight * (1 - cs) / 2;
-            }
-            cand.score = score;
+            const Candidate cand = candidate(p, uv[static_cast<size_t>(sidx % S)]);
             const bool wrong = side != 0 && o.triangle_side[static_cast<size_t>(p / 3)] == -side;
-            if ((best_wrong_side && !wrong) || (wrong == best_wrong_side && score < best.score)) {
+            if ((best_wrong_side && !wrong) || (wrong == best_wrong_side && cand.score < best.score)) {
                 best = cand;
                 best_patch = p;
                 best_wrong_side = wrong;
@@ -153,15 +156,8 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
                     const float d2 = dx * dx + dy * dy + dz * dz;
                     if (d2 < d_best) d_best = d2, s_best = s;
                 }
-                const Eigen::Vector2d& s0 = uv[static_cast<size_t>(s_best)];
-                Candidate cand = closest_on_patch(surface.net(p), x, s0.x(), s0.y(), o.newton_iterations);
-                double score = cand.dist;
-                if (vn.squaredNorm() > 0 && o.orientation_weight > 0) {
-                    const double cs = vn.dot(patch_normal(surface.net(p), cand.u, cand.v));
-                    score *= 1 + o.orientation_weight * (1 - cs) / 2;
-                }
-                cand.score = score;
-                if (best_wrong_side || score < best.score) {
+                const Candidate cand = candidate(p, uv[static_cast<size_t>(s_best)]);
+                if (best_wrong_side || cand.score < best.score) {
                     best = cand;
                     best_patch = p;
                     best_wrong_side = false;
