@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 
 #include "core/error.h"
 #include "deform/baselines.h"
@@ -113,6 +114,48 @@ TEST(Bids, LipVerticesAttachToTheirOwnLipAndFollowIt) {
     EXPECT_GT(lower, 20);
     EXPECT_LT(worst_upper, 1.0) << "upper lip was dragged by the jaw";
     EXPECT_LT(worst_lower, 1.0) << "lower lip did not follow the jaw";
+}
+
+// The inside of the lower lip curled back behind the upper lip, and the upper teeth behind it
+// too (the ICT FaceKit's mouth): the jaw opens, and the lip's inside goes down with the lower
+// lip (ground truth: 8 mm down, as every lower marker), though the nearest control triangles
+// and the nearest vertices on the surface are the upper lip's and the teeth that ride it.
+TEST(Bids, LipsInsideBehindTheOtherLipFollowsItsOwnLip) {
+    const auto m = test::synthetic_face_with_mouth_inside();
+    const auto& f = m.face;
+    auto base = make_deformer(Method::Bids, f.mesh, f.layout, f.rest);
+    auto* bids = dynamic_cast<BidsDeformer*>(base.get());
+    ASSERT_NE(bids, nullptr);
+    const double slit = f.mouth_y - f.step / 2;
+    const Eigen::RowVector3d drop(0, -8, 0);
+    Positions P = f.rest;
+    for (int i = 0; i < f.layout.size(); ++i)
+        if (f.rest(i, 1) < slit && f.layout[i].group != MarkerGroup::Other) P.row(i) += drop;
+    Eigen::MatrixX3d V(f.mesh.V.rows(), 3);
+    bids->deform(P, all_valid(f.layout.size()), V);
+    double worst = 0, mean = 0;
+    int n = 0;
+    for (int v : m.lip_inside) {
+        // Away from the corners (12 mm and more), which stay where they are (as the lips' do).
+        if (std::abs(f.mesh.V(v, 0)) > 16) continue;
+        ++n;
+        const Eigen::Vector3i c = bids->surface().macro_markers(bids->attachments()[static_cast<size_t>(v)].patch);
+        for (int k = 0; k < 3; ++k)
+            EXPECT_NE(f.layout[c[k]].group, MarkerGroup::LipUpper) << "vertex " << v << " of the lower lip rides the upper lip";
+        const double e = (V.row(v) - f.mesh.V.row(v) - drop).norm();
+        worst = std::max(worst, e);
+        mean += e;
+    }
+    ASSERT_GT(n, 50);
+    mean /= n;
+    // The teeth behind the upper lip stay with it (they ride its triangles).
+    double teeth = 0;
+    for (int v : m.teeth) teeth = std::max(teeth, (V.row(v) - f.mesh.V.row(v)).norm());
+    std::printf("lower lip's inside: mean error %.2f mm, worst %.2f mm (of the 8 mm drop); upper teeth moved %.2f mm\n",
+                mean, worst, teeth);
+    EXPECT_LT(worst, 2.0);
+    EXPECT_LT(mean, 1.0);
+    EXPECT_LT(teeth, 1.0);
 }
 
 // The per-thread blocks (each with its own copy of the surface, field anchors evaluated in
