@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 
 #include "core/error.h"
 #include "deform/baselines.h"
@@ -25,6 +26,28 @@ std::string error_of(const std::function<void()>& f) {
         return e.what();
     }
     return "";
+}
+
+// The jaw opens on a synthetic face: every marker below the slit but the mouth corners moves
+// `drop` down (the ground truth of the tests below), through the BIDs deformer.
+struct OpenJaw {
+    static inline const Eigen::RowVector3d drop{0, -8, 0};
+    std::unique_ptr<Deformer> owner;
+    const BidsDeformer* bids = nullptr;
+    Eigen::MatrixX3d V;  // the deformed mesh
+};
+
+OpenJaw open_jaw(const test::SyntheticFace& f) {
+    OpenJaw o;
+    o.owner = make_deformer(Method::Bids, f.mesh, f.layout, f.rest);
+    o.bids = dynamic_cast<const BidsDeformer*>(o.owner.get());
+    const double slit = f.mouth_y - f.step / 2;
+    Positions P = f.rest;
+    for (int i = 0; i < f.layout.size(); ++i)
+        if (f.rest(i, 1) < slit && f.layout[i].group != MarkerGroup::Other) P.row(i) += OpenJaw::drop;
+    o.V.resize(f.mesh.V.rows(), 3);
+    o.owner->deform(P, all_valid(f.layout.size()), o.V);
+    return o;
 }
 
 }  // namespace
@@ -80,34 +103,27 @@ INSTANTIATE_TEST_SUITE_P(Deform, EveryMethod, ::testing::Values(Method::Bids, Me
 
 TEST(Bids, LipVerticesAttachToTheirOwnLipAndFollowIt) {
     const auto f = test::synthetic_face();
-    auto base = make_deformer(Method::Bids, f.mesh, f.layout, f.rest);
-    auto* bids = dynamic_cast<BidsDeformer*>(base.get());
-    ASSERT_NE(bids, nullptr);
     // Ground truth: the jaw opens, everything below the slit moves 8 mm down.
     const double slit = f.mouth_y - f.step / 2;
-    const Eigen::RowVector3d drop(0, -8, 0);
-    Positions P = f.rest;
-    for (int i = 0; i < f.layout.size(); ++i)
-        if (f.rest(i, 1) < slit && f.layout[i].group != MarkerGroup::Other) P.row(i) += drop;
-    Eigen::MatrixX3d V(f.mesh.V.rows(), 3);
-    bids->deform(P, all_valid(f.layout.size()), V);
+    const OpenJaw o = open_jaw(f);
+    ASSERT_NE(o.bids, nullptr);
     int upper = 0, lower = 0;
     double worst_upper = 0, worst_lower = 0;
     for (int v = 0; v < f.mesh.vertex_count(); ++v) {
         const double x = f.mesh.V(v, 0), y = f.mesh.V(v, 1);
         if (std::abs(x) > 16 || std::abs(y - slit) > 4) continue;  // lip vertices within 4 mm of the slit
         const bool is_upper = y > slit;
-        const Eigen::Vector3i m = bids->surface().macro_markers(bids->attachments()[static_cast<size_t>(v)].patch);
+        const Eigen::Vector3i m = o.bids->surface().macro_markers(o.bids->attachments()[static_cast<size_t>(v)].patch);
         for (int c = 0; c < 3; ++c)
             EXPECT_NE(f.layout[m[c]].group, is_upper ? MarkerGroup::LipLower : MarkerGroup::LipUpper)
                 << "vertex " << v << " attached across the mouth";
-        const Eigen::RowVector3d disp = V.row(v) - f.mesh.V.row(v);
+        const Eigen::RowVector3d disp = o.V.row(v) - f.mesh.V.row(v);
         if (is_upper) {
             ++upper;
             worst_upper = std::max(worst_upper, disp.norm());
         } else {
             ++lower;
-            worst_lower = std::max(worst_lower, (disp - drop).norm());
+            worst_lower = std::max(worst_lower, (disp - OpenJaw::drop).norm());
         }
     }
     EXPECT_GT(upper, 20);
@@ -123,26 +139,18 @@ TEST(Bids, LipVerticesAttachToTheirOwnLipAndFollowIt) {
 TEST(Bids, LipsInsideBehindTheOtherLipFollowsItsOwnLip) {
     const auto m = test::synthetic_face_with_mouth_inside();
     const auto& f = m.face;
-    auto base = make_deformer(Method::Bids, f.mesh, f.layout, f.rest);
-    auto* bids = dynamic_cast<BidsDeformer*>(base.get());
-    ASSERT_NE(bids, nullptr);
-    const double slit = f.mouth_y - f.step / 2;
-    const Eigen::RowVector3d drop(0, -8, 0);
-    Positions P = f.rest;
-    for (int i = 0; i < f.layout.size(); ++i)
-        if (f.rest(i, 1) < slit && f.layout[i].group != MarkerGroup::Other) P.row(i) += drop;
-    Eigen::MatrixX3d V(f.mesh.V.rows(), 3);
-    bids->deform(P, all_valid(f.layout.size()), V);
+    const OpenJaw o = open_jaw(f);
+    ASSERT_NE(o.bids, nullptr);
     double worst = 0, mean = 0;
     int n = 0;
     for (int v : m.lip_inside) {
         // Away from the corners (12 mm and more), which stay where they are (as the lips' do).
         if (std::abs(f.mesh.V(v, 0)) > 16) continue;
         ++n;
-        const Eigen::Vector3i c = bids->surface().macro_markers(bids->attachments()[static_cast<size_t>(v)].patch);
+        const Eigen::Vector3i c = o.bids->surface().macro_markers(o.bids->attachments()[static_cast<size_t>(v)].patch);
         for (int k = 0; k < 3; ++k)
             EXPECT_NE(f.layout[c[k]].group, MarkerGroup::LipUpper) << "vertex " << v << " of the lower lip rides the upper lip";
-        const double e = (V.row(v) - f.mesh.V.row(v) - drop).norm();
+        const double e = (o.V.row(v) - f.mesh.V.row(v) - OpenJaw::drop).norm();
         worst = std::max(worst, e);
         mean += e;
     }
@@ -150,7 +158,7 @@ TEST(Bids, LipsInsideBehindTheOtherLipFollowsItsOwnLip) {
     mean /= n;
     // The teeth behind the upper lip stay with it (they ride its triangles).
     double teeth = 0;
-    for (int v : m.teeth) teeth = std::max(teeth, (V.row(v) - f.mesh.V.row(v)).norm());
+    for (int v : m.teeth) teeth = std::max(teeth, (o.V.row(v) - f.mesh.V.row(v)).norm());
     std::printf("lower lip's inside: mean error %.2f mm, worst %.2f mm (of the 8 mm drop); upper teeth moved %.2f mm\n",
                 mean, worst, teeth);
     EXPECT_LT(worst, 2.0);
