@@ -1,8 +1,10 @@
 #include "viewer/renderer.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <optional>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -215,6 +217,15 @@ std::array<float, 3> state_color(SampleState s) {
         case SampleState::Occluded: return {0.95f, 0.12f, 0.10f};
     }
     return {1, 1, 1};
+}
+
+std::array<float, 3> part_color(std::string_view group_name) {
+    std::string n(group_name);
+    std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    auto has = [&n](const char* w) { return n.find(w) != std::string::npos; };
+    if (has("teeth") || has("tooth")) return {0.92f, 0.89f, 0.80f};
+    if (has("gum") || has("tongue")) return {0.70f, 0.34f, 0.34f};
+    return kSkinColor;
 }
 
 bool RenderOptions::valid(std::string* why) const {
@@ -434,6 +445,12 @@ struct Renderer::Impl {
     GLuint point_vao = 0, point_vbo = 0;
     GLuint line_vao = 0, line_vbo = 0;
     GLsizei mesh_index_count = 0;
+    // The index buffer holds the faces part by part: each run is drawn in its part's colour.
+    struct PartRun {
+        GLsizei first = 0, count = 0;
+        std::array<float, 3> rgb = kSkinColor;
+    };
+    std::vector<PartRun> part_runs;
     std::shared_ptr<const Mesh> uploaded_mesh;
     std::shared_ptr<const Eigen::MatrixX3f> uploaded_V;
     bool uploaded_rest = false;
@@ -534,11 +551,33 @@ struct Renderer::Impl {
         const int n = m.vertex_count();
         std::vector<std::uint32_t> idx;
         idx.reserve(static_cast<size_t>(m.F.rows()) * 3);
-        for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-            bool ok = true;
-            for (int k = 0; k < 3; ++k) ok = ok && m.F(f, k) >= 0 && m.F(f, k) < n;
-            if (!ok) continue;  // a broken face is skipped, not drawn out of bounds
-            for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(m.F(f, k)));
+        // Faces by colour (the skin's first), in file order within one colour.
+        const bool grouped = m.face_group.size() == m.F.rows();
+        std::vector<std::array<float, 3>> colors{kSkinColor};
+        std::vector<int> color_of_group;
+        for (const std::string& g : m.group_names) {
+            const std::array<float, 3> c = part_color(g);
+            const auto at = std::find(colors.begin(), colors.end(), c);
+            color_of_group.push_back(static_cast<int>(at - colors.begin()));
+            if (at == colors.end()) colors.push_back(c);
+        }
+        auto color_of = [&](Eigen::Index f) {
+            if (!grouped) return 0;
+            const int g = m.face_group[f];
+            return g >= 0 && g < static_cast<int>(color_of_group.size()) ? color_of_group[static_cast<size_t>(g)] : 0;
+        };
+        part_runs.clear();
+        for (int c = 0; c < static_cast<int>(colors.size()); ++c) {
+            const auto first = static_cast<GLsizei>(idx.size());
+            for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+                if (color_of(f) != c) continue;
+                bool ok = true;
+                for (int k = 0; k < 3; ++k) ok = ok && m.F(f, k) >= 0 && m.F(f, k) < n;
+                if (!ok) continue;  // a broken face is skipped, not drawn out of bounds
+                for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(m.F(f, k)));
+            }
+            const auto count = static_cast<GLsizei>(idx.size()) - first;
+            if (count > 0) part_runs.push_back({first, count, colors[static_cast<size_t>(c)]});
         }
         glBindVertexArray(mesh_vao);
         glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mesh_ibo);
@@ -614,10 +653,13 @@ struct Renderer::Impl {
         if (o.mesh) {
             glEnable(GL_POLYGON_OFFSET_FILL);
             glPolygonOffset(1.f, 1.f);
-            glUniform3f(color, 0.80f, 0.66f, 0.58f);
             glUniform1i(lit, 1);
             glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
-            glDrawElements(GL_TRIANGLES, mesh_index_count, GL_UNSIGNED_INT, nullptr);
+            for (const PartRun& run : part_runs) {
+                glUniform3f(color, run.rgb[0], run.rgb[1], run.rgb[2]);
+                glDrawElements(GL_TRIANGLES, run.count, GL_UNSIGNED_INT,
+                               reinterpret_cast<const void*>(static_cast<std::uintptr_t>(run.first) * sizeof(std::uint32_t)));
+            }
             glDisable(GL_POLYGON_OFFSET_FILL);
         }
         if (o.wireframe) {

@@ -57,6 +57,14 @@ struct Camera {
 /// rejected magenta, occluded red.
 std::array<float, 3> state_color(SampleState s);
 
+/// Colour of a mesh part (RGB 0..1) from its OBJ group or material name, case-insensitive:
+/// teeth ivory, gums and tongue a mouth's pink, so an open mouth reads as one; any other name
+/// (and no name) is skin. The eyes stay skin: a scanned head's iris sits behind a cornea that
+/// only a transparent material shows, so an opaque white eyeball would hide it.
+std::array<float, 3> part_color(std::string_view group_name);
+/// The skin's colour (part_color of an unnamed part).
+inline constexpr std::array<float, 3> kSkinColor = {0.80f, 0.66f, 0.58f};
+
 /// What to draw.
 struct RenderOptions {
     bool mesh = true;           ///< shaded face mesh

@@ -433,3 +433,73 @@ TEST(OffscreenRender, ZUpTakeIsSeenFromTheFrontAndTheSideUpright) {
         }
     }
 }
+
+namespace {
+
+// Mean chromaticity (r, g, b over their sum) of the rectangle [x0, x1) × [y0, y1).
+Eigen::Vector3d mean_chroma(const Image& im, int x0, int y0, int x1, int y1) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+            const auto* p = im.pixel(x, y);
+            const double s = std::max(1, p[0] + p[1] + p[2]);
+            sum += Eigen::Vector3d(p[0] / s, p[1] / s, p[2] / s);
+        }
+    return sum / ((x1 - x0) * (y1 - y0));
+}
+
+Eigen::Vector3d chroma(const std::array<float, 3>& c) {
+    const Eigen::Vector3d v(c[0], c[1], c[2]);
+    return v / v.sum();
+}
+
+}  // namespace
+
+// Parts named as teeth, gums or tongue (OBJ groups or materials) are drawn in their colours, the
+// rest as skin: an ellipsoid whose right half is "M_Teeth" and whose lower left quarter is
+// "M_GumsTongue", seen from the front.
+TEST(OffscreenRender, TeethGumsAndTongueHaveTheirOwnColours) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    EXPECT_EQ(part_color("M_Teeth"), part_color("lower_tooth"));
+    EXPECT_EQ(part_color("M_GumsTongue"), part_color("Tongue"));
+    EXPECT_EQ(part_color("M_Face"), kSkinColor);
+    EXPECT_EQ(part_color(""), kSkinColor);
+    EXPECT_EQ(part_color("M_ScleraLeft"), kSkinColor);
+    EXPECT_NE(part_color("teeth"), kSkinColor);
+    EXPECT_NE(part_color("gums"), kSkinColor);
+    Mesh m = test::ellipsoid_mesh(60, 60, 60, 48, 64);
+    m.group_names = {"M_Face", "M_Teeth", "M_GumsTongue"};
+    m.face_group.resize(m.F.rows());
+    for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+        const Eigen::RowVector3d c = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))) / 3.0;
+        m.face_group[f] = c.x() > 0 ? 1 : (c.y() < 0 ? 2 : 0);
+    }
+    ViewState s;
+    s.mesh = std::make_shared<Mesh>(m);
+    Camera front;
+    front.distance_mm = 400;
+    OffscreenRenderer r(200, 200);
+    RenderOptions o;
+    o.markers = o.triangulation = o.head_axes = false;
+    const Image im = r.render(s, front, o);
+    if (const char* dump = std::getenv("MOFRAG_VIEWER_DUMP")) write_png(std::string(dump) + "/parts.png", im);
+    // Quarter-way into each region (the image's y grows downwards).
+    struct Region {
+        int x0, y0;
+        std::array<float, 3> rgb;
+        const char* what;
+    };
+    const Region regions[] = {{128, 90, part_color("teeth"), "teeth"},
+                              {62, 62, kSkinColor, "skin"},
+                              {62, 118, part_color("gums"), "gums"}};
+    const std::array<float, 3> all[] = {part_color("teeth"), kSkinColor, part_color("gums")};
+    for (const Region& g : regions) {
+        const Eigen::Vector3d c = mean_chroma(im, g.x0, g.y0, g.x0 + 12, g.y0 + 12);
+        const double own = (c - chroma(g.rgb)).norm();
+        for (const auto& other : all) {
+            if (other == g.rgb) continue;
+            EXPECT_LT(own, (c - chroma(other)).norm()) << g.what << " region looks like another part";
+        }
+        EXPECT_LT(own, 0.03) << g.what;
+    }
+}
