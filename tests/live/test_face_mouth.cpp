@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "live/face.h"
 #include "live/faces.h"
@@ -49,6 +51,31 @@ const Binding& real_take_binding(const fs::path& take, const fs::path& mesh) {
         return r;
     }();
     return b;
+}
+
+// Every `step`-th frame of the real take from `from_s` seconds on (to its end, or to `to_s`),
+// written as NAME.c3d beside the binding and deformed through it (`mofrag deform --binding`'s
+// job): the point cache's frames, one per frame taken.
+std::vector<Eigen::MatrixX3d> deform_some(const Binding& b, const fs::path& take_path, const std::string& name,
+                                          int step, double from_s = 0, double to_s = 1e9) {
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    const Take take = replay::read_c3d(take_path, ro);
+    EXPECT_GT(take.rate_hz, 0);
+    Take some = take;
+    some.frames.clear();
+    for (size_t k = static_cast<size_t>(from_s * take.rate_hz); k < take.frames.size() && k <= to_s * take.rate_hz;
+         k += static_cast<size_t>(step))
+        some.frames.push_back(take.frames[k]);
+    replay::write_c3d(b.dir / (name + ".c3d"), some);
+    live::DeformJob job;
+    job.binding = b.file;
+    job.markers = b.dir / (name + ".c3d");
+    job.out = b.dir / (name + ".pc2");
+    live::deform_take(job);
+    std::vector<Eigen::MatrixX3d> frames = replay::read_pc2(job.out);
+    EXPECT_EQ(frames.size(), some.frames.size());
+    return frames;
 }
 
 // Unit normal of triangle t of F over V.
@@ -181,22 +208,12 @@ TEST(FaceMouth, RealTakeHoldsTheHeadAndNeckStillInHeadSpace) {
     MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
     const Binding& b = real_take_binding(take_path, ict / "generic_neutral_mesh.obj");
     ASSERT_TRUE(b.face);
-    replay::C3dReadOptions ro;
-    ro.warn = [](const std::string&) {};
-    Take take = replay::read_c3d(take_path, ro);
-    Take some = take;
-    some.frames.clear();
-    for (size_t k = 0; k < take.frames.size(); k += 20) some.frames.push_back(take.frames[k]);
-    replay::write_c3d(b.dir / "some.c3d", some);
-    live::DeformJob job;
-    job.binding = b.file;
-    job.markers = b.dir / "some.c3d";
-    job.out = b.dir / "some.pc2";
-    live::deform_take(job);
+    const std::vector<Eigen::MatrixX3d> some = deform_some(b, take_path, "some", 20);
+    ASSERT_GT(some.size(), 100u);
     const Eigen::MatrixX3d& rest = b.face->mesh->V;
     double mean = 0, worst = 0;
     int frames = 0;
-    for (const auto& V : replay::read_pc2(job.out)) {
+    for (const auto& V : some) {
         double sum = 0;
         for (int v = 9409; v <= 11247; ++v) {
             const double d = (V.row(v) - rest.row(v)).norm();
@@ -206,7 +223,6 @@ TEST(FaceMouth, RealTakeHoldsTheHeadAndNeckStillInHeadSpace) {
         mean += sum / (11247 - 9409 + 1);
         ++frames;
     }
-    ASSERT_EQ(frames, static_cast<int>(some.frames.size()));
     mean /= frames;
     std::printf("real take, %d frames: head and neck moved %.2f mm on average, %.1f mm at worst\n", frames, mean, worst);
     EXPECT_LT(mean, 1.0);
@@ -225,21 +241,8 @@ TEST(FaceMouth, RealTakeSpreadsTheSocketStretchBehindThePartingLips) {
     MOFRAG_SHARED_DATA_OR_SKIP(ict, "meshes/ict-facekit");
     const Binding& b = real_take_binding(take_path, ict / "generic_neutral_mesh.obj");
     ASSERT_TRUE(b.face);
-    replay::C3dReadOptions ro;
-    ro.warn = [](const std::string&) {};
-    Take take = replay::read_c3d(take_path, ro);
-    ASSERT_GT(take.rate_hz, 0);
-    Take some = take;
-    some.frames.clear();
-    for (size_t k = static_cast<size_t>(20 * take.rate_hz); k < take.frames.size() && k <= 22 * take.rate_hz; k += 5)
-        some.frames.push_back(take.frames[k]);
-    ASSERT_GT(some.frames.size(), 10u);
-    replay::write_c3d(b.dir / "lips.c3d", some);
-    live::DeformJob job;
-    job.binding = b.file;
-    job.markers = b.dir / "lips.c3d";
-    job.out = b.dir / "lips.pc2";
-    live::deform_take(job);
+    const std::vector<Eigen::MatrixX3d> lips = deform_some(b, take_path, "lips", 5, 20, 22);
+    ASSERT_GT(lips.size(), 10u);
     const Mesh& mesh = *b.face->mesh;
     const Eigen::MatrixX3d& rest = mesh.V;
     const Eigen::MatrixX3i& F = mesh.F;
@@ -260,7 +263,7 @@ TEST(FaceMouth, RealTakeSpreadsTheSocketStretchBehindThePartingLips) {
     std::vector<double> stretch, frame_stretch;
     double bent = 0, worst_frame_99 = 0;
     int bent_worst = 0, frames = 0;
-    for (const auto& V : replay::read_pc2(job.out)) {
+    for (const auto& V : lips) {
         frame_stretch.clear();
         for (const auto& [a, c] : socket_edges)
             frame_stretch.push_back((V.row(a) - V.row(c)).norm() / std::max(1e-9, (rest.row(a) - rest.row(c)).norm()));
@@ -274,7 +277,6 @@ TEST(FaceMouth, RealTakeSpreadsTheSocketStretchBehindThePartingLips) {
         bent_worst = std::max(bent_worst, n);
         ++frames;
     }
-    ASSERT_EQ(frames, static_cast<int>(some.frames.size()));
     bent /= frames;
     std::sort(stretch.begin(), stretch.end());
     auto pct = [&](double q) { return stretch[static_cast<size_t>(q * static_cast<double>(stretch.size() - 1))]; };
