@@ -27,6 +27,20 @@ void copy_golden(const fs::path& from, const fs::path& to) {
     if (ec) throw IoError(to, "cannot write the golden: " + ec.message());
 }
 
+// Removes a passing case's output folder ROOT/NAME, and nothing outside ROOT: the folder must
+// be one plain name below it (read_suite already insists on that), and a symlink there is
+// removed itself, not what it points to (remove_all does not follow the links below it either).
+void remove_case_outputs(const fs::path& root, const std::string& name) {
+    const fs::path dir = root / name;
+    const fs::path rel = dir.lexically_normal().lexically_relative(root.lexically_normal());
+    if (rel.empty() || rel.has_parent_path() || rel == "." || rel == "..") return;
+    std::error_code ec;
+    const fs::file_status st = fs::symlink_status(dir, ec);
+    if (ec || !fs::exists(st)) return;
+    if (fs::is_symlink(st)) fs::remove(dir, ec);
+    else fs::remove_all(dir, ec);
+}
+
 CaseResult run_one(const Case& c, const CheckOptions& o, const fs::path& root) {
     CaseResult r;
     r.name = c.name;
@@ -52,8 +66,7 @@ CaseResult run_one(const Case& c, const CheckOptions& o, const fs::path& root) {
     }
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!o.keep && !r.failed()) {
-        std::error_code ec;
-        fs::remove_all(root / c.name, ec);
+        remove_case_outputs(root, c.name);
         r.outputs.dir.clear();
     }
     return r;

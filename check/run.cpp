@@ -148,9 +148,18 @@ CaseOutputs run_case(const Case& c, Speed speed, const fs::path& dir) {
     if (c.groups) groups = replay::read_layout_json(*c.groups);
     else if (served.layout) groups = served.layout;  // the groups the take file knows
 
+    // A symlink in place of the output folder or of one of its files is removed (the link
+    // itself), not written through: the outputs stay inside the output folder.
     std::error_code ec;
+    if (fs::is_symlink(fs::symlink_status(dir, ec)) && !fs::remove(dir, ec))
+        throw IoError(dir, "cannot remove the symlink in place of the output folder: " + ec.message());
     fs::create_directories(dir, ec);
     if (ec) throw IoError(dir, "cannot create the output folder: " + ec.message());
+    for (const char* name : {"markers.c3d", "stats.json", "face.pc2", "face.obj"}) {
+        const fs::path p = dir / name;
+        if (fs::is_symlink(fs::symlink_status(p, ec)) && !fs::remove(p, ec))
+            throw IoError(p, "cannot remove the symlink in the output folder: " + ec.message());
+    }
 
     capture::ServerOptions so;
     so.host = "127.0.0.1";

@@ -122,8 +122,15 @@ Case parse_case(const json& j, const fs::path& base, const std::string& where, c
     const auto name = k.string("name");
     if (!name || name->empty()) k.fail("a case needs a 'name'");
     c.name = *name;
-    for (char ch : c.name)
-        if (ch == '/' || ch == '\\' || ch == '\0') k.fail("case name '" + c.name + "' must not contain '/'");
+    // The name is a folder under the suite's output folder (SUITE.out/NAME, removed when the
+    // case passes) and a file name in the goldens folder: "..", "." or a path would put them
+    // somewhere else.
+    bool plain = c.name != "." && c.name != "..";
+    for (unsigned char ch : c.name)
+        plain = plain && ch != '/' && ch != '\\' && ch >= 0x20 && ch != 0x7f;
+    if (!plain)
+        k.fail("case name " + json(c.name).dump(-1, ' ', false, json::error_handler_t::replace) +
+               " must be a plain name (no '/' or '\\', not '.' or '..', no control characters)");
     Keys kc(j, where + " (" + c.name + ")", file);
     const auto source = kc.string("source");
     if (!source) kc.fail("a case needs a 'source' (.mfl, .c3d or .trc)");

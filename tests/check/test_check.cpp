@@ -84,3 +84,98 @@ TEST(CheckRun, MaxSpeedAndRealtimeGiveBitIdenticalOutputs) {
     EXPECT_GE(real.seconds, 1.4);
 }
 
+
+namespace {
+
+int line_count(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+std::set<std::string> listing(const fs::path& dir) {
+    std::set<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
+    return names;
+}
+
+// A folder with a short take of the procedural rig and `suite.json` (one case "a" on it, the
+// face given, default tolerances), blessed by a first run.
+fs::path blessed_one_case(const std::string& tag, const json& face = "none") {
+    const fs::path dir = test::temp_dir(tag);
+    replay::write_c3d(dir / "take.c3d", test::rig_take(test::rig(), 120, 120).take);
+    const json suite = {{"version", 1},
+                        {"defaults", {{"tolerances", check::default_tolerances()}}},
+                        {"cases", {{{"name", "a"}, {"source", "take.c3d"}, {"face", face}}}}};
+    test::write_file(dir / "suite.json", suite.dump(2));
+    const check::SuiteReport up = run(dir / "suite.json", true, 1);
+    EXPECT_EQ(up.cases.at(0).verdict, "updated") << lines(up.cases.at(0));
+    return dir;
+}
+
+}  // namespace
+
+TEST(CheckSuiteFile, ACaseNameMustBeAPlainName) {
+    const fs::path dir = test::temp_dir("check_names");
+    const fs::path p = dir / "s.json";
+    for (const std::string& name : std::vector<std::string>{"..", ".", "a/b", "../x", "a\\b", "tab\there",
+                                                             std::string("nul\0x", 5), "del\x7f"}) {
+        test::write_file(p, json{{"cases", {{{"name", name}, {"source", "x.c3d"}}}}}.dump());
+        try {
+            check::read_suite(p);
+            ADD_FAILURE() << "no error for the name " << json(name).dump();
+        } catch (const FormatError& e) {
+            const std::string w = e.what();
+            EXPECT_NE(w.find(p.string()), std::string::npos) << w;
+            EXPECT_NE(w.find("case 0"), std::string::npos) << w;
+            EXPECT_NE(w.find("plain name"), std::string::npos) << w;
+            EXPECT_EQ(w.find('\n'), std::string::npos) << w;
+        }
+    }
+    for (const std::string& name : std::vector<std::string>{"take_001", "a.b", "..a", "rehearsal 06-12"}) {
+        test::write_file(p, json{{"cases", {{{"name", name}, {"source", "x.c3d"}}}}}.dump());
+        EXPECT_EQ(check::read_suite(p).cases.at(0).name, name);
+    }
+}
+
+// The case ".." named the suite's own folder as its output folder: a passing case removed it.
+TEST(CheckCli, ACaseNamedDotDotIsRejectedAndTheSuiteFolderStays) {
+    if (!fs::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const fs::path dir = test::temp_dir("check_dotdot");
+    replay::write_c3d(dir / "take.c3d", test::rig_take(test::rig(), 60, 120).take);
+    test::write_file(dir / "notes.txt", "the studio's notes");
+    test::write_file(dir / "suite.json",
+                     R"({"version":1,"cases":[{"name":"..","source":"take.c3d","goldens":null}]})");
+    const auto r = test::run_command(test::mofrag_binary().string() + " check '" + (dir / "suite.json").string() + "'");
+    EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+    EXPECT_EQ(line_count(r.err), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("mofrag: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find("suite.json"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("\"..\""), std::string::npos) << r.err;
+    EXPECT_EQ(listing(dir), (std::set<std::string>{"notes.txt", "suite.json", "take.c3d"}));
+    EXPECT_EQ(test::read_file(dir / "notes.txt"), "the studio's notes");
+}
+
+// A symlink in the output folder is never written through, and removing a passing case's
+// outputs removes the link, not what it points to.
+TEST(CheckRun, SymlinksInTheOutputFolderAreNotFollowed) {
+    const fs::path dir = blessed_one_case("check_links");
+    const fs::path outside = test::temp_dir("check_links_outside");
+    test::write_file(outside / "keep.txt", "keep");
+    test::write_file(outside / "precious.c3d", "not a take");
+    const fs::path out = dir / "suite.out";
+    // The case's folder is a link to another folder.
+    fs::create_directories(out);
+    fs::create_directory_symlink(outside, out / "a");
+    check::SuiteReport r = run(dir / "suite.json", false, 1);
+    EXPECT_EQ(r.cases.at(0).verdict, "pass") << lines(r.cases.at(0));
+    EXPECT_EQ(listing(outside), (std::set<std::string>{"keep.txt", "precious.c3d"}));
+    EXPECT_TRUE(test::read_file(outside / "keep.txt") == "keep");
+    EXPECT_FALSE(fs::exists(fs::symlink_status(out / "a")));
+    // The case's output files are links to files elsewhere.
+    fs::create_directories(out / "a");
+    fs::create_symlink(outside / "precious.c3d", out / "a" / "markers.c3d");
+    fs::create_symlink(outside / "keep.txt", out / "a" / "stats.json");
+    r = run(dir / "suite.json", false, 1);
+    EXPECT_EQ(r.cases.at(0).verdict, "pass") << lines(r.cases.at(0));
+    EXPECT_TRUE(test::read_file(outside / "precious.c3d") == "not a take") << "written through the link";
+    EXPECT_TRUE(test::read_file(outside / "keep.txt") == "keep") << "written through the link";
+    EXPECT_FALSE(fs::exists(fs::symlink_status(out)));  // passing: nothing left behind
+}
+
