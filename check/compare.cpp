@@ -37,6 +37,11 @@ std::vector<std::int64_t> processed_frames(const json& stats) {
     return out;
 }
 
+// "markers: cannot read the golden: PATH: byte N: what is wrong" (the error names the file).
+std::string unreadable_golden(const char* what, const Error& e) {
+    return std::string(what) + ": cannot read the golden: " + e.what();
+}
+
 std::int64_t count_of(const json& stats, const char* group, const char* key) {
     const json* j = &stats;
     if (group) {
@@ -54,7 +59,17 @@ void compare_markers(const Case& c, const CaseOutputs& out, CaseResult& r) {
         r.failures.push_back("markers: no golden " + c.goldens.markers.string() + " (run mofrag check --update)");
         return;
     }
-    const Take g = replay::read_c3d(c.goldens.markers);
+    // Strict: a golden cut short (or damaged) would be compared over the frames left in it
+    // and pass.
+    Take g;
+    try {
+        replay::C3dReadOptions strict;
+        strict.strict = true;
+        g = replay::read_c3d(c.goldens.markers, strict);
+    } catch (const Error& e) {
+        r.failures.push_back(unreadable_golden("markers", e));
+        return;
+    }
     const Take o = replay::read_c3d(out.markers);
     struct PerMarker {
         std::string name;
@@ -159,7 +174,13 @@ void compare_mesh(const Case& c, const CaseOutputs& out, const json& out_stats, 
         r.failures.push_back("mesh: no face was driven" + (out.face_note.empty() ? std::string() : ": " + out.face_note));
         return;
     }
-    const std::vector<Eigen::MatrixX3d> g = replay::read_pc2(c.goldens.mesh);
+    std::vector<Eigen::MatrixX3d> g;
+    try {
+        g = replay::read_pc2(c.goldens.mesh);
+    } catch (const Error& e) {
+        r.failures.push_back(unreadable_golden("mesh", e));
+        return;
+    }
     const std::vector<Eigen::MatrixX3d> o = replay::read_pc2(out.mesh);
     if (!g.empty() && !o.empty() && g[0].rows() != o[0].rows()) {
         r.failures.push_back("mesh: " + std::to_string(o[0].rows()) + " vertices, the golden has " +
@@ -222,7 +243,7 @@ void compare_mesh(const Case& c, const CaseOutputs& out, const json& out_stats, 
                              std::to_string(max_vertex) + ", " + frame_word + std::to_string(max_frame));
 }
 
-void compare_counts(const Case& c, const json& o, const json* g, CaseResult& r) {
+void compare_counts(const Case& c, const json& o, const json* g, bool g_unreadable, CaseResult& r) {
     const Tolerances& t = c.tolerances;
     json meas = {{"frames", count_of(o, nullptr, "frames")},
                  {"dropped", count_of(o, nullptr, "dropped")},
@@ -251,7 +272,7 @@ void compare_counts(const Case& c, const json& o, const json* g, CaseResult& r) 
                             {"rejected", "samples", "rejected", t.rejected, "samples rejected"}};
     bool any = false;
     for (const auto& k : counts) any = any || k.tol.has_value();
-    if (!any || c.goldens.stats.empty()) return;
+    if (!any || c.goldens.stats.empty() || g_unreadable) return;  // unreadable: said once already
     if (!g) {
         r.failures.push_back("stats: no golden " + c.goldens.stats.string() + " (run mofrag check --update)");
         return;
@@ -267,6 +288,25 @@ void compare_counts(const Case& c, const json& o, const json* g, CaseResult& r) 
     }
 }
 
+// Why no golden of the case is compared under a tolerance and no budget applies ("" when
+// something is compared): such a case proves nothing, so it fails rather than pass unseen.
+std::string nothing_to_compare(const Case& c) {
+    const Tolerances& t = c.tolerances;
+    const Goldens& g = c.goldens;
+    const bool marker_tol = t.marker_rms_mm || t.marker_max_mm, mesh_tol = t.mesh_rms_mm || t.mesh_max_mm;
+    const bool count_tol = t.dropped || t.predicted || t.rejected || t.frames;
+    if ((marker_tol && !g.markers.empty()) || (mesh_tol && !g.mesh.empty()) || (count_tol && !g.stats.empty()) ||
+        t.latency_p99_ms)
+        return "";
+    const bool goldens = !g.markers.empty() || !g.mesh.empty() || !g.stats.empty();
+    const bool tolerances = marker_tol || mesh_tol || count_tol;
+    std::string why = "nothing to compare: ";
+    if (!goldens && !tolerances) return why + "no goldens and no tolerances";
+    if (!tolerances) return why + "no tolerances (the goldens are not compared)";
+    if (!goldens) return why + "no goldens (the tolerances have nothing to apply to)";
+    return why + "no tolerance applies to the case's goldens";
+}
+
 }  // namespace
 
 CaseResult compare_case(const Case& c, const CaseOutputs& out) {
@@ -276,10 +316,21 @@ CaseResult compare_case(const Case& c, const CaseOutputs& out) {
     r.seconds = out.seconds;
     const json o = replay::read_json_file(out.stats);
     std::optional<json> g;
-    if (!c.goldens.stats.empty() && fs::exists(c.goldens.stats)) g = replay::read_json_file(c.goldens.stats);
-    compare_counts(c, o, g ? &*g : nullptr, r);
+    bool g_unreadable = false;
+    if (!c.goldens.stats.empty() && fs::exists(c.goldens.stats)) {
+        try {
+            g = replay::read_json_file(c.goldens.stats);
+            if (!g->is_object()) throw FormatError(c.goldens.stats, "expected a JSON object (run statistics)");
+        } catch (const Error& e) {
+            r.failures.push_back(unreadable_golden("stats", e));
+            g.reset();
+            g_unreadable = true;
+        }
+    }
+    compare_counts(c, o, g ? &*g : nullptr, g_unreadable, r);
     compare_markers(c, out, r);
     compare_mesh(c, out, o, g ? &*g : nullptr, r);
+    if (const std::string why = nothing_to_compare(c); !why.empty()) r.failures.push_back(why);
     r.verdict = r.failures.empty() ? "pass" : "fail";
     return r;
 }

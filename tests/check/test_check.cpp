@@ -179,3 +179,58 @@ TEST(CheckRun, SymlinksInTheOutputFolderAreNotFollowed) {
     EXPECT_FALSE(fs::exists(fs::symlink_status(out)));  // passing: nothing left behind
 }
 
+// Each golden cut to 60 % of its bytes in turn: the case fails with one line naming that
+// golden (a lenient read would compare the frames left in it and pass).
+TEST(CheckCompare, AGoldenThatCannotBeReadFailsItsCase) {
+    const fs::path dir = blessed_one_case("check_truncated", "procedural");
+    const check::SuiteReport ok = run(dir / "suite.json", false, 1);
+    ASSERT_EQ(ok.cases.at(0).verdict, "pass") << lines(ok.cases.at(0));
+    for (const std::string kind : {"markers", "mesh", "stats"}) {
+        const fs::path golden = dir / "goldens" / (kind == "markers" ? "a.markers.c3d" : kind == "mesh" ? "a.face.pc2" : "a.stats.json");
+        const std::string bytes = test::read_file(golden);
+        ASSERT_GT(bytes.size(), 100u) << golden;
+        test::write_file(golden, bytes.substr(0, bytes.size() * 6 / 10));
+        const check::SuiteReport r = run(dir / "suite.json", false, 1);
+        test::write_file(golden, bytes);
+        const check::CaseResult& c = r.cases.at(0);
+        EXPECT_EQ(c.verdict, "fail") << kind << lines(c);
+        ASSERT_EQ(c.failures.size(), 1u) << kind << lines(c);
+        EXPECT_EQ(c.failures[0].rfind(kind + ": cannot read the golden: ", 0), 0u) << c.failures[0];
+        EXPECT_NE(c.failures[0].find(golden.string()), std::string::npos) << c.failures[0];
+        EXPECT_EQ(c.failures[0].find('\n'), std::string::npos) << c.failures[0];
+    }
+}
+
+// A case compares nothing when no golden has a tolerance and no budget applies: it fails and
+// says so, in the table and in the JSON.
+TEST(CheckCompare, ACaseWithNothingToCompareFailsAndSaysSo) {
+    const fs::path dir = test::temp_dir("check_nothing");
+    replay::write_c3d(dir / "take.c3d", test::rig_take(test::rig(), 60, 120).take);
+    const json tol = check::default_tolerances();
+    const json cases = {
+        {{"name", "bare"}, {"source", "take.c3d"}, {"goldens", nullptr}},
+        {{"name", "no_tolerances"}, {"source", "take.c3d"}},
+        {{"name", "no_goldens"}, {"source", "take.c3d"}, {"goldens", nullptr}, {"tolerances", tol}},
+        {{"name", "mesh_only"}, {"source", "take.c3d"}, {"tolerances", {{"mesh_max_mm", 0.1}}}},  // no face
+        {{"name", "budget"}, {"source", "take.c3d"}, {"goldens", nullptr}, {"tolerances", {{"latency_p99_ms", 1e6}}}}};
+    test::write_file(dir / "suite.json", json{{"version", 1}, {"cases", cases}}.dump(2));
+    const check::SuiteReport r = run(dir / "suite.json", false, 2);
+    const auto c = by_name(r);
+    const std::map<std::string, std::string> why = {
+        {"bare", "nothing to compare: no goldens and no tolerances"},
+        {"no_tolerances", "nothing to compare: no tolerances (the goldens are not compared)"},
+        {"no_goldens", "nothing to compare: no goldens (the tolerances have nothing to apply to)"},
+        {"mesh_only", "nothing to compare: no tolerance applies to the case's goldens"}};
+    for (const auto& [name, line] : why) {
+        EXPECT_EQ(c.at(name)->verdict, "fail") << name << lines(*c.at(name));
+        EXPECT_EQ(c.at(name)->failures, std::vector<std::string>{line}) << name << lines(*c.at(name));
+    }
+    EXPECT_EQ(c.at("budget")->verdict, "pass") << lines(*c.at("budget"));  // the budget is a comparison
+    EXPECT_EQ(r.failed(), 4);
+    EXPECT_FALSE(r.ok());
+    const json j = check::to_json(r);
+    EXPECT_EQ(j["failed"], 4);
+    EXPECT_EQ(j["cases"][0]["verdict"], "fail");
+    EXPECT_EQ(j["cases"][0]["failures"][0], why.at("bare"));
+    EXPECT_NE(check::table(r).find("    " + why.at("bare")), std::string::npos) << check::table(r);
+}
