@@ -1,5 +1,7 @@
 #include "bind/binding_file.h"
 
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -16,14 +18,32 @@ namespace {
 
 json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-Eigen::Vector3d read_vec(const json& j, const fs::path& path, const std::string& what) {
+std::string num(double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", x);
+    return b;
+}
+
+// Bounds on what a binding may hold. A face is a few hundred mm across and a capture volume a
+// few metres: a coordinate or distance of a kilometre is a damaged file, and far beyond it the
+// warp's arithmetic overflows (1e300 mm comes out as NaN).
+constexpr double kMaxCoordinateMm = 1e6;
+constexpr double kMaxScale = 1e6;  // take mm → mesh mm; also the inverse bound (1e-6)
+// Largest |RᵀR − I| entry of a rotation as written (17 significant digits).
+constexpr double kRotationTolerance = 1e-6;
+
+Eigen::Vector3d read_vec(const json& j, const fs::path& path, const std::string& what,
+                         double limit = kMaxCoordinateMm) {
     if (!j.is_array() || j.size() != 3) throw FormatError(path, what + ": expected [x, y, z]");
     Eigen::Vector3d v;
     for (int k = 0; k < 3; ++k) {
-        if (!j[static_cast<size_t>(k)].is_number()) throw FormatError(path, what + ": expected a number");
-        v(k) = j[static_cast<size_t>(k)].get<double>();
+        const json& e = j[static_cast<size_t>(k)];
+        if (!e.is_number()) throw FormatError(path, what + ": expected a number");
+        v(k) = e.get<double>();
+        if (!std::isfinite(v(k)) || std::abs(v(k)) > limit)
+            throw FormatError(path, what + ": each coordinate must be a finite number in [-" + num(limit) + ", " +
+                                        num(limit) + "], got " + e.dump());
     }
-    if (!v.allFinite()) throw FormatError(path, what + ": not finite");
     return v;
 }
 
@@ -32,12 +52,17 @@ const json& field(const json& j, const char* name, const fs::path& path, const s
     return j.at(name);
 }
 
-double number(const json& j, const char* name, const fs::path& path, const std::string& where) {
+// A number in [lo, hi] (a whole one when `whole`); `open_lo` leaves lo itself out.
+double bounded(const json& j, const char* name, const fs::path& path, const std::string& where, double lo, double hi,
+               bool open_lo = false, bool whole = false) {
     const json& v = field(j, name, path, where);
-    if (!v.is_number()) throw FormatError(path, where + ": \"" + name + "\" must be a number");
-    const double x = v.get<double>();
-    if (!std::isfinite(x)) throw FormatError(path, where + ": \"" + name + "\" is not finite");
-    return x;
+    const double x = v.is_number() ? v.get<double>() : NAN;
+    const bool ok = std::isfinite(x) && (open_lo ? x > lo : x >= lo) && x <= hi && (!whole || x == std::floor(x));
+    if (ok) return x;
+    const std::string want = whole ? "a whole number" : lo > 0 || (lo == 0 && open_lo) ? "a finite positive number"
+                                                                                         : "a finite number";
+    throw FormatError(path, where + ": \"" + name + "\" must be " + want + " in " + (open_lo ? "(" : "[") + num(lo) +
+                                ", " + num(hi) + "], got " + v.dump());
 }
 
 std::string text(const json& j, const char* name, const fs::path& path, const std::string& where) {
@@ -97,28 +122,38 @@ Binding read_binding(const fs::path& path) {
     if (!j.is_object() || j.value("format", std::string()) != "mofrag-binding")
         throw FormatError(path, "not a binding file (expected \"format\": \"mofrag-binding\")");
     Binding b;
-    b.version = static_cast<int>(number(j, "version", path, "binding"));
+    b.version = static_cast<int>(bounded(j, "version", path, "binding", 0, 1e6, false, true));
     if (b.version != kBindingVersion)
         throw FormatError(path, "binding version " + std::to_string(b.version) + ", this build reads version " +
                                     std::to_string(kBindingVersion));
     fs::path dir = path.parent_path();
     b.mesh = dir / fs::path(text(j, "mesh", path, "binding"));
-    b.mesh_units_mm = number(j, "mesh_units_mm", path, "binding");
-    if (!(b.mesh_units_mm > 0)) throw FormatError(path, "mesh_units_mm must be > 0");
+    b.mesh_units_mm = bounded(j, "mesh_units_mm", path, "binding", 0, kMaxScale, true);
     const std::string up = text(j, "up_axis", path, "binding");
     if (up != "x" && up != "y" && up != "z") throw FormatError(path, "up_axis must be x, y or z, not '" + up + "'");
     b.up_axis = up[0];
     if (j.contains("take") && j["take"].is_string()) b.take = j["take"].get<std::string>();
-    b.neutral_frame = static_cast<std::int64_t>(number(j, "neutral_frame", path, "binding"));
+    b.neutral_frame = static_cast<std::int64_t>(bounded(j, "neutral_frame", path, "binding", 0, 1e12, false, true));
     const json& tm = field(j, "take_to_mesh", path, "binding");
-    b.take_to_mesh.scale = number(tm, "scale", path, "take_to_mesh");
+    b.take_to_mesh.scale = bounded(tm, "scale", path, "take_to_mesh", 1 / kMaxScale, kMaxScale);
     const json& r = field(tm, "rotation", path, "take_to_mesh");
     if (!r.is_array() || r.size() != 3) throw FormatError(path, "take_to_mesh.rotation: expected 3 rows");
     for (int i = 0; i < 3; ++i)
-        b.take_to_mesh.R.row(i) = read_vec(r[static_cast<size_t>(i)], path, "take_to_mesh.rotation").transpose();
+        b.take_to_mesh.R.row(i) = read_vec(r[static_cast<size_t>(i)], path, "take_to_mesh.rotation", 2).transpose();
+    // A proper rotation: orthonormal rows, determinant +1 (not a zero, scaled or mirrored matrix).
+    const Eigen::Matrix3d& R = b.take_to_mesh.R;
+    const double off = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    if (!(off <= kRotationTolerance) || !(R.determinant() > 0)) {
+        char detail[256];
+        std::snprintf(detail, sizeof detail,
+                      "take_to_mesh: \"rotation\" must be a rotation matrix (orthonormal, determinant +1), got one "
+                      "with determinant %.6g and |R^T R - I| up to %.3g",
+                      R.determinant(), off);
+        throw FormatError(path, detail);
+    }
     b.take_to_mesh.t = read_vec(field(tm, "translation", path, "take_to_mesh"), path, "take_to_mesh.translation");
-    if (j.contains("flag_threshold_mm") && j["flag_threshold_mm"].is_number())
-        b.flag_threshold_mm = j["flag_threshold_mm"].get<double>();
+    if (j.contains("flag_threshold_mm") && !j["flag_threshold_mm"].is_null())
+        b.flag_threshold_mm = bounded(j, "flag_threshold_mm", path, "binding", 0, kMaxCoordinateMm);
     const json& ms = field(j, "markers", path, "binding");
     if (!ms.is_array()) throw FormatError(path, "markers: expected an array");
     for (size_t k = 0; k < ms.size(); ++k) {
@@ -128,10 +163,9 @@ Binding read_binding(const fs::path& path) {
         const auto g = group_from_name(text(ms[k], "group", path, where));
         if (!g) throw FormatError(path, where + " (" + m.name + "): unknown group");
         m.group = *g;
-        const double v = number(ms[k], "vertex", path, where);
-        if (v < 0 || v != std::floor(v)) throw FormatError(path, where + " (" + m.name + "): vertex must be an index >= 0");
-        m.vertex = static_cast<int>(v);
-        m.distance_mm = number(ms[k], "distance_mm", path, where);
+        const std::string named = where + " (" + m.name + ")";
+        m.vertex = static_cast<int>(bounded(ms[k], "vertex", path, named, 0, 2147483647.0, false, true));
+        m.distance_mm = bounded(ms[k], "distance_mm", path, named, 0, kMaxCoordinateMm);
         m.head = read_vec(field(ms[k], "head", path, where), path, where + ".head");
         m.surface = read_vec(field(ms[k], "surface", path, where), path, where + ".surface");
         b.markers.push_back(std::move(m));

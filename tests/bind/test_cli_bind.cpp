@@ -88,5 +88,67 @@ TEST(CliBind, UnwritableOutputsFailBeforeTheFitAndLeaveNothing) {
     EXPECT_NE(e3.err.find("is a folder"), std::string::npos) << e3.err;
 }
 
+// A binding written by `mofrag bind`, then one numeric field at a time made impossible: each is
+// rejected when the binding is read, one line naming the file and the field, exit 1 (with the
+// head band cut to 2 markers, a bad scale or rotation otherwise drove the face far off, exit 0).
+TEST(CliBind, ABindingWithAnImpossibleNumberIsRejectedWhenRead) {
+    if (!fs::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    MOFRAG_SHARED_DATA_OR_SKIP(obj, "meshes/ict-facekit/generic_neutral_mesh.obj");
+    MOFRAG_SHARED_DATA_OR_SKIP(c3d, "c3d/sample_29__Facial-Sing.c3d");
+    const fs::path dir = test::temp_dir("cli_bind_numbers");
+    const std::string bin = test::mofrag_binary().string();
+    const auto b = test::run_command(bin + " bind --mesh " + q(obj) + " --markers " + q(c3d) + " --out " +
+                                     q(dir / "face.binding.json"));
+    ASSERT_EQ(b.exit_code, 0) << b.err;
+    nlohmann::json good = nlohmann::json::parse(test::read_file(dir / "face.binding.json"));
+    ASSERT_GE(good.at("jig").size(), 3u);
+    ASSERT_GE(good.at("markers").size(), 4u);
+    using nlohmann::json;
+    const json zero = json::array({json::array({0, 0, 0}), json::array({0, 0, 0}), json::array({0, 0, 0})});
+    const json doubled = json::array({json::array({2, 0, 0}), json::array({0, 2, 0}), json::array({0, 0, 2})});
+    const json mirror = json::array({json::array({1, 0, 0}), json::array({0, 1, 0}), json::array({0, 0, -1})});
+    struct Bad {
+        std::string field;       // what the message must name
+        json::json_pointer where;
+        json value;
+        bool two_band_markers = false;
+    };
+    const std::vector<Bad> bad = {
+        {"\"scale\"", json::json_pointer("/take_to_mesh/scale"), -1, true},
+        {"\"scale\"", json::json_pointer("/take_to_mesh/scale"), 0, true},
+        {"\"scale\"", json::json_pointer("/take_to_mesh/scale"), 1e300},
+        {"\"rotation\"", json::json_pointer("/take_to_mesh/rotation"), zero, true},
+        {"\"rotation\"", json::json_pointer("/take_to_mesh/rotation"), doubled},
+        {"\"rotation\"", json::json_pointer("/take_to_mesh/rotation"), mirror},
+        {"take_to_mesh.rotation", json::json_pointer("/take_to_mesh/rotation/1/2"), 1e300},
+        {"take_to_mesh.translation", json::json_pointer("/take_to_mesh/translation/0"), 1e300},
+        {"markers[0].head", json::json_pointer("/markers/0/head/1"), 1e300},
+        {"markers[2].surface", json::json_pointer("/markers/2/surface/2"), -1e300},
+        {"jig[0].rest", json::json_pointer("/jig/0/rest/0"), 1e300},
+        {"\"distance_mm\"", json::json_pointer("/markers/1/distance_mm"), -5},
+        {"\"vertex\"", json::json_pointer("/markers/1/vertex"), 1e300},
+        {"\"mesh_units_mm\"", json::json_pointer("/mesh_units_mm"), 1e300},
+        {"\"neutral_frame\"", json::json_pointer("/neutral_frame"), -3},
+        {"\"neutral_frame\"", json::json_pointer("/neutral_frame"), 1e300},
+        {"\"flag_threshold_mm\"", json::json_pointer("/flag_threshold_mm"), 1e300},
+        {"\"version\"", json::json_pointer("/version"), 1.5},
+    };
+    for (const Bad& k : bad) {
+        json j = good;
+        while (k.two_band_markers && j["jig"].size() > 2) j["jig"].erase(j["jig"].size() - 1);
+        j[k.where] = k.value;
+        const fs::path p = dir / "bad.binding.json";
+        test::write_file(p, j.dump());
+        const std::string what = k.where.to_string() + " = " + k.value.dump();
+        const auto d = test::run_command(bin + " deform --binding " + q(p) + " --markers " + q(c3d) + " --out " +
+                                         q(dir / "o.pc2"));
+        EXPECT_EQ(d.exit_code, 1) << what << ": " << d.err;
+        EXPECT_EQ(lines(d.err), 1) << what << ": " << d.err;
+        EXPECT_EQ(d.err.rfind("mofrag: " + p.string() + ": ", 0), 0u) << what << ": " << d.err;
+        EXPECT_NE(d.err.find(k.field), std::string::npos) << what << ": " << d.err;
+        EXPECT_EQ(d.err.find("nan "), std::string::npos) << what << ": " << d.err;  // "-nan mm apart"
+    }
+}
+
 }  // namespace
 }  // namespace mofrag
