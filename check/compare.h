@@ -25,8 +25,9 @@ struct CaseResult {
 };
 
 /// Compares `out` with the goldens of `c` under its tolerances. Goldens that are configured
-/// but missing fail the case ("run mofrag check --update"). Throws IoError / FormatError for
-/// unreadable goldens.
+/// but missing fail the case ("run mofrag check --update"); so do goldens that cannot be read
+/// (one line naming the file; C3D goldens are read strictly) and a case with nothing to compare.
+/// Throws IoError / FormatError for unreadable outputs.
 CaseResult compare_case(const Case& c, const CaseOutputs& out);
 
 }  // namespace mofrag::check
