@@ -181,6 +181,20 @@ Binding read_binding(const fs::path& path) {
     }
     if (b.markers.size() < 4) throw FormatError(path, "a binding needs at least 4 skin markers, this one has " +
                                                           std::to_string(b.markers.size()));
+    // A head band gives the head's pose only from three markers that are not on one line.
+    if (b.jig.size() == 1 || b.jig.size() == 2)
+        throw FormatError(path, "jig: a head band needs at least 3 markers for a head pose, this one has " +
+                                    std::to_string(b.jig.size()));
+    if (b.jig.size() >= 3) {
+        double widest = 0;  // twice the largest triangle area over the band's rest positions, mm²
+        for (size_t a = 0; a < b.jig.size(); ++a)
+            for (size_t c = a + 1; c < b.jig.size(); ++c)
+                for (size_t d = c + 1; d < b.jig.size(); ++d)
+                    widest = std::max(widest, (b.jig[c].rest - b.jig[a].rest).cross(b.jig[d].rest - b.jig[a].rest).norm());
+        if (!(widest > 1.0))
+            throw FormatError(path, "jig: the head band's rest positions lie on one line (or one point), so they give "
+                                    "no head pose");
+    }
     return b;
 }
 

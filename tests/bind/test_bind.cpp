@@ -259,6 +259,8 @@ TEST(BindFile, RoundTripsAndResolvesTheMeshBesideIt) {
         b.markers.push_back({"m" + std::to_string(i), i % 2 ? MarkerGroup::Cheek : MarkerGroup::LipLower, i * 7, 0.25 * i,
                              Eigen::Vector3d(i, i * i, 1), Eigen::Vector3d(i, 2.0 * i, -1)});
     b.jig.push_back({"j", Eigen::Vector3d(4, 5, 6)});
+    b.jig.push_back({"k", Eigen::Vector3d(40, 5, 6)});
+    b.jig.push_back({"l", Eigen::Vector3d(4, 50, 6)});
     bind::write_binding(dir / "b.json", b);
     EXPECT_EQ(nlohmann::json::parse(test::read_file(dir / "b.json")).at("mesh"), "meshes/face.obj");
     const bind::Binding r = bind::read_binding(dir / "b.json");
@@ -272,8 +274,9 @@ TEST(BindFile, RoundTripsAndResolvesTheMeshBesideIt) {
     EXPECT_EQ(r.markers[3].group, MarkerGroup::Cheek);
     EXPECT_EQ(r.markers[3].vertex, 21);
     EXPECT_EQ(r.markers[4].head, Eigen::Vector3d(4, 16, 1));
-    ASSERT_EQ(r.jig.size(), 1u);
+    ASSERT_EQ(r.jig.size(), 3u);
     EXPECT_EQ(r.jig[0].rest, Eigen::Vector3d(4, 5, 6));
+    EXPECT_EQ(r.jig[2].name, "l");
     // Its mesh is missing: one clear error naming the mesh and the binding.
     try {
         live::load_face("none", std::nullopt, std::nullopt, dir / "b.json");

@@ -148,6 +148,21 @@ TEST(CliBind, ABindingWithAnImpossibleNumberIsRejectedWhenRead) {
         EXPECT_NE(d.err.find(k.field), std::string::npos) << what << ": " << d.err;
         EXPECT_EQ(d.err.find("nan "), std::string::npos) << what << ": " << d.err;  // "-nan mm apart"
     }
+    // A head band of one or two markers, or of markers on one line, gives no head pose.
+    for (int variant = 0; variant < 3; ++variant) {
+        json j = good;
+        const size_t keep = variant == 0 ? 2 : variant == 1 ? 1 : j["jig"].size();
+        while (j["jig"].size() > keep) j["jig"].erase(j["jig"].size() - 1);
+        if (variant == 2)
+            for (size_t k = 0; k < j["jig"].size(); ++k) j["jig"][k]["rest"] = json::array({10.0 * static_cast<double>(k), 5.0, 7.0});
+        const fs::path p = dir / "band.binding.json";
+        test::write_file(p, j.dump());
+        const auto d = test::run_command(bin + " deform --binding " + q(p) + " --markers " + q(c3d) + " --out " +
+                                         q(dir / "o.pc2"));
+        EXPECT_EQ(d.exit_code, 1) << "band variant " << variant << ": " << d.err;
+        EXPECT_EQ(lines(d.err), 1) << d.err;
+        EXPECT_NE(d.err.find("jig: "), std::string::npos) << d.err;
+    }
 }
 
 }  // namespace
