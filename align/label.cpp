@@ -13,9 +13,11 @@
 #include "align/phones.h"
 #include "align/recognizer.h"
 #include "replay/json_file.h"
+#include "replay/text_lines.h"
 #include "replay/textgrid.h"
 #include "replay/wav.h"
 #include "tts/festival.h"
+#include "tts/text.h"
 
 namespace mofrag::align {
 
@@ -118,30 +120,31 @@ UnknownWordError::UnknownWordError(const std::string& word)
       word_(word) {}
 
 Lexicon read_lexicon(const std::filesystem::path& path) {
-    replay::require_not_folder(path);
-    std::ifstream in(path);
-    if (!in) throw IoError(path, "cannot open the lexicon");
     Lexicon out;
-    std::string line;
-    int n = 0;
-    while (std::getline(in, line)) {
-        ++n;
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        std::istringstream words(line);
+    for (const auto& line : replay::read_text_lines(path, "lexicon")) {
+        const std::string at = "line " + std::to_string(line.number) + ": ";
+        std::istringstream words(line.text);
         std::string word;
         if (!(words >> word) || word[0] == '#' || word.rfind(";;", 0) == 0) continue;
         std::vector<std::string> phones;
         std::string p;
         while (words >> p) {
+            if (phones.size() == kMaxLexiconPhones)
+                throw FormatError(path, line.offset, at + "\"" + word + "\" has more than " +
+                                                         std::to_string(kMaxLexiconPhones) + " phones");
             auto f = festival_of(p);
             if (!f || *f == "pau" || *f == "h#" || *f == "brth")
-                throw FormatError(path, "line " + std::to_string(n) + ": \"" + p + "\" is neither an ARPAbet nor a Festival phone");
+                throw FormatError(path, line.offset, at + "\"" + p + "\" is neither an ARPAbet nor a Festival phone");
             phones.push_back(*f);
         }
-        if (phones.empty()) throw FormatError(path, "line " + std::to_string(n) + ": \"" + word + "\" has no phones");
+        if (phones.empty()) throw FormatError(path, line.offset, at + "\"" + word + "\" has no phones");
+        // The word as Festival will be given it, checked here so that the error names the line.
+        tts::SpeakOptions check;
+        check.pronunciations[lower(word)] = phones;
+        std::string why;
+        if (!check.valid(&why)) throw FormatError(path, line.offset, at + why);
         out[lower(word)] = phones;
     }
-    if (in.bad()) throw IoError(path, "read error");
     return out;
 }
 
@@ -169,6 +172,9 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
     std::string why;
     if (!options.valid(&why)) throw UsageError(why);
     if (blank(text)) throw UsageError("no prompt text to align the recording to (--text)");
+    if (replay::utf8_length(text) > tts::kMaxPromptChars)
+        throw UsageError("the prompt is " + std::to_string(replay::utf8_length(text)) + " characters; a prompt to label is at most " +
+                         std::to_string(tts::kMaxPromptChars) + " (a few sentences read as one take)");
     std::lock_guard<std::mutex> lock(label_mutex());
 
     Alignment a;

@@ -38,9 +38,16 @@ using Lexicon = std::map<std::string, std::vector<std::string>>;
 /// Reads a lexicon file: one `word PHONE PHONE …` per line (word case-insensitive; phones in
 /// ARPAbet as the CMU dictionary writes them, e.g. `zyzzlex Z IH1 Z L EH0 K S`, or Festival's
 /// radio names, e.g. `zyzzlex z ih z l eh k s`); blank lines and lines starting with `#` or
-/// `;;` are skipped. Throws FormatError with the line for an unknown phone or a word without
-/// phones, IoError if the file cannot be read.
+/// `;;` are skipped. UTF-8 (a byte-order mark at the start is skipped). Throws FormatError
+/// with the file and line for a byte that is not UTF-8, a word Festival cannot take (letters,
+/// digits, ' - . only), an unknown phone, a word without phones or with more than
+/// kMaxLexiconPhones, IoError if the file cannot be read.
 Lexicon read_lexicon(const std::filesystem::path& path);
+
+/// Most phones one lexicon entry may have. The longest English words have about 45; an entry
+/// far beyond that is a broken file, and labelling with it costs time that grows faster than
+/// its length (40,000 phones: 43 s).
+constexpr std::size_t kMaxLexiconPhones = 200;
 
 struct LabelOptions {
     std::string voice = "kal_diphone";  ///< Festival voice of the reference rendering (tts::SpeakOptions::voice)

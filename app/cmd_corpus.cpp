@@ -12,8 +12,10 @@
 #include "synth/corpus_build.h"
 #include "synth/corpus_io.h"
 #include "synth/prompt_suggest.h"
+#include "replay/text_lines.h"
 #include "synth/unit_database.h"
 #include "tts/festival.h"
+#include "tts/text.h"
 
 namespace mofrag::app {
 
@@ -119,11 +121,9 @@ struct CorpusArgs {
 
 std::vector<std::string> read_sentences(const fs::path& path) {
     if (!fs::is_regular_file(path)) throw IoError(path, "no such file of candidate sentences");
-    std::ifstream in(path);
-    if (!in) throw IoError(path, "cannot open");
     std::vector<std::string> out;
-    std::string line;
-    while (std::getline(in, line)) {
+    for (const auto& l : replay::read_text_lines(path, "sentences", tts::kMaxPromptChars)) {
+        const std::string& line = l.text;
         const auto b = line.find_first_not_of(" \t\r");
         if (b == std::string::npos || line[b] == '#') continue;
         out.push_back(line.substr(b, line.find_last_not_of(" \t\r") - b + 1));

@@ -12,11 +12,13 @@
 #include "core/error.h"
 #include "replay/c3d.h"
 #include "replay/layout_json.h"
+#include "replay/text_lines.h"
 #include "replay/textgrid.h"
 #include "replay/wav.h"
 #include "sim/grammar.h"
 #include "sim/perform_detail.h"
 #include "tts/festival.h"
+#include "tts/text.h"
 
 namespace mofrag::sim {
 
@@ -38,11 +40,9 @@ bool CorpusOptions::valid(std::string* why) const {
 namespace {
 
 std::vector<std::string> read_prompts(const fs::path& path) {
-    std::ifstream in(path);
-    if (!in) throw IoError(path, "cannot open the prompt file");
     std::vector<std::string> out;
-    std::string line;
-    while (std::getline(in, line)) {
+    for (const auto& l : replay::read_text_lines(path, "prompts", tts::kMaxPromptChars)) {
+        const std::string& line = l.text;
         auto b = line.find_first_not_of(" \t\r");
         if (b == std::string::npos || line[b] == '#') continue;
         auto e = line.find_last_not_of(" \t\r");
@@ -137,10 +137,6 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
     }
     const int n = static_cast<int>(sentences.size());
 
-    std::error_code ec;
-    fs::create_directories(options.out / "truth", ec);
-    if (ec) throw IoError(options.out, "cannot create the output folder: " + ec.message());
-
     // Festival is one process-wide engine: speak every prompt on this thread first.
     std::vector<ActorStyle> styles(static_cast<size_t>(n));
     std::vector<tts::Utterance> spoken(static_cast<size_t>(n));
@@ -163,6 +159,11 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
                 throw Error("prompt " + std::to_string(k + 1) + ": Festival phone '" + p.label + "' has no articulation target");
         if (progress) progress(lead + k + 1, total);
     }
+
+    // The folder once every prompt is spoken: a prompt that fails leaves nothing behind.
+    std::error_code ec;
+    fs::create_directories(options.out / "truth", ec);
+    if (ec) throw IoError(options.out, "cannot create the output folder: " + ec.message());
 
     // Motion and files in parallel; every take depends only on its own seed.
     std::vector<std::int64_t> frames(static_cast<size_t>(n), 0);

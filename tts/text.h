@@ -26,6 +26,11 @@ struct SpeakableText {
 /// byte offset for text that is not valid UTF-8.
 SpeakableText speakable_text(const std::string& text);
 
+/// Longest prompt mofrag takes, in characters (UTF-8 code points): one line of a prompts file,
+/// a sentence or a few read aloud as one take. Labelling aligns the whole prompt to its
+/// recording at a cost that grows with its length (a 180,000-character prompt: 50 s).
+constexpr std::size_t kMaxPromptChars = 2000;
+
 /// Longest piece speech_pieces() makes, in words.
 constexpr int kMaxSpeechPieceWords = 60;
 

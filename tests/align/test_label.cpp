@@ -15,6 +15,7 @@
 #include "replay/wav.h"
 #include "tests/support/test_support.h"
 #include "tts/festival.h"
+#include "tts/text.h"
 
 using namespace mofrag;
 namespace fs = std::filesystem;
@@ -88,6 +89,81 @@ TEST(Lexicon, ReadsArpabetAndFestivalNames) {
     test::write_file(dir / "c.lex", "lonely\n");
     EXPECT_THROW(align::read_lexicon(dir / "c.lex"), FormatError);
     EXPECT_THROW(align::read_lexicon(dir / "missing.lex"), IoError);
+}
+
+// A lexicon saved by an editor that writes a byte-order mark reads as one without; a byte
+// that is not UTF-8 (a Latin-1 "é") is an error naming the file and the line.
+TEST(Lexicon, ByteOrderMarkIsSkippedAndBadBytesNameTheLine) {
+    const fs::path dir = test::temp_dir("lex_bytes");
+    test::write_file(dir / "bom.lex", "\xEF\xBB\xBFzyzzlex Z IH1 Z L EH0 K S\r\nblorp b l ao r p\r\n");
+    const auto lex = align::read_lexicon(dir / "bom.lex");
+    ASSERT_EQ(lex.size(), 2u);
+    EXPECT_EQ(lex.at("zyzzlex"), (std::vector<std::string>{"z", "ih", "z", "l", "eh", "k", "s"}));
+    test::write_file(dir / "latin1.lex", "blorp b l ao r p\ncaf\xE9 K AE0 F EY1\n");
+    try {
+        align::read_lexicon(dir / "latin1.lex");
+        FAIL() << "no error";
+    } catch (const FormatError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("latin1.lex"), std::string::npos) << what;
+        EXPECT_NE(what.find("line 2"), std::string::npos) << what;
+        EXPECT_NE(what.find("0xE9"), std::string::npos) << what;
+        EXPECT_EQ(e.offset(), 17 + 3) << what;  // "blorp …\n" is 17 bytes, then "caf"
+    }
+    // A word Festival cannot take (valid UTF-8, but not a plain name) names its line too.
+    test::write_file(dir / "utf8.lex", "blorp b l ao r p\ncaf\xC3\xA9 K AE0 F EY1\n");
+    try {
+        align::read_lexicon(dir / "utf8.lex");
+        FAIL() << "no error";
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("utf8.lex"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+    }
+    // Through the command: exit 1 with one line naming the file and line, not a usage error.
+    test::write_file(dir / "take.wav", "");
+    const auto r = test::run_command(bin() + " label " + (dir / "take.wav").string() + " --text 'the time' --lexicon " +
+                                     (dir / "latin1.lex").string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("latin1.lex"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("line 2"), std::string::npos) << r.err;
+}
+
+// An entry of 400,000 phones (a broken file, not a word) is refused with its line, at once;
+// an entry of the longest size allowed is read.
+TEST(Lexicon, AbsurdlyLongEntryIsRefused) {
+    const fs::path dir = test::temp_dir("lex_long");
+    auto entry = [](const std::string& word, size_t phones) {
+        std::string line = word;
+        for (size_t k = 0; k < phones; ++k) line += k % 2 ? " AH0" : " B";
+        return line + "\n";
+    };
+    test::write_file(dir / "max.lex", entry("longest", align::kMaxLexiconPhones));
+    EXPECT_EQ(align::read_lexicon(dir / "max.lex").at("longest").size(), align::kMaxLexiconPhones);
+    test::write_file(dir / "huge.lex", "blorp b l ao r p\n" + entry("huge", 400000));
+    try {
+        align::read_lexicon(dir / "huge.lex");
+        FAIL() << "no error";
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("more than " + std::to_string(align::kMaxLexiconPhones) + " phones"),
+                  std::string::npos)
+            << e.what();
+    }
+}
+
+// A prompt of 180,000 characters is not a take's prompt: labelling refuses it at once
+// instead of aligning it for most of a minute.
+TEST(Label, AbsurdlyLongPromptIsRefused) {
+    std::string text;
+    while (text.size() < 180000) text += "the time is now ten past four. ";
+    Audio a;
+    a.samples.assign(16000, 0.f);
+    try {
+        align::label(a, text);
+        FAIL() << "no error";
+    } catch (const UsageError& e) {
+        EXPECT_NE(std::string(e.what()).find(std::to_string(tts::kMaxPromptChars)), std::string::npos) << e.what();
+    }
 }
 
 TEST(Label, FestivalSpeechLabelsMatchTruth) {

@@ -137,4 +137,30 @@ TEST(Corpus, CommandLine) {
     EXPECT_EQ(speak.exit_code, 1);
     EXPECT_NE(speak.err.find("cannot speak"), std::string::npos) << speak.err;
     EXPECT_EQ(std::count(speak.err.begin(), speak.err.end(), '\n'), 1) << speak.err;
+    EXPECT_FALSE(fs::exists(dir / "f")) << "a prompt Festival cannot speak left an output folder behind";
+}
+
+// A prompts file saved in Latin-1 (a byte that is not UTF-8) or with a line far longer than a
+// prompt is one line naming the file, the line and the byte, and no output folder is made.
+TEST(Corpus, BadPromptsFileNamesTheLineAndLeavesNothing) {
+    const fs::path bin = test::mofrag_binary();
+    if (!fs::exists(bin)) GTEST_SKIP() << "mofrag binary not built: " << bin;
+    const fs::path dir = test::temp_dir("corpus_bad_prompts");
+    test::write_file(dir / "latin1.txt", "the time is now exactly two pm\nthe caf\xE9 is open\n");
+    auto r = test::run_command(bin.string() + " simulate --out " + (dir / "out").string() + " --text " +
+                               (dir / "latin1.txt").string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("mofrag: " + (dir / "latin1.txt").string() + ": byte 38: line 2:", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find("0xE9"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "out"));
+    std::string line;
+    while (line.size() < 180000) line += "the time is now ten past four ";
+    test::write_file(dir / "long.txt", "the time is now exactly two pm\n" + line + "\n");
+    r = test::run_command(bin.string() + " simulate --out " + (dir / "out").string() + " --text " +
+                          (dir / "long.txt").string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("long.txt: byte 31: line 2:"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "out"));
 }
