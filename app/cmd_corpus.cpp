@@ -213,8 +213,13 @@ int run_add(const CorpusArgs& a) {
         j["corpus"] = a.dir;
         j["database"] = synth::database_path(a.dir).string();
         j["takes"] = tj;
+        j["skipped"] = r.skipped;
         j["possible_diphones"] = r.after.possible_diphones;
         std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+        return 0;
+    }
+    if (r.takes.empty()) {
+        std::cout << "nothing added to " << a.dir << ": it already has " << joined(r.skipped) << '\n';
         return 0;
     }
     std::cout << "added " << r.takes.size() << (r.takes.size() == 1 ? " take" : " takes") << " to " << a.dir << ":\n";
@@ -245,6 +250,10 @@ void add_corpus_command(CLI::App& app, Run& run) {
     build->callback([&run, args] {
         run = [args]() -> int {
             const fs::path dir = args->dir;
+            std::vector<std::string> warnings;
+            // One writer at a time; an add a crash interrupted is finished or undone first.
+            const auto lock = synth::corpus_write_lock(dir, &warnings);
+            for (const auto& w : warnings) std::cerr << "mofrag: warning: " << w << '\n';
             const auto db = corpus_database_from_folder(dir, args->source, nullptr);
             const auto path = synth::database_path(dir);
             db.save(path);

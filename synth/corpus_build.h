@@ -8,6 +8,7 @@
 
 #include "core/progress.h"
 #include "core/take.h"
+#include "replay/output_lock.h"
 #include "synth/unit_database.h"
 
 namespace mofrag::synth {
@@ -55,6 +56,7 @@ struct AddedTake {
 /// What add_to_corpus() did.
 struct AddReport {
     std::vector<AddedTake> takes;
+    std::vector<std::string> skipped;  ///< takes given that the corpus already holds (same name, same files)
     CorpusAddition addition;  ///< also recorded in the database
     Coverage before, after;
 };
@@ -65,10 +67,29 @@ struct AddReport {
 /// "text", "score", "flagged", "reason"). Each take is made as its database was built
 /// (BuildInfo) and appended (UnitDatabase::append; the database's takes are not read again);
 /// its files are copied into `dir` under its corpus name, never over an existing file. All
-/// or nothing: on any error `dir` and units.mfdb are left as they were. Throws Error naming
+/// or nothing: on any error `dir` and units.mfdb are left as they were, and a crash (even
+/// SIGKILL) at any point leaves the corpus before or after the add: the files are staged in
+/// DIR/.adding.partial/, the rename of the new units.mfdb over the old one commits, and the
+/// next writer (corpus_write_lock()) finishes or undoes what a crash left. The corpus is
+/// locked for the add (corpus_write_lock()). A take the corpus already holds (same name,
+/// byte-identical files) is skipped with a warning, so a repeated add succeeds. Throws Error naming
 /// the take (clash without `rename`, flagged without `accept`, missing WAV or TextGrid),
 /// FormatError for an unreadable file, IoError for a failed write.
 AddReport add_to_corpus(const std::filesystem::path& dir, const std::vector<std::filesystem::path>& takes,
                         const AddOptions& options, std::vector<std::string>* warnings = nullptr);
+
+/// Completes or rolls back an add_to_corpus() in the corpus folder `dir` that a crash
+/// interrupted: staged files of an add not yet recorded in units.mfdb are removed, those of
+/// one recorded are moved into place. Call it holding the corpus's lock. Returns one line
+/// saying what it did ("DIR: an add interrupted after it was recorded (take_031) was
+/// completed"), empty when there was nothing to do. Throws IoError if a file cannot be moved.
+std::string recover_interrupted_add(const std::filesystem::path& dir);
+
+/// Opens the corpus folder `dir` for writing (`corpus add`, `corpus build`): takes its lock
+/// (replay::OutputLock on DIR/.mofrag.lock, held until the returned lock is destroyed; the
+/// kernel drops it if the process dies), then runs recover_interrupted_add(), whose line (if
+/// any) goes to `warnings`. Throws IoError for a missing folder or when another mofrag process
+/// is writing the corpus ("the corpus is being written by another mofrag process (pid N)").
+replay::OutputLock corpus_write_lock(const std::filesystem::path& dir, std::vector<std::string>* warnings = nullptr);
 
 }  // namespace mofrag::synth

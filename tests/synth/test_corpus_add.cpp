@@ -2,12 +2,18 @@
 // the incremental database against a full build, and the errors of a bad take.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 
 #include "core/error.h"
+#include "replay/output_lock.h"
+#include "replay/textgrid.h"
 #include "synth/corpus_io.h"
 #include "synth/phones.h"
 #include "synth/select.h"
@@ -363,4 +369,132 @@ TEST_F(CorpusAdd, FailingWriteLeavesTheCorpusAsItWas) {
                                           " --rename");
         EXPECT_EQ(ok.exit_code, 0) << ok.err;
     }
+}
+
+namespace {
+
+// Relative paths of every file and folder below `dir`.
+std::set<std::string> listing(const fs::path& dir) {
+    std::set<std::string> out;
+    for (const auto& e : fs::recursive_directory_iterator(dir)) out.insert(fs::relative(e.path(), dir).string());
+    return out;
+}
+
+int database_takes(const fs::path& dir) { return synth::UnitDatabase::load(synth::database_path(dir)).take_count(); }
+
+}  // namespace
+
+// An add killed (SIGKILL) at each stage of its commit leaves the corpus before the add (killed
+// before units.mfdb is replaced) or after it (killed after): `corpus info` and a full build of
+// the folder agree, and re-running the same add then succeeds, ending where an add that was
+// never interrupted ends. The test hook MOFRAG_TEST_CRASH_AT makes the add kill itself at a
+// named stage.
+TEST_F(CorpusAdd, KilledAddLeavesTheCorpusBeforeOrAfter) {
+    const auto take = (extra() / "take_001").string();
+    const auto reference = copy_folder(base(), "crash_reference");
+    auto r = test::run_command(mofrag_cmd() + " corpus add " + reference.string() + " " + take + " --rename");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const int before = database_takes(base());
+    ASSERT_EQ(database_takes(reference), before + 1);
+
+    for (const char* at : {"copied", "staged", "committed", "moved"}) {
+        const std::string stage = at;
+        SCOPED_TRACE("killed at " + stage);
+        const bool committed = stage == "committed" || stage == "moved";
+        const auto dir = copy_folder(base(), "crash_" + stage);
+        r = test::run_command("MOFRAG_TEST_CRASH_AT=" + stage + " " + mofrag_cmd() + " corpus add " + dir.string() +
+                              " " + take + " --rename");
+        ASSERT_EQ(r.exit_code, 128 + 9) << "the add was not killed: " << r.err;
+
+        // What the database says and what a full build of the folder finds agree.
+        r = test::run_command(mofrag_cmd() + " corpus info " + dir.string() + " --json");
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_EQ(nlohmann::json::parse(r.out)["takes"].get<int>(), committed ? before + 1 : before);
+        const auto full = copy_folder(dir, "crash_full_" + stage);
+        r = test::run_command(mofrag_cmd() + " corpus build " + full.string());
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_NE(r.err.find(committed ? "was completed" : "was rolled back"), std::string::npos) << r.err;
+        expect_same_units(synth::UnitDatabase::load(synth::database_path(dir)),
+                          synth::UnitDatabase::load(synth::database_path(full)));
+        EXPECT_EQ(listing(full), committed ? listing(reference) : listing(base()));
+
+        // The same add again succeeds and ends as the uninterrupted add did.
+        r = test::run_command(mofrag_cmd() + " corpus add " + dir.string() + " " + take + " --rename");
+        EXPECT_EQ(r.exit_code, 0) << r.err;
+        if (committed) {
+            EXPECT_NE(r.out.find("nothing added"), std::string::npos) << r.out;
+        }
+        EXPECT_EQ(database_takes(dir), before + 1);
+        EXPECT_EQ(listing(dir), listing(reference));
+        expect_same_units(synth::UnitDatabase::load(synth::database_path(dir)),
+                          synth::UnitDatabase::load(synth::database_path(reference)));
+    }
+}
+
+// A corpus that another mofrag process is writing is refused with one line naming it (exit 1),
+// and the folder is left as it was; once the writer is gone the add goes ahead. The test
+// process holds the corpus's lock as a running `corpus add` or `corpus build` would.
+TEST_F(CorpusAdd, CorpusBeingWrittenIsRefused) {
+    const auto dir = copy_folder(base(), "locked");
+    const auto take = (extra() / "take_001").string();
+    {
+        const auto lock = replay::OutputLock::acquire(dir, "corpus", true);
+        const auto before = snapshot(dir);
+        for (const std::string& cmd : {"corpus add " + dir.string() + " " + take + " --rename", "corpus build " + dir.string()}) {
+            SCOPED_TRACE(cmd);
+            const auto r = test::run_command(mofrag_cmd() + " " + cmd);
+            EXPECT_EQ(r.exit_code, 1) << r.err;
+            EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+            EXPECT_NE(r.err.find("being written by another mofrag process (pid " + std::to_string(::getpid()) + ")"),
+                      std::string::npos)
+                << r.err;
+            EXPECT_TRUE(snapshot(dir) == before) << "the corpus folder changed";
+        }
+    }
+    const auto r = test::run_command(mofrag_cmd() + " corpus add " + dir.string() + " " + take + " --rename");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(database_takes(dir), database_takes(base()) + 1);
+    EXPECT_FALSE(fs::exists(replay::output_lock_path(dir, true))) << "the lock file stayed behind";
+}
+
+// Labels that would be indexed wrong are refused before anything is copied, with one line
+// naming the TextGrid, the tier and the interval (number and times): an interval that
+// overlaps the one before it, one that starts before 0 s, a phone the voice does not have.
+TEST_F(CorpusAdd, BadLabelsAreRefusedNamingTheInterval) {
+    const auto dir = copy_folder(base(), "bad_labels");
+    const auto before = snapshot(dir);
+    const auto grid = replay::read_textgrid(extra() / "take_001.TextGrid");
+    const auto* phones = grid.tier("phones");
+    ASSERT_NE(phones, nullptr);
+    ASSERT_GE(phones->intervals.size(), 5u);
+    auto with_phones = [&](const std::string& tag, const std::function<void(std::vector<Segment>&)>& change) {
+        const auto src = copy_folder(extra(), "bad_labels_" + tag);
+        auto g = grid;
+        for (auto& t : g.tiers)
+            if (t.name == "phones") change(t.intervals);
+        replay::write_textgrid(src / "take_001.TextGrid", g);
+        return src;
+    };
+    auto fails = [&](const fs::path& src, const std::vector<std::string>& says) {
+        const auto r = test::run_command(mofrag_cmd() + " corpus add " + dir.string() + " " + (src / "take_001").string() +
+                                         " --rename");
+        EXPECT_EQ(r.exit_code, 1) << r.out;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        EXPECT_EQ(r.err.rfind("mofrag: " + (src / "take_001.TextGrid").string() + ": ", 0), 0u) << r.err;
+        for (const auto& s : says) EXPECT_NE(r.err.find(s), std::string::npos) << "no \"" << s << "\" in " << r.err;
+        EXPECT_TRUE(snapshot(dir) == before) << "the corpus folder changed";
+    };
+    // Interval 3 starts 0.01 s before interval 2 ends.
+    const double end2 = phones->intervals[1].end_s;
+    fails(with_phones("overlap", [&](std::vector<Segment>& v) { v[2].start_s = end2 - 0.01; }),
+          {"tier \"phones\" interval 3 [" + [&] { std::ostringstream o; o << end2 - 0.01; return o.str(); }() + " s",
+           "overlaps interval 2"});
+    fails(with_phones("negative", [](std::vector<Segment>& v) { v[0].start_s = -0.25; }),
+          {"interval 1 [-0.25 s", "before 0 s"});
+    fails(with_phones("unknown", [](std::vector<Segment>& v) { v[3].label = "qq"; }),
+          {"interval 4 [", "\"qq\" is not a phone"});
+    // The same take with its labels as written is added.
+    const auto r = test::run_command(mofrag_cmd() + " corpus add " + dir.string() + " " + (extra() / "take_001").string() +
+                                     " --rename");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
 }
