@@ -12,8 +12,10 @@
 #include "synth/corpus_build.h"
 #include "synth/corpus_io.h"
 #include "synth/prompt_suggest.h"
+#include "replay/text_lines.h"
 #include "synth/unit_database.h"
 #include "tts/festival.h"
+#include "tts/text.h"
 
 namespace mofrag::app {
 
@@ -119,11 +121,9 @@ struct CorpusArgs {
 
 std::vector<std::string> read_sentences(const fs::path& path) {
     if (!fs::is_regular_file(path)) throw IoError(path, "no such file of candidate sentences");
-    std::ifstream in(path);
-    if (!in) throw IoError(path, "cannot open");
     std::vector<std::string> out;
-    std::string line;
-    while (std::getline(in, line)) {
+    for (const auto& l : replay::read_text_lines(path, "sentences", tts::kMaxPromptChars)) {
+        const std::string& line = l.text;
         const auto b = line.find_first_not_of(" \t\r");
         if (b == std::string::npos || line[b] == '#') continue;
         out.push_back(line.substr(b, line.find_last_not_of(" \t\r") - b + 1));
@@ -213,8 +213,13 @@ int run_add(const CorpusArgs& a) {
         j["corpus"] = a.dir;
         j["database"] = synth::database_path(a.dir).string();
         j["takes"] = tj;
+        j["skipped"] = r.skipped;
         j["possible_diphones"] = r.after.possible_diphones;
         std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+        return 0;
+    }
+    if (r.takes.empty()) {
+        std::cout << "nothing added to " << a.dir << ": it already has " << joined(r.skipped) << '\n';
         return 0;
     }
     std::cout << "added " << r.takes.size() << (r.takes.size() == 1 ? " take" : " takes") << " to " << a.dir << ":\n";
@@ -245,6 +250,10 @@ void add_corpus_command(CLI::App& app, Run& run) {
     build->callback([&run, args] {
         run = [args]() -> int {
             const fs::path dir = args->dir;
+            std::vector<std::string> warnings;
+            // One writer at a time; an add a crash interrupted is finished or undone first.
+            const auto lock = synth::corpus_write_lock(dir, &warnings);
+            for (const auto& w : warnings) std::cerr << "mofrag: warning: " << w << '\n';
             const auto db = corpus_database_from_folder(dir, args->source, nullptr);
             const auto path = synth::database_path(dir);
             db.save(path);
