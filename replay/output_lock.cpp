@@ -7,6 +7,8 @@
 
 #include <cerrno>
 #include <cstring>
+#include <map>
+#include <mutex>
 #include <string>
 
 #include "core/error.h"
@@ -21,6 +23,27 @@ fs::path output_lock_path(const fs::path& output, bool is_folder) {
 
 namespace {
 
+// Locks this process holds, by lock file: a second acquire of the same output in the same
+// process (a session adding to a corpus in its own folder) shares the first one's lock, since
+// flock would refuse a second open file description even in the same process.
+struct Held {
+    int fd = -1;
+    int count = 0;
+};
+std::mutex& held_mutex() {
+    static std::mutex m;
+    return m;
+}
+std::map<std::string, Held>& held_locks() {
+    static std::map<std::string, Held> h;
+    return h;
+}
+std::string held_key(const fs::path& lock) {
+    std::error_code ec;
+    const fs::path c = fs::weakly_canonical(lock, ec);
+    return ec ? fs::absolute(lock).lexically_normal().string() : c.string();
+}
+
 std::string holder_of(int fd) {
     char buf[32] = {};
     const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
@@ -33,6 +56,16 @@ std::string holder_of(int fd) {
 
 OutputLock OutputLock::acquire(const fs::path& output, const std::string& what, bool is_folder) {
     const fs::path lock = output_lock_path(output, is_folder);
+    const std::string key = held_key(lock);
+    std::lock_guard<std::mutex> guard(held_mutex());
+    if (auto it = held_locks().find(key); it != held_locks().end()) {
+        ++it->second.count;
+        OutputLock l;
+        l.fd_ = it->second.fd;
+        l.lock_path_ = lock;
+        l.key_ = key;
+        return l;
+    }
     // Another process may remove the lock file between our open and our flock (it releases and
     // unlinks); then the inode we locked is no longer the one at `lock`, so try again.
     for (int attempt = 0; attempt < 100; ++attempt) {
@@ -59,17 +92,21 @@ OutputLock OutputLock::acquire(const fs::path& output, const std::string& what, 
         if (::ftruncate(fd, 0) == 0) {
             [[maybe_unused]] const ssize_t w = ::pwrite(fd, pid.data(), pid.size(), 0);
         }
+        held_locks()[key] = Held{fd, 1};
         OutputLock l;
         l.fd_ = fd;
         l.lock_path_ = lock;
+        l.key_ = key;
         return l;
     }
     throw IoError(lock, "cannot lock: the lock file keeps being replaced");
 }
 
-OutputLock::OutputLock(OutputLock&& other) noexcept : fd_(other.fd_), lock_path_(std::move(other.lock_path_)) {
+OutputLock::OutputLock(OutputLock&& other) noexcept
+    : fd_(other.fd_), lock_path_(std::move(other.lock_path_)), key_(std::move(other.key_)) {
     other.fd_ = -1;
     other.lock_path_.clear();
+    other.key_.clear();
 }
 
 OutputLock& OutputLock::operator=(OutputLock&& other) noexcept {
@@ -77,8 +114,10 @@ OutputLock& OutputLock::operator=(OutputLock&& other) noexcept {
         release();
         fd_ = other.fd_;
         lock_path_ = std::move(other.lock_path_);
+        key_ = std::move(other.key_);
         other.fd_ = -1;
         other.lock_path_.clear();
+        other.key_.clear();
     }
     return *this;
 }
@@ -87,11 +126,18 @@ OutputLock::~OutputLock() { release(); }
 
 void OutputLock::release() noexcept {
     if (fd_ < 0) return;
-    // Unlink while still holding it: a process waiting on the old inode re-checks and retries.
-    ::unlink(lock_path_.c_str());
-    ::close(fd_);
+    std::lock_guard<std::mutex> guard(held_mutex());
+    auto it = held_locks().find(key_);
+    const bool last = it == held_locks().end() || --it->second.count <= 0;
+    if (last) {
+        if (it != held_locks().end()) held_locks().erase(it);
+        // Unlink while still holding it: a process waiting on the old inode re-checks and retries.
+        ::unlink(lock_path_.c_str());
+        ::close(fd_);
+    }
     fd_ = -1;
     lock_path_.clear();
+    key_.clear();
 }
 
 }  // namespace mofrag::replay
