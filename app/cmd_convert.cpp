@@ -4,6 +4,7 @@
 
 #include "app/commands.h"
 #include "core/error.h"
+#include "replay/output_lock.h"
 #include "replay/take_io.h"
 
 namespace mofrag::app {
@@ -21,6 +22,8 @@ int run_convert(const ConvertArgs& a) {
     replay::C3dReadOptions o;
     o.strict = a.strict;
     const Take take = replay::read_take(a.in, o);
+    // Never over a take another mofrag process is still writing (a recording in progress).
+    const replay::OutputLock lock = replay::OutputLock::acquire(a.out, "take");
     replay::write_take(a.out, take);
     std::int64_t valid = 0;
     for (const auto& f : take.frames) valid += f.valid_count();

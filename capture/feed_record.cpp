@@ -33,13 +33,15 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     // user must see, not "no frames received".
     check_output_writable(options.out);
     if (!options.raw.empty()) check_output_writable(options.raw);
+    // The C3D is taken (Recorder locks it) before the raw log is created: a take another
+    // process is recording is refused before any file is touched.
+    Recorder recorder(options.out);
     ClientOptions co = options.client;
     std::unique_ptr<SessionLogWriter> raw;
     if (!options.raw.empty()) {
         raw = std::make_unique<SessionLogWriter>(options.raw, options.feed);
         co.session_log = raw.get();
     }
-    Recorder recorder(options.out);
     FeedMonitor monitor;
     ViconClient client(co);
     client.start();

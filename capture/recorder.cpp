@@ -48,6 +48,7 @@ Recorder::Recorder(std::filesystem::path path, RecorderOptions options)
     std::string why;
     if (!options_.valid(&why)) throw UsageError(why);
     check_output_writable(path_);
+    lock_ = replay::OutputLock::acquire(path_, "take");
 }
 
 void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz, bool new_segment) {
@@ -134,9 +135,15 @@ void Recorder::tick(double now_s) {
 }
 
 void Recorder::close() {
-    if (!writer_.is_open()) return;
+    if (!writer_.is_open()) {
+        lock_.release();
+        return;
+    }
     writer_.close();
-    if (marks_.empty()) return;
+    if (marks_.empty()) {
+        lock_.release();  // the file is whole: another process may take it now
+        return;
+    }
     // The streaming writer has no room for events: the finished file is rewritten once with
     // them, through a temporary file, so the recording stays whole if that fails.
     replay::C3dReadOptions ro;
@@ -145,6 +152,7 @@ void Recorder::close() {
     take.events.insert(take.events.end(), marks_.begin(), marks_.end());
     replay::replace_file_bytes(path_, replay::write_c3d_bytes(take));
     marks_.clear();
+    lock_.release();
 }
 
 double Recorder::mark(const std::string& label, const std::string& description) {

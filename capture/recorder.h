@@ -13,6 +13,7 @@
 #include "core/marker_layout.h"
 #include "core/take.h"
 #include "replay/c3d.h"
+#include "replay/output_lock.h"
 
 namespace mofrag::capture {
 
@@ -44,8 +45,10 @@ void check_output_writable(const std::filesystem::path& path);
 /// Appends frames to a streaming C3D writer. Not thread-safe: use from one thread.
 class Recorder {
 public:
-    /// Checks that `path` is writable (check_output_writable); the file itself is created at
-    /// the first frame. Throws IoError, UsageError (options).
+    /// Checks that `path` is writable (check_output_writable) and takes it for this process
+    /// (replay::OutputLock: another mofrag process writing it makes this throw IoError, before
+    /// anything is written); the file itself is created at the first frame. The lock is held
+    /// until close() (or destruction). Throws IoError, UsageError (options).
     Recorder(std::filesystem::path path, RecorderOptions options = {});
     /// Opens the file on the first frame: `layout` and `rate_hz` (> 0) fix the C3D's labels
     /// and rate; the first frame's number becomes the C3D first frame. `new_segment`: the
@@ -70,6 +73,7 @@ public:
 private:
     std::filesystem::path path_;
     RecorderOptions options_;
+    replay::OutputLock lock_;  // declared before writer_: released after the file is closed
     replay::C3dStreamWriter writer_;
     RecorderStats stats_;
     int markers_ = 0;

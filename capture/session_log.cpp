@@ -54,7 +54,7 @@ struct SessionLogWriter::Lock {
 };
 
 SessionLogWriter::SessionLogWriter(const std::filesystem::path& path, const std::string& feed)
-    : path_(path), lock_(new Lock) {
+    : output_lock_(replay::OutputLock::acquire(path, "raw session log")), path_(path), lock_(new Lock) {
     fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
     if (fd_ < 0) {
         delete lock_;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "replay/output_lock.h"
+
 namespace mofrag::capture {
 
 /// Kinds of session log records.
@@ -53,7 +55,9 @@ struct SessionLogReadOptions {
 /// Appends records to a session log. Thread-safe (one lock per record).
 class SessionLogWriter {
 public:
-    /// Creates (truncates) `path` and writes the header. Throws IoError.
+    /// Takes `path` for this process (replay::OutputLock, held until destruction: another
+    /// mofrag process writing it makes this throw IoError before anything is written), then
+    /// creates (truncates) it and writes the header. Throws IoError.
     SessionLogWriter(const std::filesystem::path& path, const std::string& feed);
     ~SessionLogWriter();
     SessionLogWriter(const SessionLogWriter&) = delete;
@@ -68,6 +72,7 @@ public:
     std::string error() const;
 
 private:
+    replay::OutputLock output_lock_;
     int fd_ = -1;
     std::filesystem::path path_;
     std::vector<std::uint8_t> buffer_;

@@ -12,9 +12,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -24,6 +28,7 @@
 #include "capture/vicon_client.h"
 #include "capture/vicon_frames.h"
 #include "capture/vicon_server.h"
+#include "capture/vicon_wire.h"
 #include "core/error.h"
 #include "replay/c3d.h"
 #include "tests/support/test_support.h"
@@ -583,6 +588,52 @@ TEST(ServeCli, WaitClientStartsTheTakeForTheFirstClient) {
     ASSERT_EQ(back.frame_count(), 300);
     EXPECT_EQ(back.first_frame, 1);
     for (int k = 0; k < 300; ++k) EXPECT_EQ(take_frame_of(back.frames[static_cast<std::size_t>(k)]), k);
+}
+
+// --- 7. one writer per output ---------------------------------------------------------------
+
+int line_count(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+TEST(RecordOutputs, ASecondRecordOfTheSameOutputIsRefusedAndTheFirstStaysWhole) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("recsame");
+    replay::write_c3d(dir / "served.c3d", ramp_take(400, 200));
+    test::ServedTake served(dir / "served.c3d", "--loop");
+    ASSERT_GT(served.port, 0);
+    const auto out = dir / "same.c3d";
+    const std::int64_t frames = 800;
+    const pid_t first = spawn({bin.string(), "record", "--feed", served.feed(), "--out", out.string(), "--frames",
+                               std::to_string(frames), "--json"},
+                              dir / "first.json", dir / "first.err");
+    // The first is recording once its file exists (created at its first frame).
+    for (int i = 0; i < 1000 && !std::filesystem::exists(out); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_TRUE(std::filesystem::exists(out)) << test::read_file(dir / "first.err");
+    const auto second = test::run_command("timeout 60 " + bin.string() + " record --feed " + served.feed() + " --out '" +
+                                          out.string() + "' --frames 100 --json");
+    const int code = wait_exit(first);
+    EXPECT_EQ(second.exit_code, 1) << second.out << second.err;
+    EXPECT_EQ(line_count(second.err), 1) << second.err;
+    EXPECT_EQ(second.err.rfind("mofrag: ", 0), 0u) << second.err;
+    EXPECT_NE(second.err.find("being written by another mofrag process"), std::string::npos) << second.err;
+    EXPECT_EQ(second.out, "") << "no summary of a recording that never ran";
+    ASSERT_EQ(code, 0) << test::read_file(dir / "first.err");
+    EXPECT_FALSE(std::filesystem::exists(out.string() + ".lock")) << "released at exit";
+    // The first's file is its own: the frame count it reported, every frame its take frame.
+    const auto j = nlohmann::json::parse(test::read_file(dir / "first.json"));
+    const Take back = replay::read_c3d(out, lenient());
+    EXPECT_EQ(back.frame_count(), j.value("file_frames", std::int64_t{-1}));
+    EXPECT_EQ(j.value("frames", std::int64_t{-1}), frames);  // received; the file adds gap frames
+    EXPECT_GE(back.frame_count(), frames);
+    ASSERT_GT(back.frame_count(), 0);
+    const std::int64_t k0 = take_frame_of(back.frames.front());
+    ASSERT_GE(k0, 0);
+    for (std::int64_t f = 0; f < back.frame_count(); ++f) {
+        const std::int64_t k = take_frame_of(back.frames[static_cast<std::size_t>(f)]);
+        if (k >= 0) {
+            EXPECT_EQ(k, (k0 + f) % 400) << "file frame " << f;  // gaps (-1) sit at their own frame
+        }
+    }
 }
 
 }  // namespace
