@@ -52,7 +52,8 @@ Recorder::Recorder(std::filesystem::path path, RecorderOptions options)
 }
 
 void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz, bool new_segment) {
-    if (!writer_.is_open()) {
+    const bool was_open = writer_.is_open();
+    if (!was_open) {
         if (!(rate_hz > 0) || !std::isfinite(rate_hz)) rate_hz = 100;  // unknown: keep the data anyway
         markers_ = layout.size();
         rate_hz_ = rate_hz;
@@ -63,7 +64,14 @@ void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, doub
         stats_.segments = 1;
         stats_.first_frame = frame.index;
         stats_.rate_hz = rate_hz;
-    } else if (new_segment) {
+    } else if (layout.size() > markers_) {
+        // Markers new to the feed (appended to its layout): the file gets them too, occluded
+        // in the frames before they appeared. A C3D has one label set, so it is rewritten once.
+        writer_.widen(layout);
+        markers_ = layout.size();
+        scratch_ = MarkerFrame(markers_);
+    }
+    if (was_open && new_segment) {
         // The outage is known only by the clock: fill it at the file's rate, so the new
         // segment lands where its receive time puts it.
         const double outage = std::max(0.0, frame.receive_time_s - last_receive_s_);
@@ -108,7 +116,7 @@ void Recorder::append(const MarkerFrame& frame, const MarkerLayout& layout, doub
     if (frame.size() == markers_) {  // the writer stores frames in order; their index is not read
         writer_.append(frame);
     } else {
-        // The feed's layout grew (new markers appended): keep the rows the file has.
+        // A frame from before the layout grew (fewer rows): the rest are occluded.
         scratch_.index = index;
         scratch_.timecode = frame.timecode;
         for (int i = 0; i < markers_; ++i) {

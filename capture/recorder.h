@@ -54,7 +54,9 @@ public:
     /// and rate; the first frame's number becomes the C3D first frame. `new_segment`: the
     /// source restarted its numbering (ViconClient::restarted()): the frame goes after the
     /// last one written plus round(outage × rate) − 1 occluded frames, outage being the
-    /// receive-time step (frame.receive_time_s, s) since the last frame. Throws IoError.
+    /// receive-time step (frame.receive_time_s, s) since the last frame. A `layout` that grew
+    /// (markers appended) adds them to the file (C3dStreamWriter::widen), occluded before they
+    /// appeared: no marker of the feed is dropped. Throws IoError.
     void append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz, bool new_segment = false);
     /// Flushes if flush_every_s passed since the last flush (call on idle timeouts too).
     void tick(double now_s);

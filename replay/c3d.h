@@ -115,6 +115,12 @@ public:
     /// residual -1). Buffers in memory sized at open(); flushes itself at least every ~0.25 s
     /// of data. Throws IoError on a write failure, Error if the frame size differs.
     void append(const MarkerFrame& frame);
+    /// Adds points: `layout` is the open layout with markers appended (at least one more).
+    /// The frames so far get the new points occluded; the file is rewritten once, through
+    /// PATH.tmp renamed over it, so a process killed meanwhile leaves the file as it was
+    /// (with every flushed frame). Later frames have layout.size() rows. Throws IoError, Error
+    /// (a layout that is not the open one extended).
+    void widen(const MarkerLayout& layout);
     /// Writes buffered frames and rewrites the frame counts in place.
     void flush();
     /// Flushes, pads the data to a whole block and closes the file. Safe to call twice.
@@ -129,6 +135,9 @@ private:
     std::filesystem::path path_;
     int fd_ = -1;
     int markers_ = 0;
+    MarkerLayout layout_;              // kept to rebuild the head when points are added
+    std::optional<Timecode> start_;
+    std::string units_;
     double rate_hz_ = 0;
     std::int64_t first_frame_ = 1;
     std::int64_t frames_ = 0;          // appended

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <tuple>
 
 #include "core/error.h"
 #include "replay/c3d.h"
@@ -466,6 +467,9 @@ void C3dStreamWriter::open(const std::filesystem::path& path, const MarkerLayout
     fd_ = fd;
     path_ = path;
     markers_ = layout.size();
+    layout_ = layout;
+    start_ = start;
+    units_ = units;
     rate_hz_ = rate_hz;
     first_frame_ = first_frame;
     frames_ = frames_written_ = 0;
@@ -495,6 +499,88 @@ void C3dStreamWriter::append(const MarkerFrame& frame) {
     buffered_ += fb;
     ++frames_;
     if (frames_ - frames_written_ >= flush_every_) flush();
+}
+
+void C3dStreamWriter::widen(const MarkerLayout& layout) {
+    if (fd_ < 0) throw Error("C3D stream writer: widen on a closed writer");
+    const int n = layout.size();
+    bool extends = n > markers_;
+    for (int i = 0; extends && i < markers_; ++i) extends = layout[i].name == layout_[i].name;
+    if (!extends) throw Error("C3D stream writer: the new layout does not extend the file's " + std::to_string(markers_) + " points");
+    flush();
+    Take meta;
+    meta.layout = layout;
+    meta.rate_hz = rate_hz_;
+    meta.first_frame = first_frame_;
+    meta.units = units_;
+    meta.start_timecode = start_;
+    HeadOffsets offs;
+    const std::string head = c3d_head(meta, 0, 0.01, 0, 0, true, &offs);
+    // The frames on disk are copied into a new file with the new points occluded; the old one
+    // stays whole until the rename.
+    const std::filesystem::path tmp = path_.string() + ".tmp";
+    const int in = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
+    if (in < 0) throw IoError(path_, std::string("cannot reopen to add points: ") + std::strerror(errno));
+    const int out = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (out < 0) {
+        const int e = errno;
+        ::close(in);
+        throw IoError(tmp, std::string("cannot create: ") + std::strerror(e));
+    }
+    const std::size_t old_fb = static_cast<std::size_t>(markers_) * 16, new_fb = static_cast<std::size_t>(n) * 16;
+    const std::int64_t new_data = static_cast<std::int64_t>(offs.data_offset);
+    try {
+        pwrite_all(out, head.data(), head.size(), 0, tmp);
+        constexpr std::int64_t chunk = 1024;
+        std::vector<unsigned char> src(static_cast<std::size_t>(chunk) * old_fb), dst(static_cast<std::size_t>(chunk) * new_fb);
+        const MarkerFrame none(n - markers_);  // all occluded
+        for (std::int64_t f0 = 0; f0 < frames_written_; f0 += chunk) {
+            const std::int64_t k = std::min(chunk, frames_written_ - f0);
+            const std::size_t bytes = static_cast<std::size_t>(k) * old_fb;
+            std::size_t got = 0;
+            while (got < bytes) {
+                const ssize_t r = ::pread(in, src.data() + got, bytes - got,
+                                          static_cast<off_t>(data_offset_ + f0 * static_cast<std::int64_t>(old_fb)) + static_cast<off_t>(got));
+                if (r < 0 && errno == EINTR) continue;
+                if (r <= 0) throw IoError(path_, r < 0 ? std::string("read failed: ") + std::strerror(errno) : "cut short while adding points");
+                got += static_cast<std::size_t>(r);
+            }
+            for (std::int64_t i = 0; i < k; ++i) {
+                unsigned char* d = dst.data() + static_cast<std::size_t>(i) * new_fb;
+                std::memcpy(d, src.data() + static_cast<std::size_t>(i) * old_fb, old_fb);
+                encode_points(none, n - markers_, 0.01, d + old_fb);
+            }
+            pwrite_all(out, dst.data(), static_cast<std::size_t>(k) * new_fb, new_data + f0 * static_cast<std::int64_t>(new_fb), tmp);
+        }
+    } catch (...) {
+        ::close(in);
+        ::close(out);
+        ::unlink(tmp.c_str());
+        throw;
+    }
+    ::close(in);
+    const int old_fd = fd_;
+    const auto old_state = std::make_tuple(markers_, data_offset_, off_point_frames_, off_long_frames_, off_trial_end_);
+    fd_ = out;
+    markers_ = n;
+    data_offset_ = new_data;
+    off_point_frames_ = static_cast<std::int64_t>(offs.point_frames);
+    off_long_frames_ = offs.long_frames ? static_cast<std::int64_t>(offs.long_frames) : -1;
+    off_trial_end_ = static_cast<std::int64_t>(offs.trial_end);
+    try {
+        write_counts();
+        if (::rename(tmp.c_str(), path_.c_str()) != 0) throw IoError(path_, std::string("cannot replace: ") + std::strerror(errno));
+    } catch (...) {
+        ::close(out);
+        ::unlink(tmp.c_str());
+        fd_ = old_fd;
+        std::tie(markers_, data_offset_, off_point_frames_, off_long_frames_, off_trial_end_) = old_state;
+        throw;
+    }
+    ::close(old_fd);
+    layout_ = layout;
+    buffer_.assign(static_cast<std::size_t>(flush_every_) * new_fb, 0);
+    buffered_ = 0;
 }
 
 void C3dStreamWriter::write_counts() {

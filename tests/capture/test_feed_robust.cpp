@@ -636,5 +636,108 @@ TEST(RecordOutputs, ASecondRecordOfTheSameOutputIsRefusedAndTheFirstStaysWhole) 
     }
 }
 
+// --- 8. a feed whose marker set grows ---------------------------------------------------------
+
+// 17 markers, M0–M9 from the start, M10 and M11 from frame 150, N0–N4 from frame 250, at
+// 200 Hz. Marker i of frame k is at (10 i + 1, k, i k / 4) mm, occluded where (k + i) % 11 == 0.
+constexpr int kGrowFrames = 330;
+std::vector<std::string> grow_names() {
+    std::vector<std::string> n;
+    for (int i = 0; i < 12; ++i) n.push_back("M" + std::to_string(i));
+    for (int i = 0; i < 5; ++i) n.push_back("N" + std::to_string(i));
+    return n;
+}
+int grow_visible(int k) { return k < 150 ? 10 : k < 250 ? 12 : 17; }
+bool grow_valid(int k, int i) { return i < grow_visible(k) && (k + i) % 11 != 0; }
+Eigen::Vector3d grow_position(int k, int i) { return {10.0 * i + 1, static_cast<double>(k), 0.25 * i * k}; }
+
+std::vector<TimedPacket> growing_feed() {
+    const auto names = grow_names();
+    std::vector<TimedPacket> packets;
+    for (int k = 0; k < kGrowFrames; ++k) {
+        wire::ServerPacket p;
+        p.frame_period_ticks = static_cast<std::int64_t>(std::llround(wire::kTicksPerSecond / 200));
+        p.subject_count = 1;
+        p.subjects.resize(1);
+        p.subjects[0].subject_id = 1;
+        p.subjects[0].name = "Face";
+        for (int i = 0; i < grow_visible(k); ++i)
+            p.subjects[0].markers.push_back({static_cast<std::uint32_t>(i), names[static_cast<std::size_t>(i)]});
+        p.frame_id = static_cast<std::uint32_t>(k);
+        p.has_labeled = true;
+        for (int i = 0; i < grow_visible(k); ++i) {
+            if (!grow_valid(k, i)) continue;
+            wire::LabeledRecon r;
+            r.subject_id = 1;
+            r.marker_id = static_cast<std::uint32_t>(i);
+            const Eigen::Vector3d x = grow_position(k, i);
+            for (int a = 0; a < 3; ++a) r.position[a] = x[a];
+            p.labeled.push_back(r);
+        }
+        TimedPacket t;
+        t.time_s = k / 200.0;
+        wire::encode_server_packet(p, t.bytes);
+        packets.push_back(std::move(t));
+    }
+    return packets;
+}
+
+// Every marker's every sample is in the take, as served.
+void expect_grown_take(const Take& t, const std::string& what) {
+    ASSERT_EQ(t.layout.names(), grow_names()) << what;
+    ASSERT_EQ(t.frame_count(), kGrowFrames) << what;
+    EXPECT_EQ(t.first_frame, 1) << what;
+    int bad = 0;
+    std::int64_t late_samples = 0;
+    for (int k = 0; k < kGrowFrames; ++k) {
+        const MarkerFrame& f = t.frames[static_cast<std::size_t>(k)];
+        for (int i = 0; i < 17; ++i) {
+            const bool want = grow_valid(k, i);
+            if (f.valid(i) != want) {
+                if (++bad < 5) ADD_FAILURE() << what << ": frame " << k << " marker " << i << " valid " << f.valid(i);
+                continue;
+            }
+            if (!want) continue;
+            if (i >= 10) ++late_samples;
+            const Eigen::Vector3d x = grow_position(k, i);
+            if ((f.P.row(i).transpose() - x).norm() > 1e-3 && ++bad < 5)
+                ADD_FAILURE() << what << ": frame " << k << " marker " << i << " at " << f.P.row(i);
+        }
+    }
+    EXPECT_EQ(bad, 0) << what;
+    EXPECT_GT(late_samples, 500) << what;  // M10, M11 (180 frames), N0–N4 (80 frames), less occlusion
+}
+
+TEST(GrowingLayout, RecordAndReplayKeepMarkersThatAppearMidFeed) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("grow");
+    ServerOptions so = quiet_server();
+    so.wait_client = true;
+    ViconServer server(packet_script(growing_feed()), so);
+    server.start();
+    const auto out = dir / "grow.c3d", raw = dir / "grow.mfl";
+    const pid_t pid = spawn({bin.string(), "record", "--feed", "127.0.0.1:" + std::to_string(server.port()), "--out",
+                             out.string(), "--raw", raw.string(), "--idle", "1", "--json"},
+                            dir / "out.json", dir / "err.txt");
+    ASSERT_TRUE(server.wait(30));
+    ASSERT_TRUE(server.drain(5));
+    const int code = wait_exit(pid);
+    server.stop();
+    ASSERT_EQ(code, 0) << test::read_file(dir / "err.txt");
+    const auto j = nlohmann::json::parse(test::read_file(dir / "out.json"));
+    EXPECT_EQ(j["occluded_percent"].size(), 17u);
+    EXPECT_EQ(j.value("file_frames", 0), kGrowFrames);
+    expect_grown_take(replay::read_c3d(out, lenient()), "record");
+    EXPECT_FALSE(std::filesystem::exists(out.string() + ".tmp"));
+
+    const auto conv = dir / "conv.c3d";
+    const auto r = test::run_command(bin.string() + " replay '" + raw.string() + "' --out '" + conv.string() + "' --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto jr = nlohmann::json::parse(r.out);
+    EXPECT_EQ(jr.value("markers", 0), 17);
+    expect_grown_take(replay::read_c3d(conv, lenient()), "replay --out");
+}
+
 }  // namespace
 }  // namespace mofrag::capture

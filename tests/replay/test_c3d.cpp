@@ -640,6 +640,52 @@ TEST(C3dStream, FlushedFramesSurviveSigkill) {
     EXPECT_EQ(r.frames[8].timecode->frames, 2);
 }
 
+TEST(C3dStream, AddedPointsKeepEveryFrameAndSurviveSigkill) {
+    const auto dir = test::temp_dir("c3dwiden");
+    const auto path = dir / "grow.c3d";
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        // 2 points for 300 frames, 3 from frame 300, 5 from frame 600; flushed, then killed.
+        C3dStreamWriter w;
+        w.open(path, MarkerLayout::from_names({"a", "b"}), 100.0, std::nullopt, 7);
+        for (int f = 0; f < 900; ++f) {
+            if (f == 300) w.widen(MarkerLayout::from_names({"a", "b", "c"}));
+            if (f == 600) w.widen(MarkerLayout::from_names({"a", "b", "c", "d", "e"}));
+            const int n = f < 300 ? 2 : f < 600 ? 3 : 5;
+            MarkerFrame mf(n);
+            for (int i = 0; i < n; ++i)
+                if ((f + i) % 4) mf.set(i, Eigen::Vector3d(i, f, 1));
+            w.append(mf);
+        }
+        w.flush();
+        raise(SIGKILL);  // no close(), no destructors
+        _exit(0);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status));
+    EXPECT_FALSE(std::filesystem::exists(dir / "grow.c3d.tmp"));
+    std::vector<std::string> warnings;
+    const Take r = read_c3d(path, quiet(&warnings));
+    ASSERT_EQ(r.layout.names(), (std::vector<std::string>{"a", "b", "c", "d", "e"}));
+    ASSERT_EQ(r.frame_count(), 900);
+    EXPECT_EQ(r.first_frame, 7);
+    for (int f = 0; f < 900; ++f) {
+        const int n = f < 300 ? 2 : f < 600 ? 3 : 5;
+        for (int i = 0; i < 5; ++i) {
+            const bool want = i < n && (f + i) % 4 != 0;
+            ASSERT_EQ(r.frames[static_cast<std::size_t>(f)].valid(i), want) << "frame " << f << " point " << i;
+            if (want) {
+                EXPECT_EQ(r.frames[static_cast<std::size_t>(f)].P(i, 1), f);
+            }
+        }
+    }
+    C3dStreamWriter bad;
+    bad.open(dir / "bad.c3d", MarkerLayout::from_names({"a", "b"}), 100.0);
+    EXPECT_THROW(bad.widen(MarkerLayout::from_names({"x", "b", "c"})), Error) << "only appended points";
+}
+
 TEST(C3dStream, CloseFinalisesAndMatchesBatchReader) {
     const auto dir = test::temp_dir("c3dstream");
     const Take t = generated_take(4, 1000, 120.0);
