@@ -52,6 +52,8 @@ int run_monitor(const MonitorArgs& a) {
     client.stop();
     auto s = monitor.summary(client.stats(), client.rate_hz());
     if (live) std::fprintf(stderr, "\n");
+    // No feed at all is one line on stderr, not a summary of nothing.
+    if (s.frames == 0 && !client.failure().empty()) throw Error("monitor: cannot reach the feed " + client.failure());
     if (a.json)
         std::cout << capture::summary_json(s) << '\n';
     else

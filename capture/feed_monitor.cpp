@@ -97,6 +97,7 @@ std::string summary_json(const FeedSummary& s) {
     j["duplicates"] = s.client.duplicates;
     j["out_of_order"] = s.client.out_of_order;
     j["malformed"] = s.client.malformed;
+    j["malformed_samples"] = s.client.malformed_samples;
     j["connects"] = s.client.connects;
     j["disconnects"] = s.client.disconnects;
     j["reconnect_gaps"] = s.client.gaps;

@@ -118,6 +118,8 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     }
     if (options.on_end) options.on_end();
     client.stop();
+    if (!companion_error && count == 0 && !client.failure().empty())
+        throw Error("record: cannot reach the feed " + client.failure());
     if (companion_error) {
         try {
             recorder.close();

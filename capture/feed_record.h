@@ -67,8 +67,9 @@ struct FeedRecordSummary {
     std::string raw_error;             ///< why the first one failed ("" if none)
 };
 
-/// Records until a stop condition. Both outputs are checked before connecting (IoError with
-/// the path and why). A raw-log write failure stops the recording at once: the C3D is
+/// Records until a stop condition. Both outputs are checked and locked before connecting
+/// (IoError with the path and why). A feed that cannot be reached (client.feed_timeout_s,
+/// ViconClient::failure) throws Error "record: cannot reach the feed HOST:PORT: why". A raw-log write failure stops the recording at once: the C3D is
 /// finalised, the summary says so (raw_failures > 0). Throws IoError, UsageError.
 FeedRecordSummary record_feed(const FeedRecordOptions& options);
 

@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cctype>
 #include <cstring>
 #include <unordered_map>
 
@@ -74,14 +75,39 @@ bool ClientOptions::valid(std::string* why) const {
 
 namespace {
 
-// Connects with a timeout; returns the socket or -1 (reason in *why).
-int connect_to(const std::string& host, int port, double timeout_s, std::string* why) {
+// Why a connect failed, in the words a user reads ("connection refused", "timed out").
+std::string connect_reason(int err) {
+    switch (err) {
+        case ECONNREFUSED: return "connection refused";
+        case ETIMEDOUT: return "timed out";
+        case EHOSTUNREACH: return "host unreachable";
+        case ENETUNREACH: return "network unreachable";
+        default: break;
+    }
+    std::string s = std::strerror(err);
+    if (!s.empty()) s[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(s[0])));
+    return s;
+}
+
+// Connects with a timeout; returns the socket or -1 (reason in *why; *unknown_host when the
+// name does not resolve, which retrying does not mend).
+int connect_to(const std::string& host, int port, double timeout_s, std::string* why, bool* unknown_host) {
     addrinfo hints{}, *res = nullptr;
     hints.ai_family = AF_INET;  // IPv4 only, as the SDK
     hints.ai_socktype = SOCK_STREAM;
     const std::string service = std::to_string(port);
-    if (getaddrinfo(host.c_str(), service.c_str(), &hints, &res) != 0 || !res) {
-        *why = "cannot resolve " + host;
+    const int gai = getaddrinfo(host.c_str(), service.c_str(), &hints, &res);
+    if (gai != 0 || !res) {
+        *unknown_host = gai == EAI_NONAME || gai == EAI_FAIL
+#ifdef EAI_NODATA
+                        || gai == EAI_NODATA
+#endif
+#ifdef EAI_ADDRFAMILY
+                        || gai == EAI_ADDRFAMILY
+#endif
+            ;
+        *why = *unknown_host ? std::string("unknown host") : std::string("cannot resolve: ") + gai_strerror(gai);
+        if (res) freeaddrinfo(res);
         return -1;
     }
     const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
@@ -93,7 +119,7 @@ int connect_to(const std::string& host, int port, double timeout_s, std::string*
     int r = ::connect(fd, res->ai_addr, res->ai_addrlen);
     freeaddrinfo(res);
     if (r != 0 && errno != EINPROGRESS) {
-        *why = std::string("connect: ") + std::strerror(errno);
+        *why = connect_reason(errno);
         ::close(fd);
         return -1;
     }
@@ -104,7 +130,7 @@ int connect_to(const std::string& host, int port, double timeout_s, std::string*
         socklen_t len = sizeof err;
         ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
         if (r <= 0 || err != 0) {
-            *why = r <= 0 ? std::string("connect: timed out") : std::string("connect: ") + std::strerror(err);
+            *why = r <= 0 ? std::string("timed out") : connect_reason(err);
             ::close(fd);
             return -1;
         }
@@ -189,21 +215,36 @@ void ViconClient::run() {
     double backoff = options_.backoff_initial_s;
     const std::string where = options_.host + ":" + std::to_string(options_.port);
     bool ever = false;
+    bool answered = false;       // a server has sent its first packet
+    bool closed_logged = false;  // "closed before answering" said for this outage
+    const double t_start = own_clock_.now_s();
+    const bool can_give_up = options_.feed_timeout_s > 0;
+    auto fail = [&](const std::string& why) {
+        std::lock_guard lock(mutex_);
+        failure_ = where + ": " + why;
+    };
+    // Before any server has answered, the feed timeout bounds the whole wait.
+    auto timed_out = [&] { return can_give_up && !answered && own_clock_.now_s() - t_start >= options_.feed_timeout_s; };
+    // Waits `s` (interruptible by stop()), never past the feed timeout.
+    auto pause = [&](double s) {
+        if (can_give_up && !answered) s = std::min(s, std::max(0.0, t_start + options_.feed_timeout_s - own_clock_.now_s()));
+        pollfd pf{wake_pipe_[0], POLLIN, 0};
+        ::poll(&pf, 1, static_cast<int>(s * 1000));
+    };
     while (!stopping_.load()) {
         std::string why;
-        const int fd = connect_to(options_.host, options_.port, options_.connect_timeout_s, &why);
+        bool unknown_host = false;
+        const int fd = connect_to(options_.host, options_.port, options_.connect_timeout_s, &why, &unknown_host);
         if (fd < 0) {
-            if (!options_.reconnect) {
-                log(where + ": " + why);
+            if (!options_.reconnect || (can_give_up && !answered && unknown_host) || timed_out()) {
+                if (!options_.reconnect) log(where + ": " + why);
+                fail(why);
                 break;
             }
-            // Back off (interruptible by stop()).
-            pollfd pf{wake_pipe_[0], POLLIN, 0};
-            ::poll(&pf, 1, static_cast<int>(backoff * 1000));
+            pause(backoff);
             backoff = std::min(backoff * 2, options_.backoff_max_s);
             continue;
         }
-        backoff = options_.backoff_initial_s;
         {
             std::lock_guard lock(mutex_);
             ++stats_.connects;
@@ -214,7 +255,7 @@ void ViconClient::run() {
         if (options_.session_log)
             options_.session_log->append(LogRecordKind::Connected, clock_->now_s(),
                                          reinterpret_cast<const std::uint8_t*>(where.data()), where.size());
-        session(fd);
+        const bool answer = session(fd);
         ::close(fd);
         connected_.store(false);
         {
@@ -222,11 +263,23 @@ void ViconClient::run() {
             ++stats_.disconnects;
         }
         if (options_.session_log) options_.session_log->append(LogRecordKind::Disconnected, clock_->now_s(), nullptr, 0);
-        if (!options_.reconnect) break;
-        if (!stopping_.load()) {
-            pollfd pf{wake_pipe_[0], POLLIN, 0};
-            ::poll(&pf, 1, static_cast<int>(backoff * 1000));
+        if (stopping_.load()) break;
+        const std::string closed = "the server closed the connection before sending anything (full? see its --max-clients)";
+        if (answer) {
+            answered = true;
+            closed_logged = false;
+            backoff = options_.backoff_initial_s;
+        } else if (!options_.reconnect || timed_out()) {
+            fail(closed);
+            break;
+        } else {
+            // A server that closes at once (full) is asked again later and later, and said once.
+            if (!closed_logged) log(where + ": " + closed + "; retrying, less and less often");
+            closed_logged = true;
         }
+        if (!options_.reconnect) break;
+        pause(backoff);
+        if (!answer) backoff = std::min(backoff * 2, options_.backoff_max_s);
     }
     ended_.store(true);
     cv_.notify_all();
@@ -273,23 +326,23 @@ bool ViconClient::session(int fd) {
     while (!stopping_.load()) {
         pollfd pf[2] = {{fd, POLLIN, 0}, {wake_pipe_[0], POLLIN, 0}};
         const int r = ::poll(pf, 2, 200);
-        if (r < 0 && errno != EINTR) return false;
-        if (pf[1].revents) return false;
+        if (r < 0 && errno != EINTR) return negotiated;
+        if (pf[1].revents) return negotiated;
         if (r == 0) {
             if (negotiated && options_.mode == StreamMode::ServerPush && !send_request(0, 0, std::nullopt, false))
-                return false;
+                return negotiated;
             continue;
         }
         if (used == rx.size()) rx.resize(rx.size() * 2);
         const ssize_t n = ::recv(fd, rx.data() + used, rx.size() - used, 0);
         if (n == 0) {
-            log(where + ": connection closed by the server");
-            return false;
+            if (negotiated) log(where + ": connection closed by the server");  // else run() says it, once
+            return negotiated;
         }
         if (n < 0) {
             if (errno == EINTR || errno == EAGAIN) continue;
             log(where + ": " + std::strerror(errno));
-            return false;
+            return negotiated;
         }
         used += static_cast<std::size_t>(n);
         std::size_t off = 0;
@@ -300,7 +353,7 @@ bool ViconClient::session(int fd) {
                 std::lock_guard lock(mutex_);
                 ++stats_.malformed;
                 log(where + ": dropping the connection: " + st.message());
-                return false;
+                return negotiated;
             }
             const std::size_t whole = wire::kHeaderBytes + len;
             if (used - off < whole) {
@@ -317,15 +370,25 @@ bool ViconClient::session(int fd) {
                 ++stats_.packets;
                 stats_.bytes += whole;
                 if (!ds.ok()) ++stats_.malformed;
+                else stats_.malformed_samples += static_cast<std::uint64_t>(packet.nonfinite_samples);
             }
             if (!ds.ok()) {
                 log(where + ": dropping the connection: malformed packet: " + ds.message());
-                return false;
+                return negotiated;
+            }
+            if (packet.nonfinite_samples > 0 && t - nonfinite_logged_s_ >= 5.0) {
+                nonfinite_logged_s_ = t;  // one line per 5 s, however many come
+                std::uint64_t total = 0;
+                {
+                    std::lock_guard lock(mutex_);
+                    total = stats_.malformed_samples;
+                }
+                log(where + ": NaN / infinite marker samples left out (occluded), " + std::to_string(total) + " so far");
             }
             if (!negotiated) {
                 if (!packet.has_object_enums) {
                     log(where + ": the server's first packet has no ObjectEnums");
-                    return false;
+                    return negotiated;
                 }
                 std::sort(packet.object_enums.begin(), packet.object_enums.end());
                 negotiated = true;
@@ -337,7 +400,7 @@ bool ViconClient::session(int fd) {
                         ok = send_request(0, static_cast<std::uint64_t>(options_.pipeline), std::nullopt, true);
                         break;
                 }
-                if (!ok) return false;
+                if (!ok) return negotiated;
                 continue;
             }
             if (packet.ping) {
@@ -355,14 +418,14 @@ bool ViconClient::session(int fd) {
                 ok = send_request(1, 0, std::nullopt, false);
             else if (options_.mode == StreamMode::ClientPullPreFetch)
                 ok = send_request(0, 1, std::nullopt, false);
-            if (!ok) return false;
+            if (!ok) return negotiated;
         }
         if (off > 0) {
             std::memmove(rx.data(), rx.data() + off, used - off);
             used -= off;
         }
     }
-    return false;
+    return negotiated;
 }
 
 void ViconClient::accept_frame(MarkerFrame& frame) {
@@ -441,6 +504,11 @@ bool ViconClient::finished() const {
 ClientStats ViconClient::stats() const {
     std::lock_guard lock(mutex_);
     return stats_;
+}
+
+std::string ViconClient::failure() const {
+    std::lock_guard lock(mutex_);
+    return failure_;
 }
 
 std::vector<FrameGap> ViconClient::gaps() const {

@@ -43,6 +43,10 @@ struct ClientOptions {
     double backoff_initial_s = 0.05;   ///< first retry delay; doubles up to backoff_max_s
     double backoff_max_s = 2.0;
     double connect_timeout_s = 2.0;
+    /// Give up when no server has answered (sent its first packet) this long after start(),
+    /// s; 0: keep trying. The client then ends (finished()) and failure() says why. An
+    /// unknown host gives up at once. Once a server has answered, reconnects never give up.
+    double feed_timeout_s = 0;
     double next_timeout_s = 1.0;       ///< how long next() waits for a frame
     int queue_frames = 1024;           ///< frames buffered for next(); the oldest are dropped
     std::uint32_t max_packet_bytes = 64u << 20;  ///< longer packets drop the connection
@@ -65,6 +69,7 @@ struct ClientStats {
     std::uint64_t duplicates = 0;        ///< frames whose number was already received
     std::uint64_t out_of_order = 0;      ///< frames older than the newest received
     std::uint64_t malformed = 0;         ///< packets that failed to decode (connection dropped)
+    std::uint64_t malformed_samples = 0; ///< marker samples with a NaN / infinite value (dropped: occluded)
     std::uint64_t queue_overflows = 0;   ///< frames dropped because next() was not called
     std::uint64_t gaps = 0;              ///< reconnects that left a gap in frame numbers
     std::uint64_t restarts = 0;          ///< reconnects after which the source numbered from lower again
@@ -108,9 +113,13 @@ public:
     /// Gaps found so far (dropped frames and reconnects), in order.
     std::vector<FrameGap> gaps() const;
     bool connected() const { return connected_.load(); }
+    /// Why the client gave up ("HOST:PORT: connection refused", "…: unknown host", "…: timed
+    /// out"; see feed_timeout_s and reconnect), "" if it did not.
+    std::string failure() const;
 
 private:
     void run();
+    /// Runs one connection until it ends; true if the server answered (sent its first packet).
     bool session(int fd);
     void log(const std::string& line);
     void accept_frame(MarkerFrame& frame);
@@ -121,7 +130,7 @@ private:
     std::atomic<bool> stopping_{false}, connected_{false}, ended_{false}, ready_{false};
     std::thread thread_;
     int wake_pipe_[2] = {-1, -1};
-    mutable std::mutex mutex_;  // guards queue_, stats_, gaps_, rate_, shared_layout_
+    mutable std::mutex mutex_;  // guards queue_, stats_, gaps_, failure_, rate_, shared_layout_
     std::condition_variable cv_;
     struct Queued {
         MarkerFrame frame;
@@ -130,6 +139,7 @@ private:
     std::deque<Queued> queue_;
     ClientStats stats_;
     std::vector<FrameGap> gaps_;
+    std::string failure_;
     double rate_ = 0;
     MarkerLayout shared_layout_;  // copy of the assembler's layout for the consumer thread
     MarkerLayout layout_;         // consumer-side layout (updated in next())
@@ -138,6 +148,7 @@ private:
     bool reconnected_ = false;
     bool restarted_ = false;        // consumer side: see restarted()
     FrameAssembler assembler_;
+    double nonfinite_logged_s_ = -1e9;  // receive thread
     double log_window_s_ = 0;
     int log_in_window_ = 0;
 };

@@ -45,6 +45,7 @@ void ServerPacket::clear() {
     hardware_frame.reset();
     ping.reset();
     unknown_objects = 0;
+    nonfinite_samples = 0;
 }
 
 void ClientPacket::clear() {
@@ -181,9 +182,16 @@ bool read_subject(Reader& r, WireSubject& s) {
     return true;
 }
 
-bool read_doubles(Reader& r, double* v, int n) {
+// Doubles of a marker sample, NaN and infinity allowed: the caller drops the sample.
+bool read_sample_doubles(Reader& r, double* v, int n) {
     for (int i = 0; i < n; ++i)
-        if (!r.f64(v[i])) return false;
+        if (!r.get(v[i])) return false;
+    return true;
+}
+
+bool all_finite(const double* v, int n) {
+    for (int i = 0; i < n; ++i)
+        if (!std::isfinite(v[i])) return false;
     return true;
 }
 
@@ -286,12 +294,20 @@ Status decode_server_packet(const std::uint8_t* data, std::size_t size, ServerPa
                 std::uint32_t n = 0;
                 if (!r.count(n, 116)) break;
                 out.labeled.resize(n);
-                for (auto& m : out.labeled) {
-                    if (!r.get(m.subject_id) || !r.get(m.marker_id) || !r.f64(m.radius) ||
-                        !read_doubles(r, m.position, 3) || !read_doubles(r, m.covariance, 9) ||
+                std::size_t kept = 0;
+                for (std::uint32_t e = 0; e < n; ++e) {
+                    LabeledRecon& m = out.labeled[kept];
+                    if (!r.get(m.subject_id) || !r.get(m.marker_id) || !r.get(m.radius) ||
+                        !read_sample_doubles(r, m.position, 3) || !read_sample_doubles(r, m.covariance, 9) ||
                         !r.get(m.trajectory_id))
                         break;
+                    // One bad sample costs that marker in this frame, never the frame or the link.
+                    if (std::isfinite(m.radius) && all_finite(m.position, 3) && all_finite(m.covariance, 9))
+                        ++kept;
+                    else
+                        ++out.nonfinite_samples;
                 }
+                out.labeled.resize(kept);
                 break;
             }
             case type::UnlabeledRecons: {
@@ -299,11 +315,18 @@ Status decode_server_packet(const std::uint8_t* data, std::size_t size, ServerPa
                 std::uint32_t n = 0;
                 if (!r.count(n, 108)) break;
                 out.unlabeled.resize(n);
-                for (auto& m : out.unlabeled) {
-                    if (!r.f64(m.radius) || !read_doubles(r, m.position, 3) ||
-                        !read_doubles(r, m.covariance, 9) || !r.get(m.trajectory_id))
+                std::size_t kept = 0;
+                for (std::uint32_t e = 0; e < n; ++e) {
+                    UnlabeledRecon& m = out.unlabeled[kept];
+                    if (!r.get(m.radius) || !read_sample_doubles(r, m.position, 3) ||
+                        !read_sample_doubles(r, m.covariance, 9) || !r.get(m.trajectory_id))
                         break;
+                    if (std::isfinite(m.radius) && all_finite(m.position, 3) && all_finite(m.covariance, 9))
+                        ++kept;
+                    else
+                        ++out.nonfinite_samples;
                 }
+                out.unlabeled.resize(kept);
                 break;
             }
             case type::LatencyInfo:

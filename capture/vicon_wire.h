@@ -2,7 +2,8 @@
 // Vicon DataStream (CGStream) wire codec: packets of typed objects, little-endian, no padding.
 // A packet is `UInt32 0x1A2B0001, UInt32 L, L bytes of objects`; an object is
 // `UInt32 type, UInt32 len, len bytes`. Decoding is bounds-checked against the object's own
-// end (stricter than the SDK), never throws, and rejects non-finite floating-point values.
+// end (stricter than the SDK), never throws, and rejects non-finite floating-point values (a
+// marker sample with one is left out and counted; anywhere else it fails the packet).
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -146,6 +147,9 @@ struct ServerPacket {
     std::optional<std::uint32_t> hardware_frame;
     std::optional<std::uint64_t> ping;
     int unknown_objects = 0;                               ///< skipped by their length
+    /// Labelled / unlabelled records left out of `labeled` / `unlabeled` for a NaN or infinite
+    /// position, radius or covariance: that one sample is lost (occluded), not the packet.
+    int nonfinite_samples = 0;
 
     /// Forgets every object (keeps capacity).
     void clear();

@@ -739,5 +739,128 @@ TEST(GrowingLayout, RecordAndReplayKeepMarkersThatAppearMidFeed) {
     expect_grown_take(replay::read_c3d(conv, lenient()), "replay --out");
 }
 
+// --- 9. a bad sample on the wire ----------------------------------------------------------------
+
+TEST(FeedSamples, ANonFiniteCoordinateCostsThatSampleNotTheConnection) {
+    const int lfd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    ASSERT_EQ(::bind(lfd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(::listen(lfd, 4), 0);
+    socklen_t len = sizeof a;
+    ::getsockname(lfd, reinterpret_cast<sockaddr*>(&a), &len);
+    const int port = ntohs(a.sin_port);
+    constexpr int kFrames = 6;
+    const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+    // A hand-rolled server: ObjectEnums, then frames of markers A, B, C at (i, k, 1); frame 2
+    // has a NaN x for B, frame 4 an infinite z for C.
+    std::atomic<int> accepted{0};
+    std::atomic<bool> done{false};
+    std::thread srv([&] {
+        const int fd = ::accept(lfd, nullptr, nullptr);
+        if (fd < 0) return;
+        ++accepted;
+        std::vector<std::uint8_t> b;
+        encode_object_enums_packet(b);
+        for (int k = 0; k < kFrames; ++k) {
+            wire::ServerPacket p;
+            p.frame_period_ticks = static_cast<std::int64_t>(std::llround(wire::kTicksPerSecond / 100));
+            p.subject_count = 1;
+            p.subjects.resize(1);
+            p.subjects[0].subject_id = 1;
+            p.subjects[0].name = "S";
+            p.subjects[0].markers = {{0, "A"}, {1, "B"}, {2, "C"}};
+            p.frame_id = static_cast<std::uint32_t>(k);
+            p.has_labeled = true;
+            for (int i = 0; i < 3; ++i) {
+                wire::LabeledRecon r;
+                r.subject_id = 1;
+                r.marker_id = static_cast<std::uint32_t>(i);
+                r.position[0] = (k == 2 && i == 1) ? nan : i;
+                r.position[1] = k;
+                r.position[2] = (k == 4 && i == 2) ? inf : 1;
+                p.labeled.push_back(r);
+            }
+            wire::encode_server_packet(p, b);
+        }
+        [[maybe_unused]] const ssize_t sent = ::send(fd, b.data(), b.size(), MSG_NOSIGNAL);
+        while (!done.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        ::close(fd);
+    });
+    std::mutex m;
+    std::vector<std::string> lines;
+    ClientOptions co;
+    co.port = port;
+    co.next_timeout_s = 0.2;
+    co.log = [&](const std::string& l) {
+        std::lock_guard lock(m);
+        lines.push_back(l);
+    };
+    ViconClient client(co);
+    client.start();
+    std::vector<MarkerFrame> got;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (static_cast<int>(got.size()) < kFrames && std::chrono::steady_clock::now() < until)
+        if (auto f = client.next()) got.push_back(*f);
+    const ClientStats st = client.stats();
+    client.stop();
+    done = true;
+    srv.join();
+    ::close(lfd);
+    ASSERT_EQ(static_cast<int>(got.size()), kFrames) << "every frame arrives on the one connection";
+    for (int k = 0; k < kFrames; ++k) {
+        const MarkerFrame& f = got[static_cast<std::size_t>(k)];
+        EXPECT_EQ(f.index, k + 1);
+        ASSERT_EQ(f.size(), 3);
+        for (int i = 0; i < 3; ++i) {
+            const bool bad = (k == 2 && i == 1) || (k == 4 && i == 2);
+            EXPECT_EQ(f.valid(i), !bad) << "frame " << k << " marker " << i;
+            if (!bad) {
+                EXPECT_EQ(f.P(i, 0), i);
+                EXPECT_EQ(f.P(i, 1), k);
+                EXPECT_EQ(f.P(i, 2), 1);
+            }
+        }
+    }
+    EXPECT_EQ(st.malformed_samples, 2u);
+    EXPECT_EQ(st.malformed, 0u);
+    EXPECT_EQ(st.connects, 1u);
+    EXPECT_EQ(accepted.load(), 1);
+    std::lock_guard lock(m);
+    EXPECT_EQ(lines.size(), 1u) << "one line for the bad samples";
+}
+
+// --- 10. no feed at the address ---------------------------------------------------------------
+
+TEST(FeedUnreachable, MonitorAndRecordSayHostPortAndWhyAndExit1) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("nofeed");
+    const std::string dead = "127.0.0.1:" + std::to_string(free_port());  // nobody listens
+    struct Case {
+        std::string args, where, why;
+    };
+    const std::vector<Case> cases = {
+        {"monitor --feed " + dead, dead, "connection refused"},
+        {"record --feed " + dead + " --out '" + (dir / "a.c3d").string() + "'", dead, "connection refused"},
+        {"monitor --feed no-such-host.invalid:801", "no-such-host.invalid:801", "unknown host"},
+        {"record --feed no-such-host.invalid --out '" + (dir / "b.c3d").string() + "'", "no-such-host.invalid:801",
+         "unknown host"},
+    };
+    for (const auto& c : cases) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const auto r = test::run_command("timeout 60 " + bin.string() + " " + c.args);
+        const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        EXPECT_EQ(r.exit_code, 1) << c.args << "\n" << r.err;
+        EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find(c.where), std::string::npos) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find(c.why), std::string::npos) << c.args << "\n" << r.err;
+        EXPECT_EQ(r.out.find("-1..-1"), std::string::npos) << c.args << "\n" << r.out;
+        EXPECT_LT(took, 30) << c.args;  // a bound that keeps a hang from passing, not a timing
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.c3d"));
+}
+
 }  // namespace
 }  // namespace mofrag::capture

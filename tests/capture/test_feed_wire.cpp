@@ -248,13 +248,18 @@ TEST(FeedWire, EveryTruncationFailsCleanly) {
 
 TEST(FeedWire, RejectsHostileValues) {
     wire::ServerPacket sp;
-    // NaN position.
+    // A NaN position costs that one sample: the packet decodes with the other records.
     Build lr;
-    lr.put<std::uint32_t>(1);
-    auto rec = labeled_record(1, 1, std::numeric_limits<double>::quiet_NaN(), 0, 0);
-    lr.b.insert(lr.b.end(), rec.begin(), rec.end());
+    lr.put<std::uint32_t>(3);
+    for (const auto& rec : {labeled_record(1, 1, std::numeric_limits<double>::quiet_NaN(), 0, 0),
+                            labeled_record(1, 2, 4, 5, 6), labeled_record(1, 3, 0, 0, -std::numeric_limits<double>::infinity())})
+        lr.b.insert(lr.b.end(), rec.begin(), rec.end());
     Bytes p = packet({object(6, lr.b)});
-    EXPECT_EQ(wire::decode_server_packet(p.data(), p.size(), sp).error, wire::WireError::NonFinite);
+    ASSERT_TRUE(wire::decode_server_packet(p.data(), p.size(), sp).ok());
+    ASSERT_EQ(sp.labeled.size(), 1u);
+    EXPECT_EQ(sp.labeled[0].marker_id, 2u);
+    EXPECT_EQ(sp.labeled[0].position[2], 6.0);
+    EXPECT_EQ(sp.nonfinite_samples, 2);
     // Infinite latency.
     Build lat;
     lat.put<std::uint32_t>(1).str("x").put(std::numeric_limits<double>::infinity());
