@@ -102,7 +102,7 @@ void add_serve_command(CLI::App& app, Run& run) {
     sub->add_option("--idle-timeout", a->options.idle_timeout_s, "drop a client silent this long, s (0: never)")
         ->capture_default_str();
     sub->add_option("--request-timeout", a->options.request_timeout_s,
-                    "drop a client whose request stays unfinished this long, s (0: never)")
+                    "drop a client whose request stays unfinished, or that asks for nothing, this long, s (0: never)")
         ->capture_default_str();
     sub->add_flag("--loop", a->options.loop, "restart at the end (frame numbers keep rising)");
     sub->add_option("--subject", a->subject, "subject name (default: the file's stem)");

@@ -383,8 +383,10 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
     wire::ClientPacket req;
     std::vector<std::shared_ptr<const Frame>> to_send;
     std::vector<std::vector<std::uint8_t>> control;
-    double last_activity = steady_s();  // bytes received or frames sent
-    double partial_since = 0;            // when the oldest unparsed request byte arrived
+    const double connected_at = steady_s();
+    double last_activity = connected_at;  // bytes received or frames sent
+    double partial_since = 0;             // when the oldest unparsed request byte arrived
+    bool requested = false;               // a whole request has come
 
     while (!stopping_.load()) {
         pollfd pf[2] = {{c->fd, POLLIN, 0}, {c->wake_fd, POLLIN, 0}};
@@ -425,6 +427,7 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
                 }
                 off += wire::kHeaderBytes + len;
                 any = true;
+                requested = true;
                 std::shared_ptr<const Frame> latest;
                 {
                     std::lock_guard lock(mutex_);
@@ -467,6 +470,12 @@ void ViconServer::conn_loop(std::shared_ptr<Conn> c) {
             ++counters_->request_timeouts;
             return finish("dropped: partial request unfinished after " + std::to_string(options_.request_timeout_s) +
                           " s");
+        }
+        // A client asks for frames as soon as it has the ObjectEnums: a connection that has
+        // not within the request timeout is a silent socket holding a slot (max clients).
+        if (options_.request_timeout_s > 0 && !requested && rx_used == 0 && now - connected_at > options_.request_timeout_s) {
+            ++counters_->request_timeouts;
+            return finish("dropped: no request within " + std::to_string(options_.request_timeout_s) + " s of connecting");
         }
         if (options_.idle_timeout_s > 0 && now - last_activity > options_.idle_timeout_s) {
             ++counters_->idle;

@@ -57,7 +57,9 @@ struct ServerOptions {
     std::size_t max_request_bytes = 4096;  ///< longer client packets drop the connection (requests are tiny)
     int max_clients = 64;              ///< connections beyond this are refused (closed at once, logged)
     double idle_timeout_s = 30;        ///< drop a client that neither sent nor was sent anything this long (0: never)
-    double request_timeout_s = 5;      ///< drop a client whose partial request is older than this (0: never)
+    /// Drop a client whose partial request is older than this, or that has sent no request this
+    /// long after connecting (a silent socket would hold a max_clients slot), s (0: never).
+    double request_timeout_s = 5;
     double send_timeout_s = 10;        ///< drop a client ("stalled") that takes no bytes for this long
     bool wait_client = false;          ///< start the script when the first client sends its first request
     /// Receives log lines (malformed requests, disconnects); default: stderr, rate-limited.
@@ -83,7 +85,7 @@ struct ServerStats {
     std::uint64_t prefetch_credits = 0;
     std::uint64_t clients_refused = 0;     ///< closed at once: max_clients were connected
     std::uint64_t idle_timeouts = 0;       ///< dropped by idle_timeout_s
-    std::uint64_t request_timeouts = 0;    ///< dropped by request_timeout_s (partial request)
+    std::uint64_t request_timeouts = 0;    ///< dropped by request_timeout_s (partial or no request)
     std::uint64_t stalled = 0;             ///< dropped by send_timeout_s (not reading)
     std::uint64_t accept_errors = 0;       ///< accept failures for lack of resources (EMFILE, ...)
 };

@@ -862,5 +862,56 @@ TEST(FeedUnreachable, MonitorAndRecordSayHostPortAndWhyAndExit1) {
     EXPECT_FALSE(std::filesystem::exists(dir / "a.c3d"));
 }
 
+// --- 11. silent connections do not lock clients out --------------------------------------------
+
+TEST(ServerBounds, ConnectionsThatNeverAskAreClosedAndARefusedClientGetsIn) {
+    ServerOptions so = quiet_server();
+    so.loop = true;
+    so.max_clients = 8;
+    ViconServer server(take_script(ramp_take(50, 100), "Rig"), so);
+    server.start();
+    std::vector<int> silent;
+    for (int i = 0; i < 8; ++i) {
+        silent.push_back(raw_connect(server.port()));
+        ASSERT_GE(silent.back(), 0);
+        char hdr[8];
+        timeval tv{3, 0};
+        ::setsockopt(silent.back(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+        ASSERT_EQ(::recv(silent.back(), hdr, sizeof hdr, MSG_WAITALL), 8) << "silent client " << i << " is served";
+    }
+    std::mutex m;
+    std::vector<std::string> lines;
+    ClientOptions co;
+    co.port = server.port();
+    co.next_timeout_s = 0.2;
+    co.log = [&](const std::string& l) {
+        std::lock_guard lock(m);
+        lines.push_back(l);
+    };
+    ViconClient client(co);
+    client.start();
+    std::optional<MarkerFrame> f;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(25);  // idle timeout is 30 s
+    while (!f && std::chrono::steady_clock::now() < until) f = client.next();
+    client.stop();
+    EXPECT_TRUE(f.has_value()) << "a real client must get frames while silent sockets fill the server";
+    for (int fd : silent) {
+        EXPECT_GE(read_to_eof(fd, 5), 0) << "a connection that never asked must be closed";
+        ::close(fd);
+    }
+    const auto s = server.stats();
+    server.stop();
+    EXPECT_EQ(s.request_timeouts, 8u);
+    EXPECT_GE(s.clients_refused, 1u);
+    std::lock_guard lock(m);
+    int closed = 0;
+    std::string all;
+    for (const auto& l : lines) {
+        closed += l.find("closed the connection") != std::string::npos ? 1 : 0;
+        all += l + "\n";
+    }
+    EXPECT_EQ(closed, 1) << "one line for the refusals, not one per retry:\n" << all;
+}
+
 }  // namespace
 }  // namespace mofrag::capture
