@@ -286,6 +286,10 @@ int run_view(const ViewArgs& a) {
         vo.title = "mofrag view - feed " + a.feed;
         vo.first_state_timeout_s = 30;
         viewer::Viewer v(vo);  // fails early (no display) before connecting
+        // No feed at the address: the window closes and the reason is the one line printed.
+        if (!(a.session.feed_timeout_s >= 0)) throw UsageError("--feed-timeout must be ≥ 0 s");
+        po.feed_timeout_s = a.session.feed_timeout_s;
+        po.on_feed_failure = [&v](const std::string&) { v.close(); };
         if (live_video)
             video->preview([live_video](const hardware::VideoFrame& f) {
                 live_video->post(f.bgr.data(), f.width, f.height, f.sequence);
@@ -294,6 +298,7 @@ int run_view(const ViewArgs& a) {
         player.start();
         const viewer::ViewerSummary s = v.run(&player);
         player.stop();
+        if (!player.feed_failure().empty()) throw Error("view: cannot reach the feed " + player.feed_failure());
         nlohmann::json extra = nlohmann::json::object();
         if (video) extra["videos"] = videos;
         if (live_video)

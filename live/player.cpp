@@ -111,6 +111,11 @@ std::string Player::face_note() const {
     return face_note_;
 }
 
+std::string Player::feed_failure() const {
+    std::lock_guard lock(mutex_);
+    return feed_failure_;
+}
+
 void Player::poll_commands() {
     if (!options_.commands) return;
     for (const std::string& c : options_.commands()) {
@@ -235,10 +240,20 @@ void Player::run_take() {
 }
 
 void Player::run_feed() {
-    auto client = open_feed(host_, port_, clock_, nullptr, [](const std::string&) {});
+    auto client = open_feed(host_, port_, clock_, nullptr, [](const std::string&) {}, options_.feed_timeout_s);
     std::string source = "feed ";  // appended piecewise: operator+ chains trip a GCC 12 -Wrestrict false positive
     source.append(host_).append(":").append(std::to_string(port_));
     while (!stop_ && !client->wait_ready(0.2)) {
+        if (!client->finished()) continue;
+        // No server answered (feed_timeout_s): said once, for the monitor to close on.
+        std::string why = client->failure();
+        if (why.empty()) why = source.substr(5) + ": the feed ended before its first frame";
+        {
+            std::lock_guard lock(mutex_);
+            feed_failure_ = why;
+        }
+        if (options_.on_feed_failure) options_.on_feed_failure(why);
+        return;
     }
     if (stop_) return;
     // The first frame fixes the layout the face and the chain are built for.

@@ -59,6 +59,10 @@ struct PlayerOptions {
     /// The clock frames are stamped on (not owned; outlives the player); null: the player's
     /// own. A companion recording on the same clock shares the feed's time base.
     const Clock* clock = nullptr;
+    /// A feed: give up when no server answers this long after start(), s (0: keep trying);
+    /// feed_failure() then says why and on_feed_failure is called on the player's thread.
+    double feed_timeout_s = 0;
+    std::function<void(const std::string&)> on_feed_failure;
 };
 
 class Player final : public ViewController {
@@ -98,6 +102,8 @@ public:
     double mean_build_ms() const;
     /// Why the view is markers only ("" when the face is shown).
     std::string face_note() const;
+    /// Why the feed could not be reached ("HOST:PORT: connection refused"), "" if it was.
+    std::string feed_failure() const;
 
 private:
     void run_take();
@@ -130,6 +136,7 @@ private:
     std::thread thread_;
     mutable std::mutex mutex_;  // face_note_, report_
     std::string face_note_;
+    std::string feed_failure_;
 };
 
 }  // namespace mofrag::live

@@ -142,10 +142,11 @@ TakeInput load_take_input(const fs::path& input) {
 
 std::unique_ptr<capture::ViconClient> open_feed(const std::string& host, int port, const Clock* clock,
                                                 capture::SessionLogWriter* session_log,
-                                                std::function<void(const std::string&)> log) {
+                                                std::function<void(const std::string&)> log, double feed_timeout_s) {
     capture::ClientOptions co;
     co.host = host;
     co.port = port;
+    co.feed_timeout_s = feed_timeout_s;
     co.clock = clock;
     co.next_timeout_s = 0.1;
     co.session_log = session_log;

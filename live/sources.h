@@ -134,8 +134,10 @@ TakeInput load_take_input(const std::filesystem::path& input);
 
 /// The feed client as a source: connects to HOST:PORT in the background, stamps frames with
 /// `clock` (null: steady). `session_log`, when given, receives every packet (a raw log).
+/// `feed_timeout_s`: see capture::ClientOptions (0: keep trying).
 std::unique_ptr<capture::ViconClient> open_feed(const std::string& host, int port, const Clock* clock = nullptr,
                                                 capture::SessionLogWriter* session_log = nullptr,
-                                                std::function<void(const std::string&)> log = {});
+                                                std::function<void(const std::string&)> log = {},
+                                                double feed_timeout_s = 0);
 
 }  // namespace mofrag::live

@@ -117,6 +117,26 @@ TEST(ViewCli, SurvivesAllMarkersOccludedAndAResize) {
     EXPECT_EQ(j["height"].get<int>(), 480);
 }
 
+TEST(ViewCli, AFeedNobodyServesIsOneLineNamingItAndExit1) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    int port = 0;
+    {
+        // A port that was free a moment ago and that nobody listens on now.
+        capture::ServerOptions so;
+        so.port = 0;
+        so.log = [](const std::string&) {};
+        capture::ViconServer server(capture::take_script(face_take(60, 10), "face"), so);
+        server.start();
+        port = server.port();
+    }
+    const std::string feed = "127.0.0.1:" + std::to_string(port);
+    auto r = test::run_command("timeout 60 " + bin() + " view --feed " + feed + " --json");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("mofrag: view: cannot reach the feed " + feed + ": connection refused\n"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("no frames arrived"), std::string::npos) << r.err;
+}
+
 TEST(ViewCli, LoopbackFeedThatDisconnectsAndReconnects) {
     MOFRAG_DISPLAY_OR_SKIP();
     auto dir = test::temp_dir("feed");
