@@ -33,13 +33,15 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     // user must see, not "no frames received".
     check_output_writable(options.out);
     if (!options.raw.empty()) check_output_writable(options.raw);
+    // The C3D is taken (Recorder locks it) before the raw log is created: a take another
+    // process is recording is refused before any file is touched.
+    Recorder recorder(options.out);
     ClientOptions co = options.client;
     std::unique_ptr<SessionLogWriter> raw;
     if (!options.raw.empty()) {
         raw = std::make_unique<SessionLogWriter>(options.raw, options.feed);
         co.session_log = raw.get();
     }
-    Recorder recorder(options.out);
     FeedMonitor monitor;
     ViconClient client(co);
     client.start();
@@ -116,6 +118,8 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     }
     if (options.on_end) options.on_end();
     client.stop();
+    if (!companion_error && count == 0 && !client.failure().empty())
+        throw Error("record: cannot reach the feed " + client.failure());
     if (companion_error) {
         try {
             recorder.close();

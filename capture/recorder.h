@@ -13,6 +13,7 @@
 #include "core/marker_layout.h"
 #include "core/take.h"
 #include "replay/c3d.h"
+#include "replay/output_lock.h"
 
 namespace mofrag::capture {
 
@@ -44,14 +45,18 @@ void check_output_writable(const std::filesystem::path& path);
 /// Appends frames to a streaming C3D writer. Not thread-safe: use from one thread.
 class Recorder {
 public:
-    /// Checks that `path` is writable (check_output_writable); the file itself is created at
-    /// the first frame. Throws IoError, UsageError (options).
+    /// Checks that `path` is writable (check_output_writable) and takes it for this process
+    /// (replay::OutputLock: another mofrag process writing it makes this throw IoError, before
+    /// anything is written); the file itself is created at the first frame. The lock is held
+    /// until close() (or destruction). Throws IoError, UsageError (options).
     Recorder(std::filesystem::path path, RecorderOptions options = {});
     /// Opens the file on the first frame: `layout` and `rate_hz` (> 0) fix the C3D's labels
     /// and rate; the first frame's number becomes the C3D first frame. `new_segment`: the
     /// source restarted its numbering (ViconClient::restarted()): the frame goes after the
     /// last one written plus round(outage × rate) − 1 occluded frames, outage being the
-    /// receive-time step (frame.receive_time_s, s) since the last frame. Throws IoError.
+    /// receive-time step (frame.receive_time_s, s) since the last frame. A `layout` that grew
+    /// (markers appended) adds them to the file (C3dStreamWriter::widen), occluded before they
+    /// appeared: no marker of the feed is dropped. Throws IoError.
     void append(const MarkerFrame& frame, const MarkerLayout& layout, double rate_hz, bool new_segment = false);
     /// Flushes if flush_every_s passed since the last flush (call on idle timeouts too).
     void tick(double now_s);
@@ -70,6 +75,7 @@ public:
 private:
     std::filesystem::path path_;
     RecorderOptions options_;
+    replay::OutputLock lock_;  // declared before writer_: released after the file is closed
     replay::C3dStreamWriter writer_;
     RecorderStats stats_;
     int markers_ = 0;

@@ -12,9 +12,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -24,6 +28,7 @@
 #include "capture/vicon_client.h"
 #include "capture/vicon_frames.h"
 #include "capture/vicon_server.h"
+#include "capture/vicon_wire.h"
 #include "core/error.h"
 #include "replay/c3d.h"
 #include "tests/support/test_support.h"
@@ -583,6 +588,329 @@ TEST(ServeCli, WaitClientStartsTheTakeForTheFirstClient) {
     ASSERT_EQ(back.frame_count(), 300);
     EXPECT_EQ(back.first_frame, 1);
     for (int k = 0; k < 300; ++k) EXPECT_EQ(take_frame_of(back.frames[static_cast<std::size_t>(k)]), k);
+}
+
+// --- 7. one writer per output ---------------------------------------------------------------
+
+int line_count(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+TEST(RecordOutputs, ASecondRecordOfTheSameOutputIsRefusedAndTheFirstStaysWhole) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("recsame");
+    replay::write_c3d(dir / "served.c3d", ramp_take(400, 200));
+    test::ServedTake served(dir / "served.c3d", "--loop");
+    ASSERT_GT(served.port, 0);
+    const auto out = dir / "same.c3d";
+    const std::int64_t frames = 800;
+    const pid_t first = spawn({bin.string(), "record", "--feed", served.feed(), "--out", out.string(), "--frames",
+                               std::to_string(frames), "--json"},
+                              dir / "first.json", dir / "first.err");
+    // The first is recording once its file exists (created at its first frame).
+    for (int i = 0; i < 1000 && !std::filesystem::exists(out); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_TRUE(std::filesystem::exists(out)) << test::read_file(dir / "first.err");
+    const auto second = test::run_command("timeout 60 " + bin.string() + " record --feed " + served.feed() + " --out '" +
+                                          out.string() + "' --frames 100 --json");
+    const int code = wait_exit(first);
+    EXPECT_EQ(second.exit_code, 1) << second.out << second.err;
+    EXPECT_EQ(line_count(second.err), 1) << second.err;
+    EXPECT_EQ(second.err.rfind("mofrag: ", 0), 0u) << second.err;
+    EXPECT_NE(second.err.find("being written by another mofrag process"), std::string::npos) << second.err;
+    EXPECT_EQ(second.out, "") << "no summary of a recording that never ran";
+    ASSERT_EQ(code, 0) << test::read_file(dir / "first.err");
+    EXPECT_FALSE(std::filesystem::exists(out.string() + ".lock")) << "released at exit";
+    // The first's file is its own: the frame count it reported, every frame its take frame.
+    const auto j = nlohmann::json::parse(test::read_file(dir / "first.json"));
+    const Take back = replay::read_c3d(out, lenient());
+    EXPECT_EQ(back.frame_count(), j.value("file_frames", std::int64_t{-1}));
+    EXPECT_EQ(j.value("frames", std::int64_t{-1}), frames);  // received; the file adds gap frames
+    EXPECT_GE(back.frame_count(), frames);
+    ASSERT_GT(back.frame_count(), 0);
+    const std::int64_t k0 = take_frame_of(back.frames.front());
+    ASSERT_GE(k0, 0);
+    for (std::int64_t f = 0; f < back.frame_count(); ++f) {
+        const std::int64_t k = take_frame_of(back.frames[static_cast<std::size_t>(f)]);
+        if (k >= 0) {
+            EXPECT_EQ(k, (k0 + f) % 400) << "file frame " << f;  // gaps (-1) sit at their own frame
+        }
+    }
+}
+
+// --- 8. a feed whose marker set grows ---------------------------------------------------------
+
+// 17 markers, M0–M9 from the start, M10 and M11 from frame 150, N0–N4 from frame 250, at
+// 200 Hz. Marker i of frame k is at (10 i + 1, k, i k / 4) mm, occluded where (k + i) % 11 == 0.
+constexpr int kGrowFrames = 330;
+std::vector<std::string> grow_names() {
+    std::vector<std::string> n;
+    for (int i = 0; i < 12; ++i) n.push_back("M" + std::to_string(i));
+    for (int i = 0; i < 5; ++i) n.push_back("N" + std::to_string(i));
+    return n;
+}
+int grow_visible(int k) { return k < 150 ? 10 : k < 250 ? 12 : 17; }
+bool grow_valid(int k, int i) { return i < grow_visible(k) && (k + i) % 11 != 0; }
+Eigen::Vector3d grow_position(int k, int i) { return {10.0 * i + 1, static_cast<double>(k), 0.25 * i * k}; }
+
+std::vector<TimedPacket> growing_feed() {
+    const auto names = grow_names();
+    std::vector<TimedPacket> packets;
+    for (int k = 0; k < kGrowFrames; ++k) {
+        wire::ServerPacket p;
+        p.frame_period_ticks = static_cast<std::int64_t>(std::llround(wire::kTicksPerSecond / 200));
+        p.subject_count = 1;
+        p.subjects.resize(1);
+        p.subjects[0].subject_id = 1;
+        p.subjects[0].name = "Face";
+        for (int i = 0; i < grow_visible(k); ++i)
+            p.subjects[0].markers.push_back({static_cast<std::uint32_t>(i), names[static_cast<std::size_t>(i)]});
+        p.frame_id = static_cast<std::uint32_t>(k);
+        p.has_labeled = true;
+        for (int i = 0; i < grow_visible(k); ++i) {
+            if (!grow_valid(k, i)) continue;
+            wire::LabeledRecon r;
+            r.subject_id = 1;
+            r.marker_id = static_cast<std::uint32_t>(i);
+            const Eigen::Vector3d x = grow_position(k, i);
+            for (int a = 0; a < 3; ++a) r.position[a] = x[a];
+            p.labeled.push_back(r);
+        }
+        TimedPacket t;
+        t.time_s = k / 200.0;
+        wire::encode_server_packet(p, t.bytes);
+        packets.push_back(std::move(t));
+    }
+    return packets;
+}
+
+// Every marker's every sample is in the take, as served.
+void expect_grown_take(const Take& t, const std::string& what) {
+    ASSERT_EQ(t.layout.names(), grow_names()) << what;
+    ASSERT_EQ(t.frame_count(), kGrowFrames) << what;
+    EXPECT_EQ(t.first_frame, 1) << what;
+    int bad = 0;
+    std::int64_t late_samples = 0;
+    for (int k = 0; k < kGrowFrames; ++k) {
+        const MarkerFrame& f = t.frames[static_cast<std::size_t>(k)];
+        for (int i = 0; i < 17; ++i) {
+            const bool want = grow_valid(k, i);
+            if (f.valid(i) != want) {
+                if (++bad < 5) ADD_FAILURE() << what << ": frame " << k << " marker " << i << " valid " << f.valid(i);
+                continue;
+            }
+            if (!want) continue;
+            if (i >= 10) ++late_samples;
+            const Eigen::Vector3d x = grow_position(k, i);
+            if ((f.P.row(i).transpose() - x).norm() > 1e-3 && ++bad < 5)
+                ADD_FAILURE() << what << ": frame " << k << " marker " << i << " at " << f.P.row(i);
+        }
+    }
+    EXPECT_EQ(bad, 0) << what;
+    EXPECT_GT(late_samples, 500) << what;  // M10, M11 (180 frames), N0–N4 (80 frames), less occlusion
+}
+
+TEST(GrowingLayout, RecordAndReplayKeepMarkersThatAppearMidFeed) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("grow");
+    ServerOptions so = quiet_server();
+    so.wait_client = true;
+    ViconServer server(packet_script(growing_feed()), so);
+    server.start();
+    const auto out = dir / "grow.c3d", raw = dir / "grow.mfl";
+    const pid_t pid = spawn({bin.string(), "record", "--feed", "127.0.0.1:" + std::to_string(server.port()), "--out",
+                             out.string(), "--raw", raw.string(), "--idle", "1", "--json"},
+                            dir / "out.json", dir / "err.txt");
+    ASSERT_TRUE(server.wait(30));
+    ASSERT_TRUE(server.drain(5));
+    const int code = wait_exit(pid);
+    server.stop();
+    ASSERT_EQ(code, 0) << test::read_file(dir / "err.txt");
+    const auto j = nlohmann::json::parse(test::read_file(dir / "out.json"));
+    EXPECT_EQ(j["occluded_percent"].size(), 17u);
+    EXPECT_EQ(j.value("file_frames", 0), kGrowFrames);
+    expect_grown_take(replay::read_c3d(out, lenient()), "record");
+    EXPECT_FALSE(std::filesystem::exists(out.string() + ".tmp"));
+
+    const auto conv = dir / "conv.c3d";
+    const auto r = test::run_command(bin.string() + " replay '" + raw.string() + "' --out '" + conv.string() + "' --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto jr = nlohmann::json::parse(r.out);
+    EXPECT_EQ(jr.value("markers", 0), 17);
+    expect_grown_take(replay::read_c3d(conv, lenient()), "replay --out");
+}
+
+// --- 9. a bad sample on the wire ----------------------------------------------------------------
+
+TEST(FeedSamples, ANonFiniteCoordinateCostsThatSampleNotTheConnection) {
+    const int lfd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    ASSERT_EQ(::bind(lfd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(::listen(lfd, 4), 0);
+    socklen_t len = sizeof a;
+    ::getsockname(lfd, reinterpret_cast<sockaddr*>(&a), &len);
+    const int port = ntohs(a.sin_port);
+    constexpr int kFrames = 6;
+    const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+    // A hand-rolled server: ObjectEnums, then frames of markers A, B, C at (i, k, 1); frame 2
+    // has a NaN x for B, frame 4 an infinite z for C.
+    std::atomic<int> accepted{0};
+    std::atomic<bool> done{false};
+    std::thread srv([&] {
+        const int fd = ::accept(lfd, nullptr, nullptr);
+        if (fd < 0) return;
+        ++accepted;
+        std::vector<std::uint8_t> b;
+        encode_object_enums_packet(b);
+        for (int k = 0; k < kFrames; ++k) {
+            wire::ServerPacket p;
+            p.frame_period_ticks = static_cast<std::int64_t>(std::llround(wire::kTicksPerSecond / 100));
+            p.subject_count = 1;
+            p.subjects.resize(1);
+            p.subjects[0].subject_id = 1;
+            p.subjects[0].name = "S";
+            p.subjects[0].markers = {{0, "A"}, {1, "B"}, {2, "C"}};
+            p.frame_id = static_cast<std::uint32_t>(k);
+            p.has_labeled = true;
+            for (int i = 0; i < 3; ++i) {
+                wire::LabeledRecon r;
+                r.subject_id = 1;
+                r.marker_id = static_cast<std::uint32_t>(i);
+                r.position[0] = (k == 2 && i == 1) ? nan : i;
+                r.position[1] = k;
+                r.position[2] = (k == 4 && i == 2) ? inf : 1;
+                p.labeled.push_back(r);
+            }
+            wire::encode_server_packet(p, b);
+        }
+        [[maybe_unused]] const ssize_t sent = ::send(fd, b.data(), b.size(), MSG_NOSIGNAL);
+        while (!done.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        ::close(fd);
+    });
+    std::mutex m;
+    std::vector<std::string> lines;
+    ClientOptions co;
+    co.port = port;
+    co.next_timeout_s = 0.2;
+    co.log = [&](const std::string& l) {
+        std::lock_guard lock(m);
+        lines.push_back(l);
+    };
+    ViconClient client(co);
+    client.start();
+    std::vector<MarkerFrame> got;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (static_cast<int>(got.size()) < kFrames && std::chrono::steady_clock::now() < until)
+        if (auto f = client.next()) got.push_back(*f);
+    const ClientStats st = client.stats();
+    client.stop();
+    done = true;
+    srv.join();
+    ::close(lfd);
+    ASSERT_EQ(static_cast<int>(got.size()), kFrames) << "every frame arrives on the one connection";
+    for (int k = 0; k < kFrames; ++k) {
+        const MarkerFrame& f = got[static_cast<std::size_t>(k)];
+        EXPECT_EQ(f.index, k + 1);
+        ASSERT_EQ(f.size(), 3);
+        for (int i = 0; i < 3; ++i) {
+            const bool bad = (k == 2 && i == 1) || (k == 4 && i == 2);
+            EXPECT_EQ(f.valid(i), !bad) << "frame " << k << " marker " << i;
+            if (!bad) {
+                EXPECT_EQ(f.P(i, 0), i);
+                EXPECT_EQ(f.P(i, 1), k);
+                EXPECT_EQ(f.P(i, 2), 1);
+            }
+        }
+    }
+    EXPECT_EQ(st.malformed_samples, 2u);
+    EXPECT_EQ(st.malformed, 0u);
+    EXPECT_EQ(st.connects, 1u);
+    EXPECT_EQ(accepted.load(), 1);
+    std::lock_guard lock(m);
+    EXPECT_EQ(lines.size(), 1u) << "one line for the bad samples";
+}
+
+// --- 10. no feed at the address ---------------------------------------------------------------
+
+TEST(FeedUnreachable, MonitorAndRecordSayHostPortAndWhyAndExit1) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("nofeed");
+    const std::string dead = "127.0.0.1:" + std::to_string(free_port());  // nobody listens
+    struct Case {
+        std::string args, where, why;
+    };
+    const std::vector<Case> cases = {
+        {"monitor --feed " + dead, dead, "connection refused"},
+        {"record --feed " + dead + " --out '" + (dir / "a.c3d").string() + "'", dead, "connection refused"},
+        {"monitor --feed no-such-host.invalid:801", "no-such-host.invalid:801", "unknown host"},
+        {"record --feed no-such-host.invalid --out '" + (dir / "b.c3d").string() + "'", "no-such-host.invalid:801",
+         "unknown host"},
+    };
+    for (const auto& c : cases) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const auto r = test::run_command("timeout 60 " + bin.string() + " " + c.args);
+        const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        EXPECT_EQ(r.exit_code, 1) << c.args << "\n" << r.err;
+        EXPECT_EQ(line_count(r.err), 1) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find(c.where), std::string::npos) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find(c.why), std::string::npos) << c.args << "\n" << r.err;
+        EXPECT_EQ(r.out.find("-1..-1"), std::string::npos) << c.args << "\n" << r.out;
+        EXPECT_LT(took, 30) << c.args;  // a bound that keeps a hang from passing, not a timing
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.c3d"));
+}
+
+// --- 11. silent connections do not lock clients out --------------------------------------------
+
+TEST(ServerBounds, ConnectionsThatNeverAskAreClosedAndARefusedClientGetsIn) {
+    ServerOptions so = quiet_server();
+    so.loop = true;
+    so.max_clients = 8;
+    ViconServer server(take_script(ramp_take(50, 100), "Rig"), so);
+    server.start();
+    std::vector<int> silent;
+    for (int i = 0; i < 8; ++i) {
+        silent.push_back(raw_connect(server.port()));
+        ASSERT_GE(silent.back(), 0);
+        char hdr[8];
+        timeval tv{3, 0};
+        ::setsockopt(silent.back(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+        ASSERT_EQ(::recv(silent.back(), hdr, sizeof hdr, MSG_WAITALL), 8) << "silent client " << i << " is served";
+    }
+    std::mutex m;
+    std::vector<std::string> lines;
+    ClientOptions co;
+    co.port = server.port();
+    co.next_timeout_s = 0.2;
+    co.log = [&](const std::string& l) {
+        std::lock_guard lock(m);
+        lines.push_back(l);
+    };
+    ViconClient client(co);
+    client.start();
+    std::optional<MarkerFrame> f;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(25);  // idle timeout is 30 s
+    while (!f && std::chrono::steady_clock::now() < until) f = client.next();
+    client.stop();
+    EXPECT_TRUE(f.has_value()) << "a real client must get frames while silent sockets fill the server";
+    for (int fd : silent) {
+        EXPECT_GE(read_to_eof(fd, 5), 0) << "a connection that never asked must be closed";
+        ::close(fd);
+    }
+    const auto s = server.stats();
+    server.stop();
+    EXPECT_EQ(s.request_timeouts, 8u);
+    EXPECT_GE(s.clients_refused, 1u);
+    std::lock_guard lock(m);
+    int closed = 0;
+    std::string all;
+    for (const auto& l : lines) {
+        closed += l.find("closed the connection") != std::string::npos ? 1 : 0;
+        all += l + "\n";
+    }
+    EXPECT_EQ(closed, 1) << "one line for the refusals, not one per retry:\n" << all;
 }
 
 }  // namespace
