@@ -23,9 +23,10 @@ fs::path output_lock_path(const fs::path& output, bool is_folder) {
 
 namespace {
 
-// Locks this process holds, by lock file: a second acquire of the same output in the same
+// Locks this process holds, by lock file. A second acquire of the same folder in the same
 // process (a session adding to a corpus in its own folder) shares the first one's lock, since
-// flock would refuse a second open file description even in the same process.
+// flock would refuse a second open file description even in the same process; a second writer
+// of the same file is refused.
 struct Held {
     int fd = -1;
     int count = 0;
@@ -58,7 +59,10 @@ OutputLock OutputLock::acquire(const fs::path& output, const std::string& what, 
     const fs::path lock = output_lock_path(output, is_folder);
     const std::string key = held_key(lock);
     std::lock_guard<std::mutex> guard(held_mutex());
-    if (auto it = held_locks().find(key); it != held_locks().end()) {
+    auto it = held_locks().find(key);
+    if (it != held_locks().end() && !is_folder)
+        throw IoError(output, what + " is being written by this mofrag process already; choose another output");
+    if (it != held_locks().end()) {
         ++it->second.count;
         OutputLock l;
         l.fd_ = it->second.fd;

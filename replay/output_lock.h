@@ -9,9 +9,9 @@ namespace mofrag::replay {
 /// Holds an exclusive advisory lock (flock) on a lock file beside an output: `PATH.lock` for a
 /// file, `DIR/.mofrag.lock` for a folder. The kernel drops the lock when the process exits or
 /// crashes, so a stale lock file never blocks a later run. Released (and the lock file
-/// removed) on destruction. Move-only. Within one process the same output may be acquired again
-/// (a session adding to a corpus in its own folder): the holders share one lock, released with
-/// the last of them.
+/// removed) on destruction. Move-only. Within one process a folder may be acquired again (a
+/// session adding to a corpus in its own folder): the holders share one lock, released with the
+/// last of them. A file is never acquired twice.
 class OutputLock {
 public:
     OutputLock() = default;

@@ -94,7 +94,28 @@ TEST(OutputLock, AFolderIsLockedInsideIt) {
     OutputLock l = OutputLock::acquire(dir, "corpus", true);
     EXPECT_EQ(l.lock_path(), dir / ".mofrag.lock");
     EXPECT_TRUE(fs::exists(dir / ".mofrag.lock"));
-    EXPECT_THROW(OutputLock::acquire(dir, "corpus", true), IoError);
+    // Another process is refused.
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+        try {
+            OutputLock other = OutputLock::acquire(dir, "corpus", true);
+        } catch (const IoError&) {
+            ::_exit(3);
+        }
+        ::_exit(0);
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 3) << "another process must be refused";
+    {
+        // The same process writing the folder through another part (a session adding to the
+        // corpus in its folder) shares the lock; it stays held until the last holder lets go.
+        OutputLock again = OutputLock::acquire(dir, "session", true);
+        EXPECT_TRUE(again.held());
+    }
+    EXPECT_TRUE(fs::exists(dir / ".mofrag.lock")) << "the first holder still holds it";
+    l.release();
+    EXPECT_FALSE(fs::exists(dir / ".mofrag.lock"));
 }
 
 }  // namespace
