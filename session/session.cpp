@@ -17,6 +17,7 @@
 #include "align/label.h"
 #include "capture/audio_capture.h"
 #include "capture/first_frame_time.h"
+#include "capture/recorder.h"
 #include "capture/vicon_client.h"
 #include "core/clock.h"
 #include "core/error.h"
@@ -32,6 +33,7 @@
 #include "replay/c3d.h"
 #include "replay/file_write.h"
 #include "replay/json_file.h"
+#include "replay/output_lock.h"
 #include "replay/wav.h"
 #include "synth/corpus_build.h"
 
@@ -131,7 +133,8 @@ class WavIn final : public AudioIn {
 public:
     WavIn(const fs::path& path, const Clock* clock) : clock_(clock) {
         const Audio a = replay::read_wav(path);
-        if (a.samples.empty()) throw UsageError(path.string() + ": the recording is empty");
+        // A bad file, not a bad command line: exit 1 like every other file that cannot be used.
+        if (a.samples.empty()) throw FormatError(path, "the recording is empty (no samples)");
         rate_ = a.sample_rate;
         channels_ = a.channels;
         data_.resize(a.samples.size());
@@ -169,68 +172,113 @@ private:
     double t0_ = 0;
 };
 
-// The engine's sink that keeps the frames of the take being recorded.
+// What the take sink recorded, as told by TakeSink::stop().
+struct SinkTake {
+    std::int64_t appended = 0;        // frames handed to the recorder (pre-roll included)
+    capture::RecorderStats file;      // what went into NAME.c3d
+    double first_receive_s = 0;       // receive time of the take's first frame
+    std::string error;                // why writing the take failed ("" if it did not)
+};
+
+// The engine's sink that records the take: its frames go to NAME.c3d as they arrive, through
+// the same crash-safe recorder `record` uses (gaps occluded, a restarted feed a new segment
+// after its outage), so a killed session leaves the take on disk up to its last flush.
 class TakeSink final : public live::Sink {
 public:
-    explicit TakeSink(double rate) : rate_(rate > 0 ? rate : 120) {}
+    TakeSink(double rate, const MarkerLayout& layout) : rate_(rate > 0 ? rate : 120), layout_(layout) {}
     void frame(const live::EngineFrame& f) noexcept override {
         std::lock_guard lock(mutex_);
         const MarkerFrame& raw = f.pipeline->raw;
         last_receive_s_ = raw.receive_time_s;
         ++received_total_;
+        const bool restart = restart_pending_;
+        restart_pending_ = false;
         try {
             if (!recording_) {
                 // The pre-roll: the newest frames since the previous take, kept for the next.
+                // It never reaches back across a restarted feed's outage.
+                if (restart) pre_.clear();
                 if (keep_ > 0) {
                     pre_.push_back(f.pipeline->raw);
                     while (static_cast<std::int64_t>(pre_.size()) > keep_) pre_.pop_front();
                 }
                 return;
             }
-            first_frame_time_.add(raw.index, raw.receive_time_s, rate_);
-            frames_.push_back(f.pipeline->raw);
+            if (restart) restarted_ = true;
+            append(raw, restart);
+        } catch (const std::exception& e) {
+            if (error_.empty()) error_ = e.what();
         } catch (...) {
-            overflow_ = true;
+            if (error_.empty()) error_ = "out of memory";
         }
+    }
+    /// The next frame is the first of a restarted feed (its numbering started again).
+    void note_restart() {
+        std::lock_guard lock(mutex_);
+        restart_pending_ = true;
     }
     /// Frames kept while no take records: the newest `keep_s` seconds' worth.
     void set_pre_roll(double keep_s) {
         std::lock_guard lock(mutex_);
         keep_ = keep_s > 0 ? static_cast<std::int64_t>(std::ceil(keep_s * rate_)) + 2 : 0;
     }
-    /// Starts a take with the kept frames dated at or after clock time `from_s`.
-    void start(double from_s) {
+    /// Starts a take written to `c3d` with the kept frames dated at or after clock time `from_s`.
+    void start(const fs::path& c3d, double from_s) {
         std::lock_guard lock(mutex_);
-        frames_.clear();
         first_frame_time_.reset();
-        // The kept frames are dated as the take's are: by the least delayed of them.
-        double origin = 0;
-        for (size_t k = 0; k < pre_.size(); ++k) {
-            const double o = pre_[k].receive_time_s - static_cast<double>(pre_[k].index) / rate_;
-            origin = k == 0 ? o : std::min(origin, o);
-        }
-        for (auto& f : pre_)
-            if (origin + static_cast<double>(f.index) / rate_ >= from_s - 0.25 / rate_) {
-                first_frame_time_.add(f.index, f.receive_time_s, rate_);
-                frames_.push_back(std::move(f));
+        appended_ = 0;
+        first_receive_s_.reset();
+        error_.clear();
+        restarted_ = false;
+        recorder_.reset();
+        try {
+            recorder_ = std::make_unique<capture::Recorder>(c3d);
+            // The kept frames are dated as the take's are: by the least delayed of them.
+            double origin = 0;
+            for (size_t k = 0; k < pre_.size(); ++k) {
+                const double o = pre_[k].receive_time_s - static_cast<double>(pre_[k].index) / rate_;
+                origin = k == 0 ? o : std::min(origin, o);
             }
+            for (const auto& f : pre_)
+                if (origin + static_cast<double>(f.index) / rate_ >= from_s - 0.25 / rate_) append(f, false);
+        } catch (const std::exception& e) {
+            error_ = e.what();
+        }
         pre_.clear();
-        overflow_ = false;
         recording_ = true;
     }
-    std::vector<MarkerFrame> stop() {
+    /// Stops the take and closes its file.
+    SinkTake stop() {
         std::lock_guard lock(mutex_);
         recording_ = false;
         pre_.clear();  // a pre-roll never reaches back into this take
-        return std::move(frames_);
+        SinkTake t;
+        if (recorder_) {
+            try {
+                recorder_->close();
+            } catch (const std::exception& e) {
+                if (error_.empty()) error_ = e.what();
+            }
+            t.file = recorder_->stats();
+        }
+        recorder_.reset();
+        t.appended = appended_;
+        t.first_receive_s = first_receive_s_.value_or(0);
+        t.error = error_;
+        return t;
     }
     std::int64_t recorded() const {
         std::lock_guard lock(mutex_);
-        return static_cast<std::int64_t>(frames_.size());
+        return appended_;
     }
     double last_receive_s() const {
         std::lock_guard lock(mutex_);
         return last_receive_s_;
+    }
+    /// Receive time of the take's first frame; std::nullopt before it.
+    std::optional<double> first_receive_s() const {
+        std::lock_guard lock(mutex_);
+        return first_receive_s_;
     }
     /// Clock time of the take's first frame (capture::FirstFrameTime), or of `fallback`'s
     /// receive when none was estimated.
@@ -244,15 +292,30 @@ public:
     }
 
 private:
+    // Under mutex_, while recording. Throws what the recorder throws.
+    void append(const MarkerFrame& f, bool restart) {
+        if (!recorder_ || !error_.empty()) return;
+        if (!first_receive_s_) first_receive_s_ = f.receive_time_s;
+        // The take's first frame on the clock (a renumbered feed's frames do not count).
+        if (!restarted_) first_frame_time_.add(f.index, f.receive_time_s, rate_);
+        recorder_->append(f, layout_, rate_, restart);
+        recorder_->tick(f.receive_time_s);
+        ++appended_;
+    }
+
     mutable std::mutex mutex_;
-    bool recording_ = false, overflow_ = false;
-    std::vector<MarkerFrame> frames_;
+    bool recording_ = false, restart_pending_ = false, restarted_ = false;
+    std::unique_ptr<capture::Recorder> recorder_;
     std::deque<MarkerFrame> pre_;
     std::int64_t keep_ = 0;
     double rate_;
+    MarkerLayout layout_;
     double last_receive_s_ = 0;
+    std::optional<double> first_receive_s_;
     capture::FirstFrameTime first_frame_time_;
+    std::int64_t appended_ = 0;
     std::int64_t received_total_ = 0;
+    std::string error_;
 };
 
 // The feed on its own thread: client → engine → take sink.
@@ -285,7 +348,7 @@ public:
         } else {
             engine_ = std::make_unique<live::Engine>(layout_, rate_, o.engine, nullptr, clock_);
         }
-        sink_ = std::make_unique<TakeSink>(rate_);
+        sink_ = std::make_unique<TakeSink>(rate_, layout_);
         // A voice start comes vad_start_s (and a window, a poll) after the onset it dates.
         sink_->set_pre_roll(o.pre_roll_s > 0 ? o.pre_roll_s + (o.vad ? o.vad_start_s : 0) + 0.25 : 0);
         engine_->add_sink(sink_.get());
@@ -302,6 +365,8 @@ public:
                     if (client_->finished()) break;
                     continue;
                 }
+                // A restarted server continues the take as a new segment (as `record` does).
+                if (client_->restarted()) sink_->note_restart();
                 if (next->size() != layout_.size()) continue;  // a changed layout is not recorded
                 engine_->process(*next);
             }
@@ -481,6 +546,8 @@ json take_json(const TakeRecord& t, double rate, const std::string& feed, const 
               {"marks_s", t.marks_s},
               {"retaken", false}};
     if (!t.audio_error.empty()) j["audio_error"] = t.audio_error;
+    j["audio_short"] = t.audio_short;
+    j["audio_expected"] = t.audio_expected;
     if (!t.video.empty() || !t.video_error.empty())
         j["video"] = {{"file", t.video.filename().string()}, {"table", t.video_table.filename().string()},
                       {"frames", t.video_frames}, {"dropped", t.video_dropped}, {"error", t.video_error}};
@@ -637,6 +704,103 @@ private:
     std::thread thread_;  // last: starts once the rest is built
 };
 
+// What a killed earlier run left in the folder, made whole again: a take cut short mid-take
+// (its sidecar still says "partial") keeps what reached the disk — the C3D is rewritten whole,
+// the WAV's header is set from its length, the sidecar says so — and stays listed under its
+// prompt, which stays pending (a partial take is no take of the prompt); a take written but
+// not yet in session.json is added to it. Returns the kept whole takes that have no labels
+// yet (the labelling of a take runs after it is written, so a kill can come first).
+std::vector<TakeRecord> recover_takes(const fs::path& dir, State& state, std::vector<std::string>* recovered,
+                                      const std::function<void(const std::string&)>& warn) {
+    const std::string suffix = ".take.json";
+    std::vector<fs::path> sidecars;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+        const std::string n = e.path().filename().string();
+        if (n.size() > suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0)
+            sidecars.push_back(e.path());
+    }
+    std::sort(sidecars.begin(), sidecars.end());
+    std::vector<TakeRecord> unlabelled;
+    for (const fs::path& side : sidecars) {
+        json j;
+        try {
+            j = replay::read_json_file(side);
+        } catch (const Error& e) {
+            warn(std::string(e.what()) + " (left as it is)");
+            continue;
+        }
+        if (!j.is_object()) continue;
+        const std::string name = side.filename().string().substr(0, side.filename().string().size() - suffix.size());
+        const std::string text = j.value("text", "");
+        PromptState* p = nullptr;
+        const int k = j.value("prompt", -1);
+        if (k >= 0 && k < static_cast<int>(state.prompts.size()) && state.prompts[static_cast<size_t>(k)].text == text)
+            p = &state.prompts[static_cast<size_t>(k)];
+        for (size_t i = 0; i < state.prompts.size() && !p; ++i)
+            if (state.prompts[i].text == text) p = &state.prompts[i];
+        if (!p) continue;  // a take of other prompts
+        TakeRecord t;
+        t.name = name;
+        t.prompt = static_cast<int>(p - state.prompts.data());
+        t.text = text;
+        t.c3d = dir / (name + ".c3d");
+        t.wav = dir / (name + ".wav");
+        t.sidecar = side;
+        t.audio_error = j.value("audio_error", "");
+        t.partial = j.value("partial", false);
+        const bool listed = std::find(p->takes.begin(), p->takes.end(), name) != p->takes.end();
+        if (t.partial && !j.value("recovered", false)) {
+            Take take;
+            try {
+                replay::C3dReadOptions ro;
+                ro.warn = [](const std::string&) {};
+                if (fs::exists(t.c3d)) take = replay::read_c3d(t.c3d, ro);
+            } catch (const Error&) {
+                take = Take{};
+            }
+            if (take.frame_count() == 0) {
+                for (const fs::path& f : {t.c3d, t.wav, t.sidecar}) fs::remove(f, ec);
+                warn("take " + name + " was cut short before any frame reached the disk (the session was killed); removed");
+                if (listed) p->takes.erase(std::find(p->takes.begin(), p->takes.end(), name));
+                continue;
+            }
+            std::int64_t samples = 0;
+            if (fs::exists(t.wav)) {
+                try {
+                    samples = replay::repair_wav_header(t.wav);
+                } catch (const Error& e) {
+                    t.audio_error = std::string("the sound could not be recovered: ") + e.what();
+                }
+            } else {
+                t.audio_error = "no sound reached the disk";
+            }
+            take.first_frame = 1;
+            take.metadata["prompt"] = text;
+            take.metadata["source"] = "mofrag session (recovered, partial)";
+            replay::replace_file_bytes(t.c3d, replay::write_c3d_bytes(take));
+            j["frames"] = take.frame_count();
+            j["audio_samples"] = samples;
+            j["recovered"] = true;
+            if (!t.audio_error.empty()) j["audio_error"] = t.audio_error;
+            replay::replace_file_bytes(side, j.dump(2) + "\n");
+            warn("take " + name + " was cut short (the session was killed while recording it): " +
+                 std::to_string(take.frame_count()) + " frames and " + std::to_string(samples) +
+                 " audio samples recovered, kept marked partial");
+            recovered->push_back(name);
+        } else if (!listed) {
+            recovered->push_back(name);
+        }
+        if (!listed) {
+            p->takes.push_back(name);
+            if (!t.partial && p->status == "pending") p->status = "recorded";
+        }
+        if (!t.partial && !j.value("retaken", false) && fs::exists(t.wav) && !fs::exists(align::label_files(t.wav).json))
+            unlabelled.push_back(t);
+    }
+    return unlabelled;
+}
+
 // The session's command for a pedal's button.
 std::string trigger_command(hardware::TriggerAction a) {
     switch (a) {
@@ -697,11 +861,32 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     std::error_code ec;
     fs::create_directories(o.corpus, ec);
     if (!fs::is_directory(o.corpus)) throw IoError(o.corpus, "cannot create the corpus folder" + (ec ? ": " + ec.message() : std::string()));
+    // One session per folder: a second process would pick the same take names and overwrite
+    // the state file under the first. Held until the session returns (the kernel drops it if
+    // the process dies).
+    const replay::OutputLock folder_lock = replay::OutputLock::acquire(o.corpus, "session folder", /*is_folder=*/true);
     const fs::path state_file = o.corpus / "session.json";
     SessionSummary sum;
     State state = load_state(state_file, prompts, &sum.resumed);
     sum.prompts = static_cast<int>(prompts.size());
     auto save = [&] { replay::replace_file_bytes(state_file, state_json(state, o.prompts).dump(2) + "\n"); };
+    const std::vector<TakeRecord> unlabelled = recover_takes(o.corpus, state, &sum.recovered, warn);
+    if (!sum.recovered.empty()) save();
+    // Labelling runs from here: the takes a killed run wrote but did not label go first.
+    std::unique_ptr<Labeller> labeller;
+    if (o.label) {
+        labeller = std::make_unique<Labeller>(o.labelling, ui, warn);
+        for (const TakeRecord& t : unlabelled) {
+            ui("  labelling " + t.name + " (written in an earlier run, not labelled)");
+            labeller->add(t);
+        }
+    }
+    auto finish_labelling = [&] {
+        if (!labeller) return;
+        labeller->finish();
+        sum.labelled = labeller->labelled();
+        sum.flagged = labeller->flagged();
+    };
     auto count = [&] {
         sum.recorded = static_cast<int>(std::count_if(state.prompts.begin(), state.prompts.end(),
                                                       [](const PromptState& p) { return p.status == "recorded"; }));
@@ -714,6 +899,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     count();
     if (cur < 0) {
         ui("every prompt is recorded or skipped; nothing to do");
+        finish_labelling();
         return sum;
     }
 
@@ -766,8 +952,6 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     if (o.monitor && !feed.face_note().empty()) warn("the monitor shows markers only: " + feed.face_note());
     save();
 
-    std::unique_ptr<Labeller> labeller;
-    if (o.label) labeller = std::make_unique<Labeller>(o.labelling, ui, warn);
     Commands commands(input);
     Vad vad(o, *audio);
     std::uint64_t disconnects0 = 0;
@@ -805,15 +989,63 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         panel_view = std::move(v);
     };
     std::string video_name;  // the take the video is being recorded for
+    // The take being recorded: its name (reserved at its start by the sidecar that says
+    // "partial" until the take is whole), and its sound as it is written.
+    TakeRecord live_take;
+    replay::WavStreamWriter take_wav;
+    std::int64_t wav_next = 0;     // next sample frame of `audio` to write
+    std::string take_write_error;  // why writing the take's sound failed ("" if it did not)
+    auto provisional_sidecar = [&](const TakeRecord& t) {
+        json j = {{"version", 1},          {"name", t.name},  {"prompt", t.prompt},
+                  {"text", t.text},        {"feed", feed.address()}, {"rate_hz", rate},
+                  {"audio", sum.audio_source}, {"audio_rate", t.audio_rate}, {"audio_offset_s", t.audio_offset_s},
+                  {"motion_start_s", t.motion_start_s}, {"partial", true}, {"retaken", false}};
+        replay::replace_file_bytes(t.sidecar, j.dump(2) + "\n");
+    };
+    // Writes the sound captured since the last call into NAME.wav, from the take's first
+    // frame on (once it is known): a killed session loses at most the last poll of it.
+    auto pump_audio = [&] {
+        if (!take_write_error.empty() || !audio->error().empty()) return;
+        try {
+            if (!take_wav.is_open()) {
+                const auto first = feed.sink().first_receive_s();
+                if (!first) return;
+                live_take.motion_start_s = feed.sink().first_frame_time_s(*first);
+                wav_next = audio->frame_at(live_take.motion_start_s);
+                live_take.audio_rate = audio->rate();
+                live_take.audio_offset_s = audio->time_of(wav_next) - live_take.motion_start_s;
+                take_wav.open(live_take.wav, audio->rate(), audio->channels());
+                provisional_sidecar(live_take);
+            }
+            const std::int64_t n = audio->frames();
+            if (n <= wav_next) return;
+            const std::vector<std::int16_t> pcm = audio->samples(wav_next, n);
+            const std::int64_t got = static_cast<std::int64_t>(pcm.size()) / audio->channels();
+            take_wav.append(pcm.data(), got);
+            wav_next += got;
+        } catch (const Error& e) {
+            take_write_error = e.what();
+        }
+    };
     // Starts a take `pre_roll_s` before clock time `at_s` (the command; a voice's onset).
     auto start_take = [&](double at_s) {
         if (!audio->error().empty()) throw Error(audio->error());
+        live_take = TakeRecord{};
+        live_take.name = take_name(o.corpus, cur);
+        live_take.prompt = cur;
+        live_take.text = state.prompts[static_cast<size_t>(cur)].text;
+        live_take.c3d = o.corpus / (live_take.name + ".c3d");
+        live_take.wav = o.corpus / (live_take.name + ".wav");
+        live_take.sidecar = o.corpus / (live_take.name + ".take.json");
+        take_write_error.clear();
+        wav_next = 0;
+        provisional_sidecar(live_take);
         if (video) {
-            video_name = take_name(o.corpus, cur);
+            video_name = live_take.name;
             video->start(o.corpus / (video_name + ".c3d"));
             if (!video->note().empty()) warn(video->note());
         }
-        feed.sink().start(at_s - o.pre_roll_s);
+        feed.sink().start(live_take.c3d, at_s - o.pre_roll_s);
         marks.clear();
         take_started_s = at_s;
         disconnects0 = feed.disconnects();
@@ -821,41 +1053,52 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         recording = true;
         ui("  recording …");
     };
-    // Stops the take and writes it; returns false if the take held no frame.
+    // Stops the take and writes it whole; returns false if the take held no frame.
     auto stop_take = [&]() -> bool {
         recording = false;
-        std::vector<MarkerFrame> got = feed.sink().stop();
+        const SinkTake got = feed.sink().stop();
         if (video) video->stop();
-        const bool dropped = stalled || feed.disconnects() != disconnects0;
+        try {
+            take_wav.close();
+        } catch (const Error& e) {
+            if (take_write_error.empty()) take_write_error = e.what();
+        }
+        const bool dropped = stalled || feed.disconnects() != disconnects0 || got.file.segments > 1;
         auto& p = state.prompts[static_cast<size_t>(cur)];
-        if (got.empty()) {
+        TakeRecord t = live_take;
+        auto remove_take = [&](const std::vector<fs::path>& more) {
+            for (const fs::path& f : {t.c3d, t.wav, t.sidecar}) fs::remove(f, ec);
+            for (const fs::path& f : more)
+                if (!f.empty()) fs::remove(f, ec);
+        };
+        if (!got.error.empty() || !take_write_error.empty()) {
             if (video) video->discard();
+            remove_take({});
+            throw Error(!got.error.empty() ? got.error : take_write_error);
+        }
+        if (got.file.received == 0) {
+            if (video) video->discard();
+            remove_take({});
             warn("no frame arrived from " + feed.address() + " during the take; nothing written");
             return false;
         }
-        TakeRecord t;
-        t.name = take_name(o.corpus, cur);
-        t.prompt = cur;
-        t.text = p.text;
-        t.c3d = o.corpus / (t.name + ".c3d");
-        t.wav = o.corpus / (t.name + ".wav");
-        t.sidecar = o.corpus / (t.name + ".take.json");
-        t.received = static_cast<std::int64_t>(got.size());
+        t.received = got.appended;
         t.feed_dropped = dropped;
-        t.motion_start_s = feed.sink().first_frame_time_s(got.front().receive_time_s);
+        t.motion_start_s = feed.sink().first_frame_time_s(got.first_receive_s);
         t.pre_roll_s = std::max(0.0, take_started_s - t.motion_start_s);
-        // Frames by number: numbers never received become occluded frames.
+        // The frames as the recorder wrote them: numbers never received are occluded frames,
+        // a restarted feed's frames follow its outage (occluded) as a new segment.
         Take take;
-        take.layout = feed.layout();
-        take.rate_hz = rate;
-        const std::int64_t first = got.front().index;
-        std::int64_t last = first;
-        for (const auto& f : got) last = std::max(last, f.index);
+        try {
+            replay::C3dReadOptions ro;
+            ro.warn = [](const std::string&) {};
+            take = replay::read_c3d(t.c3d, ro);
+        } catch (const Error&) {
+            if (video) video->discard();
+            remove_take({});
+            throw;
+        }
         take.first_frame = 1;
-        take.frames.assign(static_cast<size_t>(last - first + 1), MarkerFrame(take.layout.size()));
-        for (std::int64_t k = 0; k <= last - first; ++k) take.frames[static_cast<size_t>(k)].index = first + k;
-        for (const auto& f : got)
-            if (f.index >= first) take.frames[static_cast<size_t>(f.index - first)] = f;
         t.frames = take.frame_count();
         for (double m : marks) {
             t.marks_s.push_back(std::max(0.0, m - t.motion_start_s));
@@ -873,11 +1116,13 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         std::vector<std::int16_t> pcm = audio->samples(a0, a0 + want);
         t.audio_rate = ar;
         t.audio_samples = static_cast<std::int64_t>(pcm.size()) / audio->channels();
+        t.audio_expected = want;
         t.audio_offset_s = audio->time_of(a0) - t.motion_start_s;
         if (!audio->error().empty())
             t.audio_error = audio->error();
         else if (t.audio_samples == 0)
             t.audio_error = "no audio was captured during the take";
+        t.audio_short = t.audio_error.empty() && t.audio_samples < want;
         if (t.audio_samples > 0) {
             const Audio sound = capture::to_audio(pcm, ar, audio->channels());
             take.analog = replay::audio_as_analog(sound, rate, t.frames);
@@ -899,13 +1144,20 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
                 t.video = vr.file;
                 t.video_table = tv.table;
             }
-            replay::write_file_bytes(t.c3d, c3d_bytes);
-            if (t.audio_samples > 0) replay::write_wav_s16(t.wav, pcm, ar, audio->channels());
-            replay::write_file_bytes(t.sidecar, take_json(t, rate, feed.address(), sum.audio_source).dump(2) + "\n");
-        } catch (const Error&) {
-            for (const fs::path& f : {t.c3d, t.wav, t.sidecar, t.video, t.video_table, vr.file})
-                if (!f.empty()) fs::remove(f, ec);
-            throw;
+            // Each file is replaced whole: the take as recorded stays until its final form is on disk.
+            replay::replace_file_bytes(t.c3d, c3d_bytes);
+            if (t.audio_samples > 0) {
+                const fs::path tmp = t.wav.string() + ".tmp";
+                replay::write_wav_s16(tmp, pcm, ar, audio->channels());
+                fs::rename(tmp, t.wav);
+            } else {
+                fs::remove(t.wav, ec);
+            }
+            replay::replace_file_bytes(t.sidecar, take_json(t, rate, feed.address(), sum.audio_source).dump(2) + "\n");
+        } catch (const std::exception& e) {
+            remove_take({t.video, t.video_table, vr.file, t.wav.string() + ".tmp"});
+            if (dynamic_cast<const Error*>(&e)) throw;
+            throw IoError(t.wav, e.what());
         }
         if (!p.takes.empty() && p.status == "recorded") {
             mark_retaken(o.corpus, p.takes.back(), t.name);
@@ -915,9 +1167,16 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         p.status = "recorded";
         save();
         sum.takes.push_back(t);
+        if (t.audio_short) ++sum.audio_short;
         ui("  wrote " + t.name + ": " + std::to_string(t.frames) + " frames, " + std::to_string(t.audio_samples) +
            " audio samples" + (t.feed_dropped ? " (feed dropped during the take: marked)" : ""));
         if (t.feed_dropped) warn("feed " + feed.address() + " dropped during take " + t.name + " (kept, marked feed_dropped)");
+        if (t.audio_short) {
+            char gap[32];
+            std::snprintf(gap, sizeof gap, "%.2f", static_cast<double>(want - t.audio_samples) / ar);
+            warn("take " + t.name + ": the sound ends " + gap + " s before the take (" + std::to_string(t.audio_samples) +
+                 " of " + std::to_string(want) + " samples; kept, marked audio_short)");
+        }
         if (!t.video_error.empty()) warn("take " + t.name + " video: " + t.video_error);
         else if (t.video_dropped > 0)
             warn("take " + t.name + " video: " + std::to_string(t.video_dropped) + " frame(s) dropped (the encoder fell behind)");
@@ -980,6 +1239,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             publish_panel();
             panel_t = clock.now_s();
         }
+        if (recording) pump_audio();
         std::optional<std::string> cmd;
         if (!external.empty()) {
             cmd = external.front();
@@ -1069,11 +1329,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     state.current = std::max(cur, 0);
     save();
     count();
-    if (labeller) {
-        labeller->finish();
-        sum.labelled = labeller->labelled();
-        sum.flagged = labeller->flagged();
-    }
+    finish_labelling();
     feed.stop();
     return sum;
 }
@@ -1092,6 +1348,8 @@ std::string summary_json(const SessionSummary& s) {
     j["labelled"] = s.labelled;
     j["flagged"] = s.flagged;
     j["added"] = s.added;
+    j["audio_short"] = s.audio_short;
+    j["recovered"] = s.recovered;
     j["takes"] = json::array();
     for (const auto& t : s.takes)
         j["takes"].push_back({{"name", t.name},
@@ -1105,6 +1363,8 @@ std::string summary_json(const SessionSummary& s) {
                               {"audio_offset_s", t.audio_offset_s},
                               {"pre_roll_s", t.pre_roll_s},
                               {"feed_dropped", t.feed_dropped},
+                              {"audio_short", t.audio_short},
+                              {"audio_expected", t.audio_expected},
                               {"video_frames", t.video_frames},
                               {"video_dropped", t.video_dropped},
                               {"c3d", replay::json_path(t.c3d)}});

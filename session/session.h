@@ -77,6 +77,14 @@ struct TakeRecord {
     /// C3D events labelled "Mark" and into the sidecar.
     std::vector<double> marks_s;
     std::string audio_error;          ///< why there is no sound (the take is then markers only)
+    /// The sound ran out before the take did (a rehearsal WAV shorter than the take, a device
+    /// that stopped delivering): audio_samples < audio_expected. Marked in the sidecar
+    /// ("audio_short") and warned about; the WAV holds what there was.
+    bool audio_short = false;
+    std::int64_t audio_expected = 0;  ///< sample frames the take's length asks for
+    /// The session was killed while recording the take: NAME.c3d and NAME.wav hold what
+    /// reached the disk (all but the last second at most), recovered on the next run.
+    bool partial = false;
     std::filesystem::path video, video_table;  ///< NAME.mp4 and NAME.video.json (empty: no video)
     std::int64_t video_frames = 0;    ///< frames in the video
     std::int64_t video_dropped = 0;   ///< frames the encoder could not keep up with
@@ -167,6 +175,10 @@ struct SessionSummary {
     int labelled = 0;                 ///< takes labelled in this run
     int flagged = 0;                  ///< of those, flagged as not matching their prompt
     int added = 0;                    ///< takes added to the `add_to` corpus
+    int audio_short = 0;              ///< takes written in this run whose sound ran out early
+    /// Takes of a killed earlier run found on resume: cut short mid-take (kept, marked
+    /// partial) or written but not yet in session.json.
+    std::vector<std::string> recovered;
 };
 
 /// The prompts of a file. Throws IoError (missing / unreadable), Error (no prompt in it).

@@ -624,3 +624,328 @@ TEST(Session, ReferenceVideoIsRecordedWithEachTake) {
 
 }  // namespace
 }  // namespace mofrag
+
+namespace mofrag {
+namespace {
+
+// `mofrag session ARGS` in the background, driven by `script` (READY as in piped): its pid
+// (for kill -9), the files its stdout and stderr go to, and the file its exit code goes to.
+struct Background {
+    int pid = -1;
+    fs::path out, err, rc;
+};
+
+Background start_session(const std::string& script, const std::string& args, const std::string& env = "") {
+    const auto dir = test::temp_dir("session_bg");
+    Background b{-1, dir / "out", dir / "err", dir / "rc"};
+    std::string s = script;
+    const std::string wait =
+        "until cat " + b.out.string() + " " + b.err.string() + " 2>/dev/null | grep -q 'prompt '; do sleep 0.05; done";
+    for (auto at = s.find("READY"); at != std::string::npos; at = s.find("READY")) s.replace(at, 5, wait);
+    const fs::path pid = dir / "pid";
+    // `sh -c 'echo $$ …; exec …'`: the pid written is the session's own.
+    const std::string session = "sh -c 'echo $$ > " + pid.string() + "; exec env " + env + " " +
+                                test::mofrag_binary().string() + " session " + args + "'";
+    test::run_command("{ (" + s + ") | " + session + " > " + b.out.string() + " 2> " + b.err.string() + "; echo $? > " +
+                      b.rc.string() + "; } < /dev/null > /dev/null 2>&1 &");
+    for (int i = 0; i < 200 && b.pid <= 0; ++i) {
+        b.pid = std::atoi(test::read_file(pid).c_str());
+        if (b.pid <= 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return b;
+}
+
+// Waits until `file` holds `text` (polled every 10 ms); false after timeout_s.
+bool wait_for_text(const fs::path& file, const std::string& text, double timeout_s) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < until) {
+        if (test::read_file(file).find(text) != std::string::npos) return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+}
+
+// The exit code of a background session, or -1 if it did not end within timeout_s.
+int wait_session(const Background& b, double timeout_s) {
+    if (!wait_for_text(b.rc, "\n", timeout_s)) return -1;
+    return std::atoi(test::read_file(b.rc).c_str());
+}
+
+// kill -9, and wait until the process is gone (its files and locks closed by the kernel).
+void kill9(const Background& b) {
+    ASSERT_GT(b.pid, 0);
+    ::kill(b.pid, SIGKILL);
+    wait_session(b, 10);
+}
+
+// The frames of `got` that are source rows from `k0` on, in order (the source looping).
+std::int64_t matching_run(const Take& src, const Take& got, std::int64_t from, std::int64_t k0) {
+    std::int64_t n = 0;
+    for (std::int64_t i = from; i < got.frame_count(); ++i, ++n) {
+        const MarkerFrame& s = src.frames[static_cast<size_t>((k0 + n) % src.frame_count())];
+        const MarkerFrame& g = got.frames[static_cast<size_t>(i)];
+        if (!(s.state == g.state && s.P == g.P)) break;
+    }
+    return n;
+}
+
+bool all_occluded(const MarkerFrame& f) {
+    return std::all_of(f.state.begin(), f.state.end(), [](SampleState s) { return s == SampleState::Occluded; });
+}
+
+// Frames of `got` that are source row k0 + i (the source looping) or, for a frame number never
+// received, occluded; returns how many are source rows, or -1 if any frame is neither.
+std::int64_t rows_in_order(const Take& src, const Take& got, std::int64_t k0) {
+    std::int64_t rows = 0;
+    for (std::int64_t i = 0; i < got.frame_count(); ++i) {
+        const MarkerFrame& s = src.frames[static_cast<size_t>((k0 + i) % src.frame_count())];
+        const MarkerFrame& g = got.frames[static_cast<size_t>(i)];
+        if (s.state == g.state && s.P == g.P) ++rows;
+        else if (!all_occluded(g)) return -1;
+    }
+    return rows;
+}
+
+std::vector<std::int16_t> pcm_of(const Audio& a) {
+    std::vector<std::int16_t> w;
+    for (float v : a.samples) w.push_back(static_cast<std::int16_t>(std::lrint(v * 32768.f)));
+    return w;
+}
+
+// True if `w` is a run of `src`'s samples.
+bool is_run_of(const std::vector<std::int16_t>& w, const std::vector<std::int16_t>& src) {
+    return !w.empty() && std::search(src.begin(), src.end(), w.begin(), w.end()) != src.end();
+}
+
+// An --audio-in recording with no samples is a bad file: exit 1, one line naming it (not a
+// usage error).
+TEST(Session, EmptyAudioInIsABadFileNamedInOneLine) {
+    const auto dir = test::temp_dir("session_emptywav");
+    Audio none;
+    none.sample_rate = 16000;
+    replay::write_wav(dir / "empty.wav", none);
+    test::write_file(dir / "p.txt", "hello\n");
+    const auto r = session("echo q", "--no-label --feed 127.0.0.1:1 --corpus " + (dir / "c").string() + " --prompts " +
+                                         (dir / "p.txt").string() + " --audio-in " + (dir / "empty.wav").string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("mofrag: " + (dir / "empty.wav").string() + ": "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("empty"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+// A second session on a folder another session is writing is refused with one line; the
+// first records its take as if alone.
+TEST(Session, ASecondSessionOnTheSameFolderIsRefusedAndTheFirstIsUnharmed) {
+    const Source& src = source();
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_lock");
+    test::write_file(dir / "p.txt", "first prompt\nsecond prompt\n");
+    const std::string args = "--no-label --corpus " + (dir / "c").string() + " --prompts " + (dir / "p.txt").string() +
+                             " --audio-in " + src.wav.string() + " --json";
+    const Background first = start_session("READY; echo; sleep 6; echo; echo q", "--feed " + server.feed() + " " + args);
+    ASSERT_TRUE(wait_for_text(first.err, "recording", 15)) << test::read_file(first.err);
+    Server other(src.c3d, "--loop");
+    const auto second = session("echo; sleep 0.3; echo; echo q", "--feed " + other.feed() + " " + args);
+    EXPECT_EQ(second.exit_code, 1) << second.err;
+    EXPECT_EQ(std::count(second.err.begin(), second.err.end(), '\n'), 1) << second.err;
+    EXPECT_NE(second.err.find("being written by another mofrag process"), std::string::npos) << second.err;
+    EXPECT_NE(second.err.find((dir / "c").string()), std::string::npos) << second.err;
+    ASSERT_FALSE(fs::exists(first.rc)) << "the first session ended before the second began: the case is not the one tested";
+    ASSERT_EQ(wait_session(first, 30), 0) << test::read_file(first.err);
+    const json j = json::parse(test::read_file(first.out));
+    ASSERT_EQ(j["takes"].size(), 1u);
+    EXPECT_EQ(j["takes"][0]["name"], "p001_t1");
+    // About 6 s of frames (and the pre-roll), source rows in order.
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    const Take got = replay::read_c3d(dir / "c" / "p001_t1.c3d", ro);
+    EXPECT_GT(got.frame_count(), 600);
+    const std::int64_t k0 = source_row(src.take, got.frames[0]);
+    ASSERT_GE(k0, 0);
+    EXPECT_GT(rows_in_order(src.take, got, k0), got.frame_count() * 9 / 10);
+    EXPECT_FALSE(fs::exists(dir / "c" / "p001_t2.c3d"));
+    const json state = json::parse(test::read_file(dir / "c" / "session.json"));
+    EXPECT_EQ(state["prompts"][0]["takes"], json::array({"p001_t1"}));
+}
+
+// --audio-in shorter than the take: the WAV holds what there was, the take is marked
+// audio_short (sidecar, --json) and a warning says by how much.
+TEST(Session, AudioInShorterThanTheTakeIsMarkedAndWarned) {
+    const Source& src = source();
+    const auto dir = test::temp_dir("session_shortwav");
+    Audio one;  // 1 s of the source's sound
+    one.sample_rate = 16000;
+    for (std::int64_t i = 0; i < 16000; ++i) one.samples.push_back(static_cast<float>(src.pcm[static_cast<size_t>(i)]) / 32768.f);
+    replay::write_wav(dir / "one.wav", one);
+    test::write_file(dir / "p.txt", "a long prompt\nanother\n");
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    const auto r = session("READY; echo; sleep 1.8; echo; echo q",
+                           "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + (dir / "one.wav").string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u);
+    const auto& t = j["takes"][0];
+    const auto frames = t["frames"].get<std::int64_t>();
+    EXPECT_GT(frames, 200);
+    // The take is ≥ 1.8 s; the sound ends 1 s after the feed's first frame.
+    const std::int64_t expected = std::llround(frames * 16000.0 / 120);
+    EXPECT_EQ(t["audio_expected"].get<std::int64_t>(), expected);
+    EXPECT_LT(t["audio_samples"].get<std::int64_t>(), expected - 16000 / 2);
+    EXPECT_TRUE(t["audio_short"].get<bool>()) << t.dump();
+    EXPECT_EQ(j["audio_short"], 1);
+    const json side = json::parse(test::read_file(dir / "c" / "p001_t1.take.json"));
+    EXPECT_TRUE(side["audio_short"].get<bool>());
+    EXPECT_EQ(side["audio_samples"], t["audio_samples"]);
+    const Audio wav = replay::read_wav(dir / "c" / "p001_t1.wav");
+    EXPECT_EQ(static_cast<std::int64_t>(wav.samples.size()), t["audio_samples"].get<std::int64_t>());
+    EXPECT_TRUE(is_run_of(pcm_of(wav), pcm_of(one)));
+    EXPECT_NE(r.err.find("mofrag: warning: take p001_t1: the sound ends "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("marked audio_short"), std::string::npos) << r.err;
+}
+
+// A server restarted on the same port mid-take: the take goes on as `record`'s does — the
+// first server's frames, the outage as occluded frames, then the restarted server's frames
+// from its frame 0 — with the sound over all of it, and is marked feed_dropped.
+TEST(Session, FeedRestartedMidTakeContinuesTheTakeAfterTheOutage) {
+    const Source& src = source();
+    const auto dir = test::temp_dir("session_restart");
+    Audio longer;  // 8 s: the source's sound twice
+    longer.sample_rate = 16000;
+    for (int rep = 0; rep < 2; ++rep)
+        for (std::int16_t v : src.pcm) longer.samples.push_back(static_cast<float>(v) / 32768.f);
+    replay::write_wav(dir / "long.wav", longer);
+    test::write_file(dir / "p.txt", "across a restart\nanother\n");
+    Server a(src.c3d);
+    ASSERT_GT(a.port, 0);
+    const std::string bin = test::mofrag_binary().string();
+    const fs::path b_log = dir / "serve_b.log", b_pid = dir / "serve_b.pid";
+    // Server A stops 1.2 s into the take; server B comes up on its port 0.4 s later and
+    // serves the take from its frame 0 again.
+    const std::string script = "READY; echo; sleep 1.2; kill " + std::to_string(a.pid) + "; sleep 0.4; " + bin + " serve " +
+                               src.c3d.string() + " --port " + std::to_string(a.port) + " --wait-client > " +
+                               b_log.string() + " 2>&1 & echo $! > " + b_pid.string() + "; sleep 3; echo; echo q";
+    const auto r = session(script, "--no-label --feed " + a.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                                       (dir / "p.txt").string() + " --audio-in " + (dir / "long.wav").string() + " --json");
+    const int pid_b = std::atoi(test::read_file(b_pid).c_str());
+    if (pid_b > 0) ::kill(pid_b, SIGTERM);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_NE(test::read_file(b_log).find("127.0.0.1:"), std::string::npos) << test::read_file(b_log);
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u) << r.out;
+    const auto& t = j["takes"][0];
+    EXPECT_TRUE(t["feed_dropped"].get<bool>());
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    const Take got = replay::read_c3d(dir / "c" / "p001_t1.c3d", ro);
+    ASSERT_EQ(got.frame_count(), t["frames"].get<std::int64_t>());
+    // Server A's frames: source rows from k0 on.
+    const std::int64_t k0 = source_row(src.take, got.frames[0]);
+    ASSERT_GE(k0, 0);
+    const std::int64_t n1 = matching_run(src.take, got, 0, k0);
+    EXPECT_GT(n1, 120) << "server A's part of the take";
+    // The outage: occluded frames.
+    std::int64_t at = n1, outage = 0;
+    while (at < got.frame_count() && all_occluded(got.frames[static_cast<size_t>(at)])) ++at, ++outage;
+    EXPECT_GE(outage, 1) << "the outage must be marked";
+    // Server B's frames: source rows 0, 1, 2, … to the take's end.
+    const std::int64_t n2 = matching_run(src.take, got, at, 0);
+    std::printf("restart: %lld frames of server A, %lld outage frames, %lld of server B\n", static_cast<long long>(n1),
+                static_cast<long long>(outage), static_cast<long long>(n2));
+    EXPECT_GT(n2, 30) << "server B's frames are missing";
+    EXPECT_EQ(at + n2, got.frame_count());
+    EXPECT_EQ(t["received"].get<std::int64_t>(), n1 + n2);
+    // The sound covers the whole take, both sides of the outage.
+    EXPECT_EQ(t["audio_samples"].get<std::int64_t>(), std::llround(got.frame_count() * 16000.0 / 120));
+    EXPECT_FALSE(t["audio_short"].get<bool>());
+    const Audio wav = replay::read_wav(dir / "c" / "p001_t1.wav");
+    EXPECT_EQ(static_cast<std::int64_t>(wav.samples.size()), t["audio_samples"].get<std::int64_t>());
+    EXPECT_TRUE(is_run_of(pcm_of(wav), pcm_of(longer)));
+}
+
+// kill -9 mid-take: what the session had written as it recorded is on disk (markers and
+// sound, all but the last moments); the next run recovers it (a whole C3D, the WAV's header
+// set from its length even when a crash left it claiming no data), keeps it marked partial
+// under its prompt, and the prompt stays pending.
+TEST(Session, KilledMidTakeLeavesThePartialTakeWhichResumeRecovers) {
+    const Source& src = source();
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_kill_mid");
+    test::write_file(dir / "p.txt", "cut short\nanother\n");
+    const std::string args = "--no-label --corpus " + (dir / "c").string() + " --prompts " + (dir / "p.txt").string() +
+                             " --audio-in " + src.wav.string() + " --json";
+    const Background b = start_session("READY; echo; sleep 20", "--feed " + server.feed() + " " + args);
+    ASSERT_TRUE(wait_for_text(b.err, "recording", 15)) << test::read_file(b.err);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+    kill9(b);
+    const fs::path c3d = dir / "c" / "p001_t1.c3d", wav = dir / "c" / "p001_t1.wav";
+    ASSERT_TRUE(fs::exists(c3d)) << "nothing of the take is on disk";
+    ASSERT_TRUE(fs::exists(wav)) << "none of the take's sound is on disk";
+    // A crash between a write and its header update: the header claims no data.
+    {
+        const std::string bytes = test::read_file(wav);
+        const auto data = bytes.find("data");
+        ASSERT_NE(data, std::string::npos);
+        ASSERT_GT(bytes.size(), data + 8 + 16000 * 2) << "less than a second of sound on disk";
+        std::fstream f(wav, std::ios::in | std::ios::out | std::ios::binary);
+        const char zero[4] = {0, 0, 0, 0};
+        f.seekp(static_cast<std::streamoff>(data + 4));
+        f.write(zero, 4);
+    }
+    Server again(src.c3d, "--loop");
+    const auto r = session("echo q", "--feed " + again.feed() + " " + args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("take p001_t1 was cut short"), std::string::npos) << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_EQ(j["recovered"], json::array({"p001_t1"}));
+    // Markers: 2 s were recorded (and the pre-roll); at most the last second is lost.
+    replay::C3dReadOptions strict;
+    strict.strict = true;
+    const Take got = replay::read_c3d(c3d, strict);
+    EXPECT_GE(got.frame_count(), 120) << "more than a second lost";
+    const std::int64_t k0 = source_row(src.take, got.frames[0]);
+    ASSERT_GE(k0, 0);
+    EXPECT_GT(rows_in_order(src.take, got, k0), got.frame_count() * 9 / 10);
+    // Sound: readable again, a run of the source's samples, at least a second of it.
+    const Audio a = replay::read_wav(wav);
+    EXPECT_GE(static_cast<std::int64_t>(a.samples.size()), 16000);
+    EXPECT_TRUE(is_run_of(pcm_of(a), src.pcm));
+    const json side = json::parse(test::read_file(dir / "c" / "p001_t1.take.json"));
+    EXPECT_TRUE(side["partial"].get<bool>());
+    EXPECT_TRUE(side["recovered"].get<bool>());
+    EXPECT_EQ(side["frames"], got.frame_count());
+    EXPECT_EQ(side["audio_samples"].get<std::int64_t>(), static_cast<std::int64_t>(a.samples.size()));
+    const json state = json::parse(test::read_file(dir / "c" / "session.json"));
+    EXPECT_EQ(state["prompts"][0]["takes"], json::array({"p001_t1"}));
+    EXPECT_EQ(state["prompts"][0]["status"], "pending");
+}
+
+// kill -9 right after a take was written, before its labels were: the next run labels it.
+TEST(Session, KilledRightAfterATakeTheNextRunLabelsIt) {
+    const Source& src = source();
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_kill_after");
+    test::write_file(dir / "p.txt", "the quick brown fox jumps over the lazy dog\nthe cat sat on the mat\n");
+    const std::string args = "--corpus " + (dir / "c").string() + " --prompts " + (dir / "p.txt").string() +
+                             " --audio-in " + src.wav.string() + " --json";
+    const Background b = start_session("READY; echo; sleep 2.5; echo; sleep 20", "--feed " + server.feed() + " " + args);
+    ASSERT_TRUE(wait_for_text(b.err, "wrote p001_t1", 20)) << test::read_file(b.err);
+    kill9(b);
+    const fs::path label = dir / "c" / "p001_t1.label.json";
+    ASSERT_TRUE(fs::exists(dir / "c" / "p001_t1.wav"));
+    ASSERT_FALSE(fs::exists(label)) << "labelled before the kill: the case is not the one tested";
+    Server again(src.c3d, "--loop");
+    const auto r = session("echo q", "--feed " + again.feed() + " " + args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(json::parse(r.out)["labelled"], 1) << r.out;
+    ASSERT_TRUE(fs::exists(label)) << r.err;
+    EXPECT_EQ(json::parse(test::read_file(label))["text"], "the quick brown fox jumps over the lazy dog");
+    EXPECT_TRUE(fs::exists(dir / "c" / "p001_t1.TextGrid"));
+}
+
+}  // namespace
+}  // namespace mofrag
