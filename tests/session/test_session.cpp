@@ -812,9 +812,9 @@ TEST(Session, AudioInShorterThanTheTakeIsMarkedAndWarned) {
 TEST(Session, FeedRestartedMidTakeContinuesTheTakeAfterTheOutage) {
     const Source& src = source();
     const auto dir = test::temp_dir("session_restart");
-    Audio longer;  // 8 s: the source's sound twice
+    Audio longer;  // 12 s: the source's sound three times
     longer.sample_rate = 16000;
-    for (int rep = 0; rep < 2; ++rep)
+    for (int rep = 0; rep < 3; ++rep)
         for (std::int16_t v : src.pcm) longer.samples.push_back(static_cast<float>(v) / 32768.f);
     replay::write_wav(dir / "long.wav", longer);
     test::write_file(dir / "p.txt", "across a restart\nanother\n");
@@ -822,11 +822,12 @@ TEST(Session, FeedRestartedMidTakeContinuesTheTakeAfterTheOutage) {
     ASSERT_GT(a.port, 0);
     const std::string bin = test::mofrag_binary().string();
     const fs::path b_log = dir / "serve_b.log", b_pid = dir / "serve_b.pid";
-    // Server A stops 1.2 s into the take; server B comes up on its port 0.4 s later and
-    // serves the take from its frame 0 again.
+    // Server A stops 1.2 s into the take; server B is started on its port 0.4 s later and
+    // serves the take from its frame 0 again; the take stops 3 s after B is up.
     const std::string script = "READY; echo; sleep 1.2; kill " + std::to_string(a.pid) + "; sleep 0.4; " + bin + " serve " +
                                src.c3d.string() + " --port " + std::to_string(a.port) + " --wait-client > " +
-                               b_log.string() + " 2>&1 & echo $! > " + b_pid.string() + "; sleep 3; echo; echo q";
+                               b_log.string() + " 2>&1 & echo $! > " + b_pid.string() + "; until grep -q 127.0.0.1: " + b_log.string() +
+                               "; do sleep 0.05; done; sleep 3; echo; echo q";
     const auto r = session(script, "--no-label --feed " + a.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
                                        (dir / "p.txt").string() + " --audio-in " + (dir / "long.wav").string() + " --json");
     const int pid_b = std::atoi(test::read_file(b_pid).c_str());
