@@ -1039,13 +1039,15 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         live_take.sidecar = o.corpus / (live_take.name + ".take.json");
         take_write_error.clear();
         wav_next = 0;
-        provisional_sidecar(live_take);
         if (video) {
             video_name = live_take.name;
             video->start(o.corpus / (video_name + ".c3d"));
             if (!video->note().empty()) warn(video->note());
         }
         feed.sink().start(live_take.c3d, at_s - o.pre_roll_s);
+        // After the video and the frames have started: the sidecar's write (a sync) must not
+        // delay them.
+        provisional_sidecar(live_take);
         marks.clear();
         take_started_s = at_s;
         disconnects0 = feed.disconnects();
