@@ -102,7 +102,7 @@ void MarkerKalman::start(const Eigen::Vector3d& z) noexcept {
     consecutive_rejects_ = 0;
 }
 
-FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s) noexcept {
+FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s, double extra_var) noexcept {
     FilteredSample out;
     const double dt = dt_s > 0 && std::isfinite(dt_s) ? dt_s
                       : options_.default_dt_s > 0     ? options_.default_dt_s
@@ -131,6 +131,7 @@ FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s) noexc
         const State xp = F * x_;
         const Mat Pp = F * P_ * F.transpose() + Q;
         const double r = options_.measurement_sigma_mm * options_.measurement_sigma_mm;
+        const double gate_extra = extra_var > 0 && std::isfinite(extra_var) ? extra_var : 0.0;
         if (!have_z) {
             ++gap_;
             if (gap_ > options_.max_predict_frames) {
@@ -148,7 +149,7 @@ FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s) noexc
         } else {
             const double S = Pp(0, 0) + r;
             const Eigen::Vector3d nu = z->transpose() - xp.row(0);
-            const double d2 = nu.squaredNorm() / S;
+            const double d2 = nu.squaredNorm() / (S + gate_extra);
             out.innovation_sigmas = std::sqrt(d2);
             const double g = options_.gate_sigmas;
             if (g > 0 && d2 > g * g) {
@@ -196,6 +197,32 @@ FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s) noexc
     out.position_sigma_mm = std::sqrt(std::max(0.0, P_(0, 0)));
     smooth_lag();
     return out;
+}
+
+FilteredSample MarkerKalman::veto(double dt_s) noexcept {
+    const int keep = consecutive_rejects_;
+    FilteredSample out = update(nullptr, dt_s);
+    consecutive_rejects_ = keep;
+    if (out.result == StepResult::Predicted) {
+        out.state = SampleState::Rejected;
+        out.result = StepResult::Rejected;
+        ++rejected_;
+    }
+    return out;
+}
+
+bool MarkerKalman::predicted(double dt_s, Eigen::Vector3d* p, double* S) const noexcept {
+    if (!tracking_) return false;
+    const double dt = dt_s > 0 && std::isfinite(dt_s) ? dt_s
+                      : options_.default_dt_s > 0     ? options_.default_dt_s
+                                                      : 0.01;
+    Mat F, Q;
+    transition(dt, &F, &Q);
+    const State xp = F * x_;
+    const Mat Pp = F * P_ * F.transpose() + Q;
+    *p = xp.row(0).transpose();
+    *S = Pp(0, 0) + options_.measurement_sigma_mm * options_.measurement_sigma_mm;
+    return true;
 }
 
 void MarkerKalman::push_history(const Mat& F, bool valid, bool restart) noexcept {
@@ -261,15 +288,28 @@ void FilterBank::reset() noexcept {
 }
 
 void FilterBank::update(const MarkerFrame& in, double dt_s, MarkerFrame* out,
-                        Eigen::VectorXf* innovation) noexcept {
+                        Eigen::VectorXf* innovation, const std::vector<char>* veto,
+                        const Eigen::VectorXd* extra_var) noexcept {
     const int n = std::min({markers(), in.size(), out->size()});
     const bool write_innov = innovation != nullptr && innovation->size() >= n;
+    const int nv = veto ? std::min(n, static_cast<int>(veto->size())) : 0;
     for (int i = 0; i < n; ++i) {
         const SampleState s = in.state[static_cast<size_t>(i)];
         const bool meas = s == SampleState::Measured || s == SampleState::Filled;
+        if (meas && i < nv && (*veto)[static_cast<size_t>(i)]) {
+            const FilteredSample r = filters_[static_cast<size_t>(i)].veto(dt_s);
+            out->P.row(i) = r.p.transpose();
+            out->state[static_cast<size_t>(i)] = r.state;
+            out->residual[i] = 0.0f;
+            if (write_innov) (*innovation)[i] = 0.0f;
+            ++counts_.rejected;
+            ++counts_.vetoed;
+            continue;
+        }
         Eigen::Vector3d z;
         if (meas) z = in.P.row(i).transpose();
-        const FilteredSample r = filters_[static_cast<size_t>(i)].update(meas ? &z : nullptr, dt_s);
+        const double extra = extra_var && i < extra_var->size() ? (*extra_var)[i] : 0.0;
+        const FilteredSample r = filters_[static_cast<size_t>(i)].update(meas ? &z : nullptr, dt_s, extra);
         out->P.row(i) = r.p.transpose();
         // A filled input stays marked as filled once filtered: the monitor and the recorder
         // must not present an estimate as a measurement.

@@ -84,8 +84,20 @@ public:
     explicit MarkerKalman(const KalmanOptions& options = {});
 
     /// One step: `z` is the measurement (mm, capture space) or nullptr if occluded;
-    /// dt_s the time since the previous step (≤ 0 → options.default_dt_s).
-    FilteredSample update(const Eigen::Vector3d* z, double dt_s) noexcept;
+    /// dt_s the time since the previous step (≤ 0 → options.default_dt_s). `extra_var`
+    /// (mm², per axis, ≥ 0): uncertainty of this measurement beyond measurement_sigma_mm
+    /// (e.g. of the head pose that took it to head space); it widens the gate only, so the
+    /// filter's smoothing stays that of its options.
+    FilteredSample update(const Eigen::Vector3d* z, double dt_s, double extra_var = 0) noexcept;
+    /// One step with a measurement judged wrong before the gate (a swapped label, a ghost,
+    /// a head-band sample the rigid fit refused): the track coasts on its prediction as
+    /// through a gap (Rejected while within max_predict_frames, then Lost), and the rejection
+    /// does not count towards reacquire_after, so a track never restarts on such a sample.
+    FilteredSample veto(double dt_s) noexcept;
+    /// Where the next step expects the marker: predicted position (mm, same space as the
+    /// measurements) and innovation variance S (mm², per axis) for a step of dt_s.
+    /// False when no track is running.
+    bool predicted(double dt_s, Eigen::Vector3d* p, double* S) const noexcept;
     /// Restarts the track (the next measurement starts it).
     void reset() noexcept;
 
@@ -137,6 +149,7 @@ struct FilterCounts {
     std::int64_t predicted = 0;  ///< samples predicted through gaps
     std::int64_t occluded = 0;   ///< samples with no estimate
     std::int64_t reacquired = 0; ///< track restarts after consecutive rejections
+    std::int64_t vetoed = 0;     ///< measurements refused before the gate (included in rejected)
 };
 
 /// All markers of a layout: one MarkerKalman per row, buffers sized at construction.
@@ -151,9 +164,19 @@ public:
     /// Measured (Filled where the input was filled), Predicted, Rejected (position =
     /// prediction) or Occluded).
     /// `innovation` (#markers, sigmas, 0 where no update) is written if non-null and sized.
+    /// `veto` (optional, #markers, non-zero = refuse): measurements judged wrong before the
+    /// gate (MarkerKalman::veto): Rejected (prediction) while the track lasts, else Occluded,
+    /// and counted as rejected and vetoed.
     /// `in` and `out` must have size() == markers(); never allocates, never throws.
+    /// `extra_var` (optional, #markers, mm² per axis): per-sample noise beyond
+    /// measurement_sigma_mm (MarkerKalman::update).
     void update(const MarkerFrame& in, double dt_s, MarkerFrame* out,
-                Eigen::VectorXf* innovation) noexcept;
+                Eigen::VectorXf* innovation, const std::vector<char>* veto = nullptr,
+                const Eigen::VectorXd* extra_var = nullptr) noexcept;
+    /// MarkerKalman::predicted of one marker.
+    bool predicted(int marker, double dt_s, Eigen::Vector3d* p, double* S) const noexcept {
+        return filters_[static_cast<size_t>(marker)].predicted(dt_s, p, S);
+    }
     /// Fixed-lag smoothed frame for the step fixed_lag_frames ago into `out` (same size;
     /// Measured where smoothed, Occluded otherwise). No-op when the lag is 0.
     void lagged(MarkerFrame* out) const noexcept;

@@ -1,5 +1,7 @@
 #include "clean/pipeline.h"
 
+#include <Eigen/LU>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -41,6 +43,13 @@ Pipeline::Pipeline(const MarkerLayout& layout, const PipelineOptions& options, c
         if (!options_.rigid.valid(&why)) throw UsageError(why);
         auto_stable_ = options_.rigid.stable.empty() && options_.auto_stable_count > 0 &&
                        static_cast<int>(options_.rigid.jig.size()) >= 3;
+        head_space_ = options_.filter && static_cast<int>(options_.rigid.jig.size()) >= 3;
+        // The band's consistency gate speaks the filter's language: the same number of
+        // sigmas, the measurement noise as the floor of each marker's residual noise.
+        if (head_space_ && options_.rigid.gate_sigmas == 0 && options_.kalman.gate_sigmas > 0) {
+            options_.rigid.gate_sigmas = options_.kalman.gate_sigmas;
+            options_.rigid.gate_floor_mm = options_.kalman.measurement_sigma_mm;
+        }
     }
     if (options_.auto_stable_frames < 1) throw UsageError("pipeline: auto_stable_frames must be >= 1");
     resize(M);
@@ -64,6 +73,15 @@ void Pipeline::resize(int markers) {
     frame_.stabilized = MarkerFrame(markers);
     frame_.lagged = MarkerFrame(markers);
     frame_.innovation_sigmas = Eigen::VectorXf::Zero(markers);
+    head_in_ = MarkerFrame(markers);
+    veto_.assign(static_cast<size_t>(markers), 0);
+    kind_.assign(static_cast<size_t>(markers), 0);
+    pred_ = Eigen::MatrixX3d::Zero(markers, 3);
+    pred_S_ = Eigen::VectorXd::Ones(markers);
+    pose_var_ = Eigen::VectorXd::Zero(markers);
+    pred_ok_.assign(static_cast<size_t>(markers), 0);
+    claims_ = Eigen::VectorXi::Constant(markers, -1);
+    pose_ring_.assign(static_cast<size_t>(options_.kalman.fixed_lag_frames + 1), PoseRecord{});
     for (int k = layout_.size() + 1; layout_.size() < markers; ++k) {
         MarkerInfo m;
         m.name = "marker" + std::to_string(k);
@@ -173,26 +191,30 @@ const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
     f.dt_s = dt;
 
     f.counts = {};
-    if (options_.filter) {
-        const FilterCounts before = filters_.counts();
-        filters_.update(f.raw, dt, &f.filtered, &f.innovation_sigmas);
-        const FilterCounts& after = filters_.counts();
-        f.counts.rejected = static_cast<int>(after.rejected - before.rejected);
-        if (options_.kalman.fixed_lag_frames > 0) {
-            filters_.lagged(&f.lagged);
-            f.lagged.index = in.index - options_.kalman.fixed_lag_frames;
-            f.lagged_valid = sequence_ >= options_.kalman.fixed_lag_frames;
-        }
-        f.totals = after;
+    if (head_space_) {
+        process_head_space(dt);
     } else {
-        f.filtered.P = f.raw.P;
-        f.filtered.state = f.raw.state;
-        f.filtered.residual = f.raw.residual;
-        f.filtered.index = f.raw.index;
-        f.filtered.source_time_s = f.raw.source_time_s;
-        f.filtered.receive_time_s = f.raw.receive_time_s;
-        f.filtered.timecode = f.raw.timecode;
-        f.innovation_sigmas.setZero();
+        if (options_.filter) {
+            const FilterCounts before = filters_.counts();
+            filters_.update(f.raw, dt, &f.filtered, &f.innovation_sigmas);
+            const FilterCounts& after = filters_.counts();
+            f.counts.rejected = static_cast<int>(after.rejected - before.rejected);
+            if (options_.kalman.fixed_lag_frames > 0) {
+                filters_.lagged(&f.lagged);
+                f.lagged.index = in.index - options_.kalman.fixed_lag_frames;
+                f.lagged_valid = sequence_ >= options_.kalman.fixed_lag_frames;
+            }
+            f.totals = after;
+        } else {
+            f.filtered.P = f.raw.P;
+            f.filtered.state = f.raw.state;
+            f.filtered.residual = f.raw.residual;
+            f.filtered.index = f.raw.index;
+            f.filtered.source_time_s = f.raw.source_time_s;
+            f.filtered.receive_time_s = f.raw.receive_time_s;
+            f.filtered.timecode = f.raw.timecode;
+            f.innovation_sigmas.setZero();
+        }
     }
     for (int i = 0; i < M; ++i) {
         switch (f.filtered.state[static_cast<size_t>(i)]) {
@@ -208,7 +230,9 @@ const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
         f.totals.occluded += f.counts.occluded;
     }
 
-    if (options_.stabilize) {
+    if (head_space_) {
+        // pose, head-space output and lagged frames came with the filter
+    } else if (options_.stabilize) {
         const RigidResult r = rigid_.update(f.filtered, &f.stabilized);
         f.head_pose = r.pose;
         f.pose_status = r.status;
@@ -251,6 +275,194 @@ const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
     f.sequence = sequence_++;
     f.process_time_s = clock_->now_s() - t0;
     return f;
+}
+
+void Pipeline::screen_labels(double dt) noexcept {
+    if (!(options_.kalman.gate_sigmas > 0)) return;
+    const double g2 = options_.kalman.gate_sigmas * options_.kalman.gate_sigmas;
+    const int M = head_in_.size();
+    for (int i = 0; i < M; ++i) {
+        Eigen::Vector3d p = Eigen::Vector3d::Zero();
+        double S = 1;
+        pred_ok_[static_cast<size_t>(i)] = filters_.predicted(i, dt, &p, &S) ? 1 : 0;
+        pred_.row(i) = p.transpose();
+        pred_S_[i] = S;
+        claims_[i] = -1;
+    }
+    // A sample outside its own gate that lies inside another marker's gate has landed on
+    // that marker's place: a ghost taking this label, or one of two exchanged labels. Inside
+    // its own gate a sample is the marker's, however near others; a sample starting a track
+    // is never refused (a marker back from a gap may reappear beside another one).
+    auto measured = [&](int k) {
+        const SampleState s = head_in_.state[static_cast<size_t>(k)];
+        return s == SampleState::Measured || s == SampleState::Filled;
+    };
+    for (int i = 0; i < M; ++i) {
+        const auto si = static_cast<size_t>(i);
+        if (veto_[si] || !measured(i)) continue;
+        const Eigen::RowVector3d z = head_in_.P.row(i);
+        if (!pred_ok_[si] || (z - pred_.row(i)).squaredNorm() / (pred_S_[i] + pose_var_[i]) <= g2) continue;
+        int best = -1;
+        double best_d2 = g2;
+        for (int j = 0; j < M; ++j) {
+            if (j == i || !pred_ok_[static_cast<size_t>(j)]) continue;
+            const double S = pred_S_[j] + pose_var_[j];
+            const double d2 = (z - pred_.row(j)).squaredNorm() / S;
+            if (d2 > best_d2) continue;
+            best = j;
+            best_d2 = d2;
+        }
+        claims_[i] = best;
+    }
+    for (int i = 0; i < M; ++i) {
+        const int j = claims_[i];
+        if (j < 0) continue;
+        veto_[static_cast<size_t>(i)] = 1;
+        kind_[static_cast<size_t>(i)] = claims_[j] == i ? 3 : 2;
+    }
+}
+
+void Pipeline::pose_variance(PoseStatus status) noexcept {
+    // A head-space sample carries the error of the pose that took it there: translation noise
+    // σ²/Σw and rotation noise σ² J⁻¹ (J = Σ wᵢ (|aᵢ|² I − aᵢaᵢᵀ) over the markers that made
+    // the fit, about their weighted centroid) seen at the sample's lever arm x: per axis
+    // σ² (1/Σw + tr([x]ₓ J⁻¹ [x]ₓᵀ) / 3), σ² the fitted markers' residual noise. Without a
+    // band fit none is known: zero.
+    pose_var_.setZero();
+    if (status != PoseStatus::Jig) return;
+    const Positions& ref = rigid_.reference();
+    auto weight = [&](int row, double w) {
+        return has_position(head_in_.state[static_cast<size_t>(row)]) && !rigid_.outlier(row) && rigid_.reference_known(row) ? w : 0.0;
+    };
+    const double ws = options_.rigid.stable_weight;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    double var = 0, wsum = 0;
+    int jig_in = 0;
+    auto add_centroid = [&](int row, double w) {
+        w = weight(row, w);
+        if (!(w > 0)) return;
+        c += w * ref.row(row).transpose();
+        var += w * rigid_.residual_var(row);
+        wsum += w;
+    };
+    for (int row : options_.rigid.jig) {
+        jig_in += weight(row, 1.0) > 0;
+        add_centroid(row, 1.0);
+    }
+    for (int row : options_.rigid.stable) add_centroid(row, ws);
+    if (jig_in < 3 || !(wsum > 0)) return;
+    c /= wsum;
+    var /= wsum;
+    Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
+    auto add_inertia = [&](int row, double w) {
+        w = weight(row, w);
+        if (!(w > 0)) return;
+        const Eigen::Vector3d a = ref.row(row).transpose() - c;
+        J += w * (a.squaredNorm() * Eigen::Matrix3d::Identity() - a * a.transpose());
+    };
+    for (int row : options_.rigid.jig) add_inertia(row, 1.0);
+    for (int row : options_.rigid.stable) add_inertia(row, ws);
+    const Eigen::Matrix3d Ji = J.inverse();
+    if (!Ji.allFinite()) return;
+    for (int i = 0; i < head_in_.size(); ++i) {
+        const Eigen::Vector3d x = head_in_.P.row(i).transpose() - c;
+        Eigen::Matrix3d X;
+        X << 0, -x.z(), x.y(), x.z(), 0, -x.x(), -x.y(), x.x(), 0;
+        const double v = var * (1.0 / wsum + (X * Ji * X.transpose()).trace() / 3.0);
+        pose_var_[i] = std::isfinite(v) ? v : 0.0;
+    }
+}
+
+void Pipeline::process_head_space(double dt) noexcept {
+    PipelineFrame& f = frame_;
+    const int M = f.raw.size();
+    const RigidResult r = rigid_.estimate(f.raw);
+    f.head_pose = r.status == PoseStatus::None ? Eigen::Isometry3d::Identity() : r.pose;
+    f.pose_status = r.status;
+    f.rigid_rms_mm = r.rms_mm;
+    f.jig_rms_mm = r.jig_rms_mm;
+    f.jig_used = r.jig_used;
+    f.stable_used = r.stable_used;
+    const Eigen::Isometry3d inv = f.head_pose.inverse(Eigen::Isometry);
+    const Eigen::Matrix3d Ri = inv.linear();
+    const Eigen::Vector3d ti = inv.translation();
+    for (int i = 0; i < M; ++i) {
+        const auto si = static_cast<size_t>(i);
+        head_in_.P.row(i) = (Ri * f.raw.P.row(i).transpose() + ti).transpose();
+        head_in_.state[si] = f.raw.state[si];
+        head_in_.residual[i] = f.raw.residual[i];
+        veto_[si] = 0;
+        kind_[si] = 0;
+    }
+    head_in_.index = f.raw.index;
+    head_in_.source_time_s = f.raw.source_time_s;
+    head_in_.receive_time_s = f.raw.receive_time_s;
+    head_in_.timecode = f.raw.timecode;
+    if (r.status != PoseStatus::None && options_.rigid.gate_sigmas > 0) {
+        for (int row : options_.rigid.jig) {
+            const auto sr = static_cast<size_t>(row);
+            if (row < M && has_position(f.raw.state[sr]) && rigid_.outlier(row)) {
+                veto_[sr] = 1;
+                kind_[sr] = 1;
+            }
+        }
+    }
+    pose_variance(r.status);
+    screen_labels(dt);
+
+    const FilterCounts before = filters_.counts();
+    filters_.update(head_in_, dt, &f.stabilized, &f.innovation_sigmas, &veto_, &pose_var_);
+    const FilterCounts& after = filters_.counts();
+    f.counts.rejected = static_cast<int>(after.rejected - before.rejected);
+    for (int i = 0; i < M; ++i) {
+        switch (kind_[static_cast<size_t>(i)]) {
+            case 1: ++f.counts.band_outliers; break;
+            case 2: ++f.counts.ghosts; break;
+            case 3: ++f.counts.swaps; break;
+            default: break;
+        }
+    }
+    f.band_outliers_total += f.counts.band_outliers;
+    f.ghosts_total += f.counts.ghosts;
+    f.swaps_total += f.counts.swaps;
+    f.totals = after;
+
+    const Eigen::Matrix3d R = f.head_pose.linear();
+    const Eigen::Vector3d t = f.head_pose.translation();
+    for (int i = 0; i < M; ++i) {
+        const auto si = static_cast<size_t>(i);
+        f.filtered.P.row(i) = (R * f.stabilized.P.row(i).transpose() + t).transpose();
+        f.filtered.state[si] = f.stabilized.state[si];
+        f.filtered.residual[i] = f.stabilized.residual[i];
+    }
+    f.filtered.index = f.stabilized.index;
+    f.filtered.source_time_s = f.stabilized.source_time_s;
+    f.filtered.receive_time_s = f.stabilized.receive_time_s;
+    f.filtered.timecode = f.stabilized.timecode;
+
+    const int L = options_.kalman.fixed_lag_frames;
+    if (L > 0) {
+        // The smoother runs in head space; its frame is posed back with the pose of its own
+        // (past) frame, so both lagged outputs share the online head space.
+        const auto slots = static_cast<std::int64_t>(pose_ring_.size());
+        pose_ring_[static_cast<size_t>(sequence_ % slots)] = PoseRecord{f.head_pose, r.status, r.rms_mm};
+        filters_.lagged(&f.lagged_stabilized);
+        f.lagged_valid = sequence_ >= L;
+        const PoseRecord& pr = pose_ring_[static_cast<size_t>(((sequence_ - L) % slots + slots) % slots)];
+        const Eigen::Matrix3d LR = pr.pose.linear();
+        const Eigen::Vector3d lt = pr.pose.translation();
+        for (int i = 0; i < M; ++i) {
+            f.lagged.P.row(i) = (LR * f.lagged_stabilized.P.row(i).transpose() + lt).transpose();
+            f.lagged.state[static_cast<size_t>(i)] = f.lagged_stabilized.state[static_cast<size_t>(i)];
+        }
+        f.lagged.index = f.lagged_stabilized.index = f.raw.index - L;
+        f.lagged_pose_status = f.lagged_valid ? pr.status : PoseStatus::None;
+        f.lagged_rigid_rms_mm = f.lagged_valid ? pr.rms_mm : 0;
+    }
+    if (auto_stable_ && r.status == PoseStatus::Jig) {
+        accumulate_stable_candidates();
+        if (auto_seen_ >= options_.auto_stable_frames) choose_stable_rows();
+    }
 }
 
 PipelineSummary Pipeline::run(FrameSource& source) {

@@ -10,6 +10,16 @@
 //
 // Frames: `raw` and `filtered` are in capture space, `stabilized` in head space (capture
 // space at the rigid reference frame; see clean/rigid_removal.h). All positions mm.
+//
+// With a head band (≥ 3 jig rows) and both stages on, the head pose comes first: a rigid fit
+// of the raw band samples to the band's reference shape, with a rigid-body consistency gate
+// (least trimmed squares: a band sample far from where the others put it leaves the fit and
+// is rejected). The raw markers are then taken to head space with that pose, and the Kalman
+// filter, gate and gap prediction run there, where only the face moves: fast head motion can
+// never make a sample look like an outlier. Before that filter, a sample that lands where
+// another marker is expected (a ghost on a real marker, or two labels exchanged) is refused
+// and counted. `filtered` is the head-space estimate posed back into capture space. Without
+// a band the filter runs in capture space and the rigid stage follows it.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <atomic>
@@ -53,8 +63,11 @@ struct PipelineOptions {
 struct StageCounts {
     int measured = 0;   ///< accepted measurements
     int predicted = 0;  ///< predicted through a gap
-    int rejected = 0;   ///< rejected by the gate this frame
+    int rejected = 0;   ///< rejected this frame (gate, band consistency, ghosts and swaps)
     int occluded = 0;   ///< no estimate
+    int ghosts = 0;     ///< samples refused as landing on another marker's place (in rejected)
+    int swaps = 0;      ///< samples refused as one of two exchanged labels (in rejected)
+    int band_outliers = 0;  ///< head-band samples refused by the rigid consistency gate (in rejected)
 };
 
 /// Everything the chain knows about one frame; what a viewer displays. Row i of every
@@ -86,6 +99,7 @@ struct PipelineFrame {
     Eigen::VectorXf innovation_sigmas;
     StageCounts counts;        ///< this frame
     FilterCounts totals;       ///< since the pipeline started
+    std::int64_t ghosts_total = 0, swaps_total = 0, band_outliers_total = 0;  ///< since the start
     double dt_s = 0;           ///< time step used by the filter, s
     double process_time_s = 0; ///< wall time spent in process() for this frame, s
 };
@@ -136,6 +150,9 @@ private:
     void resize(int markers);
     void accumulate_stable_candidates() noexcept;
     void choose_stable_rows() noexcept;
+    void process_head_space(double dt) noexcept;
+    void screen_labels(double dt) noexcept;
+    void pose_variance(PoseStatus status) noexcept;
 
     MarkerLayout layout_;
     PipelineOptions options_;
@@ -152,6 +169,23 @@ private:
     Eigen::MatrixX3d auto_sum_, auto_sq_;
     Eigen::VectorXi auto_n_;
     std::vector<FrameSink> sinks_;
+    // Head-space chain (band present): measurements in head space, refusals, predictions,
+    // and the poses of the last fixed_lag_frames + 1 frames for the lagged output.
+    bool head_space_ = false;
+    MarkerFrame head_in_;
+    std::vector<char> veto_;
+    std::vector<signed char> kind_;  // per row: why refused (0 none, 1 band, 2 ghost, 3 swap)
+    Eigen::MatrixX3d pred_;
+    Eigen::VectorXd pred_S_;
+    Eigen::VectorXd pose_var_;  // per row: per-axis variance the pose adds in head space, mm²
+    std::vector<char> pred_ok_;
+    Eigen::VectorXi claims_;
+    struct PoseRecord {
+        Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+        PoseStatus status = PoseStatus::None;
+        double rms_mm = 0;
+    };
+    std::vector<PoseRecord> pose_ring_;
     PipelineFrame frame_;
     std::int64_t sequence_ = 0;
     double last_time_s_ = 0;

@@ -41,6 +41,9 @@ bool RigidOptions::valid(std::string* why) const {
     if (!(huber_mm > 0)) return fail("rigid: huber_mm must be > 0");
     if (irls_iterations < 0 || irls_iterations > 50) return fail("rigid: irls_iterations must be in [0, 50]");
     if (!(max_rms_mm > 0)) return fail("rigid: max_rms_mm must be > 0");
+    if (!(gate_sigmas >= 0) || !std::isfinite(gate_sigmas)) return fail("rigid: gate_sigmas must be >= 0");
+    if (gate_sigmas > 0 && gate_sigmas < 2) return fail("rigid: gate_sigmas below 2 would reject ordinary noise");
+    if (!(gate_floor_mm > 0)) return fail("rigid: gate_floor_mm must be > 0");
     for (int r : jig)
         if (r < 0) return fail("rigid: negative jig row");
     for (int r : stable)
@@ -67,6 +70,8 @@ RigidStabilizer::RigidStabilizer(int markers, const RigidOptions& options)
         options_.stable.resize(static_cast<size_t>(kMaxFit) - options_.jig.size());
     reference_ = Positions::Zero(markers, 3);
     known_.assign(static_cast<size_t>(markers), 0);
+    noise_var_.assign(static_cast<size_t>(markers), options_.gate_floor_mm * options_.gate_floor_mm);
+    outlier_.assign(static_cast<size_t>(markers), 0);
 }
 
 void RigidStabilizer::set_reference(const Positions& P, const std::vector<SampleState>& state) {
@@ -116,12 +121,25 @@ RigidResult RigidStabilizer::estimate(const MarkerFrame& in) noexcept {
         a_.col(k) = reference_.row(r).transpose();
         b_.col(k) = in.P.row(r).transpose();
         base_w_[static_cast<size_t>(k)] = w;
+        row_[static_cast<size_t>(k)] = r;
         ++k;
         return true;
     };
     for (int r : options_.jig) jig += add(r, 1.0) ? 1 : 0;
     for (int r : options_.stable) stable += add(r, options_.stable_weight > 0 ? options_.stable_weight : 0.0) ? 1 : 0;
     res.jig_used = jig;
+    const bool gated = options_.gate_sigmas > 0;
+    if (gated) {
+        for (int r : options_.jig) outlier_[static_cast<size_t>(r)] = 0;
+        for (int r : options_.stable) outlier_[static_cast<size_t>(r)] = 0;
+    }
+    // The consistency gate leaves inconsistent jig samples out (base weight 0) before the
+    // status is decided, so a bad band sample never pulls the pose.
+    int jig_in = jig;
+    if (gated && jig >= 3) {
+        jig_in = trim_jig(jig);
+        res.jig_outliers = jig - jig_in;
+    }
 
     auto hold = [&] {
         res.status = has_last_ ? PoseStatus::Held : PoseStatus::None;
@@ -132,18 +150,31 @@ RigidResult RigidStabilizer::estimate(const MarkerFrame& in) noexcept {
     };
 
     PoseStatus status;
-    if (jig >= options_.min_jig) {
+    if (jig_in >= options_.min_jig) {
         status = PoseStatus::Jig;
     } else {
         // Below the jig minimum the stable face markers carry the pose at full weight.
         for (int i = jig; i < k; ++i) base_w_[static_cast<size_t>(i)] = 1.0;
-        if (k < 3) return hold();
+        if (jig_in + (k - jig) < 3) return hold();
         status = PoseStatus::Degraded;
     }
     Eigen::Isometry3d T;
     // First fit: jig alone when it suffices (robust start), else everything.
     for (int i = 0; i < k; ++i) w_[static_cast<size_t>(i)] = (status == PoseStatus::Jig && i >= jig) ? 0.0 : base_w_[static_cast<size_t>(i)];
     if (!weighted_rigid_fit(a_.leftCols(k), b_.leftCols(k), w_.data(), &T)) return hold();
+    if (gated && status == PoseStatus::Jig) {
+        // Stable face markers far from where the jig's pose puts them (a ghost, a swap, a
+        // raised brow) leave the refinement.
+        const double g2 = options_.gate_sigmas * options_.gate_sigmas;
+        for (int i = jig; i < k; ++i) {
+            const auto r = static_cast<size_t>(row_[static_cast<size_t>(i)]);
+            if ((T * a_.col(i) - b_.col(i)).squaredNorm() > g2 * noise_var_[r]) {
+                base_w_[static_cast<size_t>(i)] = 0;
+                outlier_[r] = 1;
+                --stable;
+            }
+        }
+    }
     const int iters = (stable > 0 || status == PoseStatus::Degraded) ? options_.irls_iterations : 0;
     for (int it = 0; it < iters; ++it) {
         for (int i = 0; i < k; ++i) {
@@ -165,18 +196,92 @@ RigidResult RigidStabilizer::estimate(const MarkerFrame& in) noexcept {
         if (i < jig) jss += r2;
     }
     res.rms_mm = used > 0 ? std::sqrt(ss / used) : 0;
-    res.jig_rms_mm = jig > 0 ? std::sqrt(jss / jig) : 0;
+    res.jig_rms_mm = jig_in > 0 ? std::sqrt(jss / jig_in) : 0;
     res.stable_used = stable;
     if (!(res.rms_mm <= options_.max_rms_mm)) {
         RigidResult h = hold();
         h.jig_used = jig;
         return h;
     }
+    if (gated) track_residual_noise(T, k);
     res.pose = T;
     res.status = status;
     last_ = T;
     has_last_ = true;
     return res;
+}
+
+int RigidStabilizer::trim_jig(int jig) noexcept {
+    // Least trimmed squares over the jig: the whole set, else every subset without one, else
+    // without two markers; a subset counts only if all its members pass the gate, and the
+    // winner is the one whose fit leaves the most jig samples (members or not) inside the
+    // gate, then the smallest sum of normalised squared residuals. The gate is in units of
+    // each marker's own residual noise, so fast head motion (which a rigid fit absorbs
+    // entirely) can never make a band sample an outlier.
+    const double g2 = options_.gate_sigmas * options_.gate_sigmas;
+    std::uint64_t best_mask = 0;
+    int best_count = 0;
+    double best_score = 0;
+    auto evaluate = [&](std::uint64_t used) {
+        for (int i = 0; i < jig; ++i) w_[static_cast<size_t>(i)] = (used >> i) & 1u ? 1.0 : 0.0;
+        Eigen::Isometry3d T;
+        if (!weighted_rigid_fit(a_.leftCols(jig), b_.leftCols(jig), w_.data(), &T)) return;
+        std::uint64_t in = 0;
+        int count = 0;
+        double score = 0;
+        for (int i = 0; i < jig; ++i) {
+            const double d2 = (T * a_.col(i) - b_.col(i)).squaredNorm() /
+                              noise_var_[static_cast<size_t>(row_[static_cast<size_t>(i)])];
+            if (d2 <= g2) {
+                in |= std::uint64_t{1} << i;
+                ++count;
+                score += d2;
+            } else if ((used >> i) & 1u) {
+                return;  // a member of the subset fails its own fit: not consistent
+            }
+        }
+        if (count > best_count || (count == best_count && score < best_score)) {
+            best_mask = in;
+            best_count = count;
+            best_score = score;
+        }
+    };
+    const std::uint64_t all = jig >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << jig) - 1;
+    evaluate(all);
+    // Subsets only for a band of ordinary size (≤ 16 markers: at most 120 fits, and only on
+    // frames with an outlier).
+    if (best_count < jig && jig <= 16) {
+        for (int a = 0; a < jig && jig - 1 >= 3; ++a) evaluate(all & ~(std::uint64_t{1} << a));
+        if (best_count < jig - 1 && jig - 2 >= 3)
+            for (int a = 0; a < jig; ++a)
+                for (int b = a + 1; b < jig; ++b)
+                    evaluate(all & ~(std::uint64_t{1} << a) & ~(std::uint64_t{1} << b));
+    }
+    if (best_count < 3) best_mask = 0;
+    int kept = 0;
+    for (int i = 0; i < jig; ++i) {
+        if ((best_mask >> i) & 1u) {
+            ++kept;
+            continue;
+        }
+        base_w_[static_cast<size_t>(i)] = 0;
+        outlier_[static_cast<size_t>(row_[static_cast<size_t>(i)])] = 1;
+    }
+    return kept;
+}
+
+void RigidStabilizer::track_residual_noise(const Eigen::Isometry3d& T, int k) noexcept {
+    // Running per-axis residual variance of every fitted marker (about 50 frames of memory).
+    // Residuals are clipped at 3 sigmas so a one-frame glitch barely moves the estimate, while
+    // a marker that is steadily less rigid than the floor (skin under a band marker) still
+    // raises its own gate within a few dozen frames.
+    constexpr double alpha = 0.02, clip2 = 9.0;
+    const double floor2 = options_.gate_floor_mm * options_.gate_floor_mm;
+    for (int i = 0; i < k; ++i) {
+        double& v = noise_var_[static_cast<size_t>(row_[static_cast<size_t>(i)])];
+        const double r2 = std::min((T * a_.col(i) - b_.col(i)).squaredNorm(), clip2 * v);
+        v = std::max(floor2, (1 - alpha) * v + alpha * r2 / 3.0);
+    }
 }
 
 RigidResult RigidStabilizer::update(const MarkerFrame& in, MarkerFrame* out) noexcept {

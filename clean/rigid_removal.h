@@ -49,6 +49,14 @@ struct RigidOptions {
     int irls_iterations = 3;  ///< reweighting passes after the first fit (0 = plain LS)
     /// Reject a pose whose weighted RMS residual exceeds this (mm) and hold the last one.
     double max_rms_mm = 10.0;
+    /// > 0: rigid-body consistency gate. A jig (or stable) sample whose residual from the fit
+    /// exceeds this many sigmas of that marker's own residual noise is an outlier: the jig
+    /// fit keeps the largest consistent subset (all, or all but one or two: least trimmed
+    /// squares) and outliers leave the fit. 0: every visible marker is used (Huber only).
+    double gate_sigmas = 0;
+    /// Floor of a marker's per-axis residual noise for the gate, mm (its running estimate
+    /// grows above it for markers that are less rigid on the head).
+    double gate_floor_mm = 0.3;
 
     bool valid(std::string* why) const;
 };
@@ -61,6 +69,7 @@ struct RigidResult {
     double jig_rms_mm = 0;  ///< RMS residual of the visible jig markers alone, mm
     int jig_used = 0;     ///< jig markers visible in this frame
     int stable_used = 0;  ///< stable face markers used in the refinement
+    int jig_outliers = 0; ///< visible jig markers left out by the consistency gate
 };
 
 /// Online rigid removal for one layout. The reference (head-space positions of the jig and
@@ -90,9 +99,17 @@ public:
     /// Head-space reference rows (#markers × 3, mm; meaningful where reference_known()).
     const Positions& reference() const { return reference_; }
     bool reference_known(int row) const { return known_[static_cast<size_t>(row)] != 0; }
+    /// True if the last estimate() left this jig / stable row out as inconsistent with the
+    /// rigid fit (only with gate_sigmas > 0).
+    bool outlier(int row) const { return outlier_[static_cast<size_t>(row)] != 0; }
+    /// Running per-axis residual variance of a jig / stable row in the fit (mm²; the floor
+    /// gate_floor_mm² until it has been fitted; only with gate_sigmas > 0).
+    double residual_var(int row) const { return noise_var_[static_cast<size_t>(row)]; }
 
 private:
     bool try_reference(const MarkerFrame& in) noexcept;
+    int trim_jig(int jig) noexcept;
+    void track_residual_noise(const Eigen::Isometry3d& T, int k) noexcept;
 
     RigidOptions options_;
     int markers_ = 0;
@@ -104,6 +121,9 @@ private:
     // Fit scratch (fixed capacity).
     Eigen::Matrix<double, 3, kMaxFit> a_, b_;
     std::array<double, kMaxFit> w_{}, base_w_{};
+    std::array<int, kMaxFit> row_{};  // layout row of each fit column
+    std::vector<double> noise_var_;   // per row: running per-axis residual variance, mm²
+    std::vector<char> outlier_;       // per row: left out of the last fit
 };
 
 /// Jig rows of a layout: the `jig` group if any, else markers whose names start with
