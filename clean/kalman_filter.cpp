@@ -218,10 +218,10 @@ bool MarkerKalman::predicted(double dt_s, Eigen::Vector3d* p, double* S) const n
                                                       : 0.01;
     Mat F, Q;
     transition(dt, &F, &Q);
-    const State xp = F * x_;
-    const Mat Pp = F * P_ * F.transpose() + Q;
-    *p = xp.row(0).transpose();
-    *S = Pp(0, 0) + options_.measurement_sigma_mm * options_.measurement_sigma_mm;
+    // Only the position row of the prediction is needed.
+    const Eigen::RowVector3d f0 = F.row(0);
+    *p = (f0 * x_).transpose();
+    *S = f0 * P_ * f0.transpose() + Q(0, 0) + options_.measurement_sigma_mm * options_.measurement_sigma_mm;
     return true;
 }
 

@@ -364,11 +364,11 @@ void Pipeline::pose_variance(PoseStatus status) noexcept {
     for (int row : options_.rigid.stable) add_inertia(row, ws);
     const Eigen::Matrix3d Ji = J.inverse();
     if (!Ji.allFinite()) return;
+    const double tr = Ji.trace();
     for (int i = 0; i < head_in_.size(); ++i) {
         const Eigen::Vector3d x = head_in_.P.row(i).transpose() - c;
-        Eigen::Matrix3d X;
-        X << 0, -x.z(), x.y(), x.z(), 0, -x.x(), -x.y(), x.x(), 0;
-        const double v = var * (1.0 / wsum + (X * Ji * X.transpose()).trace() / 3.0);
+        // tr([x]ₓ J⁻¹ [x]ₓᵀ) = tr(J⁻¹) |x|² − xᵀ J⁻¹ x
+        const double v = var * (1.0 / wsum + (tr * x.squaredNorm() - x.dot(Ji * x)) / 3.0);
         pose_var_[i] = std::isfinite(v) ? v : 0.0;
     }
 }
