@@ -5,10 +5,111 @@
 #include <cmath>
 #include <random>
 
+#include <fstream>
+
 #include "core/error.h"
+#include "replay/htk_lab.h"
+#include "replay/wav.h"
 #include "tts/festival.h"
 
 namespace mofrag::align {
+
+namespace {
+bool silence(const std::string& label) {
+    return label == "pau" || label == "sil" || label == "h#" || label == "sp" || label == "brth" || label == "breath" ||
+           label == "SIL" || label.empty();
+}
+}  // namespace
+
+std::vector<double> boundary_errors_ms(const std::vector<Segment>& truth, const std::vector<Segment>& phones) {
+    std::vector<double> ours;
+    for (size_t i = 0; i + 1 < phones.size(); ++i) ours.push_back(phones[i].end_s);
+    std::sort(ours.begin(), ours.end());
+    std::vector<double> errors;
+    for (size_t i = 0; i + 1 < truth.size(); ++i) {
+        if (silence(truth[i].label) && silence(truth[i + 1].label)) continue;
+        const double t = truth[i].end_s;
+        double best = 1e9;
+        auto it = std::lower_bound(ours.begin(), ours.end(), t);
+        if (it != ours.end()) best = std::min(best, *it - t);
+        if (it != ours.begin()) best = std::min(best, t - *std::prev(it));
+        errors.push_back(best * 1000);
+    }
+    return errors;
+}
+
+BoundaryScore boundary_score(std::vector<double> errors) {
+    BoundaryScore s;
+    s.boundaries = static_cast<int>(errors.size());
+    if (errors.empty()) return s;
+    std::sort(errors.begin(), errors.end());
+    const auto share = [&](double ms) {
+        return static_cast<double>(std::upper_bound(errors.begin(), errors.end(), ms) - errors.begin()) /
+               static_cast<double>(errors.size());
+    };
+    s.within_20ms = share(20);
+    s.within_40ms = share(40);
+    s.median_error_ms = errors[errors.size() / 2];
+    s.p90_error_ms = errors[std::min(errors.size() - 1, errors.size() * 9 / 10)];
+    double sum = 0;
+    for (double e : errors) sum += e;
+    s.mean_error_ms = sum / static_cast<double>(errors.size());
+    return s;
+}
+
+std::vector<RealRecording> real_recordings(const std::filesystem::path& dir) {
+    std::error_code ec;
+    std::vector<RealRecording> out;
+    for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const auto& p = it->path();
+        if (p.extension() != ".wav") continue;
+        RealRecording r;
+        r.name = p.stem().string();
+        r.wav = p;
+        auto txt = p;
+        txt.replace_extension(".txt");
+        std::ifstream in(txt);
+        if (!in) throw IoError(txt, "cannot open the prompt of " + p.filename().string());
+        std::getline(in, r.text);
+        if (r.text.find_first_not_of(" \t\r") == std::string::npos) throw FormatError(txt, "the prompt is empty");
+        auto lab = p;
+        lab.replace_extension(".lab");
+        r.reference = replay::read_lab(lab);
+        out.push_back(std::move(r));
+    }
+    if (ec) throw IoError(dir, "cannot list the folder: " + ec.message());
+    std::sort(out.begin(), out.end(), [](const RealRecording& a, const RealRecording& b) { return a.name < b.name; });
+    return out;
+}
+
+RealSpeechResult evaluate_recording(const RealRecording& r, const LabelOptions& options) {
+    RealSpeechResult out;
+    out.name = r.name;
+    const Audio audio = replay::read_wav(r.wav);
+    out.duration_s = audio.duration_s();
+    const auto t0 = std::chrono::steady_clock::now();
+    const Alignment a = label(audio, r.text, options);
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.flagged = a.flagged;
+    out.reason = a.reason;
+    out.errors_ms = boundary_errors_ms(r.reference, a.phones);
+    out.score = boundary_score(out.errors_ms);
+    return out;
+}
+
+nlohmann::json RealSpeechResult::to_json() const {
+    return {{"name", name},
+            {"duration_s", duration_s},
+            {"seconds", seconds},
+            {"boundaries", score.boundaries},
+            {"within_20ms", score.within_20ms},
+            {"within_40ms", score.within_40ms},
+            {"mean_error_ms", score.mean_error_ms},
+            {"median_error_ms", score.median_error_ms},
+            {"p90_error_ms", score.p90_error_ms},
+            {"flagged", flagged},
+            {"reason", reason}};
+}
 
 bool AccuracyOptions::valid(std::string* why) const {
     if (sentences.empty() || (wrong_takes && sentences.size() < 2)) {
@@ -37,7 +138,7 @@ AccuracyReport evaluate_accuracy(const AccuracyOptions& options, const std::func
     std::uniform_real_distribution<double> silence(0.1, options.silence_max_s);
     std::normal_distribution<float> noise(0.f, static_cast<float>(std::pow(10.0, options.noise_dbfs / 20)));
     std::vector<double> errors;
-    LabelOptions lo;
+    LabelOptions lo = options.label;
     lo.voice = options.reference_voice;
     const int n = static_cast<int>(options.sentences.size());
     for (int k = 0; k < n; ++k) {
@@ -65,15 +166,13 @@ AccuracyReport evaluate_accuracy(const AccuracyOptions& options, const std::func
         r.reason = a.reason;
         ++report.correct_takes;
         if (a.flagged) ++report.false_flags;
-        if (a.phones.size() == spoken.phones.size()) {
-            for (size_t i = 0; i + 1 < a.phones.size(); ++i) {
-                const double e = std::abs(a.phones[i].end_s - (spoken.phones[i].end_s + r.lead_s)) * 1000;
-                errors.push_back(e);
-                r.max_error_ms = std::max(r.max_error_ms, e);
-                ++r.boundaries;
-            }
-        } else {
-            ++report.length_mismatches;
+        if (a.phones.size() != spoken.phones.size()) ++report.length_mismatches;
+        std::vector<Segment> truth = spoken.phones;
+        for (auto& p : truth) p.start_s += r.lead_s, p.end_s += r.lead_s;
+        for (double e : boundary_errors_ms(truth, a.phones)) {
+            errors.push_back(e);
+            r.max_error_ms = std::max(r.max_error_ms, e);
+            ++r.boundaries;
         }
         if (options.wrong_takes) {
             std::uniform_int_distribution<int> other(0, n - 2);
@@ -90,21 +189,13 @@ AccuracyReport evaluate_accuracy(const AccuracyOptions& options, const std::func
         report.sentences.push_back(r);
         if (progress) progress(k + 1, n);
     }
-    report.boundaries = static_cast<int>(errors.size());
-    if (!errors.empty()) {
-        std::sort(errors.begin(), errors.end());
-        const auto share = [&](double ms) {
-            return static_cast<double>(std::upper_bound(errors.begin(), errors.end(), ms) - errors.begin()) /
-                   static_cast<double>(errors.size());
-        };
-        report.within_20ms = share(20);
-        report.within_40ms = share(40);
-        report.median_error_ms = errors[errors.size() / 2];
-        report.p90_error_ms = errors[std::min(errors.size() - 1, errors.size() * 9 / 10)];
-        double sum = 0;
-        for (double e : errors) sum += e;
-        report.mean_error_ms = sum / static_cast<double>(errors.size());
-    }
+    const BoundaryScore score = boundary_score(errors);
+    report.boundaries = score.boundaries;
+    report.within_20ms = score.within_20ms;
+    report.within_40ms = score.within_40ms;
+    report.median_error_ms = score.median_error_ms;
+    report.p90_error_ms = score.p90_error_ms;
+    report.mean_error_ms = score.mean_error_ms;
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return report;
 }
@@ -119,6 +210,7 @@ nlohmann::json AccuracyReport::to_json() const {
                        {"wrong_flagged", s.wrong_flagged}, {"wrong_score", s.wrong_score},
                        {"wrong_worst_word_score", s.wrong_worst_word_score}});
     return {{"recording_voice", options.recording_voice},
+            {"aligner", aligner_name(options.label.aligner)},
             {"reference_voice", options.reference_voice},
             {"seed", options.seed},
             {"sentences", static_cast<int>(sentences.size())},

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <numeric>
 #include <sstream>
@@ -110,7 +111,234 @@ std::mutex& label_mutex() {
     return m;
 }
 
+// Festival's phones of word `w` (silences left out).
+std::vector<std::string> festival_word_phones(const tts::Utterance& u, const WordSegment& w) {
+    std::vector<std::string> out;
+    for (const auto& p : u.phones)
+        if (p.start_s >= w.start_s - 1e-6 && p.end_s <= w.end_s + 1e-6 && p.label != "pau" && p.label != "h#" &&
+            p.label != "brth")
+            out.push_back(p.label);
+    return out;
+}
+
+// A decoded phone of the phone alignment, times in s on the recording's clock.
+struct TimedPhone {
+    std::string arpabet;
+    double start = 0, end = 0;
+};
+
+// Which alternative of each word the decoded phone sequence is: the grammar forces the sequence
+// to be one alternative per word, in order, but several splits may spell the same phones, so
+// search them (a word has few alternatives). Returns the chosen alternative per word, or empty.
+std::vector<size_t> parse_alternatives(const std::vector<std::string>& seq, const std::vector<WordPronunciations>& words) {
+    const size_t W = words.size(), N = seq.size();
+    // reach[k][i]: words [k, W) can spell seq[i, N); 0 unknown, 1 yes, 2 no.
+    std::vector<std::vector<char>> memo(W + 1, std::vector<char>(N + 1, 0));
+    std::function<bool(size_t, size_t)> ok = [&](size_t k, size_t i) -> bool {
+        if (k == W) return i == N;
+        char& m = memo[k][i];
+        if (m) return m == 1;
+        m = 2;
+        for (const auto& alt : words[k])
+            if (i + alt.size() <= N && std::equal(alt.begin(), alt.end(), seq.begin() + static_cast<long>(i)) &&
+                ok(k + 1, i + alt.size())) {
+                m = 1;
+                break;
+            }
+        return m == 1;
+    };
+    if (!ok(0, 0)) return {};
+    std::vector<size_t> chosen;
+    size_t i = 0;
+    for (size_t k = 0; k < W; ++k)
+        for (size_t a = 0; a < words[k].size(); ++a) {
+            const auto& alt = words[k][a];
+            if (i + alt.size() <= N && std::equal(alt.begin(), alt.end(), seq.begin() + static_cast<long>(i)) &&
+                ok(k + 1, i + alt.size())) {
+                chosen.push_back(a);
+                i += alt.size();
+                break;
+            }
+        }
+    return chosen;
+}
+
+// Spectral change at each 2.5 ms step: distance between the mean normalised MFCCs of the 10 ms
+// before and the 10 ms after (c0 included: level changes are boundaries too).
+constexpr int kRefineRate = 400;
+Eigen::VectorXf spectral_change(const Audio& rec) {
+    Eigen::MatrixXf c = mfcc(rec, kRefineRate);
+    const Eigen::Index R = c.rows();
+    Eigen::VectorXf out = Eigen::VectorXf::Zero(R);
+    if (R < 10) return out;
+    const Eigen::RowVectorXf mean = c.colwise().mean();
+    c.rowwise() -= mean;
+    Eigen::RowVectorXf sd = (c.array().square().colwise().sum() / static_cast<float>(R)).sqrt();
+    for (Eigen::Index j = 0; j < sd.size(); ++j) sd(j) = std::max(sd(j), 1e-3f);
+    c.array().rowwise() /= sd.array();
+    constexpr int K = 4;  // 10 ms each side
+    // A boundary at step b lies between frames b-1 and b, whose windows are centred 12.8 ms
+    // after their starts: frame j's centre is (j + 5.12) steps, so the change between the
+    // frames centred just before and after time b·2.5 ms is between rows b-5-K.. and b-5..
+    for (Eigen::Index b = 0; b < R; ++b) {
+        const Eigen::Index mid = b - 5;
+        if (mid - K < 0 || mid + K > R) continue;
+        const Eigen::RowVectorXf before = c.middleRows(mid - K, K).colwise().mean();
+        const Eigen::RowVectorXf after = c.middleRows(mid, K).colwise().mean();
+        out(b) = (after - before).norm();
+    }
+    return out;
+}
+
+// Aligner::Hmm: PocketSphinx forced onto the prompt's phones. Fills a.phones (Festival names,
+// tiling [0, duration]) and a.words; false when the decoder finds no path through the grammar.
+bool hmm_phones(Alignment& a, const Audio& rec, const std::vector<std::int16_t>& pcm, const tts::Utterance& ref,
+                const std::vector<WordPronunciations>& prons, const std::vector<std::vector<std::string>>& festival,
+                const LabelOptions& options) {
+    const int fr = options.hmm_frame_rate;
+    // A segment of frames [f, g] spans [f, g + 1) frames; frame f's window (25.6 ms) starts at
+    // f/fr s, so the boundary between frames f-1 and f lies between their centres, 12.8 ms
+    // minus half a frame after f/fr. On Festival speech of known timing (310 boundaries, two
+    // voices) the decoder's boundaries come out 5 ms later than that on average, and so do
+    // they on real speech: the model's delta features smear a transition over a few frames.
+    constexpr double kDecoderLag = 0.005;
+    const double offset = 0.0128 - 0.5 / fr - kDecoderLag;
+    const double end = rec.duration_s();
+    // The decoder sees the recording at `shifts` offsets within one frame (silence prepended):
+    // each decode's boundaries fall on its own frame grid, and their mean is finer than one.
+    const int shifts = options.hmm_shifts;
+    const int step = kAlignRate / fr / shifts;
+    std::vector<TimedPhone> seq;  // decoded phones; silences and fillers left out
+    std::vector<std::string> names;
+    int used = 0;
+    for (int k = 0; k < shifts; ++k) {
+        std::vector<std::int16_t> shifted(static_cast<size_t>(k * step), 0);
+        shifted.insert(shifted.end(), pcm.begin(), pcm.end());
+        const Decode d = phone_alignment(shifted, prons, fr);
+        if (!d.complete) {
+            if (k == 0) return false;
+            continue;
+        }
+        const double lead = static_cast<double>(k * step) / kAlignRate;
+        auto time = [&](int frame) { return std::clamp(frame / static_cast<double>(fr) + offset - lead, 0.0, end); };
+        std::vector<TimedPhone> one;
+        for (const auto& s : d.segments)
+            if (!s.label.empty() && s.label[0] != '<' && s.label[0] != '[')
+                one.push_back({s.label, time(s.first_frame), time(s.last_frame + 1)});
+        std::vector<std::string> n;
+        for (const auto& p : one) n.push_back(p.arpabet);
+        if (k == 0) {
+            seq = one;
+            names = n;
+            used = 1;
+            continue;
+        }
+        if (n != names) continue;  // another path: keep the decodes that agree with the first
+        for (size_t i = 0; i < seq.size(); ++i) {
+            seq[i].start += one[i].start;
+            seq[i].end += one[i].end;
+        }
+        ++used;
+    }
+    if (used > 1) {
+        for (auto& p : seq) {
+            p.start /= used;
+            p.end /= used;
+        }
+    }
+    const std::vector<size_t> chosen = parse_alternatives(names, prons);
+    if (chosen.size() != prons.size() || seq.empty()) return false;
+
+    // Phones with Festival's names: where the chosen pronunciation is Festival's, its phones
+    // one for one (a syllabic "el" spans the two decoded phones AH L); otherwise the ARPAbet
+    // phone's radio name. Silence inside a word, and silence between words shorter than
+    // kMinPause, belongs to the phone after it (a stop's closure); longer silence between
+    // words is a pause.
+    constexpr double kMinPause = 0.03;
+    std::vector<PhoneSegment> phones;
+    std::vector<std::pair<size_t, size_t>> word_phones;  // [first, last] index into phones
+    size_t i = 0;
+    for (size_t k = 0; k < prons.size(); ++k) {
+        const auto& alt = prons[k][chosen[k]];
+        std::vector<std::string> labels;
+        std::vector<size_t> spans;  // decoded phones per label
+        if (arpabet_of(festival[k]) == alt) {
+            for (const auto& f : festival[k]) {
+                labels.push_back(f);
+                spans.push_back(arpabet_of({f}).size());
+            }
+        } else {
+            for (const auto& p : alt) {
+                labels.push_back(festival_of(p).value_or("pau"));
+                spans.push_back(1);
+            }
+        }
+        double start = seq[i].start;
+        if (!phones.empty()) {
+            const double prev = phones.back().end_s;
+            if (start - prev >= kMinPause) phones.push_back({"pau", prev, start});
+            else start = prev;
+        }
+        const size_t first = phones.size();
+        size_t j = i;
+        for (size_t l = 0; l < labels.size(); ++l) {
+            j += spans[l];
+            phones.push_back({labels[l], start, std::max(start, seq[j - 1].end)});
+            start = phones.back().end_s;
+        }
+        word_phones.emplace_back(first, phones.size() - 1);
+        i += alt.size();
+    }
+    // Leading and trailing pauses tile [0, end].
+    size_t shift = 0;
+    if (phones.front().start_s > 0) {
+        phones.insert(phones.begin(), {"pau", 0.0, phones.front().start_s});
+        shift = 1;
+    }
+    phones.front().start_s = 0;
+    if (phones.back().end_s < end) phones.push_back({"pau", phones.back().end_s, end});
+    phones.back().end_s = end;
+
+    // Refinement: each boundary between two phones moves to the strongest spectral change
+    // within the radius, staying 5 ms inside its neighbours.
+    if (options.refine_radius_s > 0 && phones.size() > 1) {
+        const Eigen::VectorXf change = spectral_change(rec);
+        const int radius = static_cast<int>(std::lround(options.refine_radius_s * kRefineRate));
+        for (size_t p = 0; p + 1 < phones.size(); ++p) {
+            const double b = phones[p].end_s;
+            const double lo = phones[p].start_s + 0.005, hi = phones[p + 1].end_s - 0.005;
+            const int c = static_cast<int>(std::lround(b * kRefineRate));
+            int best = -1;
+            float best_score = 0;
+            for (int q = c - radius; q <= c + radius; ++q) {
+                if (q < 0 || q >= change.size()) continue;
+                const double t = static_cast<double>(q) / kRefineRate;
+                if (t <= lo || t >= hi) continue;
+                if (best < 0 || change(q) > best_score) {
+                    best = q;
+                    best_score = change(q);
+                }
+            }
+            if (best >= 0) phones[p].end_s = phones[p + 1].start_s = static_cast<double>(best) / kRefineRate;
+        }
+    }
+    a.phones = phones;
+    a.words.clear();
+    for (size_t k = 0; k < prons.size(); ++k)
+        a.words.push_back({ref.words[k].label, phones[word_phones[k].first + shift].start_s,
+                           phones[word_phones[k].second + shift].end_s});
+    return true;
+}
+
 }  // namespace
+
+const char* aligner_name(Aligner a) { return a == Aligner::Hmm ? "hmm" : "synth"; }
+
+std::optional<Aligner> aligner_from_name(const std::string& name) {
+    if (name == "hmm") return Aligner::Hmm;
+    if (name == "synth") return Aligner::Synthesis;
+    return std::nullopt;
+}
 
 UnknownWordError::UnknownWordError(const std::string& word)
     : Error("\"" + word + "\" is in neither the CMU dictionary nor Festival's lexicon: give its pronunciation with "
@@ -158,6 +386,18 @@ bool LabelOptions::valid(std::string* why) const {
         if (why) *why = "min_speech_coverage must be in [0, 1], got " + std::to_string(min_speech_coverage);
         return false;
     }
+    if (!(refine_radius_s >= 0 && refine_radius_s <= 0.05)) {
+        if (why) *why = "refine_radius_s must be in [0, 0.05] s, got " + std::to_string(refine_radius_s);
+        return false;
+    }
+    if (hmm_shifts < 1 || hmm_shifts > 4) {
+        if (why) *why = "hmm_shifts must be 1 to 4, got " + std::to_string(hmm_shifts);
+        return false;
+    }
+    if (hmm_frame_rate != 100 && hmm_frame_rate != 200) {
+        if (why) *why = "hmm_frame_rate must be 100 or 200, got " + std::to_string(hmm_frame_rate);
+        return false;
+    }
     if (!std::isfinite(min_word_score) || !std::isfinite(min_score)) {
         if (why) *why = "the score thresholds must be finite";
         return false;
@@ -174,13 +414,16 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
     Alignment a;
     a.text = text;
     a.voice = options.voice;
+    a.aligner = aligner_name(options.aligner);
     a.duration_s = audio.duration_s();
 
-    // 1. The reference rendering, and the words with their pronunciations.
+    // 1. The words with their pronunciations (and, for alignment by synthesis, the reference
+    // rendering).
     tts::SpeakOptions so;
     so.voice = options.voice;
     so.pronunciations = options.lexicon;
-    const tts::Utterance ref = tts::speak(text, so);
+    so.audio = options.aligner == Aligner::Synthesis;
+    tts::Utterance ref = tts::speak(text, so);
     a.warnings = ref.warnings;
     std::vector<std::string> words;
     std::vector<std::pair<std::string, std::vector<std::string>>> extra;
@@ -267,78 +510,110 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
     }
     a.speech_coverage = speech > 0 ? static_cast<double>(covered) / speech : 0;
 
+    const bool anchored = spans.size() == ref.words.size() && !spans.empty();
+    bool aligned = false;
+    if (options.aligner == Aligner::Hmm) {
+        // Each word: Festival's pronunciation, then the CMU dictionary's variants (or the
+        // lexicon option's pronunciation alone).
+        std::vector<WordPronunciations> prons;
+        std::vector<std::vector<std::string>> festival;
+        for (size_t k = 0; k < ref.words.size(); ++k) {
+            festival.push_back(festival_word_phones(ref, ref.words[k]));
+            WordPronunciations alts;
+            auto add = [&](const std::vector<std::string>& p) {
+                if (!p.empty() && std::find(alts.begin(), alts.end(), p) == alts.end()) alts.push_back(p);
+            };
+            if (auto it = options.lexicon.find(words[k]); it != options.lexicon.end()) {
+                add(arpabet_of(it->second));
+            } else {
+                add(arpabet_of(festival.back()));
+                for (const auto& v : cmu_pronunciations(words[k])) add(v);
+            }
+            if (alts.empty()) throw UnknownWordError(words[k]);
+            prons.push_back(alts);
+        }
+        aligned = hmm_phones(a, rec, pcm, ref, prons, festival, options);
+        if (!aligned) {
+            a.warnings.push_back("PocketSphinx finds no path through the prompt's phones: aligned by synthesis");
+            a.aligner = aligner_name(Aligner::Synthesis);
+            so.audio = true;
+            ref = tts::speak(text, so);
+        }
+    }
+
     // 5. The warp: reference frames within word i may only meet recording frames within the
     // slack of PocketSphinx's span of word i; pauses between words likewise between the spans.
-    const Audio ref16 = mono_16k(ref.audio);
-    const Eigen::MatrixXf F = warp_features(mfcc(ref16, kWarpRate));
-    const Eigen::MatrixXf G = warp_features(mfcc(rec, kWarpRate));
-    const int R = static_cast<int>(F.rows()), Q = static_cast<int>(G.rows());
-    if (R == 0 || Q == 0) return flagged(a, "the recording is too short to align");
-    const int slack = static_cast<int>(std::lround(options.word_slack_s * kWarpRate));
-    std::vector<BandRow> band(static_cast<size_t>(R), BandRow{0, Q - 1});
-    const bool anchored = spans.size() == ref.words.size() && !spans.empty();
-    if (anchored) {
-        auto rec_frame = [&](int decoder_frame) { return decoder_frame * kWarpRate / kDecodeRate; };
-        for (int j = 0; j < R; ++j) {
-            const double t = (static_cast<double>(j) + 0.5) / kWarpRate;
-            int lo = 0, hi = Q - 1;
-            size_t i = 0;
-            while (i < ref.words.size() && ref.words[i].end_s <= t) ++i;
-            if (i < ref.words.size() && ref.words[i].start_s <= t) {  // inside word i
-                lo = rec_frame(spans[i].first) - slack;
-                hi = rec_frame(spans[i].last + 1) + slack;
-            } else {  // the pause before word i (i == size: after the last word)
-                lo = i == 0 ? 0 : rec_frame(spans[i - 1].last + 1) - slack;
-                hi = i == spans.size() ? Q - 1 : rec_frame(spans[i].first) + slack;
+    if (!aligned) {
+        const Audio ref16 = mono_16k(ref.audio);
+        const Eigen::MatrixXf F = warp_features(mfcc(ref16, kWarpRate));
+        const Eigen::MatrixXf G = warp_features(mfcc(rec, kWarpRate));
+        const int R = static_cast<int>(F.rows()), Q = static_cast<int>(G.rows());
+        if (R == 0 || Q == 0) return flagged(a, "the recording is too short to align");
+        const int slack = static_cast<int>(std::lround(options.word_slack_s * kWarpRate));
+        std::vector<BandRow> band(static_cast<size_t>(R), BandRow{0, Q - 1});
+        if (anchored) {
+            auto rec_frame = [&](int decoder_frame) { return decoder_frame * kWarpRate / kDecodeRate; };
+            for (int j = 0; j < R; ++j) {
+                const double t = (static_cast<double>(j) + 0.5) / kWarpRate;
+                int lo = 0, hi = Q - 1;
+                size_t i = 0;
+                while (i < ref.words.size() && ref.words[i].end_s <= t) ++i;
+                if (i < ref.words.size() && ref.words[i].start_s <= t) {  // inside word i
+                    lo = rec_frame(spans[i].first) - slack;
+                    hi = rec_frame(spans[i].last + 1) + slack;
+                } else {  // the pause before word i (i == size: after the last word)
+                    lo = i == 0 ? 0 : rec_frame(spans[i - 1].last + 1) - slack;
+                    hi = i == spans.size() ? Q - 1 : rec_frame(spans[i].first) + slack;
+                }
+                band[static_cast<size_t>(j)] = {std::max(0, lo), std::min(Q - 1, hi)};
             }
-            band[static_cast<size_t>(j)] = {std::max(0, lo), std::min(Q - 1, hi)};
         }
-    }
-    // Without word spans (or when they leave no path) the warp keeps to a wide band around the
-    // diagonal: the full R × Q table of a minute-long take would need gigabytes.
-    auto diagonal_band = [&] {
-        const int half = std::max(kWarpRate, Q / 4);
-        std::vector<BandRow> b(static_cast<size_t>(R));
-        for (int j = 0; j < R; ++j) {
-            const int c = static_cast<int>(static_cast<long>(j) * (Q - 1) / std::max(1, R - 1));
-            b[static_cast<size_t>(j)] = {std::max(0, c - half), std::min(Q - 1, c + half)};
-        }
-        return b;
-    };
-    if (!anchored) band = diagonal_band();
-    WarpPath path = dtw_path(F, G, band);
-    if (!path.ok && anchored) path = dtw_path(F, G, diagonal_band());
-    if (!path.ok) return flagged(a, "the recording cannot be warped onto the prompt's rendering");
-    a.dtw_cost = path.cost_per_step;
+        // Without word spans (or when they leave no path) the warp keeps to a wide band around the
+        // diagonal: the full R × Q table of a minute-long take would need gigabytes.
+        auto diagonal_band = [&] {
+            const int half = std::max(kWarpRate, Q / 4);
+            std::vector<BandRow> b(static_cast<size_t>(R));
+            for (int j = 0; j < R; ++j) {
+                const int c = static_cast<int>(static_cast<long>(j) * (Q - 1) / std::max(1, R - 1));
+                b[static_cast<size_t>(j)] = {std::max(0, c - half), std::min(Q - 1, c + half)};
+            }
+            return b;
+        };
+        if (!anchored) band = diagonal_band();
+        WarpPath path = dtw_path(F, G, band);
+        if (!path.ok && anchored) path = dtw_path(F, G, diagonal_band());
+        if (!path.ok) return flagged(a, "the recording cannot be warped onto the prompt's rendering");
+        a.dtw_cost = path.cost_per_step;
 
-    // 6. Festival's boundaries through the warp.
-    const double rec_end = rec.duration_s();
-    auto map_time = [&](double t) {
-        const double x = std::clamp(t * kWarpRate, 0.0, static_cast<double>(R - 1));
-        const auto j = static_cast<size_t>(std::floor(x));
-        const size_t k = std::min(j + 1, static_cast<size_t>(R - 1));
-        const double frac = x - static_cast<double>(j);
-        const double q = path.rec_of_ref[j] * (1 - frac) + path.rec_of_ref[k] * frac;
-        return std::clamp(q / kWarpRate, 0.0, rec_end);
-    };
-    std::vector<double> ends;
-    for (size_t i = 0; i + 1 < ref.phones.size(); ++i) ends.push_back(map_time(ref.phones[i].end_s));
-    constexpr double kMinPhone = 1.0 / kWarpRate;
-    double t = 0;
-    for (size_t i = 0; i < ref.phones.size(); ++i) {
-        const double room = rec_end - kMinPhone * static_cast<double>(ref.phones.size() - 1 - i);
-        const double end = i + 1 == ref.phones.size() ? rec_end : std::clamp(ends[i], t + kMinPhone, std::max(t + kMinPhone, room));
-        a.phones.push_back({ref.phones[i].label, t, std::min(end, rec_end)});
-        t = a.phones.back().end_s;
-    }
-    for (const auto& w : ref.words) {
-        // A word starts where its first phone starts and ends where its last phone ends.
-        double start = map_time(w.start_s), end = map_time(w.end_s);
+        // 6. Festival's boundaries through the warp.
+        const double rec_end = rec.duration_s();
+        auto map_time = [&](double t) {
+            const double x = std::clamp(t * kWarpRate, 0.0, static_cast<double>(R - 1));
+            const auto j = static_cast<size_t>(std::floor(x));
+            const size_t k = std::min(j + 1, static_cast<size_t>(R - 1));
+            const double frac = x - static_cast<double>(j);
+            const double q = path.rec_of_ref[j] * (1 - frac) + path.rec_of_ref[k] * frac;
+            return std::clamp(q / kWarpRate, 0.0, rec_end);
+        };
+        std::vector<double> ends;
+        for (size_t i = 0; i + 1 < ref.phones.size(); ++i) ends.push_back(map_time(ref.phones[i].end_s));
+        constexpr double kMinPhone = 1.0 / kWarpRate;
+        double t = 0;
         for (size_t i = 0; i < ref.phones.size(); ++i) {
-            if (std::abs(ref.phones[i].start_s - w.start_s) < 1e-6) start = a.phones[i].start_s;
-            if (std::abs(ref.phones[i].end_s - w.end_s) < 1e-6) end = a.phones[i].end_s;
+            const double room = rec_end - kMinPhone * static_cast<double>(ref.phones.size() - 1 - i);
+            const double end = i + 1 == ref.phones.size() ? rec_end : std::clamp(ends[i], t + kMinPhone, std::max(t + kMinPhone, room));
+            a.phones.push_back({ref.phones[i].label, t, std::min(end, rec_end)});
+            t = a.phones.back().end_s;
         }
-        a.words.push_back({w.label, start, std::max(start, end)});
+        for (const auto& w : ref.words) {
+            // A word starts where its first phone starts and ends where its last phone ends.
+            double start = map_time(w.start_s), end = map_time(w.end_s);
+            for (size_t i = 0; i < ref.phones.size(); ++i) {
+                if (std::abs(ref.phones[i].start_s - w.start_s) < 1e-6) start = a.phones[i].start_s;
+                if (std::abs(ref.phones[i].end_s - w.end_s) < 1e-6) end = a.phones[i].end_s;
+            }
+            a.words.push_back({w.label, start, std::max(start, end)});
+        }
     }
 
     // 7. Flagging, the clearest reason first.
@@ -365,6 +640,7 @@ nlohmann::json label_json(const Alignment& a) {
     };
     return {{"text", a.text},
             {"voice", a.voice},
+            {"aligner", a.aligner},
             {"duration_s", a.duration_s},
             {"score", a.score},
             {"worst_word_score", a.worst_word_score},

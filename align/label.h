@@ -1,15 +1,23 @@
 #pragma once
-// Phone and word labels for a recording of a known prompt (alignment by synthesis):
+// Phone and word labels for a recording of a known prompt. Festival gives the prompt's words
+// (numbers spelled out) and its pronunciations; then, by default (Aligner::Hmm):
+//  1. PocketSphinx's US English acoustic model (trained on real speech) is forced onto the
+//     prompt's phones: a JSGF grammar of the words in order, each word one of its
+//     pronunciations (Festival's and the CMU dictionary's variants), every phone a token,
+//     optional silence between tokens; 10 ms frames;
+//  2. boundaries are averaged over decodes at two offsets within a frame (finer than 10 ms).
+// Or (Aligner::Synthesis, alignment by synthesis):
 //  1. Festival renders the prompt (tts::speak, options.voice) with known phone times;
 //  2. PocketSphinx, forced onto the prompt's words by a JSGF grammar, finds the words in the
 //     recording;
 //  3. dynamic time warping of SphinxBase MFCCs (5 ms frames) of the rendering against the
 //     recording, kept within options.word_slack_s of PocketSphinx's word boundaries, carries
 //     every Festival phone boundary into the recording.
-// The take is scored (forced alignment against a free phone-loop decode, per word) and
-// flagged when its audio does not match the prompt.
+// Either way the take is scored (forced word alignment against a free phone-loop decode, per
+// word) and flagged when its audio does not match the prompt.
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -42,8 +50,28 @@ using Lexicon = std::map<std::string, std::vector<std::string>>;
 /// phones, IoError if the file cannot be read.
 Lexicon read_lexicon(const std::filesystem::path& path);
 
+/// How phone boundaries are found.
+enum class Aligner {
+    Hmm,        ///< PocketSphinx's acoustic model forced onto the prompt's phones (the default)
+    Synthesis,  ///< Festival's rendering of the prompt time-warped onto the recording
+};
+/// "hmm" or "synth".
+const char* aligner_name(Aligner a);
+/// Aligner for "hmm" or "synth"; std::nullopt for any other name.
+std::optional<Aligner> aligner_from_name(const std::string& name);
+
 struct LabelOptions {
-    std::string voice = "kal_diphone";  ///< Festival voice of the reference rendering (tts::SpeakOptions::voice)
+    Aligner aligner = Aligner::Hmm;     ///< how phone boundaries are found
+    /// Aligner::Hmm: decodes at this many offsets within one frame, boundaries averaged over
+    /// the decodes that agree on the phones (1–4; 2 halves the frame grid's quantisation).
+    int hmm_shifts = 2;
+    /// Aligner::Hmm: move each boundary to the strongest spectral change within
+    /// refine_radius_s of it, s; 0 (the default) keeps the decoder's boundaries (on the
+    /// benchmark's recordings the spectral peak was no closer to the published labels).
+    double refine_radius_s = 0;
+    /// Aligner::Hmm: decoder frames per second, 100 (the model's) or 200 (5 ms frames).
+    int hmm_frame_rate = 100;
+    std::string voice = "kal_diphone";  ///< Festival voice (words, pronunciations; the reference rendering of Aligner::Synthesis)
     Lexicon lexicon;                    ///< pronunciations for words the dictionaries lack (or to override Festival's)
     double word_slack_s = 0.06;         ///< how far phone boundaries may move past PocketSphinx's word boundaries, s
     /// Flag when the worst word's score (acoustic log-likelihood per 10 ms frame of the
@@ -69,7 +97,8 @@ struct Alignment {
     double worst_word_score = 0;          ///< the same for the worst word
     std::string worst_word;               ///< which word that is
     double speech_coverage = 0;           ///< share of speech frames inside the aligned words, [0, 1]
-    double dtw_cost = 0;                  ///< mean MFCC distance along the warp path
+    double dtw_cost = 0;                  ///< mean MFCC distance along the warp path (Aligner::Synthesis; 0 otherwise)
+    std::string aligner;                  ///< aligner_name of the aligner that gave the phones
     bool flagged = false;                 ///< the audio does not match the prompt (keep the take out of the corpus)
     std::string reason;                   ///< why it is flagged, one line; empty when not flagged
     std::string voice;                    ///< Festival voice of the reference
@@ -83,7 +112,7 @@ struct Alignment {
 /// holds, mofrag::Error if Festival or PocketSphinx cannot run. Thread-safe (serialised).
 Alignment label(const Audio& audio, const std::string& text, const LabelOptions& options = {});
 
-/// The label file's JSON: text, voice, duration_s, score, worst_word_score, worst_word,
+/// The label file's JSON: text, voice, aligner, duration_s, score, worst_word_score, worst_word,
 /// speech_coverage, dtw_cost, flagged, reason, warnings, phones and words
 /// (arrays of {label, start_s, end_s}).
 nlohmann::json label_json(const Alignment& a);

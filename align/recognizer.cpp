@@ -20,12 +20,17 @@ std::string upper(std::string s) {
     return s;
 }
 
-// One decoder for the process: loading the model and the 130k-word dictionary takes about a
-// second, and PocketSphinx is not re-entrant.
+// One decoder per frame rate for the process: loading the model and the 130k-word dictionary
+// takes about a second, and PocketSphinx is not re-entrant. The 10 ms decoder serves the word
+// alignment, the phone loop and (by default) the phone alignment; a 5 ms one only when asked.
 class Sphinx {
 public:
-    static Sphinx& instance() {
-        static Sphinx* s = new Sphinx;  // never destroyed (used until exit)
+    static Sphinx& instance(int frame_rate = 100) {
+        static std::mutex m;
+        static std::map<int, Sphinx*> all;  // never destroyed (used until exit)
+        std::lock_guard<std::mutex> lock(m);
+        Sphinx*& s = all[frame_rate];
+        if (!s) s = new Sphinx(frame_rate);
         return *s;
     }
     std::mutex mutex;
@@ -47,12 +52,14 @@ public:
     }
 
 private:
+    explicit Sphinx(int frame_rate) : frame_rate_(frame_rate) {}
     void start() {
         const SphinxModel m = sphinx_model();
         err_set_logfp(nullptr);
+        const std::string frate = std::to_string(frame_rate_);
         cmd_ln_t* config = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", m.hmm.c_str(), "-dict", m.dict.c_str(),
                                        "-remove_silence", "no", "-dither", "no", "-bestpath", "no",
-                                       "-allphone_ci", "yes", "-logfn", "/dev/null",
+                                       "-allphone_ci", "yes", "-logfn", "/dev/null", "-frate", frate.c_str(),
                                        nullptr);
         if (!config) throw Error("PocketSphinx rejects its configuration");
         ps_ = ps_init(config);
@@ -63,6 +70,7 @@ private:
         // every other and it scores the acoustics alone.
         if (ps_set_allphone(ps_, "phone_loop", nullptr) < 0) throw Error("PocketSphinx cannot set up its phone loop");
     }
+    int frame_rate_ = 100;
     ps_decoder_t* ps_ = nullptr;
     std::map<std::string, std::string> added_;
 };
@@ -127,6 +135,50 @@ Decode forced_alignment(const std::vector<std::int16_t>& pcm, const std::vector<
     if (ps_set_jsgf_string(ps, "prompt", grammar.c_str()) < 0 || ps_set_search(ps, "prompt") < 0)
         throw Error("PocketSphinx rejects the prompt grammar");
     return run(ps, pcm);
+}
+
+std::vector<std::vector<std::string>> cmu_pronunciations(const std::string& word) {
+    std::vector<std::vector<std::string>> out;
+    for (int k = 1;; ++k) {
+        auto p = cmu_pronunciation(k == 1 ? word : word + "(" + std::to_string(k) + ")");
+        if (!p) break;
+        out.push_back(*p);
+    }
+    return out;
+}
+
+Decode phone_alignment(const std::vector<std::int16_t>& pcm, const std::vector<WordPronunciations>& words,
+                       int frame_rate) {
+    if (frame_rate != 100 && frame_rate != 200) throw Error("phone alignment runs at 100 or 200 frames per second");
+    Sphinx& s = Sphinx::instance(frame_rate);
+    std::lock_guard<std::mutex> lock(s.mutex);
+    ps_decoder_t* ps = s.decoder();
+    // Each phone is a dictionary word "ph_<phone>" of one phone.
+    std::vector<std::pair<std::string, std::vector<std::string>>> tokens;
+    std::string grammar = "#JSGF V1.0;\ngrammar phones;\npublic <phones> =";
+    for (const auto& alternatives : words) {
+        if (alternatives.empty()) throw Error("a word of the prompt has no pronunciation");
+        grammar += " (";
+        for (size_t a = 0; a < alternatives.size(); ++a) {
+            if (alternatives[a].empty()) throw Error("a word of the prompt has an empty pronunciation");
+            grammar += a ? " |" : "";
+            for (const auto& p : alternatives[a]) {
+                std::string token = "ph_";
+                for (char c : p) token += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+                tokens.emplace_back(token, std::vector<std::string>{p});
+                grammar += " " + token;
+            }
+        }
+        grammar += " )";
+    }
+    grammar += ";\n";
+    s.add_words(tokens);
+    if (ps_set_jsgf_string(ps, "phones", grammar.c_str()) < 0 || ps_set_search(ps, "phones") < 0)
+        throw Error("PocketSphinx rejects the phone grammar");
+    Decode d = run(ps, pcm);
+    for (auto& seg : d.segments)
+        if (seg.label.rfind("ph_", 0) == 0) seg.label = upper(seg.label.substr(3));
+    return d;
 }
 
 Decode phone_loop(const std::vector<std::int16_t>& pcm) {

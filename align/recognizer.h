@@ -37,12 +37,29 @@ SphinxModel sphinx_model();
 /// ARPAbet pronunciation (no stress digits) of `word` in the CMU dictionary, or std::nullopt.
 std::optional<std::vector<std::string>> cmu_pronunciation(const std::string& word);
 
+/// Every pronunciation of `word` in the CMU dictionary (`word`, `word(2)`, …), ARPAbet without
+/// stress digits, in the dictionary's order; empty when the dictionary lacks the word.
+std::vector<std::vector<std::string>> cmu_pronunciations(const std::string& word);
+
 /// Forced alignment of `words` (lower case, each in the CMU dictionary or in `extra`) on
 /// mono 16 kHz PCM: the grammar is exactly the word sequence, with optional silences and
 /// fillers between words. extra: pronunciations (ARPAbet) for words the dictionary lacks.
 /// Serialised process-wide (one decoder). Throws mofrag::Error if PocketSphinx fails to start.
 Decode forced_alignment(const std::vector<std::int16_t>& pcm, const std::vector<std::string>& words,
                         const std::vector<std::pair<std::string, std::vector<std::string>>>& extra = {});
+
+/// Pronunciation alternatives of one word: ARPAbet phones (no stress digits), ≥ 1 alternative.
+using WordPronunciations = std::vector<std::vector<std::string>>;
+
+/// Phone-level forced alignment on mono 16 kHz PCM: the grammar is the words in order, each
+/// one of its alternatives, every phone a token of its own (so the decoder keeps cross-word
+/// triphones and reports each phone's frames), with optional silences and fillers between
+/// tokens. Segments are labelled with the ARPAbet phone ("AH"), "<sil>" or a filler; frames
+/// are 1/frame_rate s (100: the model's 10 ms; 200 runs the front end at 5 ms). Decode::complete
+/// is false when the decoder found no path through the grammar. Serialised process-wide.
+/// Throws mofrag::Error if PocketSphinx fails to start or rejects the grammar.
+Decode phone_alignment(const std::vector<std::int16_t>& pcm, const std::vector<WordPronunciations>& words,
+                       int frame_rate = 100);
 
 /// Free decode with the phone loop (PocketSphinx's allphone search with the model's phone
 /// language model): the best acoustic path any phone sequence gives.

@@ -20,11 +20,15 @@ struct LabelArgs {
     std::string out;
     std::vector<std::string> lexicons;
     bool json = false;
+    std::string aligner = "hmm";
     align::LabelOptions options;
 };
 
 int run_label(const LabelArgs& a) {
     align::LabelOptions options = a.options;
+    const auto aligner = align::aligner_from_name(a.aligner);
+    if (!aligner) throw UsageError("--aligner must be hmm or synth, got \"" + a.aligner + "\"");
+    options.aligner = *aligner;
     for (const auto& f : a.lexicons)
         for (const auto& [word, phones] : align::read_lexicon(f)) options.lexicon[word] = phones;
     std::string why;
@@ -64,6 +68,9 @@ void add_label_command(CLI::App& app, Run& run) {
     sub->add_option("--out", args->out, "NAME.TextGrid to write (default: beside the WAV); NAME.label.json goes beside it");
     sub->add_option("--voice", args->options.voice, "Festival voice of the reference rendering (kal_diphone, cmu_us_slt_arctic_hts)");
     sub->add_option("--lexicon", args->lexicons, "file of `word PHONES` lines for words no dictionary holds (repeatable)");
+    sub->add_option("--aligner", args->aligner,
+                    "hmm: PocketSphinx's acoustic model forced onto the prompt's phones (default); "
+                    "synth: Festival's rendering time-warped onto the recording");
     sub->add_flag("--json", args->json, "print the labels and scores as one JSON object");
     sub->callback([&run, args] { run = [args]() -> int { return run_label(*args); }; });
 }

@@ -259,3 +259,23 @@ TEST(LabelCli, BadRecordingsAndPrompts) {
     EXPECT_TRUE(one_line(r.err)) << r.err;
     EXPECT_NE(r.err.find("nosuchvoice"), std::string::npos) << r.err;
 }
+
+TEST(LabelCli, TheAlignerIsAnOption) {
+    if (!fs::exists(bin())) GTEST_SKIP() << "mofrag binary not built: " << bin();
+    const fs::path dir = test::temp_dir("label_aligner");
+    const std::string take = (dir / "take.wav").string();
+    replay::write_wav(take, spoken(kPrompt));
+    auto r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["flagged"], false);
+    EXPECT_EQ(j["aligner"], "hmm");
+    // --aligner synth: alignment by synthesis; an unknown aligner is a usage error.
+    r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --aligner synth --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["aligner"], "synth");
+    EXPECT_GT(j["dtw_cost"].get<double>(), 0);
+    r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --aligner dtw");
+    EXPECT_EQ(r.exit_code, 2);
+}
