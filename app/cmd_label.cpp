@@ -20,6 +20,7 @@ struct LabelArgs {
     std::string out;
     std::vector<std::string> lexicons;
     bool json = false;
+    bool strict = false;
     std::string aligner = "hmm";
     align::LabelOptions options;
 };
@@ -55,6 +56,8 @@ int run_label(const LabelArgs& a) {
         if (!al.phones.empty()) std::printf("wrote %s\n", files.textgrid.c_str());
         std::printf("wrote %s\n", files.json.c_str());
     }
+    // Scripts stop on a take that does not match its prompt; the labels are written first.
+    if (a.strict && al.flagged) throw Error(a.wav + ": flagged (--strict): " + al.reason);
     return 0;
 }
 
@@ -71,6 +74,7 @@ void add_label_command(CLI::App& app, Run& run) {
     sub->add_option("--aligner", args->aligner,
                     "hmm: PocketSphinx's acoustic model forced onto the prompt's phones (default); "
                     "synth: Festival's rendering time-warped onto the recording");
+    sub->add_flag("--strict", args->strict, "exit 1 when the take is flagged (labels are still written)");
     sub->add_flag("--json", args->json, "print the labels and scores as one JSON object");
     sub->callback([&run, args] { run = [args]() -> int { return run_label(*args); }; });
 }

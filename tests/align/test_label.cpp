@@ -260,16 +260,35 @@ TEST(LabelCli, BadRecordingsAndPrompts) {
     EXPECT_NE(r.err.find("nosuchvoice"), std::string::npos) << r.err;
 }
 
-TEST(LabelCli, TheAlignerIsAnOption) {
+TEST(LabelCli, StrictStopsOnAFlaggedTakeAndTheAlignerIsAnOption) {
     if (!fs::exists(bin())) GTEST_SKIP() << "mofrag binary not built: " << bin();
-    const fs::path dir = test::temp_dir("label_aligner");
+    const fs::path dir = test::temp_dir("label_strict");
     const std::string take = (dir / "take.wav").string();
     replay::write_wav(take, spoken(kPrompt));
-    auto r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --json");
+    const std::string wrong = " --text 'the time is now almost twelve in the morning'";
+    auto one_line = [](const std::string& err) {
+        return err.rfind("mofrag: ", 0) == 0 && err.find('\n') == err.size() - 1;
+    };
+
+    // Flagged without --strict: a result, exit 0.
+    auto r = test::run_command(bin() + " label " + take + wrong + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["flagged"], true);
+    // With --strict: the labels are written, then one line and exit 1.
+    fs::remove(dir / "take.label.json");
+    r = test::run_command(bin() + " label " + take + wrong + " --strict");
+    EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+    EXPECT_TRUE(one_line(r.err)) << r.err;
+    EXPECT_NE(r.err.find("flagged"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("does not match"), std::string::npos) << r.err;
+    EXPECT_TRUE(fs::exists(dir / "take.label.json"));
+    // A take that matches its prompt passes --strict.
+    r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --strict --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     auto j = nlohmann::json::parse(r.out);
     EXPECT_EQ(j["flagged"], false);
     EXPECT_EQ(j["aligner"], "hmm");
+
     // --aligner synth: alignment by synthesis; an unknown aligner is a usage error.
     r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --aligner synth --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -278,4 +297,5 @@ TEST(LabelCli, TheAlignerIsAnOption) {
     EXPECT_GT(j["dtw_cost"].get<double>(), 0);
     r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --aligner dtw");
     EXPECT_EQ(r.exit_code, 2);
+    EXPECT_TRUE(one_line(r.err)) << r.err;
 }
