@@ -162,6 +162,8 @@ AccuracyReport evaluate_accuracy(const AccuracyOptions& options, const std::func
         const Alignment a = label(rec, r.text, lo);
         r.score = a.score;
         r.worst_word_score = a.worst_word_score;
+        r.dtw_cost = a.dtw_cost;
+        r.aligner = a.aligner;
         r.flagged = a.flagged;
         r.reason = a.reason;
         ++report.correct_takes;
@@ -205,7 +207,7 @@ nlohmann::json AccuracyReport::to_json() const {
     for (const auto& s : sentences)
         per.push_back({{"text", s.text}, {"stretch", s.stretch}, {"lead_s", s.lead_s}, {"trail_s", s.trail_s},
                        {"boundaries", s.boundaries}, {"max_error_ms", s.max_error_ms}, {"score", s.score},
-                       {"worst_word_score", s.worst_word_score},
+                       {"worst_word_score", s.worst_word_score}, {"dtw_cost", s.dtw_cost}, {"aligner", s.aligner},
                        {"flagged", s.flagged}, {"reason", s.reason}, {"wrong_text", s.wrong_text},
                        {"wrong_flagged", s.wrong_flagged}, {"wrong_score", s.wrong_score},
                        {"wrong_worst_word_score", s.wrong_worst_word_score}});

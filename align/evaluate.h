@@ -73,6 +73,8 @@ struct SentenceResult {
     int boundaries = 0;             ///< true phone boundaries compared
     double max_error_ms = 0;
     double score = 0, worst_word_score = 0;
+    double dtw_cost = 0;            ///< Alignment::dtw_cost of the correct take
+    std::string aligner;            ///< Alignment::aligner of the correct take
     bool flagged = false;           ///< the correct take was flagged (a false flag)
     std::string reason;
     std::string wrong_text;         ///< the prompt the wrong take was labelled with

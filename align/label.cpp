@@ -390,6 +390,10 @@ bool LabelOptions::valid(std::string* why) const {
         if (why) *why = "refine_radius_s must be in [0, 0.05] s, got " + std::to_string(refine_radius_s);
         return false;
     }
+    if (!(same_voice_dtw_cost >= 0)) {
+        if (why) *why = "same_voice_dtw_cost must be ≥ 0, got " + std::to_string(same_voice_dtw_cost);
+        return false;
+    }
     if (hmm_shifts < 1 || hmm_shifts > 4) {
         if (why) *why = "hmm_shifts must be 1 to 4, got " + std::to_string(hmm_shifts);
         return false;
@@ -417,13 +421,11 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
     a.aligner = aligner_name(options.aligner);
     a.duration_s = audio.duration_s();
 
-    // 1. The words with their pronunciations (and, for alignment by synthesis, the reference
-    // rendering).
+    // 1. The reference rendering, and the words with their pronunciations.
     tts::SpeakOptions so;
     so.voice = options.voice;
     so.pronunciations = options.lexicon;
-    so.audio = options.aligner == Aligner::Synthesis;
-    tts::Utterance ref = tts::speak(text, so);
+    const tts::Utterance ref = tts::speak(text, so);
     a.warnings = ref.warnings;
     std::vector<std::string> words;
     std::vector<std::pair<std::string, std::vector<std::string>>> extra;
@@ -511,7 +513,8 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
     a.speech_coverage = speech > 0 ? static_cast<double>(covered) / speech : 0;
 
     const bool anchored = spans.size() == ref.words.size() && !spans.empty();
-    bool aligned = false;
+    Alignment hmm = a;
+    bool hmm_ok = false;
     if (options.aligner == Aligner::Hmm) {
         // Each word: Festival's pronunciation, then the CMU dictionary's variants (or the
         // lexicon option's pronunciation alone).
@@ -532,23 +535,20 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
             if (alts.empty()) throw UnknownWordError(words[k]);
             prons.push_back(alts);
         }
-        aligned = hmm_phones(a, rec, pcm, ref, prons, festival, options);
-        if (!aligned) {
-            a.warnings.push_back("PocketSphinx finds no path through the prompt's phones: aligned by synthesis");
-            a.aligner = aligner_name(Aligner::Synthesis);
-            so.audio = true;
-            ref = tts::speak(text, so);
-        }
+        hmm_ok = hmm_phones(hmm, rec, pcm, ref, prons, festival, options);
+        if (!hmm_ok) a.warnings.push_back("PocketSphinx finds no path through the prompt's phones: aligned by synthesis");
     }
 
     // 5. The warp: reference frames within word i may only meet recording frames within the
     // slack of PocketSphinx's span of word i; pauses between words likewise between the spans.
-    if (!aligned) {
+    // Also the second opinion of Aligner::Hmm: how close the recording is to the rendering.
+    // Returns why the warp failed, empty when a.phones and a.words hold its labels.
+    const auto synthesis = [&]() -> std::string {
         const Audio ref16 = mono_16k(ref.audio);
         const Eigen::MatrixXf F = warp_features(mfcc(ref16, kWarpRate));
         const Eigen::MatrixXf G = warp_features(mfcc(rec, kWarpRate));
         const int R = static_cast<int>(F.rows()), Q = static_cast<int>(G.rows());
-        if (R == 0 || Q == 0) return flagged(a, "the recording is too short to align");
+        if (R == 0 || Q == 0) return "the recording is too short to align";
         const int slack = static_cast<int>(std::lround(options.word_slack_s * kWarpRate));
         std::vector<BandRow> band(static_cast<size_t>(R), BandRow{0, Q - 1});
         if (anchored) {
@@ -582,7 +582,7 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
         if (!anchored) band = diagonal_band();
         WarpPath path = dtw_path(F, G, band);
         if (!path.ok && anchored) path = dtw_path(F, G, diagonal_band());
-        if (!path.ok) return flagged(a, "the recording cannot be warped onto the prompt's rendering");
+        if (!path.ok) return "the recording cannot be warped onto the prompt's rendering";
         a.dtw_cost = path.cost_per_step;
 
         // 6. Festival's boundaries through the warp.
@@ -614,6 +614,19 @@ Alignment label(const Audio& audio, const std::string& text, const LabelOptions&
             }
             a.words.push_back({w.label, start, std::max(start, end)});
         }
+        return "";
+    };
+    const std::string warp_failed = synthesis();
+    // Aligner::Hmm's phones, unless the recording is Festival's own voice (the warp then
+    // follows it far more closely than the acoustic model does: 96-98% of boundaries within
+    // 20 ms against 81-91%).
+    if (hmm_ok && (!warp_failed.empty() || a.dtw_cost >= options.same_voice_dtw_cost)) {
+        a.phones = hmm.phones;
+        a.words = hmm.words;
+        a.aligner = aligner_name(Aligner::Hmm);
+    } else {
+        if (!warp_failed.empty()) return flagged(a, warp_failed);
+        a.aligner = aligner_name(Aligner::Synthesis);
     }
 
     // 7. Flagging, the clearest reason first.

@@ -5,7 +5,9 @@
 //     prompt's phones: a JSGF grammar of the words in order, each word one of its
 //     pronunciations (Festival's and the CMU dictionary's variants), every phone a token,
 //     optional silence between tokens; 10 ms frames;
-//  2. boundaries are averaged over decodes at two offsets within a frame (finer than 10 ms).
+//  2. boundaries are averaged over decodes at two offsets within a frame (finer than 10 ms);
+//  3. the warp below is the second opinion: a recording as close to Festival's rendering as
+//     Festival's own voice takes the warp's boundaries, which follow it more closely.
 // Or (Aligner::Synthesis, alignment by synthesis):
 //  1. Festival renders the prompt (tts::speak, options.voice) with known phone times;
 //  2. PocketSphinx, forced onto the prompt's words by a JSGF grammar, finds the words in the
@@ -71,6 +73,12 @@ struct LabelOptions {
     double refine_radius_s = 0;
     /// Aligner::Hmm: decoder frames per second, 100 (the model's) or 200 (5 ms frames).
     int hmm_frame_rate = 100;
+    /// Aligner::Hmm: a recording closer than this to Festival's rendering of the prompt (mean
+    /// MFCC distance along the warp) is Festival's own voice, and its phones come from the
+    /// warp instead (0: never). Festival's voices score 1.8–3.05 against themselves (the top
+    /// with −60 dBFS noise and padded silence); real speakers 3.4 (slt against the HTS voice
+    /// built from her) to 4.8 — a narrow margin at the top.
+    double same_voice_dtw_cost = 3.2;
     std::string voice = "kal_diphone";  ///< Festival voice (words, pronunciations; the reference rendering of Aligner::Synthesis)
     Lexicon lexicon;                    ///< pronunciations for words the dictionaries lack (or to override Festival's)
     double word_slack_s = 0.06;         ///< how far phone boundaries may move past PocketSphinx's word boundaries, s
@@ -97,7 +105,7 @@ struct Alignment {
     double worst_word_score = 0;          ///< the same for the worst word
     std::string worst_word;               ///< which word that is
     double speech_coverage = 0;           ///< share of speech frames inside the aligned words, [0, 1]
-    double dtw_cost = 0;                  ///< mean MFCC distance along the warp path (Aligner::Synthesis; 0 otherwise)
+    double dtw_cost = 0;                  ///< mean MFCC distance along the warp path onto Festival's rendering
     std::string aligner;                  ///< aligner_name of the aligner that gave the phones
     bool flagged = false;                 ///< the audio does not match the prompt (keep the take out of the corpus)
     std::string reason;                   ///< why it is flagged, one line; empty when not flagged

@@ -5,4 +5,5 @@
 # under the sanitizers take minutes; about 30 s in release).
 mofrag_test(test_align SOURCES test_label.cpp LIBS mofrag::align mofrag::replay mofrag::tts nlohmann_json::nlohmann_json)
 mofrag_test(test_align_accuracy SOURCES test_accuracy.cpp LIBS mofrag::align LABELS slow)
+target_compile_definitions(test_align PRIVATE MOFRAG_REAL_SPEECH_DIR="${PROJECT_SOURCE_DIR}/tests/data/real_speech")
 target_compile_definitions(test_align_accuracy PRIVATE MOFRAG_REAL_SPEECH_DIR="${PROJECT_SOURCE_DIR}/tests/data/real_speech")

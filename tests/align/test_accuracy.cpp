@@ -30,12 +30,14 @@ void expect_goals(const align::AccuracyReport& r, double within20, double within
 }  // namespace
 
 // The truth is Festival's own phone end times for the recording it spoke (another stretch,
-// silence before and after, faint noise); the reference is rendered again by label().
+// silence before and after, faint noise); the reference is rendered again by label(). The
+// default aligner recognises Festival's own voice (close to the rendering) and takes the
+// warp's boundaries, which follow it more closely than the acoustic model's.
 TEST(AlignAccuracy, DefaultVoice) {
     align::AccuracyOptions o;
     o.sentences = kSentences;
     o.seed = 5;
-    expect_goals(align::evaluate_accuracy(o), 0.80, 0.95);
+    expect_goals(align::evaluate_accuracy(o), 0.95, 0.99);
 }
 
 TEST(AlignAccuracy, SltHtsVoice) {
@@ -43,7 +45,7 @@ TEST(AlignAccuracy, SltHtsVoice) {
     o.sentences = kSentences;
     o.seed = 6;
     o.recording_voice = o.reference_voice = "cmu_us_slt_arctic_hts";
-    expect_goals(align::evaluate_accuracy(o), 0.70, 0.90);
+    expect_goals(align::evaluate_accuracy(o), 0.95, 0.99);
 }
 
 // Recordings of a real speaker (CMU ARCTIC, slt; tests/data/real_speech/SOURCE.md) against

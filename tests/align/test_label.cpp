@@ -287,7 +287,19 @@ TEST(LabelCli, StrictStopsOnAFlaggedTakeAndTheAlignerIsAnOption) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     auto j = nlohmann::json::parse(r.out);
     EXPECT_EQ(j["flagged"], false);
+    // Festival's own voice: the warp onto its rendering gives the phones.
+    EXPECT_EQ(j["aligner"], "synth");
+    EXPECT_LT(j["dtw_cost"].get<double>(), 3.2);
+    // A real speaker (CMU ARCTIC slt): the acoustic model gives them.
+    const fs::path real = fs::path(MOFRAG_REAL_SPEECH_DIR) / "slt_arctic_a0009";
+    fs::copy_file(real.string() + ".wav", dir / "real.wav");
+    r = test::run_command(bin() + " label " + (dir / "real.wav").string() + " --text '" +
+                          test::read_file(real.string() + ".txt").substr(0, test::read_file(real.string() + ".txt").find('\n')) +
+                          "' --strict --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    j = nlohmann::json::parse(r.out);
     EXPECT_EQ(j["aligner"], "hmm");
+    EXPECT_GT(j["dtw_cost"].get<double>(), 3.2);
 
     // --aligner synth: alignment by synthesis; an unknown aligner is a usage error.
     r = test::run_command(bin() + " label " + take + " --text '" + kPrompt + "' --aligner synth --json");
