@@ -1,6 +1,7 @@
 #include "replay/output_lock.h"
 
 #include <fcntl.h>
+#include <pthread.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -35,9 +36,25 @@ std::mutex& held_mutex() {
     static std::mutex m;
     return m;
 }
-std::map<std::string, Held>& held_locks() {
+std::map<std::string, Held>& held_table() {
     static std::map<std::string, Held> h;
     return h;
+}
+// A forked child is another process: it must not count its parent's locks as its own (it would
+// share them, and a release there would remove the parent's lock file). It forgets them and
+// closes its copies of their descriptors; the parent's locks stay held.
+void forget_in_child() noexcept {
+    for (auto& [key, h] : held_table()) ::close(h.fd);
+    held_table().clear();
+    held_mutex().unlock();
+}
+std::map<std::string, Held>& held_locks() {
+    static const bool registered = [] {
+        ::pthread_atfork([] { held_mutex().lock(); }, [] { held_mutex().unlock(); }, forget_in_child);
+        return true;
+    }();
+    (void)registered;
+    return held_table();
 }
 std::string held_key(const fs::path& lock) {
     std::error_code ec;
@@ -132,9 +149,10 @@ void OutputLock::release() noexcept {
     if (fd_ < 0) return;
     std::lock_guard<std::mutex> guard(held_mutex());
     auto it = held_locks().find(key_);
-    const bool last = it == held_locks().end() || --it->second.count <= 0;
-    if (last) {
-        if (it != held_locks().end()) held_locks().erase(it);
+    // Not in the table: this is a forked child whose copy was already closed; the lock and its
+    // file are the parent's.
+    if (it != held_locks().end() && --it->second.count <= 0) {
+        held_locks().erase(it);
         // Unlink while still holding it: a process waiting on the old inode re-checks and retries.
         ::unlink(lock_path_.c_str());
         ::close(fd_);

@@ -34,8 +34,10 @@
 #include "replay/file_write.h"
 #include "replay/json_file.h"
 #include "replay/output_lock.h"
+#include "replay/text_lines.h"
 #include "replay/wav.h"
 #include "synth/corpus_build.h"
+#include "tts/text.h"
 
 namespace mofrag::session {
 
@@ -75,13 +77,11 @@ bool SessionOptions::valid(std::string* why) const {
 }
 
 std::vector<std::string> read_prompts(const fs::path& path) {
-    replay::require_not_folder(path);
-    std::ifstream in(path);
-    if (!in) throw IoError(path, std::string("cannot open prompts: ") + std::strerror(errno));
+    // UTF-8 lines (a BOM skipped), each error naming the file and line; a prompt is bounded
+    // as everywhere else (tts::kMaxPromptChars).
     std::vector<std::string> out;
-    std::string line;
-    while (std::getline(in, line)) {
-        if (!line.empty() && line.back() == '\r') line.pop_back();
+    for (const replay::TextLine& l : replay::read_text_lines(path, "prompts", tts::kMaxPromptChars)) {
+        const std::string& line = l.text;
         const auto b = line.find_first_not_of(" \t");
         if (b == std::string::npos || line[b] == '#') continue;
         const auto e = line.find_last_not_of(" \t");

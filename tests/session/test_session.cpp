@@ -314,6 +314,25 @@ TEST(Session, MissingOrEmptyPromptsAreOneLine) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
+TEST(Session, PromptsThatAreNotUtf8NameTheLineAndLeaveNoFolder) {
+    const auto dir = test::temp_dir("session_prompts_utf8");
+    test::write_file(dir / "latin1.txt", "the cat sat\ncaf\xe9 au lait\n");
+    const std::string common = "--feed 127.0.0.1:1 --audio-in " + source().wav.string();
+    auto r = session("echo q", common + " --corpus " + (dir / "c").string() + " --prompts " + (dir / "latin1.txt").string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(r.err.rfind("mofrag: " + (dir / "latin1.txt").string() + ": ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find("line 2"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("not UTF-8"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "c")) << "a bad prompts file leaves no session folder";
+    // A byte-order mark is no part of the first prompt.
+    test::write_file(dir / "bom.txt", "\xef\xbb\xbfthe cat sat\n" + std::string(2001, 'a') + "\n");
+    r = session("echo q", common + " --corpus " + (dir / "c2").string() + " --prompts " + (dir / "bom.txt").string());
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("line 2"), std::string::npos) << "the over-long prompt is refused, not the BOM line: " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
 TEST(Session, FeedEndingMidTakeKeepsTheTakeMarked) {
     const Source& src = source();
     Server server(src.c3d);  // not looping: the feed ends after 3.975 s
