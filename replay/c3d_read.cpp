@@ -112,9 +112,18 @@ public:
     /// Called with the end of the bytes already decoded, so a mapped file can drop them.
     std::function<void(std::size_t)> release;
 
-    Take read();
+    /// The whole file. Warnings (with no `warn` callback) go to stderr once the read has
+    /// succeeded: a file that fails to read gives its one error line, not the warnings before it.
+    Take read() {
+        Take t = read_all();
+        for (const std::string& w : pending_warnings_) std::fprintf(stderr, "mofrag: warning: %s\n", w.c_str());
+        pending_warnings_.clear();
+        return t;
+    }
 
 private:
+    Take read_all();
+    std::vector<std::string> pending_warnings_;
     const unsigned char* b_;
     std::size_t n_;
     std::filesystem::path name_;
@@ -146,7 +155,7 @@ private:
         if (opt_.warn)
             opt_.warn(line);
         else
-            std::fprintf(stderr, "mofrag: warning: %s\n", line.c_str());
+            pending_warnings_.push_back(std::move(line));
     }
 
     std::uint16_t u16(std::size_t at) const {
@@ -837,7 +846,7 @@ void Reader::fill_info(const Header& h, const DataLayout& d, const Take& take) {
     info_->zero_samples = zero_samples_;
 }
 
-Take Reader::read() {
+Take Reader::read_all() {
     const Header h = read_header();
     parse_parameters(h.pstart, parameter_end(h));
 

@@ -144,3 +144,27 @@ TEST(CliInspect, ZerosOptionAndGapsSummary) {
     const auto text = mofrag_run("inspect " + quoted(p));
     EXPECT_NE(text.out.find("  gaps "), std::string::npos) << text.out;
 }
+
+TEST(CliConvert, AFileThatCannotBeReadIsOneLineWithoutTheWarningsBeforeIt) {
+    MOFRAG_SHARED_DATA_OR_SKIP(p, "c3d/sample_02__dec_int.c3d");
+    const auto dir = mofrag::test::temp_dir("convert_cut");
+    // Cut inside the parameter section (blocks 2-12; the data starts at block 13): the reader
+    // notes the short parameter section, then cannot find the data.
+    const std::string bytes = slurp(p);
+    ASSERT_GT(bytes.size(), 1500u);
+    {
+        std::ofstream out(dir / "cut.c3d", std::ios::binary);
+        out.write(bytes.data(), 1500);
+    }
+    for (const std::string& cmd : {"convert " + quoted(dir / "cut.c3d") + " " + quoted(dir / "cut.trc"),
+                                  "inspect " + quoted(dir / "cut.c3d")}) {
+        const auto r = mofrag_run(cmd);
+        EXPECT_EQ(r.exit_code, 1) << cmd << ": " << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << cmd << ": " << r.err;
+        EXPECT_EQ(r.err.rfind("mofrag: " + (dir / "cut.c3d").string() + ": ", 0), 0u) << r.err;
+        EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+    }
+    // A file that reads, with a remark, still prints the remark.
+    const auto ok = mofrag_run("convert " + quoted(p) + " " + quoted(dir / "whole.trc"));
+    EXPECT_EQ(ok.exit_code, 0) << ok.err;
+}
