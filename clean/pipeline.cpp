@@ -206,13 +206,7 @@ const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
             }
             f.totals = after;
         } else {
-            f.filtered.P = f.raw.P;
-            f.filtered.state = f.raw.state;
-            f.filtered.residual = f.raw.residual;
-            f.filtered.index = f.raw.index;
-            f.filtered.source_time_s = f.raw.source_time_s;
-            f.filtered.receive_time_s = f.raw.receive_time_s;
-            f.filtered.timecode = f.raw.timecode;
+            f.filtered = f.raw;  // same sizes: copies into the buffers, no allocation
             f.innovation_sigmas.setZero();
         }
     }
@@ -260,13 +254,7 @@ const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
             f.lagged_rigid_rms_mm = 0;
         }
     } else {
-        f.stabilized.P = f.filtered.P;
-        f.stabilized.state = f.filtered.state;
-        f.stabilized.residual = f.filtered.residual;
-        f.stabilized.index = f.filtered.index;
-        f.stabilized.source_time_s = f.filtered.source_time_s;
-        f.stabilized.receive_time_s = f.filtered.receive_time_s;
-        f.stabilized.timecode = f.filtered.timecode;
+        f.stabilized = f.filtered;  // same sizes: copies into the buffers, no allocation
         f.head_pose.setIdentity();
         f.pose_status = PoseStatus::None;
         f.rigid_rms_mm = f.jig_rms_mm = 0;

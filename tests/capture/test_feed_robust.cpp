@@ -128,6 +128,15 @@ int raw_connect(int port, int rcvbuf = 0) {
     return fd;
 }
 
+// A raw client that the server has served its first packet header to (3 s at most).
+bool served_header(int fd) {
+    if (fd < 0) return false;
+    char hdr[8];
+    timeval tv{3, 0};
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    return ::recv(fd, hdr, sizeof hdr, MSG_WAITALL) == 8;
+}
+
 // Reads until EOF or `timeout_s`; returns the bytes read, or -1 if the peer did not close.
 long read_to_eof(int fd, double timeout_s) {
     timeval tv{0, 100000};
@@ -367,11 +376,7 @@ TEST(ServerBounds, ClientsPastTheCapAreRefusedWithOneLogLine) {
     std::vector<int> held;
     for (int i = 0; i < 64; ++i) {
         held.push_back(raw_connect(server.port()));
-        ASSERT_GE(held.back(), 0);
-        char hdr[8];
-        timeval tv{3, 0};
-        ::setsockopt(held.back(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-        ASSERT_EQ(::recv(held.back(), hdr, sizeof hdr, MSG_WAITALL), 8) << "client " << i;
+        ASSERT_TRUE(served_header(held.back())) << "client " << i;
     }
     // The next ones are closed at once, with no data.
     for (int i = 0; i < 10; ++i) {
@@ -873,11 +878,7 @@ TEST(ServerBounds, ConnectionsThatNeverAskAreClosedAndARefusedClientGetsIn) {
     std::vector<int> silent;
     for (int i = 0; i < 8; ++i) {
         silent.push_back(raw_connect(server.port()));
-        ASSERT_GE(silent.back(), 0);
-        char hdr[8];
-        timeval tv{3, 0};
-        ::setsockopt(silent.back(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-        ASSERT_EQ(::recv(silent.back(), hdr, sizeof hdr, MSG_WAITALL), 8) << "silent client " << i << " is served";
+        ASSERT_TRUE(served_header(silent.back())) << "silent client " << i << " is served";
     }
     std::mutex m;
     std::vector<std::string> lines;
