@@ -27,9 +27,11 @@ class Sphinx {
 public:
     static Sphinx& instance(int frame_rate = 100) {
         static std::mutex m;
-        static std::map<int, Sphinx*> all;  // never destroyed (used until exit)
+        // Never destroyed (used until exit); the table itself outlives static destruction, so
+        // the decoders stay reachable to the end.
+        static auto* all = new std::map<int, Sphinx*>;
         std::lock_guard<std::mutex> lock(m);
-        Sphinx*& s = all[frame_rate];
+        Sphinx*& s = (*all)[frame_rate];
         if (!s) s = new Sphinx(frame_rate);
         return *s;
     }
