@@ -449,19 +449,25 @@ void pwrite_all(int fd, const void* data, std::size_t size, std::int64_t at, con
 }
 }  // namespace
 
-void C3dStreamWriter::open(const std::filesystem::path& path, const MarkerLayout& layout, double rate_hz,
-                           const std::optional<Timecode>& start, std::int64_t first_frame, const std::string& units) {
-    close();
-    if (!(rate_hz > 0) || !std::isfinite(rate_hz)) throw Error("C3D stream writer: rate must be > 0");
+// The header and parameters of a stream-written file (no frames yet). Residuals are written on
+// a fixed 0.01 mm step (up to 2.55 mm), known before any frame.
+static std::string stream_head(const MarkerLayout& layout, double rate_hz, std::int64_t first_frame,
+                        const std::string& units, const std::optional<Timecode>& start, HeadOffsets* offs) {
     Take meta;
     meta.layout = layout;
     meta.rate_hz = rate_hz;
     meta.first_frame = first_frame;
     meta.units = units;
     meta.start_timecode = start;
+    return c3d_head(meta, 0, 0.01, 0, 0, true, offs);
+}
+
+void C3dStreamWriter::open(const std::filesystem::path& path, const MarkerLayout& layout, double rate_hz,
+                           const std::optional<Timecode>& start, std::int64_t first_frame, const std::string& units) {
+    close();
+    if (!(rate_hz > 0) || !std::isfinite(rate_hz)) throw Error("C3D stream writer: rate must be > 0");
     HeadOffsets offs;
-    // Residuals are written on a fixed 0.01 mm step (up to 2.55 mm), known before any frame.
-    const std::string head = c3d_head(meta, 0, 0.01, 0, 0, true, &offs);
+    const std::string head = stream_head(layout, rate_hz, first_frame, units, start, &offs);
     const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd < 0) throw IoError(path, std::string("cannot open for writing: ") + std::strerror(errno));
     fd_ = fd;
@@ -508,14 +514,8 @@ void C3dStreamWriter::widen(const MarkerLayout& layout) {
     for (int i = 0; extends && i < markers_; ++i) extends = layout[i].name == layout_[i].name;
     if (!extends) throw Error("C3D stream writer: the new layout does not extend the file's " + std::to_string(markers_) + " points");
     flush();
-    Take meta;
-    meta.layout = layout;
-    meta.rate_hz = rate_hz_;
-    meta.first_frame = first_frame_;
-    meta.units = units_;
-    meta.start_timecode = start_;
     HeadOffsets offs;
-    const std::string head = c3d_head(meta, 0, 0.01, 0, 0, true, &offs);
+    const std::string head = stream_head(layout, rate_hz_, first_frame_, units_, start_, &offs);
     // The frames on disk are copied into a new file with the new points occluded; the old one
     // stays whole until the rename.
     const std::filesystem::path tmp = path_.string() + ".tmp";
