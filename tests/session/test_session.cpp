@@ -485,6 +485,28 @@ TEST(Session, TakesAreLabelledAndAnAcceptedTakeJoinsTheCorpus) {
     EXPECT_EQ(state["prompts"][0]["accepted"], name);
 }
 
+// --strict: a take whose sound is not its prompt is flagged, and the session then exits 1 so a
+// script can stop on it; the summary is still printed and the take and its labels are kept.
+TEST(Session, StrictExitsOneWhenATakeIsFlagged) {
+    const Source& src = source();
+    const auto dir = test::temp_dir("session_strict");
+    Server server(src.c3d, "--loop");
+    ASSERT_GT(server.port, 0);
+    // The recording says "the quick brown fox …"; the prompt is another sentence.
+    test::write_file(dir / "p.txt", "seven purple umbrellas were standing in the hall\n");
+    const auto r = session("READY; echo; sleep 3.6; echo; sleep 0.2; echo q",
+                           "--feed " + server.feed() + " --corpus " + (dir / "takes").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --json --strict");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("flagged as not matching their prompt (--strict"), std::string::npos) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u) << r.out;
+    EXPECT_EQ(j["flagged"], 1) << r.out;
+    const std::string name = j["takes"][0]["name"];
+    EXPECT_TRUE(fs::exists(dir / "takes" / (name + ".c3d")));
+    EXPECT_TRUE(fs::exists(dir / "takes" / (name + ".label.json")));
+}
+
 }  // namespace
 }  // namespace mofrag
 
