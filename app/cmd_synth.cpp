@@ -25,7 +25,7 @@ namespace {
 struct SynthArgs {
     std::string text, text_file, corpus, out, name = "synth";
     double rate = 120;
-    std::string select = "greedy", blend = "cosine", missing = "error";
+    std::string select = "greedy", blend = "cosine", missing = "fallback";
     double overlap = 0.5, stretch = 1.0;
     std::string mesh, layout, rig, binding;
     bool json = false;
@@ -89,6 +89,12 @@ int run_synth(const SynthArgs& a) {
         for (const auto& w : target.warnings) std::cerr << "mofrag: warning: " << w << '\n';
         auto r = synth::synthesize(db, target, o);
         r.take.metadata["text"] = texts[i];
+        // Stand-ins: the first few named, the rest counted (--json lists every one).
+        constexpr size_t kNamed = 6;
+        for (size_t k = 0; k < r.stand_ins.size() && k < kNamed; ++k)
+            std::cerr << "mofrag: warning: " << r.stand_ins[k].message() << '\n';
+        if (r.stand_ins.size() > kNamed)
+            std::cerr << "mofrag: warning: " << r.stand_ins.size() - kNamed << " more units the corpus lacks had stand-ins (--json lists them)\n";
         fs::path pc2;
         const auto files = synth::write_synth_outputs_atomically(a.out, stem, r, [&](const fs::path& dir) {
             if (!face) return;
@@ -101,6 +107,10 @@ int run_synth(const SynthArgs& a) {
                          {"units", r.units.size()}, {"joins", r.join_times_s.size()}};
         if (face) j["pc2"] = pc2.string();
         if (!target.warnings.empty()) j["warnings"] = target.warnings;
+        nlohmann::json stand = nlohmann::json::array();
+        for (const auto& s : r.stand_ins)
+            stand.push_back({{"kind", s.kind}, {"missing", s.missing}, {"used", s.used}, {"word", s.word}, {"target_phone", s.target_phone}});
+        j["stand_ins"] = stand;
         outputs.push_back(j);
         if (!a.json)
             std::cout << files.c3d.string() << ": " << r.take.frame_count() << " frames, " << r.take.duration_s()
@@ -135,7 +145,8 @@ void add_synth_command(CLI::App& app, Run& run) {
     sub->add_option("--blend", a->blend, "join cross-fade g(u): linear, smoothstep, cosine, exponential");
     sub->add_option("--overlap", a->overlap, "join overlap as a fraction of the phone it lies in, [0, 1]");
     sub->add_option("--missing", a->missing,
-                    "a diphone the corpus lacks: error (name it) or fallback (single-phone units joined at the boundary)");
+                    "a unit the corpus lacks: fallback (default: a diphone becomes single-phone units joined at the "
+                    "boundary, a phone gets one of its viseme class; each reported) or error (stop, naming it)");
     sub->add_option("--stretch", a->stretch, "Festival duration stretch (> 1 speaks slower)");
     sub->add_option("--mesh", a->mesh, "neutral face OBJ to deform (needs --layout)");
     sub->add_option("--layout", a->layout, "layout JSON binding marker names to --mesh vertices");

@@ -262,21 +262,75 @@ double target_cost(const UnitDatabase& db, const std::vector<PhoneSegment>& phon
     return options.duration_weight * dur + options.context_weight * (left + right);
 }
 
+std::string StandIn::message() const {
+    const std::string in = word.empty() ? std::string() : " (in \"" + word + "\")";
+    if (kind == "phone") return "phone '" + missing + "'" + in + " never occurs in the corpus: '" + used + "' stands in";
+    return "no diphone '" + missing + "'" + in + ": single-phone units joined at the boundary";
+}
+
+namespace {
+
+// The corpus phone that stands in for `phone` (absent from the corpus): the most frequent of
+// its viseme class, else of the nearest class (lips closest in shape); -1 when none.
+int stand_in_phone(const UnitDatabase& db, const std::string& phone) {
+    // Classes of viseme_class, and for each the classes nearest to it in lip shape.
+    static const std::vector<std::vector<int>> kNear = {
+        {0, 1, 2, 3},  // bilabial: labiodental, dental, alveolar
+        {1, 0, 2, 3},  // labiodental
+        {2, 3, 1, 4},  // dental
+        {3, 2, 4, 5},  // alveolar
+        {4, 3, 6, 5},  // post-alveolar (protruded): alveolar, rounded
+        {5, 3, 4, 8},  // back consonants
+        {6, 4, 8, 7},  // rounded vowels and glides
+        {7, 8, 3, 6},  // spread vowels
+        {8, 7, 6, 5},  // open vowels
+        {9},           // silence
+    };
+    const int cls = viseme_class(phone);
+    const std::vector<int> order = cls >= 0 && cls < static_cast<int>(kNear.size()) ? kNear[static_cast<size_t>(cls)]
+                                                                                   : std::vector<int>{8, 7, 3};
+    for (int c : order) {
+        int best = -1;
+        size_t best_count = 0;
+        for (int id = 0; id < db.phone_count(); ++id) {
+            if (viseme_class(db.phone_name(id)) != c) continue;
+            const std::int32_t one[1] = {id};
+            const size_t count = db.find(one).size();
+            if (count > best_count) best = id, best_count = count;
+        }
+        if (best >= 0) return best;
+    }
+    return -1;
+}
+
+}  // namespace
+
 std::vector<UnitChoice> select_units(const UnitDatabase& db, const std::vector<PhoneSegment>& phones,
                                      const std::vector<WordSegment>& words, SelectMethod method,
-                                     const SelectionOptions& options) {
+                                     const SelectionOptions& options, std::vector<StandIn>* stand_ins) {
     std::string why;
     if (!options.valid(&why)) throw UsageError(why);
     if (phones.empty()) throw Error("the target has no phones");
     for (const auto& p : phones)
         if (!(p.end_s > p.start_s)) throw Error("target phone '" + p.label + "' has no duration");
-    const auto ids = target_ids(db, phones);
+    auto ids = target_ids(db, phones);
     const int n = static_cast<int>(ids.size());
-    for (int i = 0; i < n; ++i)
-        if (ids[static_cast<size_t>(i)] < 0)
-            throw Error("phone '" + normalise_phone(phones[static_cast<size_t>(i)].label) + "'" +
-                        in_word(words, phones[static_cast<size_t>(i)], nullptr) +
-                        " never occurs in the corpus: no unit can cover it");
+    auto word_of = [&](int i, const PhoneSegment* next) {
+        const std::string w = in_word(words, phones[static_cast<size_t>(i)], next);
+        return w.empty() ? w : w.substr(6, w.size() - 8);  // ' (in "W")' -> W
+    };
+    for (int i = 0; i < n; ++i) {
+        if (ids[static_cast<size_t>(i)] >= 0) continue;
+        const std::string name = normalise_phone(phones[static_cast<size_t>(i)].label);
+        const int sub = options.missing == MissingDiphone::Error ? -1 : stand_in_phone(db, name);
+        if (sub < 0)
+            throw Error("phone '" + name + "'" + in_word(words, phones[static_cast<size_t>(i)], nullptr) +
+                        " never occurs in the corpus: no unit can cover it" +
+                        (options.missing == MissingDiphone::Error ? " (without --missing error, a phone of the same viseme class stands in)"
+                                                                 : ""));
+        ids[static_cast<size_t>(i)] = sub;
+        if (stand_ins) stand_ins->push_back({"phone", name, db.phone_name(sub), word_of(i, nullptr), i});
+    }
     // Cut the target where a diphone is missing (or refuse, naming it).
     std::vector<int> cuts;  // segment boundaries: phones [cuts[k], cuts[k+1]-1]
     cuts.push_back(0);
@@ -286,7 +340,11 @@ std::vector<UnitChoice> select_units(const UnitDatabase& db, const std::vector<P
             if (options.missing == MissingDiphone::Error)
                 throw Error("the corpus has no diphone '" + db.phone_name(pair[0]) + "-" + db.phone_name(pair[1]) + "'" +
                             in_word(words, phones[static_cast<size_t>(i)], &phones[static_cast<size_t>(i + 1)]) +
-                            ": record a take containing it, or allow the phone fallback");
+                            ": record a take containing it, or leave out --missing error (single-phone units then join there)");
+            if (stand_ins)
+                stand_ins->push_back({"diphone", db.phone_name(pair[0]) + "-" + db.phone_name(pair[1]),
+                                      db.phone_name(pair[0]) + " | " + db.phone_name(pair[1]),
+                                      word_of(i, &phones[static_cast<size_t>(i + 1)]), i});
             cuts.push_back(i + 1);
         }
     }

@@ -50,7 +50,8 @@ SynthResult synthesize(const UnitDatabase& db, const tts::Utterance& target, con
     const std::vector<PhoneSegment> phones = tile_phones(target.phones, 0);
     if (phones.empty()) throw Error("the target has no phones");
     const double rate = options.rate_hz > 0 ? options.rate_hz : db.rate_hz();
-    const auto units = select_units(db, phones, target.words, options.select, options.selection);
+    std::vector<StandIn> stand_ins;
+    const auto units = select_units(db, phones, target.words, options.select, options.selection, &stand_ins);
     const int K = static_cast<int>(units.size());
     const double t_end = phones.back().end_s;
     const double duration = target.audio.samples.empty() ? t_end : target.audio.duration_s();
@@ -78,6 +79,7 @@ SynthResult synthesize(const UnitDatabase& db, const tts::Utterance& target, con
     }
 
     SynthResult result;
+    result.stand_ins = std::move(stand_ins);
     const int D = 3 * db.layout().size();
     Eigen::MatrixXd out = Eigen::MatrixXd::Zero(F, D);
     const double src_rate = db.rate_hz();

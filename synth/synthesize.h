@@ -48,12 +48,15 @@ struct SynthResult {
     std::vector<UnitUse> units;
     std::vector<double> join_times_s;   ///< centre of each join (between units k and k+1), s
     std::vector<double> join_widths_s;  ///< width of each cross-fade, s
+    /// Units the corpus lacked and what stood in (SelectionOptions::missing = PhoneFallback).
+    std::vector<StandIn> stand_ins;
 };
 
 /// Animates `target` (phones with times, words, audio; phones are normalised and tiled
 /// first) from fragments of `db`: select, time-warp each fragment so its phone boundaries
 /// land on the target's, RBF-resample to the output grid, cross-fade at the joins. Throws
-/// UsageError for invalid options, mofrag::Error when the corpus cannot cover the target.
+/// UsageError for invalid options, mofrag::Error when the corpus cannot cover the target
+/// (see select_units: by default missing units have stand-ins, listed in the result).
 SynthResult synthesize(const UnitDatabase& db, const tts::Utterance& target, const SynthOptions& options);
 
 }  // namespace mofrag::synth

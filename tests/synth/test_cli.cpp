@@ -4,6 +4,8 @@
 #include <cmath>
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
 #include "replay/c3d.h"
 #include "replay/textgrid.h"
 #include "replay/wav.h"
@@ -89,12 +91,10 @@ TEST(SynthCli, BuiltInCorpusEndToEnd) {
     const auto grid = replay::read_textgrid(out / "synth.TextGrid");
     EXPECT_NE(grid.tier("phones"), nullptr);
     EXPECT_NE(grid.tier("units"), nullptr);
-    // Without the fallback a missing diphone is named, or the sentence synthesises.
+    // By default a missing unit never stops the synthesis: each stand-in is a warning.
     r = test::run_command(mofrag_cmd() + " synth \"the time is now exactly twelve am\" --corpus " + dir.string() +
                           " --out " + out.string());
-    if (r.exit_code != 0) {
-        EXPECT_NE(r.err.find("diphone '"), std::string::npos) << r.err;
-    }
+    EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
 namespace {
@@ -151,8 +151,10 @@ TEST(SynthCli, MissingDiphoneIsNamedAndTheFallbackBridgesIt) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto out = test::temp_dir("missing_out");
     const std::string text = "the time is now exactly one am";
-    r = test::run_command(mofrag_cmd() + " synth \"" + text + "\" --corpus " + dir.string() + " --out " + out.string());
+    r = test::run_command(mofrag_cmd() + " synth \"" + text + "\" --corpus " + dir.string() + " --out " + out.string() +
+                          " --missing error");
     EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("leave out --missing error"), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     const auto at = r.err.find("diphone '");
     ASSERT_NE(at, std::string::npos) << r.err;
@@ -172,11 +174,17 @@ TEST(SynthCli, MissingDiphoneIsNamedAndTheFallbackBridgesIt) {
     bool in_target = false;
     for (size_t i = 1; i < target.size(); ++i) in_target |= target[i - 1] == pair.first && target[i] == pair.second;
     EXPECT_TRUE(in_target) << named;
-    // The documented fallback synthesises it, audio and motion of equal length.
+    // The fallback (the default) synthesises it, audio and motion of equal length, and says
+    // which diphone had a stand-in, in the warning and in the JSON.
     for (const char* select : {"greedy", "viterbi"}) {
         r = test::run_command(mofrag_cmd() + " synth \"" + text + "\" --corpus " + dir.string() + " --out " +
-                              out.string() + " --missing fallback --select " + select);
+                              out.string() + " --json --select " + select);
         ASSERT_EQ(r.exit_code, 0) << select << ": " << r.err;
+        EXPECT_NE(r.err.find("warning: no diphone '" + named + "'"), std::string::npos) << r.err;
+        const auto j = nlohmann::json::parse(r.out);
+        bool listed = false;
+        for (const auto& s : j["outputs"][0]["stand_ins"]) listed |= s["kind"] == "diphone" && s["missing"] == named;
+        EXPECT_TRUE(listed) << r.out;
         const Take motion = replay::read_c3d(out / "synth.c3d");
         const Audio audio = replay::read_wav(out / "synth.wav");
         EXPECT_LE(std::abs(motion.duration_s() - audio.duration_s()), 1.0 / motion.rate_hz) << select;

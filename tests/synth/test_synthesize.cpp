@@ -253,15 +253,19 @@ TEST(Synthesize, MissingDiphoneIsNamedOrFallsBack) {
     u.phones = {{"pau", 0, 0.2}, {"t", 0.2, 0.3}, {"ay", 0.3, 0.4}, {"m", 0.4, 0.5}, {"th", 0.5, 0.6},
                 {"r", 0.6, 0.7}, {"iy", 0.7, 0.8}, {"pau", 0.8, 1.0}};
     u.words = {{"time", 0.2, 0.5}, {"three", 0.5, 0.8}};
+    SynthOptions strict;
+    strict.selection.missing = MissingDiphone::Error;
     try {
-        synthesize(db, u, {});
+        synthesize(db, u, strict);
         FAIL() << "expected an error";
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("diphone 'm-th'"), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find("time three"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("--missing error"), std::string::npos) << e.what();
     }
+    // By default the missing diphone becomes single-phone units joined at the boundary, reported.
     SynthOptions opt;
-    opt.selection.missing = MissingDiphone::PhoneFallback;
+    EXPECT_EQ(opt.selection.missing, MissingDiphone::PhoneFallback);
     for (auto m : {SelectMethod::Greedy, SelectMethod::Viterbi}) {
         opt.select = m;
         const auto r = synthesize(db, u, opt);
@@ -271,13 +275,28 @@ TEST(Synthesize, MissingDiphoneIsNamedOrFallsBack) {
         EXPECT_NEAR(r.join_times_s[0], 0.5, 1e-12);  // at the phone boundary, not mid-phone
         EXPECT_EQ(r.take.frame_count(), 100);
         for (const auto& f : r.take.frames) EXPECT_TRUE(f.P.allFinite());
+        ASSERT_EQ(r.stand_ins.size(), 1u);
+        EXPECT_EQ(r.stand_ins[0].kind, "diphone");
+        EXPECT_EQ(r.stand_ins[0].missing, "m-th");
+        EXPECT_EQ(r.stand_ins[0].word, "time three");
+        EXPECT_EQ(r.stand_ins[0].target_phone, 3);
     }
-    // A phone the corpus never saw.
+    // A phone the corpus never saw: with --missing error it is named; by default a phone of
+    // the nearest viseme class that the corpus has stands in ('zh' is post-alveolar; the
+    // corpus has none, so the alveolar 't' of the next class).
     u.phones[3].label = "zh";
     try {
-        synthesize(db, u, opt);
+        synthesize(db, u, strict);
         FAIL() << "expected an error";
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("'zh'"), std::string::npos) << e.what();
     }
+    const auto r = synthesize(db, u, opt);
+    ASSERT_FALSE(r.stand_ins.empty());
+    EXPECT_EQ(r.stand_ins[0].kind, "phone");
+    EXPECT_EQ(r.stand_ins[0].missing, "zh");
+    EXPECT_EQ(r.stand_ins[0].used, "t");
+    EXPECT_EQ(r.stand_ins[0].word, "time");
+    EXPECT_NE(r.stand_ins[0].message().find("'t' stands in"), std::string::npos);
+    for (const auto& f : r.take.frames) EXPECT_TRUE(f.P.allFinite());
 }
