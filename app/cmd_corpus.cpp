@@ -1,5 +1,7 @@
 // mofrag corpus build | info | suggest | add: the unit database of a labelled corpus folder,
 // prompts that extend it and new takes for it.
+#include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -8,6 +10,7 @@
 #include "app/commands.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "sim/general_set.h"
 #include "sim/grammar.h"
 #include "synth/corpus_build.h"
 #include "synth/corpus_io.h"
@@ -113,7 +116,8 @@ std::vector<std::string> voice_phone_set() {
 }
 
 struct CorpusArgs {
-    std::string dir, source = "auto", from, out;
+    std::string dir, source = "auto", from, out, text, set;
+    int top = 10;
     std::vector<std::string> takes;
     int count = 10;
     bool json = false, grammar = false, rename = false, accept = false;
@@ -130,6 +134,64 @@ std::vector<std::string> read_sentences(const fs::path& path) {
     }
     if (out.empty()) throw FormatError(path, "no sentences (one a line; '#' starts a comment)");
     return out;
+}
+
+// `corpus coverage`: how much of some running text the corpus's diphones cover.
+int run_coverage(const CorpusArgs& a) {
+    if (a.dir.empty() == a.set.empty()) throw UsageError("corpus coverage: give a corpus DIR or --set time|general");
+    if (!a.set.empty() && a.set != "time" && a.set != "general")
+        throw UsageError("--set must be time or general, got '" + a.set + "'");
+    if (a.top < 0) throw UsageError("--top must be >= 0");
+    if (!fs::is_regular_file(a.text)) throw IoError(a.text, "no such text file");
+    std::vector<std::string> lines;
+    for (const auto& l : replay::read_text_lines(a.text, "text", tts::kMaxPromptChars)) lines.push_back(l.text);
+    const auto sentences = synth::running_text_sentences(lines);
+    if (sentences.empty()) throw FormatError(a.text, "no sentence in it");
+    Progress bar("phones", static_cast<std::int64_t>(sentences.size()));
+    const auto text = synth::prompt_candidates(sentences, {}, a.text + ": sentence", &bar);
+    bar.finish();
+    synth::UnitSets units;
+    std::string source;
+    if (!a.set.empty()) {
+        // A built-in set's units from Festival's phones of its sentences, as `simulate --set` labels them.
+        std::vector<std::string> set = a.set == "general" ? sim::harvard_sentences() : sim::grammar_sentences();
+        std::vector<std::string> spoken;
+        for (const auto& s : set) spoken.push_back(a.set == "time" ? sim::spoken_text(s) : s);
+        Progress sb("set phones", static_cast<std::int64_t>(set.size()));
+        for (const auto& c : synth::prompt_candidates(set, spoken, "sentence", &sb)) {
+            const auto u = synth::sentence_units(c.phones, c.words);
+            units.diphones.insert(u.diphones.begin(), u.diphones.end());
+        }
+        sb.finish();
+        source = "the built-in " + a.set + " set";
+    } else {
+        units = synth::corpus_units(corpus_database(a.dir));
+        source = a.dir;
+    }
+    const auto c = synth::text_coverage(units, text);
+    const size_t top = std::min(c.missing.size(), static_cast<size_t>(a.top));
+    if (a.json) {
+        auto missing = nlohmann::json::array();
+        for (size_t k = 0; k < c.missing.size(); ++k) missing.push_back({{"diphone", c.missing[k].first}, {"count", c.missing[k].second}});
+        nlohmann::json j{{"corpus", source},           {"text", a.text},
+                         {"sentences", c.sentences},  {"corpus_diphones", units.diphones.size()},
+                         {"diphone_tokens", c.diphone_tokens}, {"covered_tokens", c.covered_tokens},
+                         {"token_share", c.token_share()},     {"diphone_types", c.diphone_types},
+                         {"covered_types", c.covered_types},   {"type_share", c.type_share()},
+                         {"missing", missing}};
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+        return 0;
+    }
+    std::printf("%s covers %.1f%% of the diphone tokens of %s (%d of %d; %d sentences) and %.1f%% of its distinct "
+                "diphones (%d of %d)\n",
+                source.c_str(), 100 * c.token_share(), a.text.c_str(), c.covered_tokens, c.diphone_tokens, c.sentences,
+                100 * c.type_share(), c.covered_types, c.diphone_types);
+    if (top > 0) {
+        std::cout << "most frequent missing:";
+        for (size_t k = 0; k < top; ++k) std::cout << ' ' << c.missing[k].first << " (" << c.missing[k].second << ")";
+        std::cout << '\n';
+    }
+    return 0;
 }
 
 int run_suggest(const CorpusArgs& a) {
@@ -295,6 +357,17 @@ void add_corpus_command(CLI::App& app, Run& run) {
     suggest->add_option("--out", args->out, "also write the chosen prompts to this file, one a line");
     suggest->add_flag("--json", args->json, "print the choice as JSON");
     suggest->callback([&run, args] { run = [args] { return run_suggest(*args); }; });
+
+    auto* coverage = sub->add_subcommand(
+        "coverage",
+        "Share of the diphones of running text (a book, a script: Festival's phones of each sentence) that a "
+        "corpus has, per occurrence and per distinct diphone, and the most frequent missing ones");
+    coverage->add_option("DIR", args->dir, "corpus folder (its units.mfdb, built now if absent)");
+    coverage->add_option("--set", args->set, "a built-in sentence set instead of DIR: time or general (simulate --set)");
+    coverage->add_option("--text", args->text, "running text, UTF-8 (paragraphs split into sentences)")->required();
+    coverage->add_option("--top", args->top, "missing diphones to list")->capture_default_str();
+    coverage->add_flag("--json", args->json, "print as JSON (every missing diphone with its count)");
+    coverage->callback([&run, args] { run = [args] { return run_coverage(*args); }; });
 
     auto* add = sub->add_subcommand(
         "add",

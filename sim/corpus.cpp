@@ -13,6 +13,7 @@
 #include "replay/c3d.h"
 #include "replay/layout_json.h"
 #include "replay/text_lines.h"
+#include "sim/general_set.h"
 #include "replay/textgrid.h"
 #include "replay/wav.h"
 #include "sim/grammar.h"
@@ -31,7 +32,10 @@ bool CorpusOptions::valid(std::string* why) const {
         return false;
     };
     if (out.empty()) return bad("an output folder is needed (--out DIR)");
-    if (!text && (sentences < 1 || sentences > 2304)) return bad("--sentences must be 1..2304");
+    if (set != "time" && set != "general") return bad("--set must be time or general, got '" + set + "'");
+    if (!text && set == "time" && (sentences < 1 || sentences > 2304)) return bad("--sentences must be 1..2304");
+    if (!text && set == "general" && (sentences < 1 || sentences > static_cast<int>(harvard_sentences().size())))
+        return bad("--sentences must be 1.." + std::to_string(harvard_sentences().size()) + " with --set general");
     if (threads < 0 || threads > 256) return bad("--threads must be 0..256");
     if (rig.empty()) return bad("--rig must be 'procedural' or a folder");
     return actor.valid(why);
@@ -128,6 +132,9 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
     int lead = 0;
     if (options.text) {
         sentences = read_prompts(*options.text);
+    } else if (options.set == "general") {
+        const auto& all = harvard_sentences();
+        sentences.assign(all.begin(), all.begin() + options.sentences);
     } else {
         lead = static_cast<int>(grammar_sentences().size());
         grammar_phones([&](int done, int) {
@@ -258,7 +265,7 @@ CorpusSummary write_corpus(const CorpusOptions& options, const std::function<voi
                        {"shapes", rig.shape_names},
                        {"unused_channels", sum.unused_channels}};
     manifest["seed"] = options.seed;
-    manifest["source"] = options.text ? "text file" : "time-domain grammar";
+    manifest["source"] = options.text ? "text file" : options.set == "general" ? "IEEE Harvard sentences" : "time-domain grammar";
     manifest["rate_hz"] = options.actor.rate_hz;
     manifest["channels"] = articulation_channels();
     manifest["layout"] = {{"file", "layout.json"}, {"markers", markers}};

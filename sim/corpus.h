@@ -20,7 +20,11 @@ struct CorpusOptions {
     std::uint64_t seed = 1;
     std::string rig = "procedural";               ///< "procedural" or a rig folder
     std::optional<std::filesystem::path> layout;  ///< layout JSON for a rig folder
-    std::optional<std::filesystem::path> text;    ///< prompts, one a line (replaces the grammar)
+    std::optional<std::filesystem::path> text;    ///< prompts, one a line (replaces the set)
+    /// Built-in sentence set when there is no `text`: "time" (the time-domain grammar, chosen
+    /// for coverage by choose_sentences) or "general" (the first `sentences` of the 720 IEEE
+    /// Harvard sentences, harvard_sentences()).
+    std::string set = "time";
     ActorOptions actor;
     int threads = 0;                              ///< motion threads; 0 = hardware
     bool valid(std::string* why) const;

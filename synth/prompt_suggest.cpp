@@ -1,6 +1,7 @@
 #include "synth/prompt_suggest.h"
 
 #include <algorithm>
+#include <map>
 #include <cctype>
 #include <tuple>
 
@@ -42,6 +43,63 @@ std::vector<std::string> missing_from(const Set& have, const std::set<std::strin
 }
 
 }  // namespace
+
+std::vector<std::string> running_text_sentences(const std::vector<std::string>& lines) {
+    std::vector<std::string> out;
+    std::string cur;
+    auto flush = [&] {
+        while (!cur.empty() && cur.back() == ' ') cur.pop_back();
+        bool letter = false;
+        for (char c : cur) letter |= std::isalpha(static_cast<unsigned char>(c)) != 0;
+        if (letter) out.push_back(cur);
+        cur.clear();
+    };
+    for (const auto& line : lines) {
+        if (line.find_first_not_of(" \t\r") == std::string::npos) {
+            flush();
+            continue;
+        }
+        for (size_t i = 0; i < line.size(); ++i) {
+            const char c = line[i];
+            if (c == ' ' || c == '\t' || c == '\r') {
+                if (!cur.empty() && cur.back() != ' ') cur += ' ';
+                continue;
+            }
+            cur += c;
+            if (c == '.' || c == '!' || c == '?' || c == ';' || c == ':') {
+                while (i + 1 < line.size() && (line[i + 1] == '\'' || line[i + 1] == '"' || line[i + 1] == ')')) cur += line[++i];
+                flush();
+            }
+        }
+        if (!cur.empty() && cur.back() != ' ') cur += ' ';
+    }
+    flush();
+    return out;
+}
+
+TextCoverage text_coverage(const UnitSets& corpus, const std::vector<PromptCandidate>& text) {
+    TextCoverage c;
+    std::map<std::string, int> count;
+    for (const auto& sentence : text) {
+        ++c.sentences;
+        std::vector<std::string> p;
+        for (const auto& l : sentence.phones) {
+            auto n = normalise_phone(l);
+            if (n.empty() || (!p.empty() && is_silence(n) && is_silence(p.back()))) continue;
+            p.push_back(std::move(n));
+        }
+        for (size_t j = 0; j + 1 < p.size(); ++j) ++count[p[j] + "-" + p[j + 1]];
+    }
+    for (const auto& [d, n] : count) {
+        const bool have = corpus.diphones.count(d) > 0;
+        ++c.diphone_types;
+        c.diphone_tokens += n;
+        if (have) ++c.covered_types, c.covered_tokens += n;
+        else c.missing.emplace_back(d, n);
+    }
+    std::stable_sort(c.missing.begin(), c.missing.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+    return c;
+}
 
 UnitSets corpus_units(const UnitDatabase& db) {
     UnitSets u;

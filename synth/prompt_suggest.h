@@ -23,12 +23,33 @@ UnitSets corpus_units(const UnitDatabase& db);
 /// The units of one sentence: phones (any labels; normalised here) and words.
 UnitSets sentence_units(const std::vector<std::string>& phones, const std::vector<std::string>& words);
 
+/// How much of some running text a corpus's diphones cover, counted per occurrence (token)
+/// and per distinct diphone (type), as text_coverage() measures it.
+struct TextCoverage {
+    int sentences = 0;
+    int diphone_tokens = 0, covered_tokens = 0;  ///< every adjacent phone pair of the text
+    int diphone_types = 0, covered_types = 0;    ///< distinct pairs
+    /// Diphones of the text the corpus lacks, most frequent first (ties by name), with counts.
+    std::vector<std::pair<std::string, int>> missing;
+    double token_share() const { return diphone_tokens ? static_cast<double>(covered_tokens) / diphone_tokens : 1.0; }
+    double type_share() const { return diphone_types ? static_cast<double>(covered_types) / diphone_types : 1.0; }
+};
+
 /// A candidate prompt with Festival's phones and words for it.
 struct PromptCandidate {
     std::string text;                 ///< as given (the prompt the actor reads)
     std::vector<std::string> phones;  ///< Festival's phones, "pau" at both ends
     std::vector<std::string> words;   ///< Festival's words
 };
+
+/// The sentences of running text: paragraphs (separated by blank lines) joined into one line
+/// each, then cut after '.', '!', '?', ';' or ':' (with any closing quote or bracket); runs of
+/// white space become one space; pieces with no letter are left out.
+std::vector<std::string> running_text_sentences(const std::vector<std::string>& lines);
+
+/// The share of the diphones of `text` (Festival's phones of each of its sentences, tiled as
+/// the database tiles them) that `corpus` has.
+TextCoverage text_coverage(const UnitSets& corpus, const std::vector<PromptCandidate>& text);
 
 /// Festival's phones and words (tts::speak without audio) for each text; `spoken[i]`, when
 /// given (same length), is what Festival reads for texts[i] (e.g. "a.m." for "am"). `where`

@@ -5,7 +5,8 @@ add_library(mofrag_test_support STATIC support/test_support.cpp)
 target_include_directories(mofrag_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mofrag_test_support PUBLIC mofrag::core GTest::gtest)
 target_compile_definitions(mofrag_test_support PRIVATE
-  MOFRAG_DEFAULT_SHARED_DATA="${MOFRAG_SHARED_DATA}" MOFRAG_DEFAULT_BUILD_DIR="${PROJECT_BINARY_DIR}")
+  MOFRAG_DEFAULT_SHARED_DATA="${MOFRAG_SHARED_DATA}" MOFRAG_DEFAULT_BUILD_DIR="${PROJECT_BINARY_DIR}"
+  MOFRAG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # One test executable per module folder: tests/NAME/*.cpp -> test_NAME linked to mofrag::NAME.
 # A folder with its own CMakeLists.txt says more (extra libraries, several executables).

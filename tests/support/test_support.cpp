@@ -33,6 +33,8 @@ fs::path build_dir() {
     return MOFRAG_DEFAULT_BUILD_DIR;
 }
 
+fs::path source_dir() { return MOFRAG_SOURCE_DIR; }
+
 fs::path mofrag_binary() { return build_dir() / "mofrag"; }
 
 namespace {

@@ -13,6 +13,8 @@ std::filesystem::path shared_data_root();
 std::optional<std::filesystem::path> shared_data(const std::string& rel);
 /// The build directory (holds the mofrag executable).
 std::filesystem::path build_dir();
+/// The source tree (its tests/data holds the test data kept in the repository).
+std::filesystem::path source_dir();
 /// Path of the mofrag executable of this build.
 std::filesystem::path mofrag_binary();
 /// A fresh, empty directory under the system temp dir, removed at process exit.
