@@ -30,5 +30,6 @@ void add_devices_command(CLI::App& app, Run& run);
 void add_session_command(CLI::App& app, Run& run);
 void add_label_command(CLI::App& app, Run& run);
 void add_stream_command(CLI::App& app, Run& run);
+void add_export_gltf_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
     add_devices_command(app, run);
     add_label_command(app, run);
     add_stream_command(app, run);
+    add_export_gltf_command(app, run);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
