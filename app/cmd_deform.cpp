@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "app/commands.h"
+#include "app/pc2_units.h"
 #include "core/error.h"
 #include "live/offline.h"
 
@@ -12,10 +13,11 @@ namespace mofrag::app {
 namespace {
 
 struct DeformArgs {
-    std::string mesh, layout, binding, markers, method = "bids", retarget, out, surface_out, surface_frames;
+    std::string mesh, layout, binding, markers, method = "bids", retarget, out, surface_out, surface_frames, units = "mesh";
     long long neutral_frame = 0;
     int threads = 0;
     bool no_unfold = false;
+    bool with_head = false;
     bool json = false;
 };
 
@@ -57,6 +59,15 @@ int run_deform(const DeformArgs& a) {
     job.surface_frames = parse_frames(a.surface_frames);
     job.threads = a.threads;
     job.unfold = !a.no_unfold;
+    const bool to_pc2 = job.out.extension() == ".pc2";
+    if (a.with_head && a.binding.empty()) throw UsageError("--with-head needs --binding (the head moves only on a bound take)");
+    const Pc2Units units = pc2_units(a.units, a.binding.empty() ? std::nullopt : std::optional<std::string>(a.binding), false);
+    if (to_pc2) {
+        if (!units.note.empty()) std::fprintf(stderr, "mofrag: note: %s\n", units.note.c_str());
+        job.pc2.mm_per_unit = units.mm_per_unit;
+        job.pc2.with_head = a.with_head;
+        if (!a.binding.empty() && !a.with_head) job.pc2.head_csv = head_csv_beside(job.out);
+    }
     const live::DeformSummary s = live::deform_take(job);
     if (a.json) {
         nlohmann::json j = {{"method", a.method},
@@ -72,6 +83,8 @@ int run_deform(const DeformArgs& a) {
                             {"deform_ms_per_frame", s.deform_ms_per_frame},
                             {"out", a.out}};
         if (!a.surface_out.empty()) j["surface_out"] = a.surface_out;
+        if (to_pc2) j["pc2_units"] = units.name;
+        if (!job.pc2.head_csv.empty()) j["head_csv"] = job.pc2.head_csv.string();
         std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
         return 0;
     }
@@ -101,6 +114,10 @@ void add_deform_command(CLI::App& app, Run& run) {
     sub->add_option("--surface-out", a->surface_out, "also write the control surface (Bézier nets) as JSON");
     sub->add_option("--surface-frames", a->surface_frames, "frames K,L,… (0-based) to add to --surface-out");
     sub->add_option("--threads", a->threads, "threads for reconstruction (0 = all)");
+    sub->add_option("--units", a->units,
+                    "mm | cm | m | mesh: units of OUT.pc2 (default mesh: the OBJ's own, from --binding; mm without one)");
+    sub->add_flag("--with-head", a->with_head,
+                  "with --binding: bake the head's motion into OUT.pc2 (else it goes to OUT.head.csv beside it)");
     sub->add_flag("--no-unfold", a->no_unfold, "keep skin that folds over as the deformer gives it (no relaxation)");
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([&run, a] { run = [a]() -> int { return run_deform(*a); }; });

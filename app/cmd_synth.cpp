@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/pc2_units.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "live/faces.h"
@@ -27,7 +28,7 @@ struct SynthArgs {
     double rate = 120;
     std::string select = "greedy", blend = "cosine", missing = "error";
     double overlap = 0.5, stretch = 1.0;
-    std::string mesh, layout, rig, binding;
+    std::string mesh, layout, rig, binding, units = "mesh";
     bool json = false;
 };
 
@@ -76,6 +77,12 @@ int run_synth(const SynthArgs& a) {
         face = live::load_face(a.rig.empty() ? "none" : a.rig, a.mesh.empty() ? std::nullopt : std::optional<fs::path>(a.mesh),
                                a.layout.empty() ? std::nullopt : std::optional<fs::path>(a.layout),
                                a.binding.empty() ? std::nullopt : std::optional<fs::path>(a.binding));
+    live::Pc2Output pc2_output;
+    if (face) {
+        const Pc2Units units = pc2_units(a.units, a.binding.empty() ? std::nullopt : std::optional<std::string>(a.binding), a.rig == "procedural");
+        if (!units.note.empty()) std::cerr << "mofrag: note: " << units.note << '\n';
+        pc2_output.mm_per_unit = units.mm_per_unit;
+    }
     nlohmann::json outputs = nlohmann::json::array();
     Progress bar("synthesising", static_cast<std::int64_t>(texts.size()));
     for (size_t i = 0; i < texts.size(); ++i) {
@@ -92,7 +99,7 @@ int run_synth(const SynthArgs& a) {
         fs::path pc2;
         const auto files = synth::write_synth_outputs_atomically(a.out, stem, r, [&](const fs::path& dir) {
             if (!face) return;
-            live::write_face_pc2(r.take, face, dir / (stem + ".pc2"));
+            live::write_face_pc2(r.take, face, dir / (stem + ".pc2"), live::clean_input_options(), pc2_output);
             pc2 = fs::path(a.out) / (stem + ".pc2");
         });
         nlohmann::json j{{"text", texts[i]}, {"c3d", files.c3d.string()}, {"wav", files.wav.string()},
@@ -141,6 +148,7 @@ void add_synth_command(CLI::App& app, Run& run) {
     sub->add_option("--layout", a->layout, "layout JSON binding marker names to --mesh vertices");
     sub->add_option("--rig", a->rig, "built-in face to deform: procedural");
     sub->add_option("--binding", a->binding, "BINDING.json from `mofrag bind`: the face to deform (the corpus's markers)");
+    sub->add_option("--units", a->units, "mm | cm | m | mesh: units of NAME.pc2 (default mesh: the OBJ's own, from --binding; mm otherwise)");
     sub->add_flag("--json", a->json, "print the written files as JSON");
     sub->callback([&run, a] { run = [a]() -> int { return run_synth(*a); }; });
 }

@@ -25,7 +25,7 @@ EngineOptions clean_input_options() {
 }
 
 RunReport write_face_pc2(const Take& take, std::shared_ptr<const deform::FaceBinding> face,
-                         const std::filesystem::path& out, const EngineOptions& options) {
+                         const std::filesystem::path& out, const EngineOptions& options, const Pc2Output& output) {
     if (!face) throw UsageError(out.string() + ": a point cache needs a face to deform");
     ManualClock clock;  // unpaced and deterministic
     Engine engine(take.layout, take.rate_hz, options, std::move(face), &clock);
@@ -33,7 +33,7 @@ RunReport write_face_pc2(const Take& take, std::shared_ptr<const deform::FaceBin
     pacing.clock = &clock;
     TakeSource source(take, pacing);
     StatsSink stats;
-    Pc2Sink pc2(out);
+    Pc2Sink pc2(out, 0, 1, output);
     engine.add_sink(&stats);
     engine.add_sink(&pc2);
     engine.run(source);
@@ -274,7 +274,7 @@ DeformSummary deform_take(const DeformJob& job) {
         if (ec) throw IoError(job.out, "cannot create folder: " + ec.message());
         writer = std::make_unique<ObjFolderSink>(job.out, mesh);
     } else {
-        writer = std::make_unique<Pc2Sink>(job.out, static_cast<float>(take.first_frame));
+        writer = std::make_unique<Pc2Sink>(job.out, static_cast<float>(take.first_frame), 1.0f, job.pc2);
     }
     engine.add_sink(writer.get());
     std::set<std::int64_t> wanted(job.surface_frames.begin(), job.surface_frames.end());

@@ -8,6 +8,7 @@
 #include "core/take.h"
 #include "deform/face_binding.h"
 #include "live/engine.h"
+#include "live/sinks.h"
 #include "live/stats.h"
 
 namespace mofrag::live {
@@ -20,7 +21,8 @@ EngineOptions clean_input_options();
 /// PC2 point cache `out` (mesh space, mm). Returns the run's statistics. Throws UsageError
 /// (no face, a face the take does not drive), IoError.
 RunReport write_face_pc2(const Take& take, std::shared_ptr<const deform::FaceBinding> face,
-                         const std::filesystem::path& out, const EngineOptions& options = clean_input_options());
+                         const std::filesystem::path& out, const EngineOptions& options = clean_input_options(),
+                         const Pc2Output& output = {});
 
 /// `mofrag deform`: a mesh driven by the raw markers of a take (no cleaning: the take is in
 /// the mesh's space at its neutral frame, or retargeted onto it).
@@ -40,6 +42,7 @@ struct DeformJob {
     std::vector<std::int64_t> surface_frames;           ///< frames added to surface_out
     int threads = 0;                ///< 0: every core
     bool unfold = true;             ///< relax skin that folds over (deform::DeformOptions::unfold)
+    Pc2Output pc2;                  ///< units and head motion of an OUT.pc2
 };
 
 /// What `deform` did.

@@ -1,7 +1,9 @@
 #include "live/sinks.h"
 
 #include <chrono>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <ctime>
 
 #include "capture/recorder.h"
@@ -124,8 +126,8 @@ void RecordSink::frame(const EngineFrame& f) noexcept {
 
 void RecordSink::end() { close(); }
 
-Pc2Sink::Pc2Sink(fs::path path, float start_frame, float sample_rate)
-    : path_(std::move(path)), start_frame_(start_frame), sample_rate_(sample_rate) {}
+Pc2Sink::Pc2Sink(fs::path path, float start_frame, float sample_rate, Pc2Output output)
+    : path_(std::move(path)), start_frame_(start_frame), sample_rate_(sample_rate), output_(std::move(output)) {}
 
 Pc2Sink::~Pc2Sink() = default;
 
@@ -137,14 +139,44 @@ void Pc2Sink::begin(const Engine& engine) {
         fs::create_directories(path_.parent_path(), ec);
         if (ec) throw IoError(path_.parent_path(), "cannot create the folder: " + ec.message());
     }
+    if (!(output_.mm_per_unit > 0)) throw UsageError(path_.string() + ": the point cache's units must be a positive number of mm");
     writer_ = std::make_unique<replay::Pc2Writer>(path_, n, start_frame_, sample_rate_);
     frames_ = failed_ = 0;
+    scaled_.resize(n, 3);
+    first_pose_.reset();
+    head_.reset();
+    if (!output_.head_csv.empty()) {
+        head_ = std::make_unique<std::ofstream>(output_.head_csv, std::ios::trunc);
+        if (!*head_) throw IoError(output_.head_csv, "cannot open for writing");
+        *head_ << "sample,frame,qx,qy,qz,qw,tx,ty,tz\n";
+    }
 }
 
 void Pc2Sink::frame(const EngineFrame& f) noexcept {
     if (!writer_ || !f.V) return;
     try {
-        writer_->write(*f.V);
+        if (!first_pose_) first_pose_ = f.mesh_pose;
+        const Eigen::Isometry3d head = first_pose_->inverse() * f.mesh_pose;
+        const double k = 1.0 / output_.mm_per_unit;
+        if (output_.with_head) {
+            scaled_.noalias() = (*f.V) * (k * head.linear().transpose());
+            scaled_.rowwise() += (k * head.translation()).transpose();
+            writer_->write(scaled_);
+        } else if (k != 1.0) {
+            scaled_.noalias() = k * (*f.V);
+            writer_->write(scaled_);
+        } else {
+            writer_->write(*f.V);
+        }
+        if (head_) {
+            const Eigen::Quaterniond q(head.linear());
+            const Eigen::Vector3d t = k * head.translation();
+            char line[256];
+            std::snprintf(line, sizeof line, "%lld,%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", static_cast<long long>(frames_),
+                          static_cast<long long>(f.pipeline ? f.pipeline->raw.index : frames_), q.x(), q.y(), q.z(), q.w(), t.x(),
+                          t.y(), t.z());
+            *head_ << line;
+        }
         ++frames_;
     } catch (const std::exception& e) {
         if (failed_++ == 0) error_ = e.what();
@@ -154,6 +186,12 @@ void Pc2Sink::frame(const EngineFrame& f) noexcept {
 void Pc2Sink::end() {
     if (writer_) writer_->close();
     writer_.reset();
+    if (head_) {
+        head_->flush();
+        const bool ok = static_cast<bool>(*head_);
+        head_.reset();
+        if (!ok) throw IoError(output_.head_csv, "write failed");
+    }
     if (failed_ > 0)
         throw IoError(path_, std::to_string(failed_) + " frames could not be written (" + error_ + ")");
 }

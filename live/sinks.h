@@ -5,6 +5,7 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
+#include <iosfwd>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -88,11 +89,22 @@ private:
     std::string path_, error_;
 };
 
-/// Writes the face of every frame to a PC2 point cache (mesh space, mm).
+/// Units and head motion of a point cache. The head motion of frame k is the head's move since
+/// the first frame, in mesh space: H_k = P_0⁻¹ · P_k (P = EngineFrame::mesh_pose); identity
+/// without a head pose.
+struct Pc2Output {
+    double mm_per_unit = 1;            ///< mm per unit of the file (1 mm, 10 cm, 1000 m): positions ÷ it
+    bool with_head = false;            ///< write H_k · V (the face moving with the head) instead of V
+    /// If set, a CSV beside the cache: per frame `sample,frame,qx,qy,qz,qw,tx,ty,tz`, H_k as a unit
+    /// quaternion and a translation in the file's units.
+    std::filesystem::path head_csv;
+};
+
+/// Writes the face of every frame to a PC2 point cache (mesh space; mm unless `output` says).
 class Pc2Sink final : public Sink {
 public:
     /// start_frame, sample_rate: the PC2 header's (a frame number and frames per sample).
-    explicit Pc2Sink(std::filesystem::path path, float start_frame = 0, float sample_rate = 1);
+    explicit Pc2Sink(std::filesystem::path path, float start_frame = 0, float sample_rate = 1, Pc2Output output = {});
     ~Pc2Sink() override;
     /// Throws UsageError without a face, IoError when the file cannot be created.
     void begin(const Engine& engine) override;
@@ -108,6 +120,10 @@ private:
     std::unique_ptr<replay::Pc2Writer> writer_;
     std::int64_t frames_ = 0, failed_ = 0;
     std::string error_;
+    Pc2Output output_;
+    Eigen::MatrixX3d scaled_;               // one frame in the file's units, sized at begin()
+    std::optional<Eigen::Isometry3d> first_pose_;
+    std::unique_ptr<std::ofstream> head_;
 };
 
 /// Builds the states a monitor draws and hands them to `publish` at most `max_hz` times a

@@ -1,6 +1,6 @@
 # test_live: sources, engine, sinks, player (loopback feeds are real TCP on 127.0.0.1).
 # test_live_alloc: its own executable, since it replaces the global operator new.
 mofrag_test(test_live SOURCES test_engine.cpp test_sources.cpp test_sinks.cpp test_player.cpp test_tracks.cpp
-            test_face_parts.cpp test_face_unfold.cpp test_face_mouth.cpp
+            test_face_parts.cpp test_face_unfold.cpp test_face_mouth.cpp test_pc2_units.cpp
             LIBS mofrag::live mofrag::capture)
 mofrag_test(test_live_alloc SOURCES alloc_test.cpp LIBS mofrag::live)
