@@ -1,5 +1,6 @@
 #include "stream/live_link_packet.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -58,8 +59,10 @@ std::size_t write_live_link_packet(const FaceWeights& w, const LiveLinkIdentity&
     p = put_string(p, id.device_id);
     p = put_string(p, id.subject);
     const double frames = std::isfinite(w.time_s) ? w.time_s * id.rate_numerator / id.rate_denominator : 0.0;
-    double whole = std::floor(frames);
-    double sub = frames - whole;
+    // A time on the frame grid (k / rate) can land a rounding error below frame k: within a
+    // millionth of a frame it is that frame, not frame k − 1 with a sub-frame of 0.999999.
+    double whole = std::floor(frames + 1e-6);
+    double sub = std::max(0.0, frames - whole);
     if (whole < 0 || whole > 2147483647.0) whole = 0, sub = 0;
     p = put_u32(p, static_cast<std::uint32_t>(static_cast<std::int32_t>(whole)));
     p = put_f32(p, static_cast<float>(sub));

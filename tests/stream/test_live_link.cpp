@@ -147,6 +147,23 @@ TEST(LiveLinkPacket, NonFiniteValuesGoOutAsZero) {
     EXPECT_EQ(stream::write_live_link_packet(w, id, buf), 0u);
 }
 
+TEST(LiveLinkPacket, FrameTimesOnTheRateGiveThoseFrameNumbers) {
+    // Times read from timecodes are k / rate in floating point, a hair below the frame for
+    // some k: each must still be frame k with a sub-frame of (almost) 0, never k − 1 and 0.999.
+    stream::LiveLinkIdentity id;
+    id.device_id = "d";
+    std::vector<std::uint8_t> buf(stream::live_link_packet_size(id));
+    FaceWeights w;
+    for (int k = 0; k < 2000; ++k) {
+        w.time_s = k / 60.0;
+        ASSERT_EQ(stream::write_live_link_packet(w, id, buf), buf.size());
+        const Decoded d = decode(buf);
+        EXPECT_EQ(d.frame, k);
+        EXPECT_LT(d.sub_frame, 1e-3) << k;
+        if (d.frame != k) break;
+    }
+}
+
 TEST(LiveLinkPacket, FrameRatesAsLiveLinkFractions) {
     EXPECT_EQ(stream::live_link_rate(60), std::make_pair(60, 1));
     EXPECT_EQ(stream::live_link_rate(29.97), std::make_pair(30000, 1001));
