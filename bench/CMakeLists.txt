@@ -8,6 +8,6 @@ foreach(src ${bench_srcs})
   target_include_directories(bench_${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(bench_${name} PRIVATE mofrag::core mofrag::replay mofrag::capture mofrag::clean
     mofrag::deform mofrag::synth mofrag::sim benchmark::benchmark
-    mofrag::live mofrag::check mofrag::align nlohmann_json::nlohmann_json)
+    mofrag::live mofrag::check mofrag::align mofrag::stream nlohmann_json::nlohmann_json)
   target_compile_definitions(bench_${name} PRIVATE MOFRAG_DEFAULT_SHARED_DATA="${MOFRAG_SHARED_DATA}")
 endforeach()
