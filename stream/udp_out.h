@@ -60,7 +60,7 @@ private:
 class UdpSocket {
 public:
     /// Resolves `to` (the first address the resolver gives). Throws mofrag::Error for a host that
-    /// does not resolve, IoError-like Error when no socket can be opened.
+    /// does not resolve or when no socket can be opened.
     explicit UdpSocket(const Endpoint& to);
     ~UdpSocket();
     UdpSocket(const UdpSocket&) = delete;
