@@ -2,6 +2,7 @@
 // sets were not chosen from (a public-domain book, tests/data/heldout_text), through Festival.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -83,6 +84,34 @@ TEST(CorpusCoverage, SimulateGeneralSetRecordsTheHarvardSentences) {
     r = test::run_command(mofrag_cmd() + " simulate --set general --sentences 721 --out " + (dir / "h").string());
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find("1..720"), std::string::npos) << r.err;
+}
+
+}  // namespace
+
+namespace {
+
+// Leave-one-sentence-out over 200 sentences of the general set: concatenation with Viterbi
+// selection beats both interpolation baselines (viseme keyframes, dominance) on the lips'
+// error (LVE) and the shape of the motion (DTW); greedy beats them on DTW. (Over all 720:
+// greedy 2.91, Viterbi 2.41 against viseme 3.17 and dominance 3.08 mm LVE RMS.)
+TEST(CorpusCoverage, GeneralCorpusSynthesisBeatsTheBaselinesLeavingOneOut) {
+    const auto dir = test::temp_dir("general_loo");
+    auto r = test::run_command(mofrag_cmd() + " simulate --set general --sentences 200 --out " + (dir / "g").string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = test::run_command(mofrag_cmd() + " corpus build " + (dir / "g").string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = test::run_command(mofrag_cmd() + " eval synth --corpus " + (dir / "g").string() + " --holdout all --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    ASSERT_EQ(j["holdouts"], 200) << r.out;
+    const auto& m = j["methods"];
+    for (const char* k : {"greedy", "viterbi", "viseme", "dominance"})
+        std::cout << "[ measure  ] general LOO " << k << ": LVE rms " << m[k]["lve_rms_mm"] << " mm, DTW " << m[k]["dtw_mm"] << " mm\n";
+    const double baseline_lve = std::min(m["viseme"]["lve_rms_mm"].get<double>(), m["dominance"]["lve_rms_mm"].get<double>());
+    const double baseline_dtw = std::min(m["viseme"]["dtw_mm"].get<double>(), m["dominance"]["dtw_mm"].get<double>());
+    EXPECT_LT(m["viterbi"]["lve_rms_mm"].get<double>(), baseline_lve);
+    EXPECT_LT(m["viterbi"]["dtw_mm"].get<double>(), baseline_dtw);
+    EXPECT_LT(m["greedy"]["dtw_mm"].get<double>(), baseline_dtw);
 }
 
 }  // namespace
