@@ -29,5 +29,6 @@ void add_check_command(CLI::App& app, Run& run);
 void add_devices_command(CLI::App& app, Run& run);
 void add_session_command(CLI::App& app, Run& run);
 void add_label_command(CLI::App& app, Run& run);
+void add_solve_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
     add_check_command(app, run);
     add_devices_command(app, run);
     add_label_command(app, run);
+    add_solve_command(app, run);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
