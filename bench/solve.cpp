@@ -4,7 +4,8 @@
 // layouts, then the cost of one solve per frame with the shapes that have support and with
 // every shape of the rig forced in. --gate: exit 1 unless every layout meets RMSE ≤ 0.05
 // and rig mesh error ≤ 1.2 × BIDs.
-//   bench_solve [--seeds N] [--frames F] [--no-bids] [--bind] [--gate]
+//   bench_solve [--seeds N] [--frames F] [--no-bids] [--bind] [--keep DIR] [--gate]
+// --keep: leave each layout's take, binding and solved weights in DIR/seed_N/.
 // --bind: bind each take with bind::bind_take (as `mofrag bind`) instead of the binding the
 // truth gives.
 #include <chrono>
@@ -47,14 +48,16 @@ double solve_cost_us(const solve::Rig& rig, const deform::FaceBinding& face, con
 int main(int argc, char** argv) {
     int seeds = 8, frames = 240;
     bool bids = true, gate = false, real_bind = false;
+    fs::path keep;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--seeds") && i + 1 < argc) seeds = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--no-bids")) bids = false;
         else if (!std::strcmp(argv[i], "--gate")) gate = true;
         else if (!std::strcmp(argv[i], "--bind")) real_bind = true;
+        else if (!std::strcmp(argv[i], "--keep") && i + 1 < argc) keep = argv[++i];
         else {
-            std::fprintf(stderr, "usage: bench_solve [--seeds N] [--frames F] [--no-bids] [--bind] [--gate]\n");
+            std::fprintf(stderr, "usage: bench_solve [--seeds N] [--frames F] [--no-bids] [--bind] [--keep DIR] [--gate]\n");
             return 2;
         }
     }
@@ -77,8 +80,17 @@ int main(int argc, char** argv) {
     bool pass = true;
     for (int seed = 1; seed <= seeds; ++seed) {
         const test::SolveCase c = test::solve_case(rig, landmarks, static_cast<std::uint64_t>(seed), frames);
-        const test::CaseScore s = test::score_case(ict, neutral_cm, rig_ptr, c, dir, bids, real_bind);
-        const bind::Binding b = bind::read_binding(dir / "case.binding.json");
+        const fs::path here = keep.empty() ? dir : keep / ("seed_" + std::to_string(seed));
+        fs::create_directories(here);
+        test::CaseScore s;
+        try {
+            s = test::score_case(ict, neutral_cm, rig_ptr, c, here, bids, real_bind);
+        } catch (const std::exception& e) {  // a binding the face cannot be built on: say so, go on
+            std::printf("%s\n", nlohmann::json({{"seed", seed}, {"error", e.what()}}).dump().c_str());
+            pass = false;
+            continue;
+        }
+        const bind::Binding b = bind::read_binding(here / "case.binding.json");
         const deform::FaceBinding face = bind::face_binding(b, "case.binding.json");
         const double us = solve_cost_us(rig, face, c, {}, &active);
         solve::SolverOptions every;

@@ -60,7 +60,7 @@ struct SolverOptions {
     double ridge_mm2 = 0.05;     ///< pull towards 0 (keeps nearly alike shapes from trading noise)
     double symmetry_mm2 = 0.5;   ///< pull a Left/Right pair towards each other
     double opposition_mm2 = 2;   ///< cost of two opposite shapes both active (product)
-    double support_mm = 0.5;     ///< a shape moving no marker this far at weight 1 is not solved
+    double support_mm = 1.0;     ///< a shape moving no marker this far at weight 1 is not solved
     bool rigid_residual = true;  ///< also solve a small rigid motion of the markers (not output)
     Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  ///< head_axes() of the mesh
     BoxQpOptions qp;             ///< the bounded least-squares iteration
