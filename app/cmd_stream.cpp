@@ -9,6 +9,7 @@
 #include "capture/feed_stop.h"
 #include "core/error.h"
 #include "replay/live_link_csv.h"
+#include "stream/outputs.h"
 #include "stream/play.h"
 #include "stream/udp_out.h"
 
@@ -23,34 +24,15 @@ struct StreamArgs {
 };
 
 int run_stream(const StreamArgs& a) {
-    if (a.live_link.empty() && a.osc.empty()) throw UsageError("give --live-link HOST:PORT, --osc HOST:PORT or both");
-    if (!(a.rate > 0 && a.rate <= 1000)) throw UsageError("--rate must be in (0, 1000] frames per second");
-    std::optional<stream::Endpoint> live_link_to, osc_to;
-    if (!a.live_link.empty()) live_link_to = stream::parse_endpoint(a.live_link, "--live-link");
-    if (!a.osc.empty()) osc_to = stream::parse_endpoint(a.osc, "--osc");
-    if (a.osc_prefix.empty() || a.osc_prefix.front() != '/') throw UsageError("--osc-prefix must start with '/'");
-
-    std::vector<std::unique_ptr<stream::FaceOutput>> outputs;
-    if (live_link_to) {
-        stream::LiveLinkIdentity id;
-        id.device_id = a.device_id.empty() ? stream::random_device_id() : a.device_id;
-        id.subject = a.subject;
-        std::tie(id.rate_numerator, id.rate_denominator) = stream::live_link_rate(a.rate);
-        try {
-            outputs.push_back(std::make_unique<stream::LiveLinkSender>(*live_link_to, id));
-        } catch (const UsageError& e) {
-            throw UsageError(std::string("--live-link: ") + e.what());
-        } catch (const Error& e) {
-            throw Error(std::string("--live-link: ") + e.what());
-        }
-    }
-    if (osc_to) {
-        try {
-            outputs.push_back(std::make_unique<stream::OscSender>(*osc_to, !a.osc_messages, a.osc_prefix));
-        } catch (const Error& e) {
-            throw Error(std::string("--osc: ") + e.what());
-        }
-    }
+    stream::OutputOptions oo;
+    oo.live_link = a.live_link;
+    oo.osc = a.osc;
+    oo.subject = a.subject;
+    oo.device_id = a.device_id;
+    oo.osc_prefix = a.osc_prefix;
+    oo.osc_messages = a.osc_messages;
+    oo.rate_hz = a.rate;
+    const std::vector<std::unique_ptr<stream::FaceOutput>> outputs = stream::open_outputs(oo);
     const std::vector<FaceWeights> frames = replay::read_live_link_csv(a.csv, a.rate);
     if (frames.empty()) throw FormatError(a.csv, "no frames to play");
 

@@ -32,5 +32,6 @@ void add_label_command(CLI::App& app, Run& run);
 void add_stream_command(CLI::App& app, Run& run);
 void add_export_gltf_command(CLI::App& app, Run& run);
 void add_solve_command(CLI::App& app, Run& run);
+void add_puppet_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app

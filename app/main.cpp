@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
     add_stream_command(app, run);
     add_export_gltf_command(app, run);
     add_solve_command(app, run);
+    add_puppet_command(app, run);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

@@ -57,8 +57,6 @@ void SolveSink::frame(const EngineFrame& f) noexcept {
     if (deliver_) deliver_(weights_);
 }
 
-namespace {
-
 EngineOptions solve_engine_options() {
     // Raw capture-space markers stabilised on the jig (head space = mesh space from the
     // binding's jig rest), as `deform --binding` runs. The face is built only to seed head
@@ -70,8 +68,6 @@ EngineOptions solve_engine_options() {
     o.face_every_frame = false;
     return o;
 }
-
-}  // namespace
 
 SolveSummary solve_take(const SolveJob& job) {
     const std::string ext = job.out.extension().string();

@@ -54,6 +54,10 @@ private:
     double solve_s_ = 0, max_solve_s_ = 0;
 };
 
+/// Engine settings of a solve: raw capture-space markers stabilised on the binding's jig
+/// (head space = mesh space); the face is built only to seed head space, never deformed.
+EngineOptions solve_engine_options();
+
 /// `mofrag solve`: a take (capture space) through a binding onto a rig.
 struct SolveJob {
     std::filesystem::path take;      ///< TAKE.c3d / .trc, capture space

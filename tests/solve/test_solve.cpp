@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <thread>
 #include <functional>
 #include <map>
 #include <cstdio>
@@ -19,6 +22,7 @@
 #include "solve/box_qp.h"
 #include "solve/rig.h"
 #include "solve/solver.h"
+#include "tests/stream/udp_receiver.h"
 #include "tests/support/test_support.h"
 
 // Heap allocations made while counting (the solver's per-frame path must make none): malloc
@@ -513,6 +517,72 @@ TEST(SolveCli, WritesJsonAndSaysWhatIsWrong) {
     EXPECT_EQ(res.exit_code, 1);
     EXPECT_NE(res.err.find("no neutral mesh"), std::string::npos) << res.err;
     EXPECT_EQ(std::count(res.err.begin(), res.err.end(), '\n'), 1) << res.err;
+}
+
+}  // namespace
+}  // namespace mofrag
+
+namespace mofrag {
+namespace {
+
+// `mofrag puppet`: the small take served as a live Vicon feed over TCP, solved frame by frame
+// and sent as Live Link Face packets to a UDP receiver written here (--frames: as many as the
+// take has; a live puppet otherwise runs on through feed drops); the weights the receiver
+// reads are the take's known ones (the last 61 big-endian floats of each packet: 52 shapes,
+// then head yaw, pitch, roll, then the eyes).
+TEST(PuppetCli, ServedTakeArrivesAsLiveLinkPacketsWithTheKnownWeights) {
+    const SmallTake s = small_take("puppet");
+    test::ServedTake server(s.take);
+    ASSERT_GT(server.port, 0);
+    test::UdpReceiver rx;
+    const fs::path out = s.r.dir / "puppet.json";
+    const std::string cmd = test::mofrag_binary().string() + " puppet --feed " + server.feed() + " --binding " +
+                            s.binding.string() + " --rig " + s.r.dir.string() + " --live-link 127.0.0.1:" +
+                            std::to_string(rx.port()) + " --frames " +
+                            std::to_string(s.truth.size()) + " --json > " + out.string() + " 2> " + out.string() + ".err &";
+    test::run_command(cmd);
+    std::vector<std::array<float, kLiveLinkValueCount>> got;
+    while (auto p = rx.receive(8000)) {
+        ASSERT_GE(p->size(), 245u);
+        std::array<float, kLiveLinkValueCount> v{};
+        const std::uint8_t* b = p->data() + p->size() - 4 * kLiveLinkValueCount;
+        ASSERT_EQ(b[-1], kLiveLinkValueCount);  // the count byte before the values
+        for (int i = 0; i < kLiveLinkValueCount; ++i) {
+            const std::uint32_t u = (std::uint32_t{b[4 * i]} << 24) | (std::uint32_t{b[4 * i + 1]} << 16) |
+                                    (std::uint32_t{b[4 * i + 2]} << 8) | std::uint32_t{b[4 * i + 3]};
+            std::memcpy(&v[static_cast<size_t>(i)], &u, 4);
+        }
+        got.push_back(v);
+        if (got.size() == s.truth.size()) break;
+    }
+    // The summary is written when the feed has ended.
+    for (int i = 0; i < 100 && test::read_file(out).find('}') == std::string::npos; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const auto j = nlohmann::json::parse(test::read_file(out));
+    EXPECT_EQ(j.at("end"), "stopped") << test::read_file(out.string() + ".err");
+    EXPECT_EQ(j.at("outputs")[0].at("errors"), 0);
+    ASSERT_EQ(got.size(), s.truth.size()) << test::read_file(out.string() + ".err");
+    EXPECT_EQ(j.at("frames").get<size_t>(), s.truth.size());
+    // Every frame in order: the packets are the take's frames one for one.
+    double worst = 0, worst_yaw = 0;
+    for (size_t k = 0; k < got.size(); ++k) {
+        if (k % 40 < 5) continue;  // the temporal pull settles after a step
+        for (int sh = 0; sh < kArkitShapeCount; ++sh)
+            worst = std::max(worst, static_cast<double>(std::abs(got[k][static_cast<size_t>(sh)] - s.truth[k][static_cast<size_t>(sh)])));
+        worst_yaw = std::max(worst_yaw, std::abs(static_cast<double>(got[k][52]) - (s.yaw[k] - s.yaw[0])));
+    }
+    EXPECT_LT(worst, 0.02);
+    EXPECT_LT(worst_yaw, 1e-3);
+}
+
+// A feed nobody serves: one line naming it, exit 1 within the feed timeout.
+TEST(PuppetCli, DeadFeedIsOneLine) {
+    const SmallTake s = small_take("puppet_dead");
+    const auto r = test::run_command(test::mofrag_binary().string() + " puppet --feed 127.0.0.1:1 --feed-timeout 1 --binding " +
+                                     s.binding.string() + " --rig " + s.r.dir.string() + " --osc 127.0.0.1:9");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("127.0.0.1:1"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
 }  // namespace
