@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -15,7 +16,7 @@ namespace mofrag::app {
 namespace {
 
 struct BindArgs {
-    std::string mesh, markers, landmarks, up_axis = "auto", units = "auto", out, preview;
+    std::string mesh, markers, landmarks, up_axis = "auto", units = "auto", out, preview, jig;
     long long neutral_frame = -1;
     double flag_mm = 3;
     bool json = false;
@@ -31,6 +32,20 @@ int run_bind(const BindArgs& a) {
     else if (a.units == "m") o.mesh_units_mm = 1000;
     else if (a.units != "auto") throw UsageError("--units must be auto, mm, cm or m, not '" + a.units + "'");
     o.flag_mm = a.flag_mm;
+    if (!a.jig.empty()) {
+        // Comma-separated take marker names, or "none" for a take without a head band.
+        std::vector<std::string> names;
+        if (a.jig != "none") {
+            size_t p = 0;
+            while (p <= a.jig.size()) {
+                const size_t q = std::min(a.jig.find(',', p), a.jig.size());
+                if (q > p) names.push_back(a.jig.substr(p, q - p));
+                p = q + 1;
+            }
+            if (names.empty()) throw UsageError("--jig needs marker names (NAME,NAME,NAME) or none");
+        }
+        o.jig_names = names;
+    }
     std::string why;
     if (!o.valid(&why)) throw UsageError(why);
     if (!a.landmarks.empty()) o.landmarks = bind::read_landmarks(a.landmarks);
@@ -64,6 +79,7 @@ int run_bind(const BindArgs& a) {
                          {"scale", b.take_to_mesh.scale},
                          {"markers", markers},
                          {"jig", jig},
+                         {"band_confidence", r.band_confidence},
                          {"median_mm", r.median_mm},
                          {"rms_mm", r.rms_mm},
                          {"max_mm", r.max_mm},
@@ -117,6 +133,7 @@ void add_bind_command(CLI::App& app, Run& run) {
     sub->add_option("--landmarks", a->landmarks, "L.json {\"MARKER\": VERTEX, …} to fix the initial guess");
     sub->add_option("--up-axis", a->up_axis, "the mesh's up axis: auto, x, y or z")->capture_default_str();
     sub->add_option("--units", a->units, "the mesh's units: auto, mm, cm or m")->capture_default_str();
+    sub->add_option("--jig", a->jig, "the head band's markers, NAME,NAME,NAME (default: the most rigid; none: no band)");
     sub->add_option("--flag", a->flag_mm, "flag markers farther than this from the surface, mm")->capture_default_str();
     sub->add_option("--out", a->out, "BINDING.json to write")->required();
     sub->add_option("--preview", a->preview, "PNG check image: the markers over the mesh, front and side");

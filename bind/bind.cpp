@@ -154,6 +154,7 @@ bool BindOptions::valid(std::string* why) const {
     if (neutral_frame && *neutral_frame < 0) return fail("--neutral-frame must be >= 0");
     if (!(jig_tolerance_mm > 0)) return fail("the jig tolerance must be > 0 mm");
     if (!(flag_mm > 0)) return fail("the flag threshold must be > 0 mm");
+    if (!(band_margin >= 1)) return fail("the head band margin must be >= 1");
     return true;
 }
 
@@ -240,6 +241,120 @@ std::vector<int> rigid_cluster(const Take& take, double tolerance_mm, const std:
     return best;
 }
 
+HeadBand head_band(const Take& take, const std::vector<int>& rows, double margin) {
+    HeadBand hb;
+    const int n = static_cast<int>(rows.size());
+    if (n < 3) {
+        hb.note = "fewer than 3 markers";
+        return hb;
+    }
+    const std::vector<size_t> frames = sample_frames(take.frames.size(), 800);
+    // Each pair's strain over the take: the 95th percentile of |d − median d| over median d
+    // (%), over the frames where both are seen (at least half of them); its median length, mm.
+    Eigen::MatrixXd st = Eigen::MatrixXd::Constant(n, n, INFINITY), len = Eigen::MatrixXd::Zero(n, n);
+    std::vector<double> d;
+    for (int a = 0; a < n; ++a)
+        for (int b = a + 1; b < n; ++b) {
+            const int i = rows[static_cast<size_t>(a)], j = rows[static_cast<size_t>(b)];
+            d.clear();
+            for (size_t k : frames) {
+                const MarkerFrame& f = take.frames[k];
+                if (f.valid(i) && f.valid(j) && f.P.row(i).allFinite() && f.P.row(j).allFinite())
+                    d.push_back((f.P.row(i) - f.P.row(j)).norm());
+            }
+            if (d.size() < std::max<size_t>(3, frames.size() / 2)) continue;
+            const double med = median(d);
+            if (!(med > 1)) continue;  // two labels on one marker
+            for (double& x : d) x = std::abs(x - med);
+            std::sort(d.begin(), d.end());
+            const double spread = d[static_cast<size_t>(0.95 * static_cast<double>(d.size() - 1))];
+            st(a, b) = st(b, a) = 100 * spread / med;
+            len(a, b) = len(b, a) = med;
+        }
+    // Three markers give a head pose only off one line: the triangle's least height ≥ 10 mm.
+    auto spread_out = [&](int a, int b, int c) {
+        const double x = len(a, b), y = len(a, c), z = len(b, c);
+        const double s = 0.5 * (x + y + z);
+        const double area = std::sqrt(std::max(0.0, s * (s - x) * (s - y) * (s - z)));
+        return 2 * area / std::max({x, y, z, 1e-9}) >= 10;
+    };
+    // The most rigid set of `size` (3 or 4) markers sharing at most `shared` with `with`.
+    auto most_rigid = [&](int size, const std::vector<int>& with, int shared, std::vector<int>* out) {
+        double best = INFINITY;
+        std::vector<char> in(static_cast<size_t>(n), 0);
+        for (int a : with) in[static_cast<size_t>(a)] = 1;
+        auto ok = [&](std::initializer_list<int> set) {
+            int k = 0;
+            for (int a : set) k += in[static_cast<size_t>(a)];
+            return with.empty() || k <= shared;
+        };
+        for (int a = 0; a < n; ++a)
+            for (int b = a + 1; b < n; ++b) {
+                const double sab = st(a, b);
+                if (!(sab < best)) continue;
+                for (int c = b + 1; c < n; ++c) {
+                    const double sabc = std::max({sab, st(a, c), st(b, c)});
+                    if (!(sabc < best)) continue;
+                    if (size == 3) {
+                        if (ok({a, b, c}) && spread_out(a, b, c)) {
+                            best = sabc;
+                            if (out) *out = {a, b, c};
+                        }
+                        continue;
+                    }
+                    for (int e = c + 1; e < n; ++e) {
+                        const double s4 = std::max({sabc, st(a, e), st(b, e), st(c, e)});
+                        if (!(s4 < best) || !ok({a, b, c, e})) continue;
+                        if (!(spread_out(a, b, c) || spread_out(a, b, e) || spread_out(a, c, e) || spread_out(b, c, e)))
+                            continue;
+                        best = s4;
+                        if (out) *out = {a, b, c, e};
+                    }
+                }
+            }
+        return best;
+    };
+    std::vector<int> quad, triple;
+    const double s4 = n >= 4 ? most_rigid(4, {}, 0, &quad) : INFINITY;
+    const double s3 = most_rigid(3, {}, 0, &triple);
+    if (!std::isfinite(s3)) {
+        hb.note = "no 3 markers off one line seen together in half of the frames";
+        return hb;
+    }
+    // Four markers unless the best four is far less rigid than the best three (a band of
+    // three, the fourth a face marker).
+    const double next4 = std::isfinite(s4) ? most_rigid(4, quad, 1, nullptr) : INFINITY;
+    const double next3 = most_rigid(3, triple, 1, nullptr);
+    const bool four = std::isfinite(s4) && (next4 / std::max(s4, 1e-9) >= margin || next4 / std::max(s4, 1e-9) >= next3 / std::max(s3, 1e-9));
+    std::vector<int> band = four ? quad : triple;
+    hb.strain = four ? s4 : s3;
+    hb.next_strain = four ? next4 : next3;
+    // A clear band is its most rigid 3 or 4 (a band flexes by as much as a still face marker
+    // moves relative to it, so more cannot be told apart). A weak one takes every marker
+    // whose distance to each of it varies (mm) within half as much again as the band's own (a
+    // rigid band's variation is the cameras' noise, whatever the distance): the fit sorts the
+    // still face markers from the band off the skin.
+    const std::vector<int> seed = band;
+    const bool weak = hb.next_strain / std::max(hb.strain, 1e-9) < margin;
+    double noise_mm = 0;
+    for (size_t a = 0; a < seed.size(); ++a)
+        for (size_t b = a + 1; b < seed.size(); ++b) noise_mm = std::max(noise_mm, st(seed[a], seed[b]) * len(seed[a], seed[b]));
+    for (int x = 0; x < n; ++x) {
+        if (std::find(seed.begin(), seed.end(), x) != seed.end()) continue;
+        double worst = 0;
+        for (int a : seed) worst = std::max(worst, st(x, a) * len(x, a));
+        if (weak && worst <= 1.5 * noise_mm) band.push_back(x);
+    }
+    for (int a : seed) hb.seed.push_back(rows[static_cast<size_t>(a)]);
+    for (int a : band) hb.rows.push_back(rows[static_cast<size_t>(a)]);
+    std::sort(hb.rows.begin(), hb.rows.end());
+    hb.note = std::to_string(hb.rows.size()) + " markers" + fmt(" varying %.2f %% of their distances", hb.strain) +
+              (std::isfinite(hb.next_strain) ? fmt(", the next most rigid set %.2f %%", hb.next_strain) : std::string()) +
+              fmt(" (confidence %.2f):", hb.confidence());
+    for (int r : hb.rows) hb.note += " " + take.layout[r].name;
+    return hb;
+}
+
 std::map<std::string, int> read_landmarks(const std::filesystem::path& path) {
     std::ifstream in(path);
     if (!in) throw IoError(path, "cannot open (a landmarks JSON {\"MARKER\": VERTEX, …})");
@@ -318,32 +433,54 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
             r.left_out.push_back(take.layout[i].name);
         }
     }
-    // Jig: the rigid cluster, at the tightest tolerance that finds one (a head band is not
-    // perfectly rigid and cameras are noisy), grown by the markers nearly as rigid with it.
+    // Jig: the head band the user named, or the most rigid set of markers over the whole take
+    // when it is clearly more rigid than any other (else face markers that held still in
+    // this take could be taken for it, and the face bound upside down or shrunk).
     say("bind: looking for the rigid head markers");
     std::vector<int> seen_rows;
     for (int i = 0; i < m; ++i)
         if (used[static_cast<size_t>(i)]) seen_rows.push_back(i);
-    std::vector<int> jig;
-    double tol = o.jig_tolerance_mm;
-    for (int step = 0; step < 5 && jig.empty(); ++step, tol *= 1.5) {
-        for (int j : rigid_cluster(take, tol, &seen_rows, 1.5)) jig.push_back(j);
-        if (!jig.empty()) break;
+    std::vector<int> jig, band_seed;
+    const bool named = o.jig_names.has_value();
+    bool weak_band = false;
+    std::string band_detail;
+    auto refuse_band = [&] {
+        throw FormatError(take_name, "no clear head band: " + band_detail +
+                                         fmt("; a band needs confidence %.2g or 3 rigid markers off the skin "
+                                             "(name it with --jig NAMES, or --jig none)",
+                                             o.band_margin));
+    };
+    if (named) {
+        for (const std::string& name : *o.jig_names) {
+            const auto row = take.layout.index_of(name);
+            if (!row) throw FormatError(take_name, "--jig marker " + name + " is not in the take");
+            if (!used[static_cast<size_t>(*row)])
+                throw FormatError(take_name, "--jig marker " + name + " is seen in fewer than half of the frames");
+            if (std::find(jig.begin(), jig.end(), *row) == jig.end()) jig.push_back(*row);
+        }
+        if (jig.size() == 1 || jig.size() == 2)
+            throw UsageError("--jig needs at least 3 markers (or none for a take without a head band)");
+        std::sort(jig.begin(), jig.end());
+        r.jig_note = jig.empty() ? "no head band (given)" : std::to_string(jig.size()) + " head band markers (given):";
+        for (int j : jig) r.jig_note += " " + take.layout[j].name;
+    } else {
+        const HeadBand hb = head_band(take, seen_rows, o.band_margin);
+        r.band_confidence = hb.confidence();
+        // A band of (nearly) every marker is a face that never moved: no evidence either.
+        const bool still = 10 * hb.rows.size() >= 9 * seen_rows.size();
+        band_detail = still ? std::to_string(hb.rows.size()) + " of " + std::to_string(seen_rows.size()) +
+                                  " markers move rigidly together (a still face)"
+                            : hb.note;
+        if (hb.rows.empty() || still) refuse_band();
+        // Face markers as rigid as the band (they held still): the fit below must find at
+        // least 3 of the rigid markers off the skin, else bind refuses.
+        weak_band = hb.confidence() < o.band_margin;
+        jig = hb.rows;
+        if (!weak_band) band_seed = hb.seed;
+        r.jig_note = std::to_string(jig.size()) + " rigid head markers, " + hb.note.substr(hb.note.find(" varying") + 1);
     }
     std::vector<char> is_jig(static_cast<size_t>(m), 0);
     for (int j : jig) is_jig[static_cast<size_t>(j)] = 1;
-    // A cluster of (nearly) every marker is a face that never moved, not a jig.
-    if (10 * jig.size() >= 9 * seen_rows.size()) {
-        r.jig_note = std::to_string(jig.size()) + " of " + std::to_string(seen_rows.size()) +
-                     " markers move rigidly together: taken as a still face, no jig";
-        jig.clear();
-        std::fill(is_jig.begin(), is_jig.end(), 0);
-    } else if (jig.empty()) {
-        r.jig_note = "no rigid head markers found";
-    } else {
-        r.jig_note = std::to_string(jig.size()) + " rigid head markers (within " + fmt("%.2g mm):", tol);
-        for (int j : jig) r.jig_note += " " + take.layout[j].name;
-    }
     std::vector<int> face_rows;
     for (int i = 0; i < m; ++i)
         if (used[static_cast<size_t>(i)] && !is_jig[static_cast<size_t>(i)]) face_rows.push_back(i);
@@ -433,6 +570,7 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
                          std::to_string(neutral_frames_averaged) + " frames nearest it averaged)";
     }
     b.neutral_frame = neutral;
+
     const MarkerFrame& nf = neutral_frames_averaged > 0 ? averaged : take.frames[static_cast<size_t>(neutral)];
 
     // Surface: the mesh's components; the fit starts on the largest and ends on the one the
@@ -456,8 +594,10 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
     Fit best;
     std::unique_ptr<SurfaceIndex> surface_ptr;
     const std::vector<int> cluster = jig;
+    bool weak_split_ok = true;
+    std::string weak_split_note;
     std::vector<int> non_cluster = face_rows;
-    for (int pass = jig.empty() ? 1 : 0; pass < 5; ++pass) {
+    for (int pass = jig.empty() || named ? 1 : 0; pass < 5; ++pass) {
     const double keep = pass == 0 ? 0.75 : 0.85;
     if (pass >= 2) say("bind: settling the head band");
     X = rows_of(nf, pass == 0 ? all_rows : face_rows);
@@ -594,11 +734,27 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
     surface_ptr = std::make_unique<SurfaceIndex>(V, mesh.F, faces_of(skin));
     say("bind: refining on mesh component " + std::to_string(skin) + " of " + std::to_string(ncomp));
     best = icp(X, *surface_ptr, best.T, 60, 0.75, 1.33, keep);
-    if (cluster.empty()) break;
+    if (cluster.empty() || named) break;  // a band the user named is kept as named
     std::vector<int> off_skin, on_skin;
+    double nearest_off = INFINITY;
     for (int j : cluster) {
         const SurfaceIndex::Hit h = surface_ptr->closest(best.T.apply(nf.P.row(j).transpose()));
-        (h.distance < 4 ? on_skin : off_skin).push_back(j);
+        const bool seed = std::find(band_seed.begin(), band_seed.end(), j) != band_seed.end();
+        (h.distance < 4 && !seed ? on_skin : off_skin).push_back(j);  // the most rigid set stays
+        if (h.distance >= 4) nearest_off = std::min(nearest_off, h.distance);
+    }
+    if (weak_band) {
+        // Told from the face by the fit only when the band is clearly off the skin: nearer
+        // than twice the face markers' own distance (90th percentile) it may be face markers
+        // of a face unlike the mesh.
+        std::vector<double> dface;
+        for (int j : non_cluster) dface.push_back(surface_ptr->closest(best.T.apply(nf.P.row(j).transpose())).distance);
+        std::sort(dface.begin(), dface.end());
+        const double p90 = dface.empty() ? 0 : dface[static_cast<size_t>(0.9 * static_cast<double>(dface.size() - 1))];
+        weak_split_ok = off_skin.size() >= 3 && nearest_off >= 2 * p90;  // judged on the last pass
+        weak_split_note = fmt("; %.0f rigid markers off the skin, the nearest %.1f mm from it",
+                              static_cast<double>(off_skin.size()), std::isfinite(nearest_off) ? nearest_off : 0.0) +
+                          fmt(" (face markers: 90 %% within %.1f mm)", p90);
     }
     if (off_skin.size() < 3) {  // no band off the skin: the whole cluster is the jig
         off_skin = cluster;
@@ -612,9 +768,15 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
     jig = off_skin;
     std::fill(is_jig.begin(), is_jig.end(), 0);
     for (int j : jig) is_jig[static_cast<size_t>(j)] = 1;
-    r.jig_note = std::to_string(jig.size()) + " rigid head markers off the skin (within " + fmt("%.2g mm):", tol);
+    r.jig_note = std::to_string(jig.size()) + " rigid head markers off the skin" +
+                 fmt(" (rigidity confidence %.2f", r.band_confidence) +
+                 (weak_band ? ", weak: told from the still face markers by the fit):" : "):");
     for (int j : jig) r.jig_note += " " + take.layout[j].name;
     if (!on_skin.empty()) r.jig_note += "; " + std::to_string(on_skin.size()) + " more rigid with them on the skin";
+    }
+    if (weak_band && !weak_split_ok) {
+        band_detail += weak_split_note;
+        refuse_band();
     }
     const SurfaceIndex& surface = *surface_ptr;
     r.best_score_mm = best.score;

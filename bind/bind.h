@@ -4,6 +4,8 @@
 // mesh surface (automatic initial guess + point-to-surface ICP with scale), one mesh vertex
 // per marker and the marker's group from its place on the face.
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -25,6 +27,11 @@ struct BindOptions {
     double mesh_units_mm = 0;                   ///< mm per mesh unit (1, 10, 1000); 0 = auto
     std::map<std::string, int> landmarks;       ///< marker name → mesh vertex, for the initial guess
     double jig_tolerance_mm = 0.5;              ///< a jig pair's distance varies less than this
+    /// The head band named by the user (take marker names; none = found from rigidity).
+    std::optional<std::vector<std::string>> jig_names;
+    /// A band is taken only when the next most rigid marker set (sharing at most one of its
+    /// markers) varies this many times as much (strain, see head_band); else bind refuses.
+    double band_margin = 1.5;
     double flag_mm = 3;                         ///< markers farther than this from the surface are flagged
     bool valid(std::string* why) const;
 };
@@ -49,7 +56,31 @@ struct BindResult {
     std::vector<std::string> left_out;             ///< markers seen in fewer than half of the frames
     int starts = 0;                                ///< initial guesses tried
     double best_score_mm = 0, second_score_mm = 0; ///< trimmed RMS of the best and next-best distinct fits
+    /// How clearly the band stands out: the next most rigid marker set's strain over the
+    /// band's (≥ 1; ≥ band_margin to be taken); 0 when the band was named or there is none.
+    double band_confidence = 0;
 };
+
+/// The head band found from rigidity over a whole take.
+struct HeadBand {
+    std::vector<int> rows;       ///< band markers, take rows in row order; empty = none found
+    std::vector<int> seed;       ///< the most rigid 3 or 4 of them, take rows
+    double strain = INFINITY;    ///< the band's rigidity: largest pairwise strain, %
+    double next_strain = INFINITY;  ///< the most rigid other set (≤ 1 marker shared with the band), %
+    double confidence() const { return rows.empty() ? 0 : next_strain / std::max(strain, 1e-9); }
+    std::string note;            ///< one line: the band, its strain and the next set's
+};
+
+/// The head band of `take`: of every 4 markers (3 when no 4 are rigid) among `rows` that are
+/// not on one line, the set whose pairwise distances vary least relative to their length over
+/// the take (strain: the 95th percentile of |d − median d| over median d, %; a band is rigid,
+/// so only noise moves it, while skin stretches with the distance). A weak band (confidence
+/// below `margin`) is grown by every marker as rigid with all of it (within 1.5 × the band's
+/// own variation, mm), for the fit to sort the still face markers from the band.
+/// `next_strain` is the most rigid set that shares at most one marker with it: the evidence
+/// that the band is not face markers that held still. Four markers are preferred to three
+/// when their confidence reaches `margin` or beats the three's.
+HeadBand head_band(const Take& take, const std::vector<int>& rows, double margin = 1.5);
 
 /// mm per unit of `mesh` judged from its size (a head is ~200–300 mm tall): 1, 10 or 1000.
 double auto_mesh_units_mm(const Mesh& mesh, std::string* note = nullptr);
