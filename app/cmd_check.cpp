@@ -20,7 +20,7 @@ struct CheckArgs {
     int jobs = 1;
     bool update = false;
     // check init
-    std::string init_dir, init_out, rig, mesh, layout;
+    std::string init_dir, init_out, rig, mesh, layout, binding;
 };
 
 // A failing case's face beside its golden, each its own point cache on the neutral mesh.
@@ -76,7 +76,11 @@ int run_check(const CheckArgs& a) {
 
 int run_init(const CheckArgs& a) {
     std::optional<nlohmann::json> face;
-    if (!a.mesh.empty()) {
+    if (!a.binding.empty() && (!a.mesh.empty() || !a.layout.empty() || !a.rig.empty()))
+        throw UsageError("--binding is the whole face: no --rig, --mesh or --layout with it");
+    if (!a.binding.empty()) {
+        face = nlohmann::json{{"binding", std::filesystem::absolute(a.binding).string()}};
+    } else if (!a.mesh.empty()) {
         if (a.layout.empty()) throw UsageError("--mesh needs --layout");
         face = nlohmann::json{{"mesh", std::filesystem::absolute(a.mesh).string()},
                               {"layout", std::filesystem::absolute(a.layout).string()}};
@@ -110,6 +114,7 @@ void add_check_command(CLI::App& app, Run& run) {
     init->add_option("--rig", a->rig, "face of every case: procedural, a rig folder or none");
     init->add_option("--mesh", a->mesh, "face of every case: an OBJ (with --layout)");
     init->add_option("--layout", a->layout, "layout JSON binding markers to --mesh");
+    init->add_option("--binding", a->binding, "face of every case: BINDING.json from `mofrag bind`");
     init->callback([a, &run] { run = [a] { return run_init(*a); }; });
     sub->callback([a, sub, init, &run] {
         if (init->parsed()) return;

@@ -143,7 +143,7 @@ CaseOutputs run_case(const Case& c, Speed speed, const fs::path& dir) {
     const auto t_start = std::chrono::steady_clock::now();
     Served served = serve_source(c, speed);
     std::shared_ptr<const deform::FaceBinding> face;
-    if (c.face.any()) face = live::load_face(c.face.rig, c.face.mesh, c.face.layout);
+    if (c.face.any()) face = live::load_face(c.face.rig, c.face.mesh, c.face.layout, c.face.binding);
     std::optional<MarkerLayout> groups;
     if (c.groups) groups = replay::read_layout_json(*c.groups);
     else if (served.layout) groups = served.layout;  // the groups the take file knows

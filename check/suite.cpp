@@ -181,8 +181,10 @@ Case parse_case(const json& j, const fs::path& base, const std::string& where, c
             if (auto r = kf.string("rig")) c.face.rig = *r;
             if (auto m = kf.string("mesh")) c.face.mesh = resolve(base, *m);
             if (auto l = kf.string("layout")) c.face.layout = resolve(base, *l);
-            if (kf.string("binding")) kf.fail("'binding' files are not read by this version of mofrag");
+            if (auto b = kf.string("binding")) c.face.binding = resolve(base, *b);
             kf.done();
+            if (c.face.binding && (c.face.mesh || c.face.layout || c.face.rig != "none"))
+                kf.fail("a 'binding' is the whole face: no 'rig', 'mesh' or 'layout' with it");
             if (c.face.mesh && !c.face.layout) kf.fail("a 'mesh' needs its 'layout'");
             if (c.face.mesh && c.face.rig == "none") c.face.rig = "procedural";  // load_face's default
         }

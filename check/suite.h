@@ -15,12 +15,14 @@
 
 namespace mofrag::check {
 
-/// The face a case drives: a rig ("procedural", a rig folder) or an OBJ bound by a layout.
+/// The face a case drives: a rig ("procedural", a rig folder), an OBJ bound by a layout, or a
+/// binding file from `mofrag bind`.
 struct FaceSpec {
     std::string rig = "none";                     ///< "none" (markers only), "procedural" or a rig folder
     std::optional<std::filesystem::path> mesh;    ///< OBJ (with `layout`), overrides rig
     std::optional<std::filesystem::path> layout;  ///< layout JSON binding markers to mesh vertices
-    bool any() const { return mesh.has_value() || rig != "none"; }
+    std::optional<std::filesystem::path> binding; ///< BINDING.json (its mesh, markers and jig); alone
+    bool any() const { return mesh.has_value() || binding.has_value() || rig != "none"; }
 };
 
 /// Faults injected by the loopback server (capture::ServerOptions of the same names).

@@ -234,3 +234,29 @@ TEST(CheckCompare, ACaseWithNothingToCompareFailsAndSaysSo) {
     EXPECT_EQ(j["cases"][0]["failures"][0], why.at("bare"));
     EXPECT_NE(check::table(r).find("    " + why.at("bare")), std::string::npos) << check::table(r);
 }
+
+// A case's face may be a binding file from `mofrag bind` (resolved against the suite); it is
+// the whole face, so a mesh, layout or rig beside it is an error naming the suite.
+TEST(CheckSuiteFile, AFaceMayBeABindingFileAlone) {
+    const fs::path dir = test::temp_dir("check_face_binding");
+    const fs::path p = dir / "s.json";
+    test::write_file(p, json{{"cases", {{{"name", "a"}, {"source", "x.c3d"}, {"face", {{"binding", "faces/b.json"}}}}}}}.dump());
+    const check::Suite s = check::read_suite(p);
+    ASSERT_EQ(s.cases.size(), 1u);
+    ASSERT_TRUE(s.cases[0].face.binding);
+    EXPECT_EQ(*s.cases[0].face.binding, fs::absolute(dir / "faces" / "b.json").lexically_normal());
+    EXPECT_TRUE(s.cases[0].face.any());
+    EXPECT_FALSE(s.cases[0].goldens.mesh.empty());  // a face: its mesh golden is compared
+    for (const json& extra : {json{{"mesh", "m.obj"}, {"layout", "l.json"}}, json{{"rig", "procedural"}}}) {
+        json face = extra;
+        face["binding"] = "faces/b.json";
+        test::write_file(p, json{{"cases", {{{"name", "a"}, {"source", "x.c3d"}, {"face", face}}}}}.dump());
+        try {
+            check::read_suite(p);
+            ADD_FAILURE() << "no error for " << face.dump();
+        } catch (const FormatError& e) {
+            EXPECT_NE(std::string(e.what()).find("'binding' is the whole face"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+        }
+    }
+}

@@ -4,6 +4,8 @@
 // CLI's exit code, JUnit XML (read back with pugixml) and JSON verdicts agree.
 #include <pugixml.hpp>
 
+#include "replay/pc2.h"
+
 #include "tests/check/suite_fixture.h"
 
 using namespace mofrag;
@@ -175,4 +177,47 @@ TEST(CheckCli, InitWritesOneCasePerTakeAndUpdateBlessesThem) {
     r = test::run_command(bin + " check " + suite.string() + " --speed realtime -j 2");
     EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
     EXPECT_FALSE(fs::exists(dir / "ci" / "suite.out"));  // passing cases leave nothing behind
+}
+
+// A binding from `mofrag bind` as the face of every case: `check init --binding` writes it into
+// the suite as {"binding": …}, --update blesses the face it drives (the binding's mesh) and a
+// second run passes. 3 s of the real facial take, bound to the ICT FaceKit.
+TEST(CheckCli, ABindingIsTheFaceOfEveryCase) {
+    if (!fs::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    MOFRAG_SHARED_DATA_OR_SKIP(obj, "meshes/ict-facekit/generic_neutral_mesh.obj");
+    MOFRAG_SHARED_DATA_OR_SKIP(c3d, "c3d/sample_29__Facial-Sing.c3d");
+    const fs::path dir = test::temp_dir("check_binding");
+    fs::create_directories(dir / "takes");
+    replay::C3dReadOptions ro;
+    ro.warn = [](const std::string&) {};
+    Take take = replay::read_c3d(c3d, ro);
+    take.frames.assign(take.frames.begin() + 1250, take.frames.begin() + 1550);
+    take.first_frame += 1250;
+    take.events.clear();
+    take.audio.reset();
+    take.analog.reset();
+    replay::write_c3d(dir / "takes" / "sing.c3d", take);
+    const std::string bin = test::mofrag_binary().string();
+    auto r = test::run_command(bin + " bind --mesh " + obj.string() + " --markers " + (dir / "takes" / "sing.c3d").string() +
+                               " --out " + (dir / "face.binding.json").string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const fs::path suite = dir / "ci" / "suite.json";
+    // The binding is the whole face: not with a mesh.
+    r = test::run_command(bin + " check init " + (dir / "takes").string() + " --out " + suite.string() + " --binding " +
+                          (dir / "face.binding.json").string() + " --rig procedural");
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    r = test::run_command(bin + " check init " + (dir / "takes").string() + " --out " + suite.string() + " --binding " +
+                          (dir / "face.binding.json").string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(test::read_file(suite));
+    ASSERT_EQ(j["cases"].size(), 1u);
+    EXPECT_EQ(fs::path(j["cases"][0]["face"]["binding"].get<std::string>()), fs::absolute(dir / "face.binding.json"));
+    r = test::run_command(bin + " check " + suite.string() + " --update");
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    // The golden face is the binding's mesh (the ICT FaceKit: 26719 vertices) over the take.
+    const auto frames = replay::read_pc2(dir / "ci" / "goldens" / "sing.face.pc2");
+    ASSERT_EQ(frames.size(), 300u);
+    EXPECT_EQ(frames[0].rows(), 26719);
+    r = test::run_command(bin + " check " + suite.string());
+    EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
 }
