@@ -149,7 +149,7 @@ TEST(BindStudio, DeformThroughTheBindingIsAsGoodAsTheTrueLayout) {
     for (size_t j = 0; j < c.s.band_mesh_mm.size(); ++j)
         truth.jig.push_back({"HB" + std::to_string(j + 1), c.s.band_mesh_mm[j]});
     bind::write_binding(dir / "truth.json", truth);
-    double err[2];
+    double err[2], rest_err[2];
     for (int w = 0; w < 2; ++w) {
         live::DeformJob job;
         job.binding = dir / (w ? "truth.json" : "found.json");
@@ -157,8 +157,23 @@ TEST(BindStudio, DeformThroughTheBindingIsAsGoodAsTheTrueLayout) {
         job.out = dir / (w ? "truth.pc2" : "found.pc2");
         const live::DeformSummary sum = live::deform_take(job);
         EXPECT_EQ(sum.frames, c.s.take.frame_count());
-        err[w] = face_error(replay::read_pc2(job.out), c.s);
+        const auto frames = replay::read_pc2(job.out);
+        err[w] = face_error(frames, c.s);
+        // The rest face: the frames the script leaves neutral (no shape weighted).
+        double sum_rest = 0;
+        int n_rest = 0;
+        const Eigen::MatrixX3d rest = c.s.neutral_cm.V.topRows(test::kIctNarrowFace) * 10;
+        for (size_t k = 0; k < frames.size(); ++k) {
+            if ((c.s.truth_mm[k] - rest).cwiseAbs().maxCoeff() > 1e-9) continue;
+            sum_rest += (frames[k].topRows(test::kIctNarrowFace) - c.s.truth_mm[k]).rowwise().norm().mean();
+            ++n_rest;
+        }
+        ASSERT_GT(n_rest, 30);
+        rest_err[w] = sum_rest / n_rest;
     }
+    std::printf("[bind] rest frames (no shape weighted): face error bound %.3f mm, true layout %.3f mm\n", rest_err[0],
+                rest_err[1]);
+    EXPECT_LT(rest_err[0], 0.5);
     std::printf("[bind] deformed face area (vertices 0..6705) vs true expressions, mean over %lld frames: "
                 "bound %.3f mm, true layout %.3f mm (ratio %.3f)\n",
                 static_cast<long long>(c.s.take.frame_count()), err[0], err[1], err[0] / err[1]);
