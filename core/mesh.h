@@ -1,5 +1,7 @@
 #pragma once
 #include <Eigen/Core>
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,9 @@ struct Mesh {
     Eigen::MatrixX2d UV;  ///< #vertices × 2 texture coordinates, or empty
     std::vector<std::string> group_names;  ///< names of face groups (OBJ `g`/`o`), or empty
     Eigen::VectorXi face_group;            ///< #faces, index into group_names, or empty
+    /// #groups (as group_names) or empty: the diffuse colour (RGB 0..1) of each group's OBJ
+    /// material, the `Kd` of its .mtl; std::nullopt where no .mtl gives one.
+    std::vector<std::optional<std::array<float, 3>>> group_diffuse;
 
     int vertex_count() const { return static_cast<int>(V.rows()); }
     int face_count() const { return static_cast<int>(F.rows()); }

@@ -5,11 +5,13 @@
 static_assert(sizeof(tinyobj::real_t) == sizeof(double), "build against tinyobjloader::tinyobjloader_double");
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -87,12 +89,28 @@ std::optional<std::string> usemtl_name(const std::string& line) {
     return name;
 }
 
+/// The files named by a `mtllib` line (appended to `out`); nothing for any other line.
+void mtllib_names(const std::string& line, std::vector<std::string>& out) {
+    std::istringstream in(line);
+    std::string key, name;
+    in >> key;
+    if (key != "mtllib") return;
+    while (in >> name) out.push_back(name);
+}
+
+/// What check_lines finds besides problems.
+struct ObjLines {
+    std::vector<std::string> face_material;  // per kept `f` line
+    std::vector<std::string> mtllibs;        // the `mtllib` files, as written
+};
+
 /// Checks every `v` and `f` line of `text`: strict throws on the first problem, lenient warns.
 /// Returns, per `f` line that tinyobjloader keeps (≥ 3 corners), the material of the last
-/// `usemtl` before it ("" before the first): tinyobjloader drops names it finds in no .mtl.
-std::vector<std::string> check_lines(const std::string& text, const std::filesystem::path& path,
-                                     const ObjReadOptions& options) {
-    std::vector<std::string> face_material;
+/// `usemtl` before it ("" before the first): tinyobjloader drops names it finds in no .mtl;
+/// and the `mtllib` files named.
+ObjLines check_lines(const std::string& text, const std::filesystem::path& path, const ObjReadOptions& options) {
+    ObjLines found;
+    std::vector<std::string>& face_material = found.face_material;
     std::string material;
     std::size_t start = 0;
     for (long number = 1; start < text.size(); ++number) {
@@ -102,6 +120,7 @@ std::vector<std::string> check_lines(const std::string& text, const std::filesys
         const std::string what = line_problem(line);
         start = end + 1;
         if (auto m = usemtl_name(line)) material = *m;
+        mtllib_names(line, found.mtllibs);
         if (what.empty() && line.size() > 1 && line[0] == 'f' && std::isspace(static_cast<unsigned char>(line[1])))
             face_material.push_back(material);
         if (what.empty()) continue;
@@ -113,7 +132,57 @@ std::vector<std::string> check_lines(const std::string& text, const std::filesys
         else
             std::fprintf(stderr, "mofrag: warning: %s\n", where_line.c_str());
     }
-    return face_material;
+    return found;
+}
+
+/// Diffuse colours (RGB 0..1) by material name from the .mtl files `names` (relative to the
+/// OBJ's folder): a material's `Kd` when it has one and no diffuse texture (`map_Kd`, of which
+/// Kd is only a tint). A .mtl that is missing or unreadable gives no colours, as it gave no
+/// geometry: the mesh reads the same without it.
+std::map<std::string, std::array<float, 3>> mtl_diffuse(const std::filesystem::path& obj,
+                                                        const std::vector<std::string>& names) {
+    std::map<std::string, std::array<float, 3>> out;
+    for (const std::string& name : names) {
+        std::ifstream file(obj.parent_path() / name, std::ios::binary);
+        if (!file) continue;
+        std::ostringstream ss;
+        ss << file.rdbuf();
+        if (file.bad()) continue;
+        const std::string text = ss.str();
+        // tinyobjloader leaves an absent Kd at 0 (black, a real colour), so which materials
+        // give one is read from the text.
+        std::map<std::string, bool> has_kd;
+        std::istringstream lines(text);
+        std::string line, current;
+        while (std::getline(lines, line)) {
+            std::istringstream in(line);
+            std::string key;
+            in >> key;
+            if (key == "newmtl") {
+                current.clear();
+                in >> current;
+            } else if (key == "Kd" && !current.empty()) {
+                has_kd[current] = true;
+            }
+        }
+        std::istringstream in(text);
+        std::map<std::string, int> index;
+        std::vector<tinyobj::material_t> materials;
+        std::string warn, err;
+        tinyobj::LoadMtl(&index, &materials, &in, &warn, &err);
+        for (const tinyobj::material_t& m : materials) {
+            if (!has_kd[m.name] || !m.diffuse_texname.empty() || out.count(m.name)) continue;
+            std::array<float, 3> rgb{};
+            bool ok = true;
+            for (int k = 0; k < 3; ++k) {
+                const double c = m.diffuse[k];
+                ok = ok && std::isfinite(c);
+                rgb[static_cast<size_t>(k)] = static_cast<float>(std::clamp(c, 0.0, 1.0));
+            }
+            if (ok) out[m.name] = rgb;
+        }
+    }
+    return out;
 }
 
 void put(std::string& s, double x) {
@@ -123,8 +192,8 @@ void put(std::string& s, double x) {
 }
 
 /// The file's text, checked line by line and parsed by tinyobjloader (no triangulation);
-/// returns check_lines' material per face.
-std::vector<std::string> load_obj(const std::filesystem::path& path, const ObjReadOptions& options,
+/// returns what check_lines found.
+ObjLines load_obj(const std::filesystem::path& path, const ObjReadOptions& options,
                                   tinyobj::attrib_t& attrib, std::vector<tinyobj::shape_t>& shapes) {
     require_not_folder(path);
     std::ifstream file(path, std::ios::binary);
@@ -133,11 +202,12 @@ std::vector<std::string> load_obj(const std::filesystem::path& path, const ObjRe
     ss << file.rdbuf();
     if (file.bad()) throw IoError(path, "read failed");
     const std::string text = ss.str();
-    std::vector<std::string> face_material = check_lines(text, path, options);
+    ObjLines found = check_lines(text, path, options);
     std::istringstream in(text);
     std::vector<tinyobj::material_t> materials;
     std::string warn, err;
-    // Materials are not needed; a reader that finds none keeps a missing .mtl from mattering.
+    // The geometry needs no materials (mtl_diffuse reads their colours); a reader that finds
+    // none keeps a missing .mtl from mattering.
     struct NoMaterials : tinyobj::MaterialReader {
         bool operator()(const std::string&, std::vector<tinyobj::material_t>*, std::map<std::string, int>*,
                         std::string*, std::string*) override {
@@ -152,7 +222,7 @@ std::vector<std::string> load_obj(const std::filesystem::path& path, const ObjRe
         while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
         throw FormatError(path, err.empty() ? "not a readable OBJ" : err);
     }
-    return face_material;
+    return found;
 }
 
 }  // namespace
@@ -160,7 +230,8 @@ std::vector<std::string> load_obj(const std::filesystem::path& path, const ObjRe
 Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) {
     tinyobj::attrib_t attrib;
     std::vector<tinyobj::shape_t> shapes;
-    const std::vector<std::string> face_material = load_obj(path, options, attrib, shapes);
+    const ObjLines found = load_obj(path, options, attrib, shapes);
+    const std::vector<std::string>& face_material = found.face_material;
     const int nv = static_cast<int>(attrib.vertices.size() / 3);
     if (nv == 0) throw FormatError(path, "no vertices (`v` lines) found");
 
@@ -184,13 +255,18 @@ Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) 
                            std::any_of(face_material.begin(), face_material.end(), [](auto& m) { return !m.empty(); });
     bool named_groups = materials;
     for (const auto& s : shapes) named_groups = named_groups || !s.name.empty();
+    std::vector<std::string> group_material;  // per group: its material, or ""
     auto group_of = [&](const std::string& shape, size_t polygon) {
         std::string name = shape;
-        if (materials && !face_material[polygon].empty()) name += (name.empty() ? "" : "/") + face_material[polygon];
+        const std::string material = materials ? face_material[polygon] : std::string();
+        if (!material.empty()) name += (name.empty() ? "" : "/") + material;
         if (name.empty()) name = "default";
         const auto it = std::find(mesh.group_names.begin(), mesh.group_names.end(), name);
         const int index = static_cast<int>(it - mesh.group_names.begin());
-        if (it == mesh.group_names.end()) mesh.group_names.push_back(name);
+        if (it == mesh.group_names.end()) {
+            mesh.group_names.push_back(name);
+            group_material.push_back(material);
+        }
         return index;
     };
     size_t polygon = 0;
@@ -235,6 +311,12 @@ Mesh read_obj(const std::filesystem::path& path, const ObjReadOptions& options) 
 
     if (named_groups) {
         mesh.face_group = Eigen::Map<const Eigen::VectorXi>(face_group.data(), static_cast<Eigen::Index>(face_group.size()));
+        const auto diffuse = mtl_diffuse(path, found.mtllibs);
+        if (!diffuse.empty()) {
+            mesh.group_diffuse.assign(mesh.group_names.size(), std::nullopt);
+            for (size_t g = 0; g < group_material.size(); ++g)
+                if (const auto it = diffuse.find(group_material[g]); it != diffuse.end()) mesh.group_diffuse[g] = it->second;
+        }
     }
     return mesh;
 }

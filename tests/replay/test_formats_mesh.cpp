@@ -1,6 +1,7 @@
 // OBJ, PC2 and layout JSON: readers, writers, round trips and bad input.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -127,6 +128,46 @@ TEST(FormatsObj, MaterialsNameFaceGroups) {
     ASSERT_EQ(b.face_group.size(), 4);
     const int bgroups[4] = {0, 0, 1, 2};
     for (int f = 0; f < 4; ++f) EXPECT_EQ(b.face_group[f], bgroups[f]) << f;
+}
+
+// A material's diffuse colour comes from its .mtl (`Kd`, beside the OBJ, every `mtllib` file):
+// per face group, in group order; none where the material has no Kd, where Kd only tints a
+// diffuse texture (`map_Kd`) or where no .mtl defines the material; no colours at all (and no
+// error) when the .mtl is missing.
+TEST(FormatsObj, MaterialsTakeTheirDiffuseColourFromTheMtl) {
+    const fs::path dir = test::temp_dir("obj_mtl");
+    write_file(dir / "eye.mtl",
+               "# two eye parts and a textured skin\n"
+               "newmtl M_Sclera\nKa 0 0 0\nKd 0.9 0.88 0.85\n"
+               "newmtl M_Iris\nNs 10\nKd 0.1 0.3 0.7\n"
+               "newmtl M_Skin\nKd 1 1 1\nmap_Kd skin.png\n");
+    write_file(dir / "pupil.mtl", "newmtl M_Pupil\nKd 0 0 0\nnewmtl M_Plain\nNs 5\n");
+    const std::string body = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+                             "usemtl M_Skin\nf 1 2 3\nusemtl M_Sclera\nf 1 3 4\nusemtl M_Iris\nf 2 5 3\n"
+                             "usemtl M_Pupil\nf 4 3 5\nusemtl M_Plain\nf 1 2 4\nusemtl M_Unknown\nf 2 3 4\n";
+    write_file(dir / "eye.obj", "mtllib eye.mtl pupil.mtl\n" + body);
+    const Mesh m = read_obj(dir / "eye.obj");
+    ASSERT_EQ(m.group_names,
+              (std::vector<std::string>{"M_Skin", "M_Sclera", "M_Iris", "M_Pupil", "M_Plain", "M_Unknown"}));
+    ASSERT_EQ(m.group_diffuse.size(), 6u);
+    EXPECT_FALSE(m.group_diffuse[0]);  // a texture's tint
+    ASSERT_TRUE(m.group_diffuse[1]);
+    EXPECT_EQ(*m.group_diffuse[1], (std::array<float, 3>{0.9f, 0.88f, 0.85f}));
+    ASSERT_TRUE(m.group_diffuse[2]);
+    EXPECT_EQ(*m.group_diffuse[2], (std::array<float, 3>{0.1f, 0.3f, 0.7f}));
+    ASSERT_TRUE(m.group_diffuse[3]);  // black is a colour
+    EXPECT_EQ(*m.group_diffuse[3], (std::array<float, 3>{0, 0, 0}));
+    EXPECT_FALSE(m.group_diffuse[4]);  // no Kd
+    EXPECT_FALSE(m.group_diffuse[5]);  // in no .mtl
+    EXPECT_EQ(m.face_count(), 6);
+
+    write_file(dir / "lost.obj", "mtllib lost.mtl\n" + body);
+    ObjReadOptions strict;
+    strict.strict = true;
+    const Mesh lost = read_obj(dir / "lost.obj", strict);
+    EXPECT_EQ(lost.group_names, m.group_names);
+    EXPECT_TRUE(lost.group_diffuse.empty());
+    EXPECT_EQ(lost.F, m.F);
 }
 
 TEST(FormatsObj, IctFaceKitMaterialsAreFaceGroups) {
