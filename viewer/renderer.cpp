@@ -5,6 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <map>
+#include <numeric>
 #include <optional>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -80,6 +83,7 @@ in vec3 v_view_pos;
 uniform vec3 u_color;
 uniform int u_lit;
 uniform int u_outward_ccw;  // 1: counter-clockwise triangles face out of the mesh
+uniform int u_cavity;       // 1: the back of these faces is the inside of the skin
 out vec4 o_color;
 void main() {
     if (u_lit == 0) { o_color = vec4(u_color, 1.0); return; }
@@ -91,7 +95,7 @@ void main() {
     float d = max(dot(n, key), 0.0) * 0.75 + max(dot(n, fill), 0.0) * 0.25;
     // The inside of an open mesh (mouth interior, eye sockets, the neck cut) is seen from
     // its back: shade it dark so it reads as a cavity, not as more skin.
-    if (gl_FrontFacing != (u_outward_ccw == 1)) {
+    if (u_cavity == 1 && gl_FrontFacing != (u_outward_ccw == 1)) {
         o_color = vec4(vec3(0.22, 0.07, 0.07) * (0.45 + 0.55 * d), 1.0);
         return;
     }
@@ -206,6 +210,110 @@ Bounds scene_bounds(const ViewState& s) {
     return b;
 }
 
+/// Per face of `m`, its index into `colors` (filled here, the skin's first), or -1 for a face
+/// not drawn (PartLook::drawn); eyeball faces by where they look (PartLook::eye).
+std::vector<int> face_colors(const Mesh& m, std::vector<std::array<float, 3>>& colors) {
+    const Eigen::Index nf = m.F.rows();
+    const int nv = m.vertex_count();
+    colors.assign(1, kSkinColor);
+    auto color_index = [&colors](const std::array<float, 3>& c) {
+        const auto at = std::find(colors.begin(), colors.end(), c);
+        if (at == colors.end()) colors.push_back(c);
+        return static_cast<int>(at - colors.begin());
+    };
+    std::vector<int> out(static_cast<size_t>(nf), 0);
+    if (m.face_group.size() != nf || m.group_names.empty()) return out;
+    std::vector<PartLook> looks;
+    std::optional<std::array<float, 3>> pupil, iris, sclera;  // the mesh's own eye colours
+    for (size_t g = 0; g < m.group_names.size(); ++g) {
+        const auto diffuse = g < m.group_diffuse.size() ? m.group_diffuse[g] : std::nullopt;
+        looks.push_back(part_look(m.group_names[g], diffuse));
+        if (!looks.back().eye) continue;
+        const PartLook named = part_look(m.group_names[g]);  // which eye part it is, by name
+        auto& slot = named.rgb == part_look("pupil").rgb ? pupil : named.rgb == part_look("iris").rgb ? iris : sclera;
+        if (!slot) slot = looks.back().rgb;
+    }
+    auto look_of = [&](Eigen::Index f) -> const PartLook* {
+        const int g = m.face_group[f];
+        return g >= 0 && g < static_cast<int>(looks.size()) ? &looks[static_cast<size_t>(g)] : nullptr;
+    };
+    // Eyeballs: the eye faces' pieces (faces sharing vertices), merged when their centres lie
+    // within half the smaller one's radius (a sclera shell and the iris inside it).
+    std::vector<int> parent(static_cast<size_t>(std::max(nv, 0)));
+    std::iota(parent.begin(), parent.end(), 0);
+    auto root = [&parent](int a) {
+        while (parent[static_cast<size_t>(a)] != a) a = parent[static_cast<size_t>(a)] = parent[static_cast<size_t>(parent[static_cast<size_t>(a)])];
+        return a;
+    };
+    auto face_ok = [&](Eigen::Index f) {
+        for (int k = 0; k < 3; ++k)
+            if (m.F(f, k) < 0 || m.F(f, k) >= nv) return false;
+        return true;
+    };
+    bool any_eye = false;
+    for (Eigen::Index f = 0; f < nf; ++f) {
+        const PartLook* look = look_of(f);
+        if (!look || !look->eye || !face_ok(f)) continue;
+        any_eye = true;
+        for (int k = 1; k < 3; ++k) {
+            const int a = root(m.F(f, 0)), b = root(m.F(f, k));
+            if (a != b) parent[static_cast<size_t>(b)] = a;
+        }
+    }
+    struct Ball {
+        Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+        Eigen::Vector3d hi = -lo;
+        Eigen::Vector3d centre() const { return 0.5 * (lo + hi); }
+        double radius() const { return 0.5 * (hi - lo).maxCoeff(); }
+        int eye = -1;  // the eyeball it belongs to
+    };
+    std::map<int, Ball> pieces;
+    if (any_eye)
+        for (Eigen::Index f = 0; f < nf; ++f) {
+            const PartLook* look = look_of(f);
+            if (!look || !look->eye || !face_ok(f)) continue;
+            Ball& b = pieces[root(m.F(f, 0))];
+            for (int k = 0; k < 3; ++k) {
+                b.lo = b.lo.cwiseMin(m.V.row(m.F(f, k)).transpose());
+                b.hi = b.hi.cwiseMax(m.V.row(m.F(f, k)).transpose());
+            }
+        }
+    std::vector<Ball> eyes;  // per eyeball: the biggest piece (the outer shell)
+    for (auto& [r, b] : pieces) {
+        for (size_t e = 0; e < eyes.size() && b.eye < 0; ++e)
+            if ((eyes[e].centre() - b.centre()).norm() < 0.5 * std::min(eyes[e].radius(), b.radius())) {
+                b.eye = static_cast<int>(e);
+                if (b.radius() > eyes[e].radius()) eyes[e] = b;
+            }
+        if (b.eye < 0) {
+            b.eye = static_cast<int>(eyes.size());
+            eyes.push_back(b);
+        }
+    }
+    const double cos_pupil = std::cos(kPupilDeg * M_PI / 180), cos_iris = std::cos(kIrisDeg * M_PI / 180);
+    for (Eigen::Index f = 0; f < nf; ++f) {
+        const PartLook* look = look_of(f);
+        if (!look) continue;
+        if (!look->drawn) {
+            out[static_cast<size_t>(f)] = -1;
+            continue;
+        }
+        if (!look->eye || !face_ok(f)) {
+            out[static_cast<size_t>(f)] = color_index(look->rgb);
+            continue;
+        }
+        const Ball& eye = eyes[static_cast<size_t>(pieces[root(m.F(f, 0))].eye)];
+        const Eigen::Vector3d c = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))).transpose() / 3.0;
+        const Eigen::Vector3d d = c - eye.centre();
+        const double cos_front = d.norm() > 0 ? d.z() / d.norm() : -1;
+        const std::array<float, 3> rgb = cos_front >= cos_pupil ? pupil.value_or(part_look("pupil").rgb)
+                                         : cos_front >= cos_iris ? iris.value_or(part_look("iris").rgb)
+                                                                 : sclera.value_or(part_look("sclera").rgb);
+        out[static_cast<size_t>(f)] = color_index(rgb);
+    }
+    return out;
+}
+
 }  // namespace
 
 std::array<float, 3> state_color(SampleState s) {
@@ -219,14 +327,30 @@ std::array<float, 3> state_color(SampleState s) {
     return {1, 1, 1};
 }
 
-std::array<float, 3> part_color(std::string_view group_name) {
+PartLook part_look(std::string_view group_name, const std::optional<std::array<float, 3>>& diffuse) {
     std::string n(group_name);
     std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     auto has = [&n](const char* w) { return n.find(w) != std::string::npos; };
-    if (has("teeth") || has("tooth")) return {0.92f, 0.89f, 0.80f};
-    if (has("gum") || has("tongue")) return {0.70f, 0.34f, 0.34f};
-    return kSkinColor;
+    PartLook look;
+    if (has("cornea") || has("lacrimal") || has("occlusion") || has("tear") || (has("eye") && has("blend")))
+        look.drawn = false;
+    else if (has("teeth") || has("tooth"))
+        look.rgb = {0.92f, 0.89f, 0.80f};
+    else if (has("gum") || has("tongue"))
+        look.rgb = {0.70f, 0.34f, 0.34f};
+    else if (has("lash"))
+        look.rgb = {0.16f, 0.11f, 0.08f};
+    else if (has("pupil"))
+        look.rgb = {0.03f, 0.03f, 0.03f}, look.eye = true;
+    else if (has("iris"))
+        look.rgb = {0.36f, 0.22f, 0.11f}, look.eye = true;
+    else if (has("sclera") || has("eyeball"))
+        look.rgb = {0.92f, 0.91f, 0.87f}, look.eye = true;
+    if (diffuse) look.rgb = *diffuse;
+    return look;
 }
+
+std::array<float, 3> part_color(std::string_view group_name) { return part_look(group_name).rgb; }
 
 bool RenderOptions::valid(std::string* why) const {
     if (!(marker_radius_mm >= 0) || !std::isfinite(marker_radius_mm)) {
@@ -449,6 +573,7 @@ struct Renderer::Impl {
     struct PartRun {
         GLsizei first = 0, count = 0;
         std::array<float, 3> rgb = kSkinColor;
+        bool cavity = true;  // skin: its back is an inside (mouth, eye sockets), shaded dark
     };
     std::vector<PartRun> part_runs;
     std::shared_ptr<const Mesh> uploaded_mesh;
@@ -552,32 +677,22 @@ struct Renderer::Impl {
         std::vector<std::uint32_t> idx;
         idx.reserve(static_cast<size_t>(m.F.rows()) * 3);
         // Faces by colour (the skin's first), in file order within one colour.
-        const bool grouped = m.face_group.size() == m.F.rows();
-        std::vector<std::array<float, 3>> colors{kSkinColor};
-        std::vector<int> color_of_group;
-        for (const std::string& g : m.group_names) {
-            const std::array<float, 3> c = part_color(g);
-            const auto at = std::find(colors.begin(), colors.end(), c);
-            color_of_group.push_back(static_cast<int>(at - colors.begin()));
-            if (at == colors.end()) colors.push_back(c);
-        }
-        auto color_of = [&](Eigen::Index f) {
-            if (!grouped) return 0;
-            const int g = m.face_group[f];
-            return g >= 0 && g < static_cast<int>(color_of_group.size()) ? color_of_group[static_cast<size_t>(g)] : 0;
-        };
+        std::vector<std::array<float, 3>> colors;
+        const std::vector<int> color_of = face_colors(m, colors);
         part_runs.clear();
         for (int c = 0; c < static_cast<int>(colors.size()); ++c) {
             const auto first = static_cast<GLsizei>(idx.size());
             for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-                if (color_of(f) != c) continue;
+                if (color_of[static_cast<size_t>(f)] != c) continue;
                 bool ok = true;
                 for (int k = 0; k < 3; ++k) ok = ok && m.F(f, k) >= 0 && m.F(f, k) < n;
                 if (!ok) continue;  // a broken face is skipped, not drawn out of bounds
                 for (int k = 0; k < 3; ++k) idx.push_back(static_cast<std::uint32_t>(m.F(f, k)));
             }
             const auto count = static_cast<GLsizei>(idx.size()) - first;
-            if (count > 0) part_runs.push_back({first, count, colors[static_cast<size_t>(c)]});
+            // The parts (eyes, teeth, lashes) look the same from both sides: a lash is a thin
+            // card, and an eyeball's or a tooth's back is never the skin's inside.
+            if (count > 0) part_runs.push_back({first, count, colors[static_cast<size_t>(c)], c == 0});
         }
         glBindVertexArray(mesh_vao);
         glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mesh_ibo);
@@ -649,6 +764,8 @@ struct Renderer::Impl {
         glBindVertexArray(mesh_vao);
         GLint color = glGetUniformLocation(mesh_prog, "u_color");
         GLint lit = glGetUniformLocation(mesh_prog, "u_lit");
+        GLint cavity = glGetUniformLocation(mesh_prog, "u_cavity");
+        glUniform1i(cavity, 1);
         glUniform1i(glGetUniformLocation(mesh_prog, "u_outward_ccw"), outward_ccw != mirrored ? 1 : 0);
         if (o.mesh) {
             glEnable(GL_POLYGON_OFFSET_FILL);
@@ -657,6 +774,7 @@ struct Renderer::Impl {
             glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
             for (const PartRun& run : part_runs) {
                 glUniform3f(color, run.rgb[0], run.rgb[1], run.rgb[2]);
+                glUniform1i(cavity, run.cavity ? 1 : 0);
                 glDrawElements(GL_TRIANGLES, run.count, GL_UNSIGNED_INT,
                                reinterpret_cast<const void*>(static_cast<std::uintptr_t>(run.first) * sizeof(std::uint32_t)));
             }

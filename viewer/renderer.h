@@ -57,13 +57,33 @@ struct Camera {
 /// rejected magenta, occluded red.
 std::array<float, 3> state_color(SampleState s);
 
-/// Colour of a mesh part (RGB 0..1) from its OBJ group or material name, case-insensitive:
-/// teeth ivory, gums and tongue a mouth's pink, so an open mouth reads as one; any other name
-/// (and no name) is skin. The eyes stay skin: a scanned head's iris sits behind a cornea that
-/// only a transparent material shows, so an opaque white eyeball would hide it.
-std::array<float, 3> part_color(std::string_view group_name);
 /// The skin's colour (part_color of an unnamed part).
 inline constexpr std::array<float, 3> kSkinColor = {0.80f, 0.66f, 0.58f};
+
+/// How a mesh part is drawn, from its OBJ group or material name (case-insensitive) and its
+/// material's diffuse colour (Mesh::group_diffuse, the .mtl's Kd) when the file gives one.
+struct PartLook {
+    std::array<float, 3> rgb = kSkinColor;  ///< RGB 0..1
+    /// False for a transparent layer, left out: cornea, tear film (lacrimal), eye occlusion and
+    /// eye blend (a scanned head's shadow and wet layers over the eyeball).
+    bool drawn = true;
+    /// An eyeball part (sclera, iris, pupil, eyeball): drawn as an eye. Each eyeball (the eye
+    /// parts' pieces about one centre) is coloured by where its faces look from that centre:
+    /// within kPupilDeg of the mesh's front (+Z) the pupil, to kIrisDeg the iris, beyond the
+    /// sclera (the colours of the mesh's pupil, iris and sclera parts, else black, brown and
+    /// white). A scanned head's iris sits inside the sclera's shell behind a cornea that only
+    /// a transparent material shows; so its eyes read as eyes opaque.
+    bool eye = false;
+};
+/// Rule for PartLook: transparent names (cornea, lacrimal, occlusion, eye…blend, tear) are not
+/// drawn; teeth / tooth ivory; gum / tongue a mouth's pink; lash a lash's dark brown; sclera and
+/// eyeball white, iris brown, pupil black (all three eye parts); any other name (and no name)
+/// skin. `diffuse`, when given, is the colour instead.
+PartLook part_look(std::string_view group_name, const std::optional<std::array<float, 3>>& diffuse = std::nullopt);
+/// part_look(group_name).rgb.
+std::array<float, 3> part_color(std::string_view group_name);
+/// Angles from an eyeball's front (degrees) of the pupil's and the iris's rims (PartLook::eye).
+inline constexpr double kPupilDeg = 9, kIrisDeg = 24;
 
 /// What to draw.
 struct RenderOptions {

@@ -464,7 +464,7 @@ TEST(OffscreenRender, TeethGumsAndTongueHaveTheirOwnColours) {
     EXPECT_EQ(part_color("M_GumsTongue"), part_color("Tongue"));
     EXPECT_EQ(part_color("M_Face"), kSkinColor);
     EXPECT_EQ(part_color(""), kSkinColor);
-    EXPECT_EQ(part_color("M_ScleraLeft"), kSkinColor);
+    EXPECT_NE(part_color("M_ScleraLeft"), kSkinColor);
     EXPECT_NE(part_color("teeth"), kSkinColor);
     EXPECT_NE(part_color("gums"), kSkinColor);
     Mesh m = test::ellipsoid_mesh(60, 60, 60, 48, 64);
@@ -502,4 +502,93 @@ TEST(OffscreenRender, TeethGumsAndTongueHaveTheirOwnColours) {
         }
         EXPECT_LT(own, 0.03) << g.what;
     }
+}
+
+namespace {
+
+// An eyeball as a scanned head has it (the ICT FaceKit): a sclera shell (radius 50 mm) with the
+// iris shell just inside it (47 mm), both whole spheres about the origin, and a tear-film sheet
+// (lacrimal, transparent in the head's own materials) across its front at z = 55 mm.
+Mesh eyeball_mesh() {
+    const Mesh sclera = test::ellipsoid_mesh(50, 50, 50, 48, 64);
+    const Mesh iris = test::ellipsoid_mesh(47, 47, 47, 48, 64);
+    Mesh m;
+    const Eigen::Index ns = sclera.V.rows(), ni = iris.V.rows();
+    m.V.resize(ns + ni + 4, 3);
+    m.V << sclera.V, iris.V, Eigen::MatrixX3d::Zero(4, 3);
+    m.V.bottomRows(4) << -30, -30, 55, 30, -30, 55, 30, 30, 55, -30, 30, 55;
+    m.F.resize(sclera.F.rows() + iris.F.rows() + 2, 3);
+    m.F << sclera.F, iris.F.array() + static_cast<int>(ns), Eigen::MatrixX3i::Zero(2, 3);
+    const int t = static_cast<int>(ns + ni);
+    m.F.bottomRows(2) << t, t + 1, t + 2, t, t + 2, t + 3;
+    m.group_names = {"M_ScleraLeft", "M_IrisLeft", "M_LacrimalFluid"};
+    m.face_group.resize(m.F.rows());
+    m.face_group.head(sclera.F.rows()).setConstant(0);
+    m.face_group.segment(sclera.F.rows(), iris.F.rows()).setConstant(1);
+    m.face_group.tail(2).setConstant(2);
+    return m;
+}
+
+// Mean brightness (0..255) of the rectangle [x0, x1) × [y0, y1).
+double mean_value(const Image& im, int x0, int y0, int x1, int y1) {
+    double sum = 0;
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+            const auto* p = im.pixel(x, y);
+            sum += (p[0] + p[1] + p[2]) / 3.0;
+        }
+    return sum / ((x1 - x0) * (y1 - y0));
+}
+
+Image front_view_of(const Mesh& m) {
+    ViewState s;
+    s.mesh = std::make_shared<Mesh>(m);
+    Camera front;
+    front.distance_mm = 400;
+    OffscreenRenderer r(200, 200);
+    RenderOptions o;
+    o.markers = o.triangulation = o.head_axes = false;
+    return r.render(s, front, o);
+}
+
+}  // namespace
+
+// An eyeball is drawn as an eye: seen from the front (the mesh's +Z), its middle is the pupil
+// (black), the ring round it to 24° from the front the iris (brown, by the name), beyond it the
+// sclera (white), although the iris shell lies inside the sclera's; the tear film in front of
+// it is not drawn. At 400 mm with a 30° field of view the sphere's front is 1.07 px/mm: the
+// pupil (to 9°, 7.8 mm) covers the middle 8 px, the iris 8-19 px from it, the sclera beyond.
+TEST(OffscreenRender, EyesShowPupilIrisAndSclera) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    EXPECT_TRUE(part_look("M_IrisLeft").eye);
+    EXPECT_TRUE(part_look("Sclera").eye);
+    EXPECT_FALSE(part_look("M_LacrimalFluid").drawn);
+    EXPECT_FALSE(part_look("M_EyeOcclusion").drawn);
+    EXPECT_FALSE(part_look("cornea").drawn);
+    EXPECT_FALSE(part_look("M_Face").eye);
+    const Image im = front_view_of(eyeball_mesh());
+    if (const char* dump = std::getenv("MOFRAG_VIEWER_DUMP")) write_png(std::string(dump) + "/eye.png", im);
+    EXPECT_LT(mean_value(im, 97, 97, 103, 103), 40) << "pupil";
+    const Eigen::Vector3d iris = mean_chroma(im, 112, 97, 117, 103), sclera = mean_chroma(im, 133, 97, 138, 103);
+    EXPECT_LT((iris - chroma(part_color("iris"))).norm(), 0.03);
+    EXPECT_LT((sclera - chroma(part_color("sclera"))).norm(), 0.03);
+    EXPECT_GT((iris - chroma(kSkinColor)).norm(), 0.1);
+    EXPECT_GT((sclera - chroma(kSkinColor)).norm(), 0.05);
+    EXPECT_GT(mean_value(im, 133, 97, 138, 103), 150) << "sclera is bright";
+    EXPECT_LT(mean_value(im, 112, 97, 117, 103), 110) << "iris is darker";
+}
+
+// The OBJ's material colours (Mesh::group_diffuse, the .mtl's Kd) take the place of the
+// names' colours: a blue iris and a grey sclera.
+TEST(OffscreenRender, EyesTakeTheMaterialsDiffuseColours) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    Mesh m = eyeball_mesh();
+    const std::array<float, 3> blue{0.10f, 0.30f, 0.80f}, grey{0.70f, 0.70f, 0.70f};
+    m.group_diffuse = {grey, blue, std::nullopt};
+    const Image im = front_view_of(m);
+    if (const char* dump = std::getenv("MOFRAG_VIEWER_DUMP")) write_png(std::string(dump) + "/eye_kd.png", im);
+    const Eigen::Vector3d iris = mean_chroma(im, 112, 97, 117, 103), sclera = mean_chroma(im, 133, 97, 138, 103);
+    EXPECT_LT((iris - chroma(blue)).norm(), 0.03);
+    EXPECT_LT((sclera - chroma(grey)).norm(), 0.03);
+    EXPECT_LT(mean_value(im, 97, 97, 103, 103), 40) << "pupil";
 }
