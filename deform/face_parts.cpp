@@ -42,11 +42,14 @@ int find_root(std::vector<int>& parent, int a) {
 
 }  // namespace
 
-std::string_view follows_name(RigidPart::Follows f) { return f == RigidPart::Follows::jaw ? "jaw" : "head"; }
+std::string_view follows_name(RigidPart::Follows f) {
+    return f == RigidPart::Follows::jaw ? "jaw" : f == RigidPart::Follows::skin ? "skin" : "head";
+}
 
 std::optional<RigidPart::Follows> follows_from_name(std::string_view name) {
     if (name == "head") return RigidPart::Follows::head;
     if (name == "jaw") return RigidPart::Follows::jaw;
+    if (name == "skin") return RigidPart::Follows::skin;
     return std::nullopt;
 }
 
@@ -155,7 +158,11 @@ std::vector<RigidPart> find_rigid_parts(const Mesh& mesh, const Positions& skin_
         p.height = sum / static_cast<double>(p.vertices.size());
         p.teeth = contains_any(s, {"teeth", "tooth"});
         p.mouth = p.teeth || contains_any(s, {"gum", "tongue"});
-        if (contains_any(s, {"lower", "jaw", "mandib"})) {
+        if (s.find("lash") != std::string::npos) {
+            // A lash grows from its lid and moves with it, not with the head.
+            p.follows = RigidPart::Follows::skin;
+            p.decided = true;
+        } else if (contains_any(s, {"lower", "jaw", "mandib"})) {
             p.follows = RigidPart::Follows::jaw;
             p.decided = true;
         } else if (contains_any(s, {"upper", "maxill"})) {

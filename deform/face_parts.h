@@ -19,7 +19,9 @@
 //    tongue) are split at the widest gap between the mean heights (mesh +Y, the mofrag mesh
 //    convention) of the teeth pieces: below follows the jaw, above the head (by the mean
 //    height); a piece other than teeth with at least a quarter of its vertices on each side
-//    (gums and tongue in one surface) is cut there. Everything else (eyes, lashes, a separate scalp) follows the head.
+//    (gums and tongue in one surface) is cut there. A name with lash follows the skin: each
+//    eyelash rides the lid skin it grows from (live: the skin vertices nearest to it), so it
+//    stays on the lid as the lid moves. Everything else (eyes, a separate scalp) follows the head.
 // 6. Pieces with the same name and the same motion form one part; a name with parts of both
 //    kinds gets " upper" / " lower".
 // A binding may also list its parts explicitly: FaceBinding::rigid_parts is what the live
@@ -36,13 +38,15 @@ namespace mofrag::deform {
 
 /// A part of the mesh whose vertices move as one rigid body.
 struct RigidPart {
-    enum class Follows { head, jaw };
+    /// head: rigid with the head; jaw: rigid with the jaw; skin: carried by the skin nearest
+    /// to it (eyelashes on their lids).
+    enum class Follows { head, jaw, skin };
     std::string name;           ///< an OBJ group / material name, or "component N"
     std::vector<int> vertices;  ///< mesh vertex indices, ascending, no repeats
     Follows follows = Follows::head;
 };
 
-/// "head" or "jaw".
+/// "head", "jaw" or "skin".
 std::string_view follows_name(RigidPart::Follows f);
 /// Inverse of follows_name; std::nullopt for an unknown name.
 std::optional<RigidPart::Follows> follows_from_name(std::string_view name);

@@ -52,7 +52,9 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     const int nv = b.mesh->vertex_count();
     double jaw_top = -std::numeric_limits<double>::infinity();
     for (const deform::RigidPart& part : b.rigid_parts) {
-        auto& out = part.follows == deform::RigidPart::Follows::jaw ? jaw_vertices_ : head_vertices_;
+        auto& out = part.follows == deform::RigidPart::Follows::jaw    ? jaw_vertices_
+                    : part.follows == deform::RigidPart::Follows::skin ? skin_part_vertices_
+                                                                       : head_vertices_;
         for (int v : part.vertices)
             if (v >= 0 && v < nv) {
                 out.push_back(v);
@@ -95,6 +97,8 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     jaw_weights_.assign(jaw_markers_.size(), 1.0);
     for (Eigen::Index j = 0; j < nj; ++j) jaw_from_.col(j) = b.rest.row(jaw_markers_[static_cast<size_t>(j)]).transpose();
     find_eye_seam();
+    find_skin_anchors();
+    find_teeth_cover();
     if (!jaw_markers_.empty() && b.has_jig_rest()) {
         find_mouth_inside();
         setup_mouth_strip();
@@ -149,6 +153,7 @@ void Face::setup_unfold() {
     }
     for (int v : head_vertices_) movable_[static_cast<size_t>(v)] = 0;
     for (int v : jaw_vertices_) movable_[static_cast<size_t>(v)] = 0;
+    for (int v : skin_part_vertices_) movable_[static_cast<size_t>(v)] = 0;
     // Only triangles with a corner that may move are worth checking.
     for (Eigen::Index t = 0; t < nt; ++t)
         if (movable_[static_cast<size_t>(m.F(t, 0))] || movable_[static_cast<size_t>(m.F(t, 1))] ||
@@ -351,7 +356,8 @@ void Face::find_eye_seam() {
     std::vector<char> rigid(static_cast<size_t>(nv), 0);
     std::vector<int> eye;
     for (const deform::RigidPart& part : b.rigid_parts) {
-        const bool is_eye = part.follows == deform::RigidPart::Follows::head && !mouth_part(part.name);
+        // The lashes, which ride the lids, still mark where the eye is.
+        const bool is_eye = part.follows != deform::RigidPart::Follows::jaw && !mouth_part(part.name);
         for (int v : part.vertices)
             if (v >= 0 && v < nv) {
                 rigid[static_cast<size_t>(v)] = 1;
@@ -539,6 +545,200 @@ void Face::relax_mouth_strip() noexcept {
         }
 }
 
+// Each vertex of a part that rides the skin (a lash) is anchored to the skin vertices nearest
+// to it at rest (skin_anchor_count of them, inverse-distance weights), so the lash stays on
+// the lid it grows from however the lid moves; a lash held with the head stood out past the
+// eye's outer corner as the cheek raised the lid there.
+void Face::find_skin_anchors() {
+    skin_anchor_start_.assign(1, 0);
+    skin_anchor_.clear();
+    skin_anchor_weights_.clear();
+    if (skin_part_vertices_.empty()) return;
+    const Mesh& m = *binding_->mesh;
+    const int nv = m.vertex_count();
+    std::vector<char> skin(static_cast<size_t>(nv), 0);
+    for (Eigen::Index t = 0; t < m.F.rows(); ++t)
+        for (int c = 0; c < 3; ++c) skin[static_cast<size_t>(m.F(t, c))] = 1;
+    for (const deform::RigidPart& part : binding_->rigid_parts)
+        for (int v : part.vertices)
+            if (v >= 0 && v < nv) skin[static_cast<size_t>(v)] = 0;
+    std::vector<std::pair<double, int>> near;
+    for (int v : skin_part_vertices_) {
+        near.clear();
+        for (int u = 0; u < nv; ++u) {
+            if (!skin[static_cast<size_t>(u)]) continue;
+            const double d = (m.V.row(u) - m.V.row(v)).squaredNorm();
+            if (near.size() < static_cast<size_t>(skin_anchor_count) || d < near.back().first) {
+                if (near.size() == static_cast<size_t>(skin_anchor_count)) near.pop_back();
+                near.insert(std::upper_bound(near.begin(), near.end(), std::pair{d, u}), std::pair{d, u});
+            }
+        }
+        double sum = 0;
+        for (const auto& [d, u] : near) sum += 1 / (std::sqrt(d) + 1e-3);
+        for (const auto& [d, u] : near) {
+            skin_anchor_.push_back(u);
+            skin_anchor_weights_.push_back(1 / (std::sqrt(d) + 1e-3) / sum);
+        }
+        skin_anchor_start_.push_back(static_cast<int>(skin_anchor_.size()));
+    }
+}
+
+void Face::apply_skin_parts() noexcept {
+    const Eigen::MatrixX3d& rest = binding_->mesh->V;
+    for (size_t k = 0; k < skin_part_vertices_.size(); ++k) {
+        Eigen::RowVector3d move = Eigen::RowVector3d::Zero();
+        for (int e = skin_anchor_start_[k]; e < skin_anchor_start_[k + 1]; ++e) {
+            const int u = skin_anchor_[static_cast<size_t>(e)];
+            move += skin_anchor_weights_[static_cast<size_t>(e)] * (V_.row(u) - rest.row(u));
+        }
+        const int v = skin_part_vertices_[k];
+        V_.row(v) = rest.row(v) + move;
+    }
+}
+
+namespace {
+
+// Barycentric coordinates of (x, y) in the projection of triangle abc onto mesh X, Y; false
+// when outside (or the projection is degenerate).
+bool covers(const Eigen::RowVector3d& a, const Eigen::RowVector3d& b, const Eigen::RowVector3d& c, double x, double y,
+            double& z) {
+    const double d = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    if (std::abs(d) < 1e-12) return false;
+    const double l1 = ((b.x() - x) * (c.y() - y) - (b.y() - y) * (c.x() - x)) / d;
+    const double l2 = ((c.x() - x) * (a.y() - y) - (c.y() - y) * (a.x() - x)) / d;
+    const double l3 = 1 - l1 - l2;
+    if (l1 < 0 || l2 < 0 || l3 < 0) return false;
+    z = l1 * a.z() + l2 * b.z() + l3 * c.z();
+    return true;
+}
+
+bool teeth_part(const std::string& name) {
+    std::string n = name;
+    std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return n.find("teeth") != std::string::npos || n.find("tooth") != std::string::npos;
+}
+
+}  // namespace
+
+// Set-up of keep_teeth_behind_lips: the skin triangles (no corner on a part) in front of the
+// teeth at rest: within teeth_cover_reach_mm across of a tooth vertex, and in front of every
+// tooth vertex within teeth_cell_mm across of their middle (so not the mouth's floor or back
+// behind the teeth). The lips and the folds at the mouth corners are there, outside and inside: as
+// the upper lip rises off the upper teeth the mouth corner below them may come up behind
+// them, its inside turned to the front. Each frame only the triangles that face the front
+// count (an inside still facing the teeth lies between them and the lip).
+void Face::find_teeth_cover() {
+    teeth_vertices_.clear();
+    cover_tris_.clear();
+    cover_sign_.clear();
+    const Mesh& m = *binding_->mesh;
+    const int nv = m.vertex_count();
+    std::vector<char> rigid(static_cast<size_t>(nv), 0);
+    for (const deform::RigidPart& part : binding_->rigid_parts)
+        for (int v : part.vertices)
+            if (v >= 0 && v < nv) rigid[static_cast<size_t>(v)] = 1;
+    for (const deform::RigidPart& part : binding_->rigid_parts)
+        if (teeth_part(part.name))
+            for (int v : part.vertices)
+                if (v >= 0 && v < nv) teeth_vertices_.push_back(v);
+    if (teeth_vertices_.empty()) return;
+    // The winding's outside: the normals point away from the mesh's middle overall (as the
+    // renderer tells a mesh's outside).
+    const Eigen::RowVector3d middle = m.V.colwise().mean();
+    double outward = 0;
+    for (Eigen::Index t = 0; t < m.F.rows(); ++t) {
+        const Eigen::RowVector3d a = m.V.row(m.F(t, 0)), b = m.V.row(m.F(t, 1)), c = m.V.row(m.F(t, 2));
+        outward += (b - a).cross(c - a).dot((a + b + c) / 3.0 - middle);
+    }
+    const double sign = outward < 0 ? -1.0 : 1.0;
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (int v : teeth_vertices_) lo = lo.cwiseMin(m.V.row(v).head<2>().transpose()), hi = hi.cwiseMax(m.V.row(v).head<2>().transpose());
+    const double r2 = teeth_cover_reach_mm * teeth_cover_reach_mm;
+    for (Eigen::Index t = 0; t < m.F.rows(); ++t) {
+        bool skin = true;
+        for (int c = 0; c < 3; ++c) skin = skin && !rigid[static_cast<size_t>(m.F(t, c))];
+        if (!skin) continue;
+        const Eigen::RowVector3d mid = (m.V.row(m.F(t, 0)) + m.V.row(m.F(t, 1)) + m.V.row(m.F(t, 2))) / 3.0;
+        if (mid.x() < lo.x() - teeth_cover_reach_mm || mid.x() > hi.x() + teeth_cover_reach_mm ||
+            mid.y() < lo.y() - teeth_cover_reach_mm || mid.y() > hi.y() + teeth_cover_reach_mm)
+            continue;
+        bool near = false, in_front = true;
+        for (int v : teeth_vertices_) {
+            const double across = (m.V.row(v).head<2>() - mid.head<2>()).squaredNorm();
+            if (across > r2) continue;
+            near = true;
+            if (across <= teeth_cell_mm * teeth_cell_mm && m.V(v, 2) >= mid.z()) {
+                in_front = false;
+                break;
+            }
+        }
+        if (!near || !in_front) continue;
+        cover_tris_.push_back(static_cast<int>(t));
+        cover_sign_.push_back(sign);
+    }
+    cover_n_.setZero(static_cast<Eigen::Index>(cover_tris_.size()), 3);
+    // The grid spans the teeth and the skin's reach round them (and as far again for the skin
+    // moving): a triangle outside it is not over a tooth that stays inside it.
+    const double margin = 3 * teeth_cover_reach_mm;
+    grid_lo_ = lo.array() - margin;
+    grid_nx_ = static_cast<int>(std::ceil((hi.x() - lo.x() + 2 * margin) / teeth_cell_mm)) + 1;
+    grid_ny_ = static_cast<int>(std::ceil((hi.y() - lo.y() + 2 * margin) / teeth_cell_mm)) + 1;
+    cell_start_.assign(static_cast<size_t>(grid_nx_) * static_cast<size_t>(grid_ny_) + 1, 0);
+    cell_fill_.assign(cell_start_.size(), 0);
+    // A triangle in at most 4 × 4 cells (its box is clipped to that): enough
+    // for skin triangles a few cells across.
+    cell_items_.assign(cover_tris_.size() * 16, 0);
+}
+
+void Face::keep_teeth_behind_lips() noexcept {
+    if (cover_tris_.empty()) return;
+    const Mesh& m = *binding_->mesh;
+    const auto cell_range = [&](const Eigen::RowVector3d& a, const Eigen::RowVector3d& b, const Eigen::RowVector3d& c,
+                                int& x0, int& x1, int& y0, int& y1) {
+        const auto cell = [&](double v, double origin, int n) {
+            return std::clamp(static_cast<int>(std::floor((v - origin) / teeth_cell_mm)), 0, n - 1);
+        };
+        x0 = cell(std::min({a.x(), b.x(), c.x()}), grid_lo_.x(), grid_nx_);
+        x1 = std::min(cell(std::max({a.x(), b.x(), c.x()}), grid_lo_.x(), grid_nx_), x0 + 3);
+        y0 = cell(std::min({a.y(), b.y(), c.y()}), grid_lo_.y(), grid_ny_);
+        y1 = std::min(cell(std::max({a.y(), b.y(), c.y()}), grid_lo_.y(), grid_ny_), y0 + 3);
+    };
+    // The front-facing cover triangles into the grid (counting sort).
+    std::fill(cell_start_.begin(), cell_start_.end(), 0);
+    int x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+    for (size_t r = 0; r < cover_tris_.size(); ++r) {
+        const int t = cover_tris_[r];
+        const Eigen::RowVector3d a = V_.row(m.F(t, 0)), b = V_.row(m.F(t, 1)), c = V_.row(m.F(t, 2));
+        cover_n_.row(static_cast<Eigen::Index>(r)) = cover_sign_[r] * (b - a).cross(c - a);
+        if (!(cover_n_(static_cast<Eigen::Index>(r), 2) > 0)) continue;
+        cell_range(a, b, c, x0, x1, y0, y1);
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) ++cell_start_[static_cast<size_t>(y * grid_nx_ + x) + 1];
+    }
+    for (size_t i = 1; i < cell_start_.size(); ++i) cell_start_[i] += cell_start_[i - 1];
+    std::copy(cell_start_.begin(), cell_start_.end(), cell_fill_.begin());
+    for (size_t r = 0; r < cover_tris_.size(); ++r) {
+        if (!(cover_n_(static_cast<Eigen::Index>(r), 2) > 0)) continue;
+        const int t = cover_tris_[r];
+        cell_range(V_.row(m.F(t, 0)), V_.row(m.F(t, 1)), V_.row(m.F(t, 2)), x0, x1, y0, y1);
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) cell_items_[static_cast<size_t>(cell_fill_[static_cast<size_t>(y * grid_nx_ + x)]++)] = t;
+    }
+    for (int v : teeth_vertices_) {
+        const double x = V_(v, 0), y = V_(v, 1);
+        const int cx = static_cast<int>(std::floor((x - grid_lo_.x()) / teeth_cell_mm));
+        const int cy = static_cast<int>(std::floor((y - grid_lo_.y()) / teeth_cell_mm));
+        if (cx < 0 || cy < 0 || cx >= grid_nx_ || cy >= grid_ny_) continue;
+        const size_t cell = static_cast<size_t>(cy * grid_nx_ + cx);
+        double front = -std::numeric_limits<double>::infinity(), z = 0;
+        for (int e = cell_start_[cell]; e < cell_start_[cell + 1]; ++e) {
+            const int t = cell_items_[static_cast<size_t>(e)];
+            if (covers(V_.row(m.F(t, 0)), V_.row(m.F(t, 1)), V_.row(m.F(t, 2)), x, y, z)) front = std::max(front, z);
+        }
+        if (std::isfinite(front) && V_(v, 2) > front - teeth_behind_lips_mm) V_(v, 2) = front - teeth_behind_lips_mm;
+    }
+}
+
 void Face::apply_rigid_parts(const Positions& markers) noexcept {
     const Eigen::MatrixX3d& rest = binding_->mesh->V;
     for (int v : head_vertices_) V_.row(v) = rest.row(v);
@@ -590,6 +790,8 @@ void Face::drive(const MarkerFrame& head) noexcept {
         apply_rigid_parts(P_);
     }
     if (unfold_) unfold();
+    keep_teeth_behind_lips();
+    apply_skin_parts();
 }
 
 }  // namespace mofrag::live

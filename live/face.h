@@ -40,6 +40,17 @@
 // each connected piece of the region on its own; a piece whose worst triangle has barely
 // turned is relaxed in proportion (smoothstep of −cos of the turn up to 0.5), so the mesh
 // does not jump when a triangle tips past edge-on.
+// Teeth stay behind the lips: after the deformer and the rigid parts (and unfolding), a tooth
+// vertex that would stand in front (mesh +Z) of the skin that lay in front of the teeth at
+// rest (the lips, the mouth corners, the cheeks, within teeth_cover_reach_mm across of a
+// tooth), where that skin faces the front and lies over it across (mesh X, Y), is put
+// teeth_behind_lips_mm behind it. The lips move
+// with their markers and the teeth rigidly with the head or the jaw; where a mouth corner is
+// drawn in (on the real take as the singer's mouth opens wide) the skin cut across the arch
+// of the teeth, and the corner teeth stood out through it.
+// Parts that follow the skin (eyelashes, deform/face_parts.h) are applied last: each of
+// their vertices moves by the weighted displacement of the skin_anchor_count skin vertices
+// nearest to it at rest (weights 1 / distance), so a lash stays on its lid.
 // Rigid parts and the lips (vertices whose nearest skin marker at rest is a lip marker: lips
 // pressed together fold as real skin does) are never moved. Where nothing folds this costs one pass over the triangles.
 #include <Eigen/Core>
@@ -110,6 +121,15 @@ public:
     static constexpr double mouth_strip_depth_mm = 10;
     static constexpr double mouth_strip_behind_front_mm = 4;
     static constexpr int mouth_strip_sweeps = 5;
+    /// Skin vertices a vertex of a part that follows the skin (a lash) is carried by.
+    static constexpr int skin_anchor_count = 4;
+    /// Teeth behind the lips: the skin that may come over the teeth is the skin in front of the
+    /// teeth at rest within this distance across (mesh X, Y) of one, mm.
+    static constexpr double teeth_cover_reach_mm = 8;
+    /// Cell size of the grid over mesh X, Y in which the teeth find that skin each frame, mm.
+    static constexpr double teeth_cell_mm = 2;
+    /// How far behind that skin a tooth is put when it would stand in front of it, mm.
+    static constexpr double teeth_behind_lips_mm = 0.5;
 
 private:
     std::shared_ptr<const deform::FaceBinding> binding_;
@@ -136,6 +156,25 @@ private:
     void setup_mouth_strip();
     void relax_mouth_strip() noexcept;
     void apply_rigid_parts(const Positions& markers) noexcept;
+    // Parts that ride the skin (eyelashes on the lids): per vertex, its anchors (the skin
+    // vertices nearest to it at rest, skin_anchor_[skin_anchor_start_[k] ..
+    // skin_anchor_start_[k + 1]]) and their weights (summing to 1).
+    std::vector<int> skin_part_vertices_, skin_anchor_start_, skin_anchor_;
+    std::vector<double> skin_anchor_weights_;
+    void find_skin_anchors();
+    void apply_skin_parts() noexcept;
+    // Teeth kept behind the lips: the teeth's vertices, the skin triangles in front of the
+    // teeth at rest (cover_tris_, their normals each frame in cover_n_, turned to the mesh's
+    // outside by cover_sign_), and each frame a grid over mesh X, Y of cells teeth_cell_mm
+    // wide from grid_lo_ (grid_nx_ × grid_ny_) holding the triangles that reach into each
+    // (cell_items_[cell_start_[c] .. cell_start_[c + 1]], with cell_fill_ as scratch).
+    std::vector<int> teeth_vertices_, cover_tris_, cell_start_, cell_fill_, cell_items_;
+    std::vector<double> cover_sign_;
+    Eigen::MatrixX3d cover_n_;
+    Eigen::Vector2d grid_lo_ = Eigen::Vector2d::Zero();
+    int grid_nx_ = 0, grid_ny_ = 0;
+    void find_teeth_cover();
+    void keep_teeth_behind_lips() noexcept;
     // Unfolding (set up once; per-frame scratch preallocated).
     bool unfold_ = true;
     Eigen::MatrixX3d rest_normals_;            // per triangle, unnormalised

@@ -4,3 +4,9 @@ mofrag_test(test_live SOURCES test_engine.cpp test_sources.cpp test_sinks.cpp te
             test_face_parts.cpp test_face_unfold.cpp test_face_mouth.cpp
             LIBS mofrag::live mofrag::capture)
 mofrag_test(test_live_alloc SOURCES alloc_test.cpp LIBS mofrag::live)
+# test_live_looks: the real facial take on the ICT FaceKit (teeth behind the lips, lashes on the
+# lids); it binds the take with the mofrag binary, so it is labelled `slow`.
+mofrag_test(test_live_looks SOURCES test_face_looks.cpp LIBS mofrag::live mofrag::capture LABELS slow)
+if(TARGET mofrag)
+  add_dependencies(test_live_looks mofrag)
+endif()

@@ -153,6 +153,7 @@ TEST(FaceParts, IctFaceKitPartsAreRigidWhileTheLipsMove) {
     const Eigen::MatrixX3d& V = face.vertices();
     double worst = 0;
     for (const RigidPart& part : binding->rigid_parts) {
+        if (part.follows == RigidPart::Follows::skin) continue;  // the lashes ride the lids
         const double e = rigidity_error(part.vertices, mesh.V, V);
         worst = std::max(worst, e);
         EXPECT_LT(e, 0.01) << part.name;
