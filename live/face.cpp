@@ -621,9 +621,9 @@ bool teeth_part(const std::string& name) {
 }  // namespace
 
 // Set-up of keep_teeth_behind_lips: the skin triangles (no corner on a part) in front of the
-// teeth at rest: within teeth_cover_reach_mm across of a tooth vertex, and in front of every
-// tooth vertex within teeth_cell_mm across of their middle (so not the mouth's floor or back
-// behind the teeth). The lips and the folds at the mouth corners are there, outside and inside: as
+// teeth at rest: within teeth_cover_reach_mm across of a tooth vertex, in front of the nearest
+// one across and of every one within teeth_cell_mm across of their middle (so not the mouth's
+// floor or back behind the teeth). The lips and the folds at the mouth corners are there, outside and inside: as
 // the upper lip rises off the upper teeth the mouth corner below them may come up behind
 // them, its inside turned to the front. Each frame only the triangles that face the front
 // count (an inside still facing the teeth lies between them and the lip).
@@ -662,17 +662,19 @@ void Face::find_teeth_cover() {
         if (mid.x() < lo.x() - teeth_cover_reach_mm || mid.x() > hi.x() + teeth_cover_reach_mm ||
             mid.y() < lo.y() - teeth_cover_reach_mm || mid.y() > hi.y() + teeth_cover_reach_mm)
             continue;
-        bool near = false, in_front = true;
+        double nearest = r2;
+        int nearest_tooth = -1;
+        bool in_front = true;
         for (int v : teeth_vertices_) {
             const double across = (m.V.row(v).head<2>() - mid.head<2>()).squaredNorm();
             if (across > r2) continue;
-            near = true;
+            if (across < nearest) nearest = across, nearest_tooth = v;
             if (across <= teeth_cell_mm * teeth_cell_mm && m.V(v, 2) >= mid.z()) {
                 in_front = false;
                 break;
             }
         }
-        if (!near || !in_front) continue;
+        if (nearest_tooth < 0 || !in_front || m.V(nearest_tooth, 2) >= mid.z()) continue;
         cover_tris_.push_back(static_cast<int>(t));
         cover_sign_.push_back(sign);
     }
@@ -735,7 +737,10 @@ void Face::keep_teeth_behind_lips() noexcept {
             const int t = cell_items_[static_cast<size_t>(e)];
             if (covers(V_.row(m.F(t, 0)), V_.row(m.F(t, 1)), V_.row(m.F(t, 2)), x, y, z)) front = std::max(front, z);
         }
-        if (std::isfinite(front) && V_(v, 2) > front - teeth_behind_lips_mm) V_(v, 2) = front - teeth_behind_lips_mm;
+        // A tooth far in front of the skin over it is not one the lip was drawn in behind (that
+        // skin came from elsewhere, the mouth's inside turned to the front): left alone.
+        if (std::isfinite(front) && V_(v, 2) > front - teeth_behind_lips_mm && V_(v, 2) < front + teeth_cover_reach_mm)
+            V_(v, 2) = front - teeth_behind_lips_mm;
     }
 }
 
