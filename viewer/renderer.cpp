@@ -290,11 +290,59 @@ std::vector<int> face_colors(const Mesh& m, std::vector<std::array<float, 3>>& c
             eyes.push_back(b);
         }
     }
+    // Lashes: a scanned head's lash cards show only through a transparent texture beyond
+    // their roots; drawn opaque whole they read as a dark band round the eye. Their faces are
+    // drawn where they touch the lid: every corner within kLashReach (mesh units, mm) of a
+    // skin vertex.
+    constexpr double kLashReach = 2.0;
+    auto is_lash = [&](Eigen::Index f) {
+        const int g = m.face_group[f];
+        if (g < 0 || g >= static_cast<int>(m.group_names.size())) return false;
+        std::string n = m.group_names[static_cast<size_t>(g)];
+        std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+        return n.find("lash") != std::string::npos;
+    };
+    std::vector<char> lash_vertex(static_cast<size_t>(std::max(nv, 0)), 0), skin_vertex(lash_vertex);
+    Eigen::Vector3d lash_lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), lash_hi = -lash_lo;
+    for (Eigen::Index f = 0; f < nf; ++f) {
+        if (!face_ok(f)) continue;
+        const PartLook* look = look_of(f);
+        const bool lash = is_lash(f);
+        const bool skin = !look || (look->drawn && !look->eye && look->rgb == kSkinColor);
+        for (int k = 0; k < 3; ++k) {
+            const int v = m.F(f, k);
+            if (lash) {
+                lash_vertex[static_cast<size_t>(v)] = 1;
+                lash_lo = lash_lo.cwiseMin(m.V.row(v).transpose());
+                lash_hi = lash_hi.cwiseMax(m.V.row(v).transpose());
+            } else if (skin) {
+                skin_vertex[static_cast<size_t>(v)] = 1;
+            }
+        }
+    }
+    std::vector<char> on_lid(lash_vertex.size(), 0);
+    if (lash_lo.x() <= lash_hi.x()) {
+        std::vector<int> near_skin;
+        for (int v = 0; v < nv; ++v)
+            if (skin_vertex[static_cast<size_t>(v)] && (m.V.row(v).transpose().array() >= lash_lo.array() - kLashReach).all() &&
+                (m.V.row(v).transpose().array() <= lash_hi.array() + kLashReach).all())
+                near_skin.push_back(v);
+        for (int v = 0; v < nv; ++v) {
+            if (!lash_vertex[static_cast<size_t>(v)]) continue;
+            for (int u : near_skin)
+                if ((m.V.row(u) - m.V.row(v)).squaredNorm() <= kLashReach * kLashReach) {
+                    on_lid[static_cast<size_t>(v)] = 1;
+                    break;
+                }
+        }
+    }
     const double cos_pupil = std::cos(kPupilDeg * M_PI / 180), cos_iris = std::cos(kIrisDeg * M_PI / 180);
     for (Eigen::Index f = 0; f < nf; ++f) {
         const PartLook* look = look_of(f);
         if (!look) continue;
-        if (!look->drawn) {
+        if (!look->drawn || (is_lash(f) && face_ok(f) &&
+                             !(on_lid[static_cast<size_t>(m.F(f, 0))] && on_lid[static_cast<size_t>(m.F(f, 1))] &&
+                               on_lid[static_cast<size_t>(m.F(f, 2))]))) {
             out[static_cast<size_t>(f)] = -1;
             continue;
         }
