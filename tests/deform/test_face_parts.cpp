@@ -30,7 +30,8 @@ TEST(FaceParts, NamesThatAreNotSkin) {
 }
 
 TEST(FaceParts, FollowsNames) {
-    for (auto f : {RigidPart::Follows::head, RigidPart::Follows::jaw}) EXPECT_EQ(follows_from_name(follows_name(f)), f);
+    for (auto f : {RigidPart::Follows::head, RigidPart::Follows::jaw, RigidPart::Follows::skin})
+        EXPECT_EQ(follows_from_name(follows_name(f)), f);
     EXPECT_FALSE(follows_from_name("neck"));
 }
 
