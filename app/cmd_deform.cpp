@@ -15,7 +15,7 @@ struct DeformArgs {
     std::string mesh, layout, binding, markers, method = "bids", retarget, out, surface_out, surface_frames;
     long long neutral_frame = 0;
     int threads = 0;
-    bool no_unfold = false;
+    bool no_unfold = false, unfold = false;
     bool json = false;
 };
 
@@ -56,7 +56,7 @@ int run_deform(const DeformArgs& a) {
     if (!a.surface_out.empty()) job.surface_out = a.surface_out;
     job.surface_frames = parse_frames(a.surface_frames);
     job.threads = a.threads;
-    job.unfold = !a.no_unfold;
+    job.unfold = a.unfold && !a.no_unfold;
     const live::DeformSummary s = live::deform_take(job);
     if (a.json) {
         nlohmann::json j = {{"method", a.method},
@@ -101,7 +101,8 @@ void add_deform_command(CLI::App& app, Run& run) {
     sub->add_option("--surface-out", a->surface_out, "also write the control surface (Bézier nets) as JSON");
     sub->add_option("--surface-frames", a->surface_frames, "frames K,L,… (0-based) to add to --surface-out");
     sub->add_option("--threads", a->threads, "threads for reconstruction (0 = all)");
-    sub->add_flag("--no-unfold", a->no_unfold, "keep skin that folds over as the deformer gives it (no relaxation)");
+    sub->add_flag("--unfold", a->unfold, "relax skin that folds over until it unfolds (off by default: it can pop from frame to frame)");
+    sub->add_flag("--no-unfold", a->no_unfold, "keep skin that folds over as the deformer gives it (the default)");
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([&run, a] { run = [a]() -> int { return run_deform(*a); }; });
 }

@@ -131,7 +131,8 @@ ProjectionOptions BidsDeformer::Impl::projection_options(const Mesh& neutral, co
     po.orientation_weight = options.orientation_weight;
     po.falloff_start_mm = options.falloff_start * surface_.median_edge_length();
     po.falloff_end_mm = options.falloff_end * surface_.median_edge_length();
-    if (layout) {
+    po.other_lip_fallback = options.other_lip_fallback;
+    if (layout && options.lip_sides) {
         po.vertex_side = lip_sides(neutral, *layout, rest_);
         po.triangle_side = triangle_lip_sides(t.triangles, *layout);
     }

@@ -54,7 +54,25 @@ struct DeformOptions {
     bool head_space = false;
     /// The live face stage (live::Face): skin that folds over (a mesh triangle turned against
     /// its rest normal) has its displacement relaxed towards its neighbours' until it unfolds.
-    bool unfold = true;
+    /// Off by default: the relaxation switches on and off from one frame to the next (on the
+    /// real take 243 of 3,000 frames had a vertex jump more than 3 × the markers' step + 1 mm
+    /// because of it), it doubles the face's cost and does not change the error on the
+    /// benchmark of random layouts (bench/deform_layouts.h).
+    bool unfold = false;
+    /// BIDs: each lip's vertices (deform::lip_sides) attach to their own lip's control
+    /// triangles and their fall-off never averages the other lip's (the mouth is a hole in the
+    /// surface). false: every vertex takes the nearest patch.
+    bool lip_sides = true;
+    /// BIDs, with lip_sides: a lip vertex whose nearest samples all lie on the other lip's
+    /// patches is projected onto the best of every other patch (else it keeps the other lip's).
+    bool other_lip_fallback = true;
+    /// live::Face: the mouth's inside (skin behind the lips near the teeth) follows the head
+    /// and the jaw (see live/face.h).
+    bool mouth_inside = true;
+    /// live::Face: the strip between the lips and the rigid inside is relaxed each frame.
+    bool mouth_strip = true;
+    /// make_deformer of a FaceBinding whose jig rest is known sets head_space.
+    bool jig_head_space = true;
 
     /// False and the reason in *why for a bad value or combination.
     bool valid(std::string* why) const;

@@ -60,7 +60,7 @@ std::unique_ptr<Deformer> make_deformer(Method method, const FaceBinding& face, 
     if (!face.valid(&why)) throw UsageError(why);
     // A face whose jig rest is known is driven in head space (live::Face).
     DeformOptions o = options;
-    o.head_space = options.head_space || face.has_jig_rest();
+    o.head_space = options.head_space || (options.jig_head_space && face.has_jig_rest());
     return make_deformer(method, *face.mesh, face.face, face.rest, o);
 }
 

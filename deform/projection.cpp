@@ -144,7 +144,7 @@ std::vector<SurfaceAttachment> project_to_surface(const BezierSurface& surface, 
         }
         // A lip's vertex whose nearest samples all lie on the other lip's patches (the inside of
         // a lip, close behind the other lip's front) is projected onto the best of the rest.
-        if (side != 0 && best_wrong_side) {
+        if (side != 0 && best_wrong_side && o.other_lip_fallback) {
             for (int p = 0; p < P; ++p) {
                 if (o.triangle_side[static_cast<size_t>(p / 3)] == -side) continue;
                 int s_best = 0;

@@ -33,6 +33,9 @@ struct ProjectionOptions {
     /// lip when any other patch exists (when its nearest samples are all on the other lip's
     /// patches, every other patch is tried). Empty = no constraint.
     std::vector<signed char> vertex_side, triangle_side;
+    /// With the lip separation: a vertex whose nearest samples are all on the other lip's
+    /// patches tries every other patch (false: it keeps the best of the other lip's).
+    bool other_lip_fallback = true;
 };
 
 /// Which lip each mesh vertex belongs to (+1 upper, −1 lower, 0 neither / undecided): the

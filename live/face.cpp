@@ -97,6 +97,12 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
     find_eye_seam();
     if (!jaw_markers_.empty() && b.has_jig_rest()) {
         find_mouth_inside();
+        if (!options.mouth_inside) {
+            mouth_vertices_.clear();
+            mouth_weights_.clear();
+            mouth_head_share_.clear();
+        }
+        if (!options.mouth_strip) strip_.clear();
         setup_mouth_strip();
     }
     unfold_ = options.unfold;

@@ -31,7 +31,7 @@
 // the lips' parting stretches all of it a little rather than a few edges at the mouth corners
 // (where the deformer's lip triangles meet) a lot.
 // It needs jaw parts (and so jaw markers) and head space = mesh space (the jig's rest known).
-// Skin that folds over (options.unfold): after the deformer and the rigid parts, each mesh
+// Skin that folds over (options.unfold, off by default: see DeformOptions::unfold): after the deformer and the rigid parts, each mesh
 // triangle is checked against its rest normal; where any has turned over (dot < 0), the
 // skin vertices of those triangles and two rings round them are relaxed: their displacement
 // from rest moves towards the mean of their neighbours' (Gauss–Seidel steps with
@@ -137,7 +137,7 @@ private:
     void relax_mouth_strip() noexcept;
     void apply_rigid_parts(const Positions& markers) noexcept;
     // Unfolding (set up once; per-frame scratch preallocated).
-    bool unfold_ = true;
+    bool unfold_ = false;
     Eigen::MatrixX3d rest_normals_;            // per triangle, unnormalised
     std::vector<int> adj_start_, adj_;         // vertex → neighbouring vertices (CSR)
     std::vector<int> tri_start_, tris_;        // vertex → its triangles (CSR)

@@ -39,7 +39,7 @@ struct DeformJob {
     std::optional<std::filesystem::path> surface_out;  ///< control surface JSON
     std::vector<std::int64_t> surface_frames;           ///< frames added to surface_out
     int threads = 0;                ///< 0: every core
-    bool unfold = true;             ///< relax skin that folds over (deform::DeformOptions::unfold)
+    bool unfold = false;            ///< relax skin that folds over (deform::DeformOptions::unfold)
 };
 
 /// What `deform` did.

@@ -4,3 +4,6 @@ mofrag_test(test_live SOURCES test_engine.cpp test_sources.cpp test_sinks.cpp te
             test_face_parts.cpp test_face_unfold.cpp test_face_mouth.cpp
             LIBS mofrag::live mofrag::capture)
 mofrag_test(test_live_alloc SOURCES alloc_test.cpp LIBS mofrag::live)
+# test_live_layouts: the broad deformation benchmark's gate and the real take's pops (shared
+# data, thousands of frames: slow).
+mofrag_test(test_live_layouts SOURCES test_face_layouts.cpp LIBS mofrag::live mofrag::capture LABELS slow)

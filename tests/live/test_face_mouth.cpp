@@ -72,6 +72,7 @@ std::vector<Eigen::MatrixX3d> deform_some(const Binding& b, const fs::path& take
     job.binding = b.file;
     job.markers = b.dir / (name + ".c3d");
     job.out = b.dir / (name + ".pc2");
+    job.unfold = true;  // (off by default) the mouth was measured with the jaw line's folds relaxed
     live::deform_take(job);
     std::vector<Eigen::MatrixX3d> frames = replay::read_pc2(job.out);
     EXPECT_EQ(frames.size(), some.frames.size());
@@ -142,7 +143,11 @@ TEST(FaceMouth, JawOpenOnTheIctFaceKitFollowsTheTrueMouthAndJawLine) {
     ASSERT_EQ(open.rows(), mesh.V.rows());
     MarkerLayout layout = face->face;
     for (int k = 0; k < face->jig.size(); ++k) layout.add(face->jig[k]);
-    live::Face live(face, layout, deform::Method::Bids, {});
+    // Unfolding on (off by default): the jaw line's creases below were measured with it; with it
+    // off, at jawOpen 1, 71 edges crease (jaw line 3.95 mm).
+    deform::DeformOptions unfolded;
+    unfolded.unfold = true;
+    live::Face live(face, layout, deform::Method::Bids, unfolded);
     EXPECT_GT(live.mouth_inside_vertices().size(), 1000u);
     int socket_inside = 0, face_inside = 0;
     for (int v : live.mouth_inside_vertices()) socket_inside += in_socket(v), face_inside += v <= 6705;

@@ -35,7 +35,9 @@ TEST(FaceUnfold, ProceduralRigAgainstItsTrueMeshes) {
     deform::DeformOptions off;
     off.unfold = false;
     live::Face plain(test::face(), rig.layout, deform::Method::Bids, off);
-    live::Face unfolded(test::face(), rig.layout, deform::Method::Bids, {});
+    deform::DeformOptions on;
+    on.unfold = true;  // off by default
+    live::Face unfolded(test::face(), rig.layout, deform::Method::Bids, on);
     const test::RigTake rt = test::rig_take(rig, 240, 120, false);
     // The lips are left to fold (pressed together they do): vertices whose nearest marker is a
     // lip marker.
