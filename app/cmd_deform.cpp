@@ -16,7 +16,7 @@ struct DeformArgs {
     std::string mesh, layout, binding, markers, method = "bids", retarget, out, surface_out, surface_frames, units = "mesh";
     long long neutral_frame = 0;
     int threads = 0;
-    bool no_unfold = false;
+    bool no_unfold = false, unfold = false;
     bool with_head = false;
     bool json = false;
 };
@@ -58,7 +58,7 @@ int run_deform(const DeformArgs& a) {
     if (!a.surface_out.empty()) job.surface_out = a.surface_out;
     job.surface_frames = parse_frames(a.surface_frames);
     job.threads = a.threads;
-    job.unfold = !a.no_unfold;
+    job.unfold = a.unfold && !a.no_unfold;
     const bool to_pc2 = job.out.extension() == ".pc2";
     if (a.with_head && a.binding.empty()) throw UsageError("--with-head needs --binding (the head moves only on a bound take)");
     const Pc2Units units = pc2_units(a.units, a.binding.empty() ? std::nullopt : std::optional<std::string>(a.binding), false);
@@ -118,7 +118,8 @@ void add_deform_command(CLI::App& app, Run& run) {
                     "mm | cm | m | mesh: units of OUT.pc2 (default mesh: the OBJ's own, from --binding; mm without one)");
     sub->add_flag("--with-head", a->with_head,
                   "with --binding: bake the head's motion into OUT.pc2 (else it goes to OUT.head.csv beside it)");
-    sub->add_flag("--no-unfold", a->no_unfold, "keep skin that folds over as the deformer gives it (no relaxation)");
+    sub->add_flag("--unfold", a->unfold, "relax skin that folds over until it unfolds (off by default: it can pop from frame to frame)");
+    sub->add_flag("--no-unfold", a->no_unfold, "keep skin that folds over as the deformer gives it (the default)");
     sub->add_flag("--json", a->json, "print the summary as JSON");
     sub->callback([&run, a] { run = [a]() -> int { return run_deform(*a); }; });
 }

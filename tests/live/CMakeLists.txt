@@ -10,3 +10,6 @@ mofrag_test(test_live_looks SOURCES test_face_looks.cpp LIBS mofrag::live mofrag
 if(TARGET mofrag)
   add_dependencies(test_live_looks mofrag)
 endif()
+# test_live_layouts: the broad deformation benchmark's gate and the real take's pops (shared
+# data, thousands of frames: slow).
+mofrag_test(test_live_layouts SOURCES test_face_layouts.cpp LIBS mofrag::live mofrag::capture LABELS slow)
