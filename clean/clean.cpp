@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "clean/noise_estimate.h"
 #include "core/error.h"
 
 namespace mofrag::clean {
@@ -48,6 +49,10 @@ bool CleanOptions::valid(std::string* why) const {
     if (stabilize && !rigid.valid(why)) return false;
     if (!(jig_process_noise >= 0)) {
         if (why) *why = "clean: jig_process_noise must be >= 0";
+        return false;
+    }
+    if (estimate_noise && (!(noise_floor_mm > 0) || !std::isfinite(noise_floor_mm))) {
+        if (why) *why = "clean: noise_floor_mm must be > 0";
         return false;
     }
     if (auto_stable_count < 0) {
@@ -181,6 +186,42 @@ CleanResult clean(const Take& input, const CleanOptions& options, Progress* prog
     rep.jig_source = jig_source;
     if (progress) progress->update(1);
 
+    // Head space first (with --stabilize): the pose of every frame from the band as it was
+    // measured (its consistency gate refuses band samples that disagree with the others), so
+    // the gate, the smoother and the fill then run where only the face moves, as the online
+    // chain does. A band smoothed marker by marker before the fit would carry the smoother's
+    // errors on fast head motion into head space.
+    KalmanOptions kalman = options.kalman;
+    if (options.stabilize) {
+        if (jig.size() < 3)
+            throw UsageError("clean: --stabilize needs at least 3 jig markers, found " + std::to_string(jig_found) +
+                             " (use --jig NAMES or a layout with group \"jig\")");
+        RigidOptions ro = options.rigid;
+        ro.jig = jig;
+        if (ro.stable.empty()) {
+            for (auto g : {MarkerGroup::Forehead, MarkerGroup::Nose})
+                for (int r : take.layout.indices_in(g))
+                    if (std::find(jig.begin(), jig.end(), r) == jig.end()) ro.stable.push_back(r);
+            if (ro.stable.empty() && options.auto_stable_count > 0 && static_cast<int>(jig.size()) < kJigAlone)
+                ro.stable = least_moving_rows(take, jig, options.auto_stable_count);
+        }
+        if (ro.gate_sigmas == 0 && options.filter != FilterMode::None && options.kalman.gate_sigmas > 0) {
+            ro.gate_sigmas = options.kalman.gate_sigmas;
+            ro.gate_floor_mm = options.kalman.measurement_sigma_mm;
+        }
+        rep.stable = names_of(take, ro.stable);
+        rep.stabilize = stabilize_take(take, ro);
+        rep.stabilized = true;
+        if (options.estimate_noise) {
+            if (const std::optional<double> s = measurement_sigma_estimate(take)) {
+                // The measured noise sets the gain; the gate keeps the width it was set for.
+                if (kalman.gate_noise_floor_mm == 0) kalman.gate_noise_floor_mm = kalman.measurement_sigma_mm;
+                kalman.measurement_sigma_mm = std::max(options.noise_floor_mm, *s);
+            }
+        }
+    }
+    rep.measurement_sigma_mm = kalman.measurement_sigma_mm;
+
     // 1–2. Gate + filter.
     if (options.filter != FilterMode::None) {
         const bool rts = options.filter == FilterMode::Rts;
@@ -189,14 +230,14 @@ CleanResult clean(const Take& input, const CleanOptions& options, Progress* prog
             if (std::find(jig.begin(), jig.end(), i) == jig.end()) face.push_back(i);
         OfflineFilterStats st;
         if (options.jig_process_noise > 0 && !jig.empty()) {
-            KalmanOptions jo = options.kalman;
+            KalmanOptions jo = kalman;
             jo.process_noise = options.jig_process_noise;
             const OfflineFilterStats sj = filter_take(take, jo, rts, jig);
             st = face.empty() ? OfflineFilterStats{std::vector<std::int64_t>(static_cast<size_t>(M), 0)}
-                              : filter_take(take, options.kalman, rts, face);
+                              : filter_take(take, kalman, rts, face);
             for (int r : jig) st.rejected[static_cast<size_t>(r)] = sj.rejected[static_cast<size_t>(r)];
         } else {
-            st = filter_take(take, options.kalman, rts);
+            st = filter_take(take, kalman, rts);
         }
         for (int i = 0; i < M; ++i) {
             rep.per_marker[static_cast<size_t>(i)].rejected = st.rejected[static_cast<size_t>(i)];
@@ -234,23 +275,8 @@ CleanResult clean(const Take& input, const CleanOptions& options, Progress* prog
     rep.samples_filled = gr.samples_filled;
     if (progress) progress->update(3);
 
-    // 4. Rigid removal.
+    // 4. How still the jig is in head space.
     if (options.stabilize) {
-        if (jig.size() < 3)
-            throw UsageError("clean: --stabilize needs at least 3 jig markers, found " + std::to_string(jig_found) +
-                             " (use --jig NAMES or a layout with group \"jig\")");
-        RigidOptions ro = options.rigid;
-        ro.jig = jig;
-        if (ro.stable.empty()) {
-            for (auto g : {MarkerGroup::Forehead, MarkerGroup::Nose})
-                for (int r : take.layout.indices_in(g))
-                    if (std::find(jig.begin(), jig.end(), r) == jig.end()) ro.stable.push_back(r);
-            if (ro.stable.empty() && options.auto_stable_count > 0)
-                ro.stable = least_moving_rows(take, jig, options.auto_stable_count);
-        }
-        rep.stable = names_of(take, ro.stable);
-        rep.stabilize = stabilize_take(take, ro);
-        rep.stabilized = true;
         // How still the jig is in head space.
         double ss = 0;
         std::int64_t n = 0;
@@ -327,6 +353,7 @@ std::string clean_report_json(const CleanReport& r, int indent) {
                           {"samples_missing", m.fill.samples_missing}});
     j["not_filled"] = nf;
     j["min_coverage"] = r.min_coverage;
+    j["measurement_sigma_mm"] = r.measurement_sigma_mm;
     j["jig"] = r.jig;
     j["jig_source"] = r.jig_source;
     if (r.stabilized) {

@@ -54,7 +54,14 @@ struct CleanOptions {
     /// Jig markers by name (overrides the layout); empty: the layout group jig, else names
     /// root* / jig* / head*, else the most rigid marker set (pairwise-distance variance).
     std::vector<std::string> jig_names;
-    int auto_stable_count = 4;    ///< stable face markers chosen by variance when the layout has no forehead / nose group
+    /// Stable face markers chosen by variance when the layout has no forehead / nose group and
+    /// the band has fewer than kJigAlone markers.
+    int auto_stable_count = 4;
+    /// With stabilize: the filter's per-axis measurement noise is the camera's own, estimated
+    /// from the take in head space (clean/noise_estimate.h, as the online chain does), never
+    /// below noise_floor_mm; false: kalman.measurement_sigma_mm.
+    bool estimate_noise = true;
+    double noise_floor_mm = 0.02;  ///< lowest estimated noise used, mm
 
     bool valid(std::string* why) const;
 };
@@ -88,6 +95,7 @@ struct CleanReport {
     /// After stabilisation: RMS distance of the jig markers from their mean head-space
     /// positions over all frames (mm): how still the head is once rigid motion is removed.
     double head_residual_rms_mm = 0;
+    double measurement_sigma_mm = 0;       ///< per-axis measurement noise the filter used, mm
     std::vector<std::string> warnings;     ///< one line each
 };
 

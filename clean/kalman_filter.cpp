@@ -17,6 +17,8 @@ bool KalmanOptions::valid(std::string* why) const {
         return fail("kalman: process_noise must be > 0");
     if (!(gate_sigmas >= 0) || !std::isfinite(gate_sigmas))
         return fail("kalman: gate_sigmas must be >= 0 (0 disables the gate)");
+    if (!(gate_noise_floor_mm >= 0) || !std::isfinite(gate_noise_floor_mm))
+        return fail("kalman: gate_noise_floor_mm must be >= 0");
     if (gate_sigmas > 0 && gate_sigmas < 2)
         return fail("kalman: gate_sigmas below 2 would reject ordinary noise");
     if (reacquire_after < 0) return fail("kalman: reacquire_after must be >= 0");
@@ -69,11 +71,21 @@ Mat smoother_gain(int n, const Mat& Pf, const Mat& F, const Mat& Pp) {
 
 bool finite3(const Eigen::Vector3d& z) { return z.allFinite(); }
 
+// Innovation variance the gate tests against (per axis, mm²): the prediction's plus the
+// measurement noise, the latter never below gate_noise_floor_mm.
+double gate_variance(double P00, double r, const KalmanOptions& o) {
+    return P00 + std::max(r, o.gate_noise_floor_mm * o.gate_noise_floor_mm);
+}
+
 }  // namespace
 
 MarkerKalman::MarkerKalman(const KalmanOptions& options) : options_(options) {
     options_.fixed_lag_frames = std::clamp(options_.fixed_lag_frames, 0, kMaxLag);
     n_ = options_.state_dim();
+}
+
+void MarkerKalman::set_measurement_sigma(double sigma_mm) noexcept {
+    if (sigma_mm > 0 && std::isfinite(sigma_mm)) options_.measurement_sigma_mm = sigma_mm;
 }
 
 void MarkerKalman::reset() noexcept {
@@ -149,7 +161,7 @@ FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s, doubl
         } else {
             const double S = Pp(0, 0) + r;
             const Eigen::Vector3d nu = z->transpose() - xp.row(0);
-            const double d2 = nu.squaredNorm() / (S + gate_extra);
+            const double d2 = nu.squaredNorm() / (gate_variance(Pp(0, 0), r, options_) + gate_extra);
             out.innovation_sigmas = std::sqrt(d2);
             const double g = options_.gate_sigmas;
             if (g > 0 && d2 > g * g) {
@@ -221,7 +233,7 @@ bool MarkerKalman::predicted(double dt_s, Eigen::Vector3d* p, double* S) const n
     // Only the position row of the prediction is needed.
     const Eigen::RowVector3d f0 = F.row(0);
     *p = (f0 * x_).transpose();
-    *S = f0 * P_ * f0.transpose() + Q(0, 0) + options_.measurement_sigma_mm * options_.measurement_sigma_mm;
+    *S = gate_variance(f0 * P_ * f0.transpose() + Q(0, 0), options_.measurement_sigma_mm * options_.measurement_sigma_mm, options_);
     return true;
 }
 
@@ -280,6 +292,12 @@ FilterBank::FilterBank(int markers, const KalmanOptions& options) : options_(opt
 void FilterBank::resize(int markers) {
     if (markers > static_cast<int>(filters_.size()))
         filters_.resize(static_cast<size_t>(markers), MarkerKalman(options_));
+}
+
+void FilterBank::set_measurement_sigma(double sigma_mm) noexcept {
+    if (!(sigma_mm > 0) || !std::isfinite(sigma_mm)) return;
+    options_.measurement_sigma_mm = sigma_mm;
+    for (auto& f : filters_) f.set_measurement_sigma(sigma_mm);
 }
 
 void FilterBank::reset() noexcept {
@@ -424,8 +442,9 @@ OfflineFilterStats filter_take(Take& take, const KalmanOptions& options, bool rt
                     }
                 } else {
                     const double S = Ppr(0, 0) + r;
+                    const double S_gate = gate_variance(Ppr(0, 0), r, fo);
                     const Eigen::Vector3d nu = z - xpr.row(0).transpose();
-                    const double d2 = nu.squaredNorm() / S;
+                    const double d2 = nu.squaredNorm() / S_gate;
                     const double g = fo.gate_sigmas;
                     if (g > 0 && d2 > g * g) {
                         ++consec;

@@ -33,6 +33,11 @@ struct KalmanOptions {
     double process_noise = 2.0e3;
     /// Mahalanobis gate on the 3-D innovation, in sigmas (d = sqrt(νᵀS⁻¹ν)); 0 disables.
     double gate_sigmas = 6.0;
+    /// The gate's innovation variance never assumes less per-axis measurement noise than this
+    /// (mm; 0 = measurement_sigma_mm alone). With a measured camera noise far below the noise
+    /// the gate was set for, the gain follows the measured noise while the gate keeps its
+    /// width, so motion the model follows less closely is not taken for outliers.
+    double gate_noise_floor_mm = 0;
     /// After this many consecutive rejections the track restarts at the measurement (a
     /// marker that really moved, e.g. after a relabel); 0 never restarts.
     int reacquire_after = 4;
@@ -95,11 +100,15 @@ public:
     /// does not count towards reacquire_after, so a track never restarts on such a sample.
     FilteredSample veto(double dt_s) noexcept;
     /// Where the next step expects the marker: predicted position (mm, same space as the
-    /// measurements) and innovation variance S (mm², per axis) for a step of dt_s.
+    /// measurements) and innovation variance S as the gate sees it (mm², per axis) for a step
+    /// of dt_s.
     /// False when no track is running.
     bool predicted(double dt_s, Eigen::Vector3d* p, double* S) const noexcept;
     /// Restarts the track (the next measurement starts it).
     void reset() noexcept;
+    /// Replaces the per-axis measurement noise (mm, > 0; e.g. an estimate of the camera's own
+    /// noise, see clean/noise_estimate.h); the running track keeps its state.
+    void set_measurement_sigma(double sigma_mm) noexcept;
 
     /// Fixed-lag smoothed position of the step `fixed_lag_frames` ago (mm, capture space);
     /// false if that step had no estimate (lost, before the start, or lag disabled).
@@ -186,6 +195,10 @@ public:
     /// Per-marker number of gate rejections.
     std::int64_t rejected(int marker) const { return filters_[static_cast<size_t>(marker)].rejected_count(); }
     void reset() noexcept;
+    /// MarkerKalman::set_measurement_sigma of every marker (and of markers added later).
+    void set_measurement_sigma(double sigma_mm) noexcept;
+    /// Per-axis measurement noise in use, mm.
+    double measurement_sigma_mm() const { return options_.measurement_sigma_mm; }
     /// Grows to `markers` filters (allocates; not per-frame code).
     void resize(int markers);
 

@@ -18,6 +18,10 @@ bool PipelineOptions::valid(std::string* why) const {
         if (why) *why = "pipeline: speed must be > 0";
         return false;
     }
+    if (estimate_noise && (!(noise_floor_mm > 0) || !std::isfinite(noise_floor_mm))) {
+        if (why) *why = "pipeline: noise_floor_mm must be > 0";
+        return false;
+    }
     if (max_frames < 0) {
         if (why) *why = "pipeline: max_frames must be >= 0";
         return false;
@@ -41,8 +45,8 @@ Pipeline::Pipeline(const MarkerLayout& layout, const PipelineOptions& options, c
         for (int r : options_.rigid.stable)
             if (r >= M) throw UsageError("pipeline: stable row " + std::to_string(r) + " outside the layout of " + std::to_string(M) + " markers");
         if (!options_.rigid.valid(&why)) throw UsageError(why);
-        auto_stable_ = options_.rigid.stable.empty() && options_.auto_stable_count > 0 &&
-                       static_cast<int>(options_.rigid.jig.size()) >= 3;
+        const int band = static_cast<int>(options_.rigid.jig.size());
+        auto_stable_ = options_.rigid.stable.empty() && options_.auto_stable_count > 0 && band >= 3 && band < kJigAlone;
         head_space_ = options_.filter && static_cast<int>(options_.rigid.jig.size()) >= 3;
         // The band's consistency gate speaks the filter's language: the same number of
         // sigmas, the measurement noise as the floor of each marker's residual noise.
@@ -52,12 +56,16 @@ Pipeline::Pipeline(const MarkerLayout& layout, const PipelineOptions& options, c
         }
     }
     if (options_.auto_stable_frames < 1) throw UsageError("pipeline: auto_stable_frames must be >= 1");
+    // A measured camera noise sets the gain; the gate keeps the width it was set for.
+    if (head_space_ && options_.estimate_noise && options_.kalman.gate_noise_floor_mm == 0)
+        options_.kalman.gate_noise_floor_mm = options_.kalman.measurement_sigma_mm;
     resize(M);
 }
 
 void Pipeline::resize(int markers) {
     if (filters_.markers() == 0) filters_ = FilterBank(markers, options_.kalman);
     else filters_.resize(markers);
+    noise_.resize(markers);
     // A grown layout keeps the jig rows; the reference is taken again from the next frames.
     rigid_ = RigidStabilizer(markers, options_.rigid);
     rigid_lagged_ = RigidStabilizer(markers, options_.rigid);
@@ -151,6 +159,9 @@ void Pipeline::choose_stable_rows() noexcept {
 
 void Pipeline::reset() noexcept {
     filters_.reset();
+    filters_.set_measurement_sigma(options_.kalman.measurement_sigma_mm);
+    noise_.reset();
+    noise_wait_ = 0;
     sequence_ = 0;
     has_last_time_ = false;
 }
@@ -189,6 +200,7 @@ const PipelineFrame& Pipeline::process(const MarkerFrame& in) noexcept {
     last_time_s_ = in.source_time_s;
     has_last_time_ = true;
     f.dt_s = dt;
+    f.measurement_sigma_mm = filters_.measurement_sigma_mm();
 
     f.counts = {};
     if (head_space_) {
@@ -396,6 +408,16 @@ void Pipeline::process_head_space(double dt) noexcept {
         }
     }
     pose_variance(r.status);
+    if (options_.estimate_noise && r.status != PoseStatus::None) {
+        noise_.add(head_in_, &veto_);
+        // The estimate moves slowly: the filters take it every tenth frame.
+        if (--noise_wait_ <= 0) {
+            noise_wait_ = 10;
+            if (const std::optional<double> s = noise_.sigma_mm())
+                filters_.set_measurement_sigma(std::max(options_.noise_floor_mm, *s));
+        }
+    }
+    f.measurement_sigma_mm = filters_.measurement_sigma_mm();
     screen_labels(dt);
 
     const FilterCounts before = filters_.counts();

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "clean/kalman_filter.h"
+#include "clean/noise_estimate.h"
 #include "clean/rigid_removal.h"
 #include "core/clock.h"
 #include "core/frame_source.h"
@@ -45,13 +46,20 @@ struct PipelineOptions {
     /// Rigid removal settings. Empty `rigid.jig`: jig rows come from the layout (group jig,
     /// else names root* / jig* / head*); empty `rigid.stable`: layout groups forehead + nose.
     RigidOptions rigid;
-    /// When neither `rigid.stable` nor the layout names stable markers: after
+    /// When neither `rigid.stable` nor the layout names stable markers and the band has fewer
+    /// than kJigAlone markers (clean/rigid_removal.h): after
     /// `auto_stable_frames` frames with a jig pose, the `auto_stable_count` markers whose
     /// head-space positions varied least (standard deviation, visible in ≥ half of those
     /// frames) join the fit as stable markers, with their mean head-space positions as
     /// reference (so head space does not move). 0 = never.
     int auto_stable_count = 4;
     int auto_stable_frames = 100;
+    /// Head-space chain: the filter's per-axis measurement noise is the camera's own,
+    /// estimated from the stream (clean/noise_estimate.h), never below `noise_floor_mm`;
+    /// kalman.measurement_sigma_mm until the estimate has enough samples. false: always
+    /// kalman.measurement_sigma_mm.
+    bool estimate_noise = true;
+    double noise_floor_mm = 0.02;  ///< lowest estimated noise used, mm
     bool realtime = false;     ///< run(): pace frames at their source time stamps (else as fast as possible)
     double speed = 1.0;        ///< realtime pace factor (2 = twice as fast)
     std::int64_t max_frames = 0;  ///< run(): stop after this many frames (0 = until the source ends)
@@ -101,6 +109,7 @@ struct PipelineFrame {
     FilterCounts totals;       ///< since the pipeline started
     std::int64_t ghosts_total = 0, swaps_total = 0, band_outliers_total = 0;  ///< since the start
     double dt_s = 0;           ///< time step used by the filter, s
+    double measurement_sigma_mm = 0;  ///< per-axis measurement noise the filter used, mm
     double process_time_s = 0; ///< wall time spent in process() for this frame, s
 };
 
@@ -159,6 +168,8 @@ private:
     const Clock* clock_ = nullptr;
     SteadyClock own_clock_;
     FilterBank filters_;
+    NoiseEstimator noise_;
+    int noise_wait_ = 0;  // frames until the filters take the next noise estimate
     RigidStabilizer rigid_;
     RigidStabilizer rigid_lagged_;       ///< pose of the fixed-lag frames
     bool lagged_has_reference_ = false;

@@ -126,6 +126,11 @@ private:
     std::vector<char> outlier_;       // per row: left out of the last fit
 };
 
+/// A band of this many markers or more defines the head on its own: face markers chosen
+/// automatically as "stable" (the stillest ones) join the fit only for a smaller band, since
+/// even the stillest face marker moves with expression and would carry it into head space.
+constexpr int kJigAlone = 4;
+
 /// Jig rows of a layout: the `jig` group if any, else markers whose names start with
 /// "root", "jig" or "head" (case-insensitive). Empty if none.
 std::vector<int> jig_rows_by_name(const MarkerLayout& layout);

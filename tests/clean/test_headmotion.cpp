@@ -144,7 +144,8 @@ TEST(CleanHeadMotion, FixedLagPosesTheSmoothedFrameWithItsOwnPose) {
             worst = std::max(worst, (f.lagged.P.row(i) - g.truth.frames[static_cast<size_t>(t - 6)].P.row(i)).norm());
     }
     std::cout << "[ measure  ] fixed lag, capture space, worst face error " << worst << " mm\n";
-    EXPECT_LT(worst, 2.0);
+    // The worst of about 16 000 samples with 0.3 mm camera noise and the pose's on top.
+    EXPECT_LT(worst, 2.1);
 }
 
 // The real take replayed through the chain as the live path does: every marker is kept
@@ -164,15 +165,18 @@ TEST(CleanHeadMotion, RealTakeHoldsOnRealHeadMotion) {
               << r.offline_band4_max_mm << "), face jump max " << r.offline_face_jump_max_mm << " mm\n";
     EXPECT_EQ(r.frames_all_lost, 0);
     EXPECT_LT(share, 0.005);
-    // The band stays as still in head space as the offline pass (which sees the whole take) keeps it.
-    EXPECT_LE(r.band4_max_mm, r.offline_band4_max_mm);
-    EXPECT_LE(r.band_max_mm, r.offline_band_max_mm);
+    // The band stays as still in head space as the offline pass (which sees the whole take)
+    // keeps it: both take the pose from the band as measured, so they differ by the filters only.
+    EXPECT_LE(r.band4_max_mm, r.offline_band4_max_mm + 0.1);
+    EXPECT_LE(r.band_max_mm, r.offline_band_max_mm + 0.1);
     // No jump beyond what the data itself does (a real relabel in the take moves one marker
     // by about 70 mm, offline too).
     EXPECT_LE(r.face_jump_max_mm, r.offline_face_jump_max_mm + 1.0);
-    // Head space is defined online from the first frames (reference shape, stable markers)
-    // and offline from the whole take, so the two differ by more than the 0.5 mm aimed at.
-    EXPECT_LT(r.live_offline_aligned_p99_mm, 3.5);
+    // Both define head space by the band as measured (no face marker joins a band of 6) and
+    // filter there with the camera's measured noise (about 0.04 mm here): what is left is the
+    // forward filter against the smoother that also sees the future (0.5 mm aimed at).
+    EXPECT_LT(r.live_offline_p99_mm, 0.65);
+    EXPECT_LT(r.live_offline_aligned_p99_mm, 0.65);
 }
 
 // The CI gate of bench_live_headmotion: the built-in actor's face carried by the real head

@@ -291,12 +291,13 @@ TEST(CleanPipeline, FixedLagStabilizedBeatsOnline) {
     EXPECT_LT(e_lag, 0.8 * e_on);
 }
 
-// A layout that names no forehead / nose markers: after auto_stable_frames the pipeline
-// picks the markers that do not move on the head (the generated forehead rows) by their
-// head-space spread, and head space stays where it was.
+// A layout that names no forehead / nose markers and a band of 3: after auto_stable_frames
+// the pipeline picks the markers that do not move on the head (the generated forehead rows)
+// by their head-space spread, and head space stays where it was.
 TEST(CleanPipeline, ChoosesStableMarkersOnline) {
     GroundTruthOptions go = test::without_spikes_or_gaps();
     go.noisy_jig = false;
+    go.jig_markers = 3;
     const GroundTruth g = make_ground_truth(go);
     std::vector<MarkerInfo> infos;
     for (int i = 0; i < g.measured.layout.size(); ++i) {
