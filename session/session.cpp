@@ -543,6 +543,7 @@ json take_json(const TakeRecord& t, double rate, const std::string& feed, const 
               {"motion_start_s", t.motion_start_s},
               {"pre_roll_s", t.pre_roll_s},
               {"feed_dropped", t.feed_dropped},
+              {"feed_ended", t.feed_ended},
               {"marks_s", t.marks_s},
               {"retaken", false}};
     if (!t.audio_error.empty()) j["audio_error"] = t.audio_error;
@@ -956,6 +957,10 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     Vad vad(o, *audio);
     std::uint64_t disconnects0 = 0;
     bool stalled = false;
+    // The feed ended during the take: no frame for stall_s, the connection closed by the
+    // server and not reopened, and the receive time of the last frame then.
+    bool ended = false;
+    double ended_last_s = 0;
     auto show = [&] {
         const auto& p = state.prompts[static_cast<size_t>(cur)];
         ui("prompt " + std::to_string(cur + 1) + "/" + std::to_string(prompts.size()) + ": " + p.text +
@@ -1052,6 +1057,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         take_started_s = at_s;
         disconnects0 = feed.disconnects();
         stalled = false;
+        ended = false;
         recording = true;
         ui("  recording …");
     };
@@ -1065,7 +1071,12 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         } catch (const Error& e) {
             if (take_write_error.empty()) take_write_error = e.what();
         }
-        const bool dropped = stalled || feed.disconnects() != disconnects0 || got.file.segments > 1;
+        // A frame after the end means the feed came back: it dropped, it did not end. The one
+        // disconnect that ended the feed is no drop.
+        const bool resumed = ended && feed.sink().last_receive_s() > ended_last_s;
+        const bool feed_ended = ended && !resumed;
+        const std::uint64_t closes = feed.disconnects() - disconnects0;
+        const bool dropped = stalled || resumed || closes > (feed_ended ? 1u : 0u) || got.file.segments > 1;
         auto& p = state.prompts[static_cast<size_t>(cur)];
         TakeRecord t = live_take;
         auto remove_take = [&](const std::vector<fs::path>& more) {
@@ -1086,6 +1097,7 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         }
         t.received = got.appended;
         t.feed_dropped = dropped;
+        t.feed_ended = feed_ended && !dropped;
         t.motion_start_s = feed.sink().first_frame_time_s(got.first_receive_s);
         t.pre_roll_s = std::max(0.0, take_started_s - t.motion_start_s);
         // The frames as the recorder wrote them: numbers never received are occluded frames,
@@ -1171,8 +1183,12 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         sum.takes.push_back(t);
         if (t.audio_short) ++sum.audio_short;
         ui("  wrote " + t.name + ": " + std::to_string(t.frames) + " frames, " + std::to_string(t.audio_samples) +
-           " audio samples" + (t.feed_dropped ? " (feed dropped during the take: marked)" : ""));
+           " audio samples" + (t.feed_dropped ? " (feed dropped during the take: marked)" : "") +
+           (t.feed_ended ? " (the feed ended during the take: marked)" : ""));
         if (t.feed_dropped) warn("feed " + feed.address() + " dropped during take " + t.name + " (kept, marked feed_dropped)");
+        if (t.feed_ended)
+            warn("the feed " + feed.address() + " ended during take " + t.name +
+                 ": the server closed the connection after its last frame (kept, marked feed_ended)");
         if (t.audio_short) {
             char gap[32];
             std::snprintf(gap, sizeof gap, "%.2f", static_cast<double>(want - t.audio_samples) / ar);
@@ -1257,7 +1273,17 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         if (cmd) panel_t = -1;  // something may change: the panel follows at once
         if (recording) {
             const double last = feed.sink().last_receive_s();
-            if (clock.now_s() - std::max(last, take_started_s) > o.stall_s) stalled = true;
+            if (!stalled && !ended && clock.now_s() - std::max(last, take_started_s) > o.stall_s) {
+                // Silence with the connection closed by the server during the take is the
+                // feed's end (a served take that ran out); silence on an open connection, or
+                // once the server has been lost and found again, is a stall.
+                if (!feed.connected() && feed.disconnects() != disconnects0) {
+                    ended = true;
+                    ended_last_s = last;
+                } else {
+                    stalled = true;
+                }
+            }
         }
         if (!cmd) {
             if (o.vad) {
@@ -1365,6 +1391,7 @@ std::string summary_json(const SessionSummary& s) {
                               {"audio_offset_s", t.audio_offset_s},
                               {"pre_roll_s", t.pre_roll_s},
                               {"feed_dropped", t.feed_dropped},
+                              {"feed_ended", t.feed_ended},
                               {"audio_short", t.audio_short},
                               {"audio_expected", t.audio_expected},
                               {"video_frames", t.video_frames},

@@ -72,7 +72,10 @@ struct TakeRecord {
     double motion_start_s = 0;
     /// Of the take, seconds before its start command (or voice onset): the pre-roll it got.
     double pre_roll_s = 0;
-    bool feed_dropped = false;        ///< the feed disconnected or stalled during the take
+    bool feed_dropped = false;        ///< the feed disconnected or stalled during the take (and did not simply end)
+    /// The feed ended during the take: the server closed the connection after its last frame
+    /// (a served take that ran out) and no frame came after; the take holds every frame sent.
+    bool feed_ended = false;
     /// Marks made during the take (`mark`, e.g. a pedal), s after its first frame; written as
     /// C3D events labelled "Mark" and into the sidecar.
     std::vector<double> marks_s;

@@ -333,7 +333,9 @@ TEST(Session, PromptsThatAreNotUtf8NameTheLineAndLeaveNoFolder) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
-TEST(Session, FeedEndingMidTakeKeepsTheTakeMarked) {
+// A served take that runs out during a take: the server closes the connection after its last
+// frame. The take keeps every frame sent and says the feed ended; the feed did not drop.
+TEST(Session, ServedTakeEndingMidTakeSaysTheFeedEnded) {
     const Source& src = source();
     Server server(src.c3d);  // not looping: the feed ends after 3.975 s
     ASSERT_GT(server.port, 0);
@@ -346,13 +348,39 @@ TEST(Session, FeedEndingMidTakeKeepsTheTakeMarked) {
     const json j = json::parse(r.out);
     ASSERT_EQ(j["takes"].size(), 1u);
     const auto& t = j["takes"][0];
-    EXPECT_TRUE(t["feed_dropped"].get<bool>());
+    EXPECT_TRUE(t.value("feed_ended", false));
+    EXPECT_FALSE(t["feed_dropped"].get<bool>());
     // Every frame the feed sent after the take started is in it (the take is not lost).
     EXPECT_GT(t["frames"].get<std::int64_t>(), 300);
     EXPECT_LE(t["frames"].get<std::int64_t>(), src.take.frame_count());
     const json side = json::parse(test::read_file(dir / "c" / "p001_t1.take.json"));
-    EXPECT_TRUE(side["feed_dropped"].get<bool>());
+    EXPECT_TRUE(side.value("feed_ended", false));
+    EXPECT_FALSE(side["feed_dropped"].get<bool>());
+    EXPECT_NE(r.err.find("the feed " + server.feed() + " ended during take p001_t1"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("dropped"), std::string::npos) << r.err;
+}
+
+// A server that stops sending mid-take with its connection open (frozen) is a stall: the
+// feed dropped, it did not end.
+TEST(Session, FeedStallingMidTakeIsADrop) {
+    const Source& src = source();
+    Server server(src.c3d);
+    ASSERT_GT(server.port, 0);
+    const auto dir = test::temp_dir("session_stall");
+    test::write_file(dir / "p.txt", "a stalled one\nanother\n");
+    const std::string pid = std::to_string(server.pid);
+    const auto r = session("READY; echo; sleep 0.8; kill -STOP " + pid + "; sleep 1.2; kill -CONT " + pid + "; sleep 0.5; echo; echo q",
+                           "--no-label --feed " + server.feed() + " --corpus " + (dir / "c").string() + " --prompts " +
+                               (dir / "p.txt").string() + " --audio-in " + src.wav.string() + " --json");
+    ::kill(server.pid, SIGCONT);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json j = json::parse(r.out);
+    ASSERT_EQ(j["takes"].size(), 1u);
+    const auto& t = j["takes"][0];
+    EXPECT_TRUE(t["feed_dropped"].get<bool>());
+    EXPECT_FALSE(t.value("feed_ended", false));
     EXPECT_NE(r.err.find("dropped during take p001_t1"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("ended during take"), std::string::npos) << r.err;
 }
 
 TEST(Session, FullDiskFailsTheTakeWithOneLineAndKeepsEarlierTakes) {
@@ -857,6 +885,7 @@ TEST(Session, FeedRestartedMidTakeContinuesTheTakeAfterTheOutage) {
     ASSERT_EQ(j["takes"].size(), 1u) << r.out;
     const auto& t = j["takes"][0];
     EXPECT_TRUE(t["feed_dropped"].get<bool>());
+    EXPECT_FALSE(t.value("feed_ended", false)) << "the feed came back: it dropped, it did not end";
     replay::C3dReadOptions ro;
     ro.warn = [](const std::string&) {};
     const Take got = replay::read_c3d(dir / "c" / "p001_t1.c3d", ro);
