@@ -255,7 +255,9 @@ void ViconClient::run() {
         if (options_.session_log)
             options_.session_log->append(LogRecordKind::Connected, clock_->now_s(),
                                          reinterpret_cast<const std::uint8_t*>(where.data()), where.size());
-        const bool answer = session(fd);
+        // A server that accepts but never answers counts against the feed timeout too.
+        bool silent = false;
+        const bool answer = session(fd, can_give_up && !answered ? t_start + options_.feed_timeout_s : -1.0, &silent);
         ::close(fd);
         connected_.store(false);
         {
@@ -265,6 +267,10 @@ void ViconClient::run() {
         if (options_.session_log) options_.session_log->append(LogRecordKind::Disconnected, clock_->now_s(), nullptr, 0);
         if (stopping_.load()) break;
         const std::string closed = "the server closed the connection before sending anything (full? see its --max-clients)";
+        if (silent) {
+            fail("timed out (connected, but the server sent nothing)");
+            break;
+        }
         if (answer) {
             answered = true;
             closed_logged = false;
@@ -285,7 +291,7 @@ void ViconClient::run() {
     cv_.notify_all();
 }
 
-bool ViconClient::session(int fd) {
+bool ViconClient::session(int fd, double answer_by_s, bool* silent) {
     std::vector<std::uint8_t> rx(1 << 16);
     std::size_t used = 0;
     bool negotiated = false;
@@ -329,6 +335,10 @@ bool ViconClient::session(int fd) {
         if (r < 0 && errno != EINTR) return negotiated;
         if (pf[1].revents) return negotiated;
         if (r == 0) {
+            if (!negotiated && answer_by_s >= 0 && own_clock_.now_s() >= answer_by_s) {
+                if (silent) *silent = true;
+                return false;
+            }
             if (negotiated && options_.mode == StreamMode::ServerPush && !send_request(0, 0, std::nullopt, false))
                 return negotiated;
             continue;

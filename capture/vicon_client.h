@@ -120,7 +120,8 @@ public:
 private:
     void run();
     /// Runs one connection until it ends; true if the server answered (sent its first packet).
-    bool session(int fd);
+    /// Before an answer, gives up at `answer_by_s` (own clock; < 0: never) and sets *silent.
+    bool session(int fd, double answer_by_s = -1, bool* silent = nullptr);
     void log(const std::string& line);
     void accept_frame(MarkerFrame& frame);
 

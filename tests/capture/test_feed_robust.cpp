@@ -867,6 +867,36 @@ TEST(FeedUnreachable, MonitorAndRecordSayHostPortAndWhyAndExit1) {
     EXPECT_FALSE(std::filesystem::exists(dir / "a.c3d"));
 }
 
+// A listener that completes connections (the kernel's backlog) but never sends a byte: the
+// feed timeout covers it as it covers a refused port, and the line says it timed out.
+TEST(FeedUnreachable, AServerThatNeverAnswersTimesOutInOneLine) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("silentfeed");
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(::listen(fd, 16), 0);
+    socklen_t len = sizeof a;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    const std::string silent = "127.0.0.1:" + std::to_string(ntohs(a.sin_port));
+    for (const std::string& args : {"monitor --feed " + silent, "record --feed " + silent + " --out '" + (dir / "a.c3d").string() + "'"}) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const auto r = test::run_command("timeout 60 " + bin.string() + " " + args);
+        const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        EXPECT_EQ(r.exit_code, 1) << args << "\n" << r.err;
+        EXPECT_EQ(line_count(r.err), 1) << args << "\n" << r.err;
+        EXPECT_NE(r.err.find(silent), std::string::npos) << args << "\n" << r.err;
+        EXPECT_NE(r.err.find("timed out"), std::string::npos) << args << "\n" << r.err;
+        EXPECT_LT(took, 30) << args;  // a bound that keeps a hang from passing, not a timing
+    }
+    ::close(fd);
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.c3d"));
+}
+
 // --- 11. silent connections do not lock clients out --------------------------------------------
 
 TEST(ServerBounds, ConnectionsThatNeverAskAreClosedAndARefusedClientGetsIn) {
