@@ -159,9 +159,14 @@ RigidResult RigidStabilizer::estimate(const MarkerFrame& in) noexcept {
         status = PoseStatus::Degraded;
     }
     Eigen::Isometry3d T;
-    // First fit: jig alone when it suffices (robust start), else everything.
-    for (int i = 0; i < k; ++i) w_[static_cast<size_t>(i)] = (status == PoseStatus::Jig && i >= jig) ? 0.0 : base_w_[static_cast<size_t>(i)];
-    if (!weighted_rigid_fit(a_.leftCols(k), b_.leftCols(k), w_.data(), &T)) return hold();
+    // First fit: jig alone when it suffices (robust start), else everything. The consistency
+    // gate has just fitted the whole jig when every sample passed: that is this fit.
+    if (gated && status == PoseStatus::Jig && trim_all_kept_ && jig_in == jig) {
+        T = trim_all_fit_;
+    } else {
+        for (int i = 0; i < k; ++i) w_[static_cast<size_t>(i)] = (status == PoseStatus::Jig && i >= jig) ? 0.0 : base_w_[static_cast<size_t>(i)];
+        if (!weighted_rigid_fit(a_.leftCols(k), b_.leftCols(k), w_.data(), &T)) return hold();
+    }
     if (gated && status == PoseStatus::Jig) {
         // Stable face markers far from where the jig's pose puts them (a ghost, a swap, a
         // raised brow) leave the refinement.
@@ -222,10 +227,12 @@ int RigidStabilizer::trim_jig(int jig) noexcept {
     std::uint64_t best_mask = 0;
     int best_count = 0;
     double best_score = 0;
+    trim_all_kept_ = false;
     auto evaluate = [&](std::uint64_t used) {
         for (int i = 0; i < jig; ++i) w_[static_cast<size_t>(i)] = (used >> i) & 1u ? 1.0 : 0.0;
         Eigen::Isometry3d T;
         if (!weighted_rigid_fit(a_.leftCols(jig), b_.leftCols(jig), w_.data(), &T)) return;
+        if (used == (jig >= 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << jig) - 1)) trim_all_fit_ = T;
         std::uint64_t in = 0;
         int count = 0;
         double score = 0;
@@ -258,6 +265,7 @@ int RigidStabilizer::trim_jig(int jig) noexcept {
                     evaluate(all & ~(std::uint64_t{1} << a) & ~(std::uint64_t{1} << b));
     }
     if (best_count < 3) best_mask = 0;
+    trim_all_kept_ = best_count == jig && jig >= 3;
     int kept = 0;
     for (int i = 0; i < jig; ++i) {
         if ((best_mask >> i) & 1u) {

@@ -123,6 +123,8 @@ private:
     std::array<double, kMaxFit> w_{}, base_w_{};
     std::array<int, kMaxFit> row_{};  // layout row of each fit column
     std::vector<double> noise_var_;   // per row: running per-axis residual variance, mm²
+    Eigen::Isometry3d trim_all_fit_ = Eigen::Isometry3d::Identity();  // trim_jig's fit of the whole jig
+    bool trim_all_kept_ = false;      // every jig sample passed: that fit is the jig-only fit
     std::vector<char> outlier_;       // per row: left out of the last fit
 };
 
