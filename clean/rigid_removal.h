@@ -123,8 +123,15 @@ private:
     std::array<double, kMaxFit> w_{}, base_w_{};
     std::array<int, kMaxFit> row_{};  // layout row of each fit column
     std::vector<double> noise_var_;   // per row: running per-axis residual variance, mm²
+    Eigen::Isometry3d trim_all_fit_ = Eigen::Isometry3d::Identity();  // trim_jig's fit of the whole jig
+    bool trim_all_kept_ = false;      // every jig sample passed: that fit is the jig-only fit
     std::vector<char> outlier_;       // per row: left out of the last fit
 };
+
+/// A band of this many markers or more defines the head on its own: face markers chosen
+/// automatically as "stable" (the stillest ones) join the fit only for a smaller band, since
+/// even the stillest face marker moves with expression and would carry it into head space.
+constexpr int kJigAlone = 4;
 
 /// Jig rows of a layout: the `jig` group if any, else markers whose names start with
 /// "root", "jig" or "head" (case-insensitive). Empty if none.
