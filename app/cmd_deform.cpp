@@ -63,12 +63,13 @@ int run_deform(const DeformArgs& a) {
     if (a.with_head && a.binding.empty()) throw UsageError("--with-head needs --binding (the head moves only on a bound take)");
     const Pc2Units units = pc2_units(a.units, a.binding.empty() ? std::nullopt : std::optional<std::string>(a.binding), false);
     if (to_pc2) {
-        if (!units.note.empty()) std::fprintf(stderr, "mofrag: note: %s\n", units.note.c_str());
         job.pc2.mm_per_unit = units.mm_per_unit;
         job.pc2.with_head = a.with_head;
         if (!a.binding.empty() && !a.with_head) job.pc2.head_csv = head_csv_beside(job.out);
     }
     const live::DeformSummary s = live::deform_take(job);
+    // Said once the cache is written (a failed run's one line stays the only one).
+    if (to_pc2 && !units.note.empty()) std::fprintf(stderr, "mofrag: note: %s\n", units.note.c_str());
     if (a.json) {
         nlohmann::json j = {{"method", a.method},
                             {"frames", s.frames},

@@ -648,6 +648,7 @@ void Face::find_teeth_cover() {
             for (int v : part.vertices)
                 if (v >= 0 && v < nv) teeth_vertices_.push_back(v);
     if (teeth_vertices_.empty()) return;
+    teeth_push_.assign(teeth_vertices_.size(), 0.0);
     // The winding's outside: the normals point away from the mesh's middle overall (as the
     // renderer tells a mesh's outside).
     const Eigen::RowVector3d middle = m.V.colwise().mean();
@@ -732,21 +733,34 @@ void Face::keep_teeth_behind_lips() noexcept {
         for (int y = y0; y <= y1; ++y)
             for (int x = x0; x <= x1; ++x) cell_items_[static_cast<size_t>(cell_fill_[static_cast<size_t>(y * grid_nx_ + x)]++)] = t;
     }
-    for (int v : teeth_vertices_) {
+    for (size_t i = 0; i < teeth_vertices_.size(); ++i) {
+        const int v = teeth_vertices_[i];
+        double& pushed = teeth_push_[i];
         const double x = V_(v, 0), y = V_(v, 1);
         const int cx = static_cast<int>(std::floor((x - grid_lo_.x()) / teeth_cell_mm));
         const int cy = static_cast<int>(std::floor((y - grid_lo_.y()) / teeth_cell_mm));
-        if (cx < 0 || cy < 0 || cx >= grid_nx_ || cy >= grid_ny_) continue;
-        const size_t cell = static_cast<size_t>(cy * grid_nx_ + cx);
-        double front = -std::numeric_limits<double>::infinity(), z = 0;
-        for (int e = cell_start_[cell]; e < cell_start_[cell + 1]; ++e) {
-            const int t = cell_items_[static_cast<size_t>(e)];
-            if (covers(V_.row(m.F(t, 0)), V_.row(m.F(t, 1)), V_.row(m.F(t, 2)), x, y, z)) front = std::max(front, z);
+        double want = 0;  // how far back this tooth should go this frame, mm
+        if (cx >= 0 && cy >= 0 && cx < grid_nx_ && cy < grid_ny_) {
+            const size_t cell = static_cast<size_t>(cy * grid_nx_ + cx);
+            double front = -std::numeric_limits<double>::infinity(), z = 0;
+            for (int e = cell_start_[cell]; e < cell_start_[cell + 1]; ++e) {
+                const int t = cell_items_[static_cast<size_t>(e)];
+                if (covers(V_.row(m.F(t, 0)), V_.row(m.F(t, 1)), V_.row(m.F(t, 2)), x, y, z)) front = std::max(front, z);
+            }
+            // A tooth far in front of the skin over it is not one the lip was drawn in behind (that
+            // skin came from elsewhere, the mouth's inside turned to the front): left alone. Between
+            // the two the push fades out, so that a tooth crossing over never jumps from one frame
+            // to the next.
+            if (std::isfinite(front)) {
+                const double over = V_(v, 2) - (front - teeth_behind_lips_mm);
+                const double fade = std::clamp((teeth_cover_reach_mm + teeth_push_fade_mm - over) / teeth_push_fade_mm, 0.0, 1.0);
+                if (over > 0) want = fade * over;
+            }
         }
-        // A tooth far in front of the skin over it is not one the lip was drawn in behind (that
-        // skin came from elsewhere, the mouth's inside turned to the front): left alone.
-        if (std::isfinite(front) && V_(v, 2) > front - teeth_behind_lips_mm && V_(v, 2) < front + teeth_cover_reach_mm)
-            V_(v, 2) = front - teeth_behind_lips_mm;
+        // The push changes by at most teeth_push_step_mm a frame: the skin over a tooth can
+        // come and go between frames (a triangle turning to the front), the tooth may not jump.
+        pushed = std::clamp(want, pushed - teeth_push_step_mm, pushed + teeth_push_step_mm);
+        V_(v, 2) -= pushed;
     }
 }
 

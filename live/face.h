@@ -130,6 +130,11 @@ public:
     static constexpr double teeth_cell_mm = 2;
     /// How far behind that skin a tooth is put when it would stand in front of it, mm.
     static constexpr double teeth_behind_lips_mm = 0.5;
+    /// A tooth more than teeth_cover_reach_mm in front of that skin is pushed less and less,
+    /// not at all from this much further on, mm (no jump as it crosses over).
+    static constexpr double teeth_push_fade_mm = 4;
+    /// The most a tooth's push may change from one frame to the next, mm.
+    static constexpr double teeth_push_step_mm = 1.0;
 
 private:
     std::shared_ptr<const deform::FaceBinding> binding_;
@@ -169,6 +174,7 @@ private:
     // wide from grid_lo_ (grid_nx_ × grid_ny_) holding the triangles that reach into each
     // (cell_items_[cell_start_[c] .. cell_start_[c + 1]], with cell_fill_ as scratch).
     std::vector<int> teeth_vertices_, cover_tris_, cell_start_, cell_fill_, cell_items_;
+    std::vector<double> teeth_push_;  // per tooth vertex: how far back it is put this frame, mm
     std::vector<double> cover_sign_;
     Eigen::MatrixX3d cover_n_;
     Eigen::Vector2d grid_lo_ = Eigen::Vector2d::Zero();

@@ -1,5 +1,7 @@
 #include "stream/live_link_packet.h"
 
+#include "stream/big_endian.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -10,21 +12,8 @@ namespace mofrag::stream {
 
 namespace {
 
-// Live Link reads the packet through a byte-swapping archive: every number is big-endian.
-std::uint8_t* put_u32(std::uint8_t* p, std::uint32_t v) noexcept {
-    p[0] = static_cast<std::uint8_t>(v >> 24);
-    p[1] = static_cast<std::uint8_t>(v >> 16);
-    p[2] = static_cast<std::uint8_t>(v >> 8);
-    p[3] = static_cast<std::uint8_t>(v);
-    return p + 4;
-}
-
-std::uint8_t* put_f32(std::uint8_t* p, float f) noexcept {
-    if (!std::isfinite(f)) f = 0;
-    std::uint32_t v;
-    std::memcpy(&v, &f, 4);
-    return put_u32(p, v);
-}
+// Live Link reads the packet through a byte-swapping archive: every number is big-endian
+// (stream/big_endian.h).
 
 std::uint8_t* put_string(std::uint8_t* p, const std::string& s) noexcept {
     p = put_u32(p, static_cast<std::uint32_t>(s.size()));

@@ -1,5 +1,7 @@
 #include "stream/osc.h"
 
+#include "stream/big_endian.h"
+
 #include <cmath>
 #include <cstring>
 
@@ -11,20 +13,6 @@ namespace {
 // are 32-bit big-endian.
 std::size_t padded(std::size_t n) { return (n + 4) & ~std::size_t{3}; }
 
-std::uint8_t* put_u32(std::uint8_t* p, std::uint32_t v) noexcept {
-    p[0] = static_cast<std::uint8_t>(v >> 24);
-    p[1] = static_cast<std::uint8_t>(v >> 16);
-    p[2] = static_cast<std::uint8_t>(v >> 8);
-    p[3] = static_cast<std::uint8_t>(v);
-    return p + 4;
-}
-
-std::uint8_t* put_f32(std::uint8_t* p, double d) noexcept {
-    float f = std::isfinite(d) ? static_cast<float>(d) : 0.0f;
-    std::uint32_t v;
-    std::memcpy(&v, &f, 4);
-    return put_u32(p, v);
-}
 
 std::uint8_t* put_string(std::uint8_t* p, const char* s, std::size_t n) noexcept {
     const std::size_t total = padded(n);
@@ -73,7 +61,7 @@ std::size_t OscFaceEncoder::message(const FaceWeights& w, int k, std::span<std::
     std::uint8_t* p = put_string(out.data(), a.data(), a.size());
     p = put_string(p, tags, std::strlen(tags));
     auto put3 = [&](const Eigen::Vector3d& v) {
-        for (int i = 0; i < 3; ++i) p = put_f32(p, v[i]);
+        for (int i = 0; i < 3; ++i) p = put_f32(p, static_cast<float>(v[i]));
     };
     if (k < kArkitShapeCount) {
         p = put_f32(p, w.shapes[static_cast<size_t>(k)]);

@@ -13,6 +13,7 @@
 #include "live/faces.h"
 #include "live/offline.h"
 #include "replay/c3d.h"
+#include "tests/live/real_take.h"
 #include "tests/support/test_support.h"
 
 namespace mofrag {
@@ -73,14 +74,10 @@ TEST(FaceLayouts, ProceduralRigRandomLayoutsWithinTheGate) {
 TEST(FacePops, RealTakeOnTheIctFaceKitPopsInAtMost13Frames) {
     MOFRAG_SHARED_DATA_OR_SKIP(take_path, "c3d/sample_29__Facial-Sing.c3d");
     MOFRAG_SHARED_DATA_OR_SKIP(mesh_path, "meshes/ict-facekit/generic_neutral_mesh.obj");
-    const auto dir = test::temp_dir("pops_real");
-    const auto bind = test::run_command(test::mofrag_binary().string() + " bind --mesh " + mesh_path.string() + " --markers " +
-                                        take_path.string() + " --out " + (dir / "b.json").string());
-    ASSERT_EQ(bind.exit_code, 0) << bind.err;
-    const auto face = live::load_face("none", std::nullopt, std::nullopt, dir / "b.json");
-    replay::C3dReadOptions ro;
-    ro.warn = [](const std::string&) {};
-    const Take take = replay::read_c3d(take_path, ro);
+    auto bound = test::bind_real_take(take_path, mesh_path, "pops_real");
+    ASSERT_TRUE(bound.face) << bound.error;
+    const auto face = bound.face;
+    const Take take = std::move(bound.take);
     deform::DeformOptions o;
     o.threads = 2;
     const bench::TakePops p = bench::take_pops(face, take, deform::Method::Bids, o);

@@ -10,6 +10,7 @@
 #include "replay/pc2.h"
 #include "sim/face_rig.h"
 #include "tests/live/fixture.h"
+#include "tests/live/real_take.h"
 #include "tests/support/test_support.h"
 
 namespace mofrag {
@@ -85,14 +86,11 @@ TEST(FaceUnfold, ProceduralRigAgainstItsTrueMeshes) {
 TEST(FaceUnfold, RealTakeOnTheIctFaceKitFoldsFarLess) {
     MOFRAG_SHARED_DATA_OR_SKIP(take_path, "c3d/sample_29__Facial-Sing.c3d");
     MOFRAG_SHARED_DATA_OR_SKIP(mesh_path, "meshes/ict-facekit/generic_neutral_mesh.obj");
-    const auto dir = test::temp_dir("unfold_real");
-    const auto bind = test::run_command(test::mofrag_binary().string() + " bind --mesh " + mesh_path.string() + " --markers " +
-                                        take_path.string() + " --out " + (dir / "b.json").string());
-    ASSERT_EQ(bind.exit_code, 0) << bind.err;
-    const auto face = live::load_face("none", std::nullopt, std::nullopt, dir / "b.json");
-    replay::C3dReadOptions ro;
-    ro.warn = [](const std::string&) {};
-    Take take = replay::read_c3d(take_path, ro);
+    auto bound = test::bind_real_take(take_path, mesh_path, "unfold_real");
+    ASSERT_TRUE(bound.face) << bound.error;
+    const auto& dir = bound.dir;
+    const auto face = bound.face;
+    Take take = std::move(bound.take);
     Take some = take;
     some.frames.clear();
     for (size_t k = 0; k < take.frames.size(); k += 20) some.frames.push_back(take.frames[k]);

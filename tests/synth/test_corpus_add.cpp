@@ -107,11 +107,13 @@ std::vector<PhoneSegment> target_phones(const std::string& sentence) {
     return out;
 }
 
-// Whether the corpus can cover the sentence without the single-phone fallback (what
-// `mofrag synth` requires by default).
+// Whether the corpus can cover the sentence without any stand-in (what `mofrag synth
+// --missing error` requires).
 bool synthesises(const synth::UnitDatabase& db, const std::string& sentence) {
     try {
-        synth::select_units(db, target_phones(sentence), {}, synth::SelectMethod::Greedy, {});
+        synth::SelectionOptions strict;
+        strict.missing = synth::MissingDiphone::Error;
+        synth::select_units(db, target_phones(sentence), {}, synth::SelectMethod::Greedy, strict);
         return true;
     } catch (const Error&) {
         return false;
@@ -171,9 +173,10 @@ TEST_F(CorpusAdd, SuggestedTakesMakeFailingSentencesSynthesise) {
     }
     ASSERT_GE(failing.size(), 3u) << "the base corpus should miss diphones of most candidates";
     EXPECT_FALSE(failing.count(kCandidates[0]));
-    // The real command fails for one of them, naming a diphone.
+    // The real command, strict, fails for one of them, naming a diphone (by default a stand-in
+    // bridges it, with a warning).
     auto r = test::run_command(mofrag_cmd() + " synth \"" + *failing.begin() + "\" --corpus " + dir.string() +
-                               " --out " + (dir.parent_path() / "out").string());
+                               " --out " + (dir.parent_path() / "out").string() + " --missing error");
     EXPECT_EQ(r.exit_code, 1) << r.out;
     EXPECT_NE(r.err.find("diphone '"), std::string::npos) << r.err;
 
@@ -225,7 +228,7 @@ TEST_F(CorpusAdd, SuggestedTakesMakeFailingSentencesSynthesise) {
     const auto grown = synth::UnitDatabase::load(synth::database_path(dir));
     for (const auto& s : kCandidates) EXPECT_TRUE(synthesises(grown, s)) << s;
     r = test::run_command(mofrag_cmd() + " synth \"" + *failing.begin() + "\" --corpus " + dir.string() + " --out " +
-                          (dir.parent_path() / "out").string());
+                          (dir.parent_path() / "out").string() + " --missing error");
     EXPECT_EQ(r.exit_code, 0) << r.err;
 
     // corpus info keeps the record of the addition.
