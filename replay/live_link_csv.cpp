@@ -5,9 +5,9 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <system_error>
 
 #include "core/error.h"
+#include "replay/file_write.h"
 
 namespace mofrag::replay {
 
@@ -48,10 +48,10 @@ bool parse_time(const std::string& s, double rate_hz, double* t) {
     if (std::sscanf(s.c_str(), "%d:%d:%d%c%d%n", &h, &m, &sec, &sep, &ff, &n) < 5 || (sep != ':' && sep != ';')) return false;
     if (static_cast<size_t>(n) < s.size()) {
         if (s[static_cast<size_t>(n)] != '.') return false;
-        const std::string rest = "0" + s.substr(static_cast<size_t>(n));
+        const char* from = s.c_str() + n;  // ".fff": strtod reads the fraction as it stands
         char* end = nullptr;
-        frac = std::strtod(rest.c_str(), &end);
-        if (end == rest.c_str() || *end) return false;
+        frac = std::strtod(from, &end);
+        if (end == from || *end) return false;
     }
     *t = h * 3600.0 + m * 60.0 + sec + (ff + frac) / rate_hz;
     return true;
@@ -61,36 +61,28 @@ bool parse_time(const std::string& s, double rate_hz, double* t) {
 
 void write_live_link_csv(const std::filesystem::path& path, const std::vector<FaceWeights>& frames, double rate_hz) {
     if (!(rate_hz > 0)) throw IoError(path, "the frame rate must be positive");
-    const std::filesystem::path tmp = path.string() + ".partial";
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        if (!out) throw IoError(tmp, "cannot open for writing");
-        out << "Timecode,BlendShapeCount";
-        for (auto n : kArkitShapeNames) out << ',' << n;
-        for (auto n : kLiveLinkAngleNames) out << ',' << n;
-        out << '\n';
-        char num[32];
-        for (const FaceWeights& w : frames) {
-            out << timecode(w.time_s, rate_hz) << ',' << kLiveLinkValueCount;
-            for (float v : live_link_values(w)) {
-                std::snprintf(num, sizeof num, "%.6g", static_cast<double>(v));
-                out << ',' << num;
-            }
-            out << '\n';
-        }
-        out.flush();
-        if (!out) {
-            std::error_code ec;
-            std::filesystem::remove(tmp, ec);
-            throw IoError(path, "write failed");
-        }
+    std::string out = "Timecode,BlendShapeCount";
+    for (auto n : kArkitShapeNames) {
+        out += ',';
+        out += n;
     }
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) {
-        std::filesystem::remove(tmp, ec);
-        throw IoError(path, "cannot move the written file into place");
+    for (auto n : kLiveLinkAngleNames) {
+        out += ',';
+        out += n;
     }
+    out += '\n';
+    char num[32];
+    for (const FaceWeights& w : frames) {
+        out += timecode(w.time_s, rate_hz);
+        out += ',';
+        out += std::to_string(kLiveLinkValueCount);
+        for (float v : live_link_values(w)) {
+            std::snprintf(num, sizeof num, ",%.6g", static_cast<double>(v));
+            out += num;
+        }
+        out += '\n';
+    }
+    replace_file_bytes(path, out);
 }
 
 std::vector<FaceWeights> read_live_link_csv(const std::filesystem::path& path, double rate_hz) {

@@ -10,8 +10,8 @@
 
 namespace mofrag::replay {
 
-/// Writes `frames` at `rate_hz` (their time_s gives the timecode). The file is written beside
-/// its path and renamed into place, so an earlier file of that name survives a failed write.
+/// Writes `frames` at `rate_hz` (their time_s gives the timecode), replacing `path` atomically
+/// (replace_file_bytes: an earlier file of that name survives a failed write).
 /// Throws IoError.
 void write_live_link_csv(const std::filesystem::path& path, const std::vector<FaceWeights>& frames, double rate_hz);
 

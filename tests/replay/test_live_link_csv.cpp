@@ -24,7 +24,7 @@ TEST(LiveLinkCsv, WrittenAsTheAppRecordsAndReadBack) {
     EXPECT_EQ(text.rfind("Timecode,BlendShapeCount,EyeBlinkLeft,EyeLookDownLeft,", 0), 0u) << text.substr(0, 80);
     EXPECT_NE(text.find(",TongueOut,HeadYaw,HeadPitch,HeadRoll,LeftEyeYaw,"), std::string::npos);
     EXPECT_NE(text.find("\n01:01:01:02.000,61,"), std::string::npos) << text;
-    EXPECT_FALSE(fs::exists(dir / "take.csv.partial"));
+    EXPECT_FALSE(fs::exists(dir / "take.csv.tmp"));
     const auto back = read_live_link_csv(dir / "take.csv", 60);
     ASSERT_EQ(back.size(), 3u);
     EXPECT_NEAR(back[2].time_s, 2.0 / 60.0, 1e-6);
