@@ -194,7 +194,8 @@ private:
     // Stages of read(), in file order.
     Header read_header();
     std::size_t parameter_end(const Header& h);
-    void parse_parameters(std::size_t start, std::size_t end);
+    void parse_parameters(std::size_t start, std::size_t declared_end, std::size_t hard_end);
+    bool record_fits(std::size_t pos, std::size_t end) const;
     std::size_t parse_record(std::size_t pos, std::size_t end, std::vector<std::pair<int, std::size_t>>& pending);
     bool decode_values(Param& p, std::size_t body, std::size_t record_end, std::size_t end, std::size_t* resume);
     bool plausible_record(std::size_t pos, std::size_t end) const;
@@ -226,14 +227,52 @@ std::string upper(std::string s) {
     return s;
 }
 
-void Reader::parse_parameters(std::size_t start, std::size_t end) {
+/// Records follow their next-record offsets up to `declared_end`, the block count the
+/// section declares. Writers have been seen to declare too few blocks while the chain goes
+/// on (the labels in the last blocks): a chain that continues past the declared end with
+/// plausible records is read on, as far as `hard_end` (the data section or the file's end),
+/// with a warning.
+void Reader::parse_parameters(std::size_t start, std::size_t declared_end, std::size_t hard_end) {
     std::size_t pos = start + 4;
+    std::size_t end = declared_end;
     std::vector<std::pair<int, std::size_t>> pending;  // (group id, index in params_)
-    while (pos + 2 <= end) {
+    for (;;) {
+        if (pos + 2 > end || !record_fits(pos, end)) {
+            if (end < hard_end && pos + 2 <= hard_end && plausible_record(pos, hard_end) && b_[pos] != 0 &&
+                b_[pos + 1] != 0) {
+                warning(static_cast<std::int64_t>(start + 2),
+                        "parameters continue past the " + std::to_string((declared_end - start) / kBlock) +
+                            " blocks the parameter section declares; reading them to " +
+                            (hard_end == n_ ? std::string("the end of the file") : std::string("the data section")));
+                end = hard_end;
+                continue;
+            }
+            if (pos + 2 > end) break;
+        }
         pos = parse_record(pos, end, pending);
         if (pos == 0) break;
     }
     resolve_groups(pending);
+}
+
+/// True if the record at `pos` (name, offset and the data its dimensions declare) lies
+/// before `end`, or `pos` is the end of the list.
+bool Reader::record_fits(std::size_t pos, std::size_t end) const {
+    if (pos + 2 > end) return false;
+    const int nlen = static_cast<std::int8_t>(b_[pos]);
+    const int gid = static_cast<std::int8_t>(b_[pos + 1]);
+    if (nlen == 0 || gid == 0) return true;
+    const std::size_t off_at = pos + 2 + static_cast<std::size_t>(std::abs(nlen));
+    if (off_at + 2 > end) return false;
+    if (gid < 0) return true;
+    const std::size_t body = off_at + 2;
+    if (body + 2 > end) return false;
+    const int type = static_cast<std::int8_t>(b_[body]);
+    const std::size_t nd = b_[body + 1];
+    if (body + 2 + nd > end) return false;
+    std::uint64_t count = 1;
+    for (std::size_t d = 0; d < nd; ++d) count *= b_[body + 2 + d];
+    return body + 2 + nd + count * static_cast<std::uint64_t>(std::abs(type)) <= end;
 }
 
 /// One group or parameter record at `pos`; returns the position of the next record, or 0
@@ -548,9 +587,30 @@ void Reader::analog_layout(const Header& h, DataLayout& d) {
         problem(4, "analog word count " + std::to_string(h.analog_per_frame) + " is not a multiple of the ratio " +
                        std::to_string(d.ratio));
     d.channels = h.analog_per_frame / d.ratio;
-    if (const Param* p = find("ANALOG", "USED"); p && p->count() && static_cast<int>(*p->count()) != d.channels)
-        problem(p->offset, "ANALOG:USED is " + std::to_string(static_cast<int>(*p->count())) + " but the header stores " +
-                               std::to_string(d.channels) + " channels");
+    const Param* used = find("ANALOG", "USED");
+    if (!used || !used->count() || static_cast<int>(*used->count()) == d.channels) return;
+    const int u = static_cast<int>(*used->count());
+    // The header's samples-per-frame word has been seen wrong while ANALOG:USED and
+    // ANALOG:RATE are right: the header's analog words split into USED channels at the
+    // rate's ratio. Then the file is read as its parameters describe it.
+    const Param* arate = find("ANALOG", "RATE");
+    const Param* point_rate = find("POINT", "RATE");
+    const double prate = point_rate && point_rate->number() ? *point_rate->number() : static_cast<double>(h.rate);
+    if (u > 0 && h.analog_per_frame % u == 0) {
+        const int r = h.analog_per_frame / u;
+        const bool rate_agrees = arate && arate->number() && std::isfinite(prate) && prate > 0 &&
+                                 std::abs(*arate->number() / prate - r) < 1e-3 * r;
+        if (rate_agrees) {
+            problem(18, "header says " + std::to_string(d.ratio) + " analog samples per frame (" +
+                            std::to_string(d.channels) + " channels), ANALOG:USED and ANALOG:RATE say " +
+                            std::to_string(u) + " channels at " + std::to_string(r) + "; reading " + std::to_string(u));
+            d.ratio = r;
+            d.channels = u;
+            return;
+        }
+    }
+    problem(used->offset, "ANALOG:USED is " + std::to_string(u) + " but the header stores " +
+                              std::to_string(d.channels) + " channels");
 }
 
 /// Frame size and data offset; the frame count is cut to the whole frames the file holds.
@@ -848,7 +908,12 @@ void Reader::fill_info(const Header& h, const DataLayout& d, const Take& take) {
 
 Take Reader::read_all() {
     const Header h = read_header();
-    parse_parameters(h.pstart, parameter_end(h));
+    {
+        const std::size_t declared = parameter_end(h);
+        const std::size_t data_start = (static_cast<std::size_t>(h.data_block) - 1) * kBlock;
+        const std::size_t hard = h.data_block > static_cast<int>(h.pblock) ? std::min(n_, data_start) : n_;
+        parse_parameters(h.pstart, declared, std::max(declared, hard));
+    }
 
     Take take;
     take.metadata["source.format"] = "c3d";

@@ -706,3 +706,103 @@ TEST(C3dStream, CloseFinalisesAndMatchesBatchReader) {
     EXPECT_LT(max_difference(r, t), 1e-3);
     EXPECT_EQ(std::filesystem::file_size(dir / "s.c3d") % 512, 0u);
 }
+
+namespace {
+
+/// Byte range [begin, end) of the data of parameter `name` (first match), walking the
+/// records by their offsets as another reader would.
+std::pair<std::size_t, std::size_t> parameter_data(const std::string& b, const std::string& name) {
+    const std::size_t pstart = (static_cast<unsigned char>(b[0]) - 1) * 512;
+    std::size_t pos = pstart + 4;
+    for (int records = 0; records < 10000 && pos + 4 < b.size(); ++records) {
+        const int nlen = static_cast<signed char>(b[pos]);
+        const int gid = static_cast<signed char>(b[pos + 1]);
+        if (nlen == 0 || gid == 0) break;
+        const std::size_t len = static_cast<std::size_t>(std::abs(nlen));
+        const std::size_t off_at = pos + 2 + len;
+        if (gid > 0 && b.substr(pos + 2, len) == name) {
+            const std::size_t body = off_at + 2;
+            const int type = static_cast<signed char>(b[body]);
+            const std::size_t nd = static_cast<unsigned char>(b[body + 1]);
+            std::size_t count = 1;
+            for (std::size_t d = 0; d < nd; ++d) count *= static_cast<unsigned char>(b[body + 2 + d]);
+            const std::size_t data = body + 2 + nd;
+            return {data, data + count * static_cast<std::size_t>(std::abs(type))};
+        }
+        const std::size_t off = le16(b, off_at);
+        if (off == 0) break;
+        pos = off_at + off;
+    }
+    return {0, 0};
+}
+
+}  // namespace
+
+TEST(C3dVendorQuirks, LabelsPastTheDeclaredParameterBlocksAreRead) {
+    // A writer that declares one parameter block too few: the chain of records goes on
+    // into the next block, where the point labels are. Read as stored, every label is there.
+    Take t;
+    std::vector<std::string> names;
+    for (int i = 0; i < 40; ++i) names.push_back("face_marker_with_a_long_name_" + std::to_string(100 + i));
+    t.layout = MarkerLayout::from_names(names);
+    t.rate_hz = 100;
+    for (int f = 0; f < 5; ++f) {
+        MarkerFrame mf(40);
+        for (int i = 0; i < 40; ++i) mf.set(i, Eigen::Vector3d(i, f, 1000 + i));
+        t.frames.push_back(std::move(mf));
+    }
+    std::string b = write_c3d_bytes(t);
+    const std::size_t pstart = (static_cast<unsigned char>(b[0]) - 1) * 512;
+    const auto [lb, le] = parameter_data(b, "LABELS");
+    ASSERT_GT(le, lb);
+    // Declare the blocks up to the one where the labels begin: the labels run past it.
+    const std::size_t declared = (lb - pstart) / 512 + 1;
+    ASSERT_LT(pstart + declared * 512, le) << "the labels must straddle the declared end";
+    ASSERT_LT(declared, static_cast<std::size_t>(static_cast<unsigned char>(b[pstart + 2])));
+    b[pstart + 2] = static_cast<char>(declared);
+    std::vector<std::string> warnings;
+    const Take r = read_c3d_bytes(b, "short_blocks.c3d", quiet(&warnings));
+    EXPECT_EQ(r.layout.names(), t.layout.names());
+    ASSERT_EQ(r.frame_count(), 5);
+    EXPECT_EQ(r.frames[4].P(39, 2), 1039.f);
+    bool said = false;
+    for (const auto& w : warnings) said = said || w.find("parameters continue past the") != std::string::npos;
+    EXPECT_TRUE(said) << "one warning names the short block count";
+}
+
+TEST(C3dVendorQuirks, AnalogChannelsFromUsedAndRateWhenTheHeaderRatioIsWrong) {
+    // 16 channels at twice the point rate (32 analog words a frame); the header's
+    // samples-per-channel word says 16, which would make 2 channels of 16 samples.
+    Take t = generated_take(6, 30, 100.0);
+    AnalogData a;
+    a.rate_hz = 200;
+    a.gen_scale = 1.0;
+    a.samples.resize(60, 16);
+    for (int c = 0; c < 16; ++c) {
+        a.labels.push_back("ch" + std::to_string(c + 1));
+        a.units.push_back("V");
+        a.scale.push_back(0.01);
+        a.offset.push_back(0);
+        for (int r = 0; r < 60; ++r) a.samples(r, c) = std::round(100 * std::sin(0.1 * r + c)) * 0.01;
+    }
+    t.analog = a;
+    std::string b = write_c3d_bytes(t);
+    ASSERT_EQ(le16(b, 4), 32);
+    ASSERT_EQ(le16(b, 18), 2);
+    b[18] = 16;
+    b[19] = 0;
+    std::vector<std::string> warnings;
+    const Take r = read_c3d_bytes(b, "header_ratio.c3d", quiet(&warnings));
+    ASSERT_TRUE(r.analog);
+    EXPECT_EQ(r.analog->samples.cols(), 16);
+    EXPECT_EQ(r.analog->labels, a.labels);
+    EXPECT_DOUBLE_EQ(r.analog->rate_hz, 200.0);
+    ASSERT_EQ(r.analog->samples.rows(), 60);
+    EXPECT_LT((r.analog->samples - a.samples).cwiseAbs().maxCoeff(), 1e-4);
+    EXPECT_LT(max_difference(r, t), 1e-3);
+    ASSERT_FALSE(warnings.empty());
+    // Strict mode refuses the file: its header breaks the rule.
+    C3dReadOptions strict = quiet();
+    strict.strict = true;
+    EXPECT_THROW(read_c3d_bytes(b, "header_ratio.c3d", strict), FormatError);
+}
