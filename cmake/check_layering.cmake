@@ -5,7 +5,9 @@
 #   - a .h/.cpp file of a module includes "X/..." for a module X the table does not allow,
 #   - a module's CMakeLists.txt names a target mofrag::X (or mofrag_X) the table does not allow,
 #   - a folder defines a module (calls mofrag_module) that the table does not list,
-#   - the table is not closed (a module may use D but not everything D may use).
+#   - the table is not closed (a module may use D but not everything D may use),
+#   - a file includes another module's private header, "X/detail/..." (even from a `*` module;
+#     tests, bench and fuzz may, since they test those details).
 # The table (default <tree>/cmake/layers.txt) has one line per module, `name: deps...`, with
 # `*` for modules that may use anything. A module of the table with no folder is skipped.
 # Output: one line per violation, then a count; exit status non-zero when there are any.
@@ -102,8 +104,18 @@ endforeach()
 set(files_checked 0)
 set(modules_checked 0)
 foreach(m IN LISTS modules)
-  if("*" IN_LIST allowed_${m} OR NOT IS_DIRECTORY "${MOFRAG_SOURCE_DIR}/${m}")
+  if(NOT IS_DIRECTORY "${MOFRAG_SOURCE_DIR}/${m}")
     continue()
+  endif()
+  # A module that may use anything is still held to the others' detail/ headers; the tests,
+  # benchmarks and fuzz targets, which test those details, are not.
+  set(uses_anything FALSE)
+  if("*" IN_LIST allowed_${m})
+    set(uses_anything TRUE)
+  endif()
+  set(sees_details FALSE)
+  if(m STREQUAL "tests" OR m STREQUAL "bench" OR m STREQUAL "fuzz")
+    set(sees_details TRUE)
   endif()
   math(EXPR modules_checked "${modules_checked} + 1")
   allowed_text(${m} why)
@@ -130,8 +142,11 @@ foreach(m IN LISTS modules)
         math(EXPR line "${line} + 1")
       endif()
       math(EXPR line "${line_base} + ${line}")
-      if(inc_module IN_LIST modules AND NOT inc_module STREQUAL m AND NOT inc_module IN_LIST allowed_${m})
+      if(NOT uses_anything AND inc_module IN_LIST modules AND NOT inc_module STREQUAL m
+         AND NOT inc_module IN_LIST allowed_${m})
         violation("${f}:${line} includes ${header}, but ${why}")
+      elseif(NOT sees_details AND NOT inc_module STREQUAL m AND header MATCHES "^[A-Za-z0-9_]+/detail/")
+        violation("${f}:${line} includes ${header}, which is private to ${inc_module} (a detail/ header)")
       endif()
       # Go on after this directive; the line it ends on is counted in `line_base`.
       string(FIND "${rest}" "${hit}" pos)
@@ -143,7 +158,7 @@ foreach(m IN LISTS modules)
   endforeach()
 
   set(cml_path "${MOFRAG_SOURCE_DIR}/${m}/CMakeLists.txt")
-  if(EXISTS "${cml_path}")
+  if(EXISTS "${cml_path}" AND NOT uses_anything)
     file(READ "${cml_path}" text)
     string(REGEX REPLACE "#[^\n]*" "" text "${text}")  # comments may name anything
     set(rest "${text}")

@@ -2,3 +2,4 @@
 #include "synth/units.h"
 #include "live/session.h"
 #include "viewer/draw.h"
+#include "core/detail/kernels.h"

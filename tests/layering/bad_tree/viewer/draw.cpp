@@ -1,3 +1,5 @@
 #include "core/take.h"
 #include "synth/units.h"
 #include "viewer/draw.h"
+#include "core/detail/kernels.h"
+#include "viewer/detail/gl.h"
