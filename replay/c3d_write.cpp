@@ -189,21 +189,21 @@ std::string c3d_head(const Take& take, std::int64_t frames, double scale, int an
     if (analog_words > 65535) throw Error("C3D writer: more than 65535 analog samples per frame");
 
     ParamBuilder pb;
-    enum { POINT = 1, ANALOG, TRIAL, EVENT, TIMECODE, MANUFACTURER, FORCE_PLATFORM, MOFRAG };
-    pb.group(POINT, "POINT", "3-D point parameters");
-    pb.int16s(POINT, "USED", {n}, true, "number of points per frame");
-    pb.floats(POINT, "SCALE", {static_cast<float>(-scale)}, {}, "negative: float storage; residual unit");
-    pb.floats(POINT, "RATE", {static_cast<float>(take.rate_hz)}, {}, "frames per second");
-    const std::size_t at_data_start = pb.int16s(POINT, "DATA_START", {0}, true, "first block of the data section");
+    enum GroupId { PointGroup = 1, AnalogGroup, TrialGroup, EventGroup, TimecodeGroup, ManufacturerGroup, ForcePlatformGroup, MofragGroup };
+    pb.group(PointGroup, "POINT", "3-D point parameters");
+    pb.int16s(PointGroup, "USED", {n}, true, "number of points per frame");
+    pb.floats(PointGroup, "SCALE", {static_cast<float>(-scale)}, {}, "negative: float storage; residual unit");
+    pb.floats(PointGroup, "RATE", {static_cast<float>(take.rate_hz)}, {}, "frames per second");
+    const std::size_t at_data_start = pb.int16s(PointGroup, "DATA_START", {0}, true, "first block of the data section");
     std::size_t at_frames;
     bool frames_float = !streaming && frames > 65535;
     if (frames_float)
-        at_frames = pb.floats(POINT, "FRAMES", {static_cast<float>(frames)}, {}, "number of frames");
+        at_frames = pb.floats(PointGroup, "FRAMES", {static_cast<float>(frames)}, {}, "number of frames");
     else
-        at_frames = pb.int16s(POINT, "FRAMES", {static_cast<int>(std::min<std::int64_t>(frames, 65535))}, true, "number of frames");
+        at_frames = pb.int16s(PointGroup, "FRAMES", {static_cast<int>(std::min<std::int64_t>(frames, 65535))}, true, "number of frames");
     std::size_t at_long = 0;
     if (streaming || frames > 65535)
-        at_long = pb.floats(POINT, "LONG_FRAMES", {static_cast<float>(frames)}, {}, "number of frames");
+        at_long = pb.floats(PointGroup, "LONG_FRAMES", {static_cast<float>(frames)}, {}, "number of frames");
     std::vector<std::string> labels = take.layout.names(), descs;
     bool any_desc = false;
     for (auto& l : labels) {
@@ -211,13 +211,13 @@ std::string c3d_head(const Take& take, std::int64_t frames, double scale, int an
         descs.push_back(it == take.metadata.end() ? "" : it->second);
         any_desc = any_desc || it != take.metadata.end();
     }
-    chunked_strings(pb, POINT, "LABELS", labels, "point labels");
-    if (any_desc) chunked_strings(pb, POINT, "DESCRIPTIONS", descs, "point descriptions");
-    pb.chars(POINT, "UNITS", take.units.empty() ? std::string("mm") : take.units, "units of the coordinates");
+    chunked_strings(pb, PointGroup, "LABELS", labels, "point labels");
+    if (any_desc) chunked_strings(pb, PointGroup, "DESCRIPTIONS", descs, "point descriptions");
+    pb.chars(PointGroup, "UNITS", take.units.empty() ? std::string("mm") : take.units, "units of the coordinates");
 
-    pb.group(ANALOG, "ANALOG", "analog channels");
-    pb.int16s(ANALOG, "USED", {analog_channels}, true, "number of analog channels");
-    pb.floats(ANALOG, "RATE", {static_cast<float>(take.rate_hz * std::max(analog_ratio, 1))}, {}, "samples per second");
+    pb.group(AnalogGroup, "ANALOG", "analog channels");
+    pb.int16s(AnalogGroup, "USED", {analog_channels}, true, "number of analog channels");
+    pb.floats(AnalogGroup, "RATE", {static_cast<float>(take.rate_hz * std::max(analog_ratio, 1))}, {}, "samples per second");
     if (analog_channels > 0) {
         const AnalogData& a = *take.analog;
         if (analog_channels > 255) throw Error("C3D writer: more than 255 analog channels");
@@ -226,8 +226,8 @@ std::string c3d_head(const Take& take, std::int64_t frames, double scale, int an
         aunits.resize(static_cast<std::size_t>(analog_channels));
         for (int c = 0; c < analog_channels; ++c)
             if (alabels[static_cast<std::size_t>(c)].empty()) alabels[static_cast<std::size_t>(c)] = std::string("A") + std::to_string(c + 1);
-        pb.strings(ANALOG, "LABELS", alabels, "channel labels");
-        pb.strings(ANALOG, "UNITS", aunits, "channel units");
+        pb.strings(AnalogGroup, "LABELS", alabels, "channel labels");
+        pb.strings(AnalogGroup, "UNITS", aunits, "channel units");
         std::vector<float> sc;
         std::vector<int> of;
         for (int c = 0; c < analog_channels; ++c) {
@@ -235,24 +235,24 @@ std::string c3d_head(const Take& take, std::int64_t frames, double scale, int an
             sc.push_back(static_cast<float>(cc < a.scale.size() ? a.scale[cc] : 1.0));
             of.push_back(static_cast<int>(cc < a.offset.size() ? a.offset[cc] : 0.0));
         }
-        pb.floats(ANALOG, "SCALE", sc, {analog_channels}, "channel scale");
-        pb.int16s(ANALOG, "OFFSET", of, false, "channel offset");
-        pb.floats(ANALOG, "GEN_SCALE", {static_cast<float>(a.gen_scale)}, {}, "general scale");
-        pb.chars(ANALOG, "FORMAT", "SIGNED");
-        pb.int16s(ANALOG, "BITS", {16}, true);
+        pb.floats(AnalogGroup, "SCALE", sc, {analog_channels}, "channel scale");
+        pb.int16s(AnalogGroup, "OFFSET", of, false, "channel offset");
+        pb.floats(AnalogGroup, "GEN_SCALE", {static_cast<float>(a.gen_scale)}, {}, "general scale");
+        pb.chars(AnalogGroup, "FORMAT", "SIGNED");
+        pb.int16s(AnalogGroup, "BITS", {16}, true);
     }
 
-    pb.group(TRIAL, "TRIAL", "trial frame range");
-    pb.int16s(TRIAL, "ACTUAL_START_FIELD", {static_cast<int>(first & 0xffff), static_cast<int>((first >> 16) & 0xffff)}, false);
+    pb.group(TrialGroup, "TRIAL", "trial frame range");
+    pb.int16s(TrialGroup, "ACTUAL_START_FIELD", {static_cast<int>(first & 0xffff), static_cast<int>((first >> 16) & 0xffff)}, false);
     const std::size_t at_trial_end = pb.int16s(
-        TRIAL, "ACTUAL_END_FIELD", {static_cast<int>(last & 0xffff), static_cast<int>((last >> 16) & 0xffff)}, false);
-    pb.floats(TRIAL, "CAMERA_RATE", {static_cast<float>(take.rate_hz)}, {});
+        TrialGroup, "ACTUAL_END_FIELD", {static_cast<int>(last & 0xffff), static_cast<int>((last >> 16) & 0xffff)}, false);
+    pb.floats(TrialGroup, "CAMERA_RATE", {static_cast<float>(take.rate_hz)}, {});
 
     // Events: seconds from frame 1 of the capture (the take counts from its first frame).
     const double t0 = static_cast<double>(take.first_frame - 1) / take.rate_hz;
     if (!take.events.empty()) {
         if (take.events.size() > 255) throw Error("C3D writer: more than 255 events");
-        pb.group(EVENT, "EVENT", "events");
+        pb.group(EventGroup, "EVENT", "events");
         std::vector<std::string> el, ec, ed;
         std::vector<float> times;
         std::vector<int> icons, flags;
@@ -268,37 +268,37 @@ std::string c3d_head(const Take& take, std::int64_t frames, double scale, int an
             flags.push_back(0);
         }
         const int ne = static_cast<int>(take.events.size());
-        pb.int16s(EVENT, "USED", {ne}, true, "number of events");
-        pb.strings(EVENT, "CONTEXTS", ec);
-        pb.strings(EVENT, "LABELS", el);
-        pb.strings(EVENT, "DESCRIPTIONS", ed);
-        pb.floats(EVENT, "TIMES", times, {2, ne}, "minutes, seconds");
-        pb.int16s(EVENT, "ICON_IDS", icons, false);
-        pb.int16s(EVENT, "GENERIC_FLAGS", flags, false);
+        pb.int16s(EventGroup, "USED", {ne}, true, "number of events");
+        pb.strings(EventGroup, "CONTEXTS", ec);
+        pb.strings(EventGroup, "LABELS", el);
+        pb.strings(EventGroup, "DESCRIPTIONS", ed);
+        pb.floats(EventGroup, "TIMES", times, {2, ne}, "minutes, seconds");
+        pb.int16s(EventGroup, "ICON_IDS", icons, false);
+        pb.int16s(EventGroup, "GENERIC_FLAGS", flags, false);
     }
 
     std::optional<Timecode> tc = take.start_timecode;
     if (!tc && !take.frames.empty()) tc = take.frames.front().timecode;
     if (tc) {
-        pb.group(TIMECODE, "TIMECODE", "SMPTE timecode of the first frame");
-        pb.chars(TIMECODE, "STANDARD", standard_name(tc->standard));
-        pb.int16s(TIMECODE, "DROP_FRAMES", {tc->standard == TimecodeStandard::NTSCDrop ? 1 : 0}, true);
-        pb.int16s(TIMECODE, "SUBFRAMESPERFRAME", {std::max(1, tc->subframes_per_frame)}, true);
-        pb.int16s(TIMECODE, "FIELD_NUMBERS", {tc->field_flag ? 1 : 0}, true);
-        pb.int16s(TIMECODE, "USER_BITS", {static_cast<int>(tc->user_bits & 0xffff), static_cast<int>(tc->user_bits >> 16)}, false);
-        pb.chars(TIMECODE, "TIMECODE", timecode_digits(*tc), "HH:MM:SS:FF of the first frame");
-        pb.int16s(TIMECODE, "FIRST_FRAME", {tc->hours, tc->minutes, tc->seconds, tc->frames, tc->subframe}, false,
+        pb.group(TimecodeGroup, "TIMECODE", "SMPTE timecode of the first frame");
+        pb.chars(TimecodeGroup, "STANDARD", standard_name(tc->standard));
+        pb.int16s(TimecodeGroup, "DROP_FRAMES", {tc->standard == TimecodeStandard::NTSCDrop ? 1 : 0}, true);
+        pb.int16s(TimecodeGroup, "SUBFRAMESPERFRAME", {std::max(1, tc->subframes_per_frame)}, true);
+        pb.int16s(TimecodeGroup, "FIELD_NUMBERS", {tc->field_flag ? 1 : 0}, true);
+        pb.int16s(TimecodeGroup, "USER_BITS", {static_cast<int>(tc->user_bits & 0xffff), static_cast<int>(tc->user_bits >> 16)}, false);
+        pb.chars(TimecodeGroup, "TIMECODE", timecode_digits(*tc), "HH:MM:SS:FF of the first frame");
+        pb.int16s(TimecodeGroup, "FIRST_FRAME", {tc->hours, tc->minutes, tc->seconds, tc->frames, tc->subframe}, false,
                   "hours, minutes, seconds, frames, subframe of the first frame");
     }
-    pb.group(MANUFACTURER, "MANUFACTURER", "writer");
-    pb.chars(MANUFACTURER, "COMPANY", "mofrag");
-    pb.chars(MANUFACTURER, "SOFTWARE", "mofrag");
-    pb.chars(MANUFACTURER, "VERSION_LABEL", "0.1.0");
-    pb.group(FORCE_PLATFORM, "FORCE_PLATFORM", "force platforms");
-    pb.int16s(FORCE_PLATFORM, "USED", {0}, true);
+    pb.group(ManufacturerGroup, "MANUFACTURER", "writer");
+    pb.chars(ManufacturerGroup, "COMPANY", "mofrag");
+    pb.chars(ManufacturerGroup, "SOFTWARE", "mofrag");
+    pb.chars(ManufacturerGroup, "VERSION_LABEL", "0.1.0");
+    pb.group(ForcePlatformGroup, "FORCE_PLATFORM", "force platforms");
+    pb.int16s(ForcePlatformGroup, "USED", {0}, true);
     // How the residual word tells estimates from measurements (read back by read_c3d).
-    pb.group(MOFRAG, "MOFRAG", "mofrag sample states");
-    pb.int16s(MOFRAG, "ESTIMATED_RESIDUAL", {0}, true,
+    pb.group(MofragGroup, "MOFRAG", "mofrag sample states");
+    pb.int16s(MofragGroup, "ESTIMATED_RESIDUAL", {0}, true,
               "a valid point with this residual (and no cameras) was filled or predicted, not measured");
 
     std::string params = pb.finish();
