@@ -31,13 +31,7 @@ int main(int argc, char** argv) {
         else if (a == "--ramp") ramp = std::stoi(next());
         else if (a == "--speech") speech = std::stoi(next());
         else if (a == "--threads") o.threads = std::stoi(next());
-        else if (a == "--no-unfold") o.unfold = false;
-        else if (a == "--unfold") o.unfold = true;
-        else if (a == "--no-lip-sides") o.lip_sides = false;
-        else if (a == "--no-other-lip-fallback") o.other_lip_fallback = false;
-        else if (a == "--no-mouth-inside") o.mouth_inside = false;
-        else if (a == "--no-mouth-strip") o.mouth_strip = false;
-        else if (a == "--no-jig-head-space") o.jig_head_space = false;
+        else if (bench::deform_switch(a, o)) continue;
         else if (a == "--only") only = next();
         else if (a == "--detail") detail = true;
         else if (a == "--methods") {

@@ -37,6 +37,20 @@
 
 namespace mofrag::bench {
 
+/// The deformer's switches both face benchmarks take (`--unfold`, `--no-lip-sides`, …): sets
+/// the one `flag` names and returns true, or returns false for any other argument.
+inline bool deform_switch(const std::string& flag, deform::DeformOptions& o) {
+    if (flag == "--no-unfold") o.unfold = false;
+    else if (flag == "--unfold") o.unfold = true;
+    else if (flag == "--no-lip-sides") o.lip_sides = false;
+    else if (flag == "--no-other-lip-fallback") o.other_lip_fallback = false;
+    else if (flag == "--no-mouth-inside") o.mouth_inside = false;
+    else if (flag == "--no-mouth-strip") o.mouth_strip = false;
+    else if (flag == "--no-jig-head-space") o.jig_head_space = false;
+    else return false;
+    return true;
+}
+
 /// A face with known expressions, and where markers may go on it.
 struct Subject {
     std::string name;

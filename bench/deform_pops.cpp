@@ -20,14 +20,8 @@ int main(int argc, char** argv) {
     deform::Method method = deform::Method::Bids;
     for (int i = 3; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a == "--no-unfold") o.unfold = false;
-        else if (a == "--unfold") o.unfold = true;
-        else if (a == "--no-lip-sides") o.lip_sides = false;
-        else if (a == "--no-other-lip-fallback") o.other_lip_fallback = false;
-        else if (a == "--no-mouth-inside") o.mouth_inside = false;
-        else if (a == "--no-mouth-strip") o.mouth_strip = false;
-        else if (a == "--no-jig-head-space") o.jig_head_space = false;
-        else if (a == "--method" && i + 1 < argc) method = deform::method_from_name(argv[++i]).value_or(method);
+        if (bench::deform_switch(a, o)) continue;
+        if (a == "--method" && i + 1 < argc) method = deform::method_from_name(argv[++i]).value_or(method);
         else {
             std::cerr << "unknown argument " << a << '\n';
             return 2;

@@ -85,24 +85,19 @@ public:
         p_ += sizeof(T);
         return true;
     }
-    bool f64(double& v) {
+    /// A float or double that must be finite; a NaN or infinity fails where it starts.
+    template <class T>
+    bool finite(T& v) {
         if (!get(v)) return false;
         if (!std::isfinite(v)) {
-            p_ -= sizeof(double);
+            p_ -= sizeof(T);
             fail(WireError::NonFinite);
             return false;
         }
         return true;
     }
-    bool f32(float& v) {
-        if (!get(v)) return false;
-        if (!std::isfinite(v)) {
-            p_ -= sizeof(float);
-            fail(WireError::NonFinite);
-            return false;
-        }
-        return true;
-    }
+    bool f64(double& v) { return finite(v); }
+    bool f32(float& v) { return finite(v); }
     bool boolean(bool& b) {
         std::uint8_t v = 0;
         if (!get(v)) return false;
