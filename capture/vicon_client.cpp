@@ -90,8 +90,10 @@ std::string connect_reason(int err) {
 }
 
 // Connects with a timeout; returns the socket or -1 (reason in *why; *unknown_host when the
-// name does not resolve, which retrying does not mend).
-int connect_to(const std::string& host, int port, double timeout_s, std::string* why, bool* unknown_host) {
+// name does not resolve, which retrying does not mend; *refused when the host answered that
+// nothing listens on the port).
+int connect_to(const std::string& host, int port, double timeout_s, std::string* why, bool* unknown_host,
+               bool* refused) {
     addrinfo hints{}, *res = nullptr;
     hints.ai_family = AF_INET;  // IPv4 only, as the SDK
     hints.ai_socktype = SOCK_STREAM;
@@ -119,6 +121,7 @@ int connect_to(const std::string& host, int port, double timeout_s, std::string*
     int r = ::connect(fd, res->ai_addr, res->ai_addrlen);
     freeaddrinfo(res);
     if (r != 0 && errno != EINPROGRESS) {
+        *refused = errno == ECONNREFUSED;
         *why = connect_reason(errno);
         ::close(fd);
         return -1;
@@ -130,6 +133,7 @@ int connect_to(const std::string& host, int port, double timeout_s, std::string*
         socklen_t len = sizeof err;
         ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
         if (r <= 0 || err != 0) {
+            *refused = r > 0 && err == ECONNREFUSED;
             *why = r <= 0 ? std::string("timed out") : connect_reason(err);
             ::close(fd);
             return -1;
@@ -233,10 +237,18 @@ void ViconClient::run() {
     };
     while (!stopping_.load()) {
         std::string why;
-        bool unknown_host = false;
-        const int fd = connect_to(options_.host, options_.port, options_.connect_timeout_s, &why, &unknown_host);
+        bool unknown_host = false, refused = false;
+        {
+            std::lock_guard lock(mutex_);
+            ++stats_.connect_attempts;
+        }
+        const int fd = connect_to(options_.host, options_.port, options_.connect_timeout_s, &why, &unknown_host, &refused);
         if (fd < 0) {
-            if (!options_.reconnect || (can_give_up && !answered && unknown_host) || timed_out()) {
+            // A refused first connect is the host's answer that nothing listens there (it comes
+            // in microseconds): waiting out the feed timeout would not change it. Once a server
+            // has been reached, a refusal is a restart in progress and is retried.
+            const bool refused_first = refused && !ever;
+            if (!options_.reconnect || (can_give_up && !answered && (unknown_host || refused_first)) || timed_out()) {
                 if (!options_.reconnect) log(where + ": " + why);
                 fail(why);
                 break;

@@ -45,7 +45,8 @@ struct ClientOptions {
     double connect_timeout_s = 2.0;
     /// Give up when no server has answered (sent its first packet) this long after start(),
     /// s; 0: keep trying. The client then ends (finished()) and failure() says why. An
-    /// unknown host gives up at once. Once a server has answered, reconnects never give up.
+    /// unknown host, or a refused first connect (nothing listens on the port), gives up at once.
+    /// Once a server has answered, reconnects never give up.
     double feed_timeout_s = 0;
     double next_timeout_s = 1.0;       ///< how long next() waits for a frame
     int queue_frames = 1024;           ///< frames buffered for next(); the oldest are dropped
@@ -60,6 +61,7 @@ struct ClientOptions {
 
 /// Counters, all cumulative.
 struct ClientStats {
+    std::uint64_t connect_attempts = 0;  ///< connects tried (successful or not)
     std::uint64_t connects = 0;          ///< successful connections
     std::uint64_t disconnects = 0;
     std::uint64_t packets = 0;           ///< packets received

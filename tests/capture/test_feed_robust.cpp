@@ -867,6 +867,64 @@ TEST(FeedUnreachable, MonitorAndRecordSayHostPortAndWhyAndExit1) {
     EXPECT_FALSE(std::filesystem::exists(dir / "a.c3d"));
 }
 
+// A refused connect says at once that nothing listens there: it is the answer, not a wait.
+// Even with a feed timeout of an hour, monitor and record on a dead port exit 1 with one line.
+TEST(FeedUnreachable, ARefusedPortFailsAtOnceWhateverTheFeedTimeout) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("refused");
+    const std::string dead = "127.0.0.1:" + std::to_string(free_port());  // nobody listens
+    for (const std::string& args : {"monitor --feed " + dead + " --feed-timeout 3600",
+                                    "record --feed " + dead + " --feed-timeout 3600 --out '" + (dir / "a.c3d").string() + "'"}) {
+        // `timeout` kills a client that waits (exit 124); it must end by itself first.
+        const auto r = test::run_command("timeout 30 " + bin.string() + " " + args);
+        EXPECT_EQ(r.exit_code, 1) << args << "\n" << r.err;
+        EXPECT_EQ(line_count(r.err), 1) << args << "\n" << r.err;
+        EXPECT_NE(r.err.find("mofrag: "), std::string::npos) << args << "\n" << r.err;
+        EXPECT_NE(r.err.find(dead + ": connection refused"), std::string::npos) << args << "\n" << r.err;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.c3d"));
+}
+
+// The client itself: a refused first connect ends it with the reason after one attempt (no
+// back-off retries), while a client told to keep trying (feed timeout 0) still waits for a
+// server that comes up later.
+TEST(FeedUnreachable, ARefusedFirstConnectIsNotRetriedUnlessToldToKeepTrying) {
+    const int port = free_port();
+    ClientOptions co;
+    co.port = port;
+    co.feed_timeout_s = 3600;
+    co.backoff_initial_s = 0.01;
+    co.next_timeout_s = 0.05;
+    co.log = [](const std::string&) {};
+    {
+        ViconClient client(co);
+        client.start();
+        // wait_ready returns as soon as the client ends; 30 s only bounds a broken build.
+        EXPECT_FALSE(client.wait_ready(30));
+        EXPECT_TRUE(client.finished());
+        EXPECT_EQ(client.failure(), "127.0.0.1:" + std::to_string(port) + ": connection refused");
+        EXPECT_EQ(client.stats().connect_attempts, 1u);
+        EXPECT_EQ(client.stats().connects, 0u);
+    }
+    // Keep trying: the server starts after the client and is found.
+    co.feed_timeout_s = 0;
+    ViconClient client(co);
+    client.start();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_FALSE(client.finished());
+    ServerOptions so = quiet_server();
+    so.port = port;
+    so.loop = true;
+    ViconServer server(take_script(ramp_take(50, 100), "Rig"), so);
+    server.start();
+    EXPECT_TRUE(client.wait_ready(30));
+    client.stop();
+    server.stop();
+    EXPECT_GE(client.stats().connect_attempts, 2u);
+    EXPECT_EQ(client.failure(), "");
+}
+
 // A listener that completes connections (the kernel's backlog) but never sends a byte: the
 // feed timeout covers it as it covers a refused port, and the line says it timed out.
 TEST(FeedUnreachable, AServerThatNeverAnswersTimesOutInOneLine) {
