@@ -21,6 +21,7 @@ bool KalmanOptions::valid(std::string* why) const {
         return fail("kalman: gate_noise_floor_mm must be >= 0");
     if (gate_sigmas > 0 && gate_sigmas < 2)
         return fail("kalman: gate_sigmas below 2 would reject ordinary noise");
+    if (!(gate_adapt >= 0) || gate_adapt > 1) return fail("kalman: gate_adapt must be in [0, 1]");
     if (reacquire_after < 0) return fail("kalman: reacquire_after must be >= 0");
     if (max_predict_frames < 0) return fail("kalman: max_predict_frames must be >= 0");
     if (fixed_lag_frames < 0 || fixed_lag_frames > MarkerKalman::kMaxLag)
@@ -112,6 +113,7 @@ void MarkerKalman::start(const Eigen::Vector3d& z) noexcept {
     tracking_ = true;
     gap_ = 0;
     consecutive_rejects_ = 0;
+    innovation_power_ = 1;
 }
 
 FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s, double extra_var) noexcept {
@@ -164,7 +166,9 @@ FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s, doubl
             const double d2 = nu.squaredNorm() / (gate_variance(Pp(0, 0), r, options_) + gate_extra);
             out.innovation_sigmas = std::sqrt(d2);
             const double g = options_.gate_sigmas;
-            if (g > 0 && d2 > g * g) {
+            // Recent innovations larger than the model expects widen the gate by as much.
+            const double widen = options_.gate_adapt > 0 ? std::max(1.0, innovation_power_) : 1.0;
+            if (g > 0 && d2 > g * g * widen) {
                 ++rejected_;
                 ++consecutive_rejects_;
                 if (options_.reacquire_after > 0 && consecutive_rejects_ >= options_.reacquire_after) {
@@ -195,6 +199,8 @@ FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s, doubl
                 P_ = 0.5 * (P_ + P_.transpose());
                 gap_ = 0;
                 consecutive_rejects_ = 0;
+                const double a = options_.gate_adapt;
+                innovation_power_ = (1 - a) * innovation_power_ + a * d2 / 3;
                 out.state = SampleState::Measured;
                 out.result = StepResult::Updated;
             }

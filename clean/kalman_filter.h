@@ -38,6 +38,13 @@ struct KalmanOptions {
     /// the gate was set for, the gain follows the measured noise while the gate keeps its
     /// width, so motion the model follows less closely is not taken for outliers.
     double gate_noise_floor_mm = 0;
+    /// Online gate only (MarkerKalman): weight of the newest accepted innovation in the
+    /// marker's recent normalised innovation power (d²/3 per axis, 1 when the motion model
+    /// fits; an exponential average). While that power is above 1 (the marker accelerates
+    /// more than process_noise allows, e.g. fast lips) the gate's innovation variance grows
+    /// by the same factor, so motion that builds up over frames is followed, while a sample
+    /// that jumps away from a track that fitted is still rejected. 0 = fixed gate.
+    double gate_adapt = 0.5;
     /// After this many consecutive rejections the track restarts at the measurement (a
     /// marker that really moved, e.g. after a relabel); 0 never restarts.
     int reacquire_after = 4;
@@ -135,6 +142,7 @@ private:
     int gap_ = 0;
     int consecutive_rejects_ = 0;
     std::int64_t rejected_ = 0;
+    double innovation_power_ = 1;  // recent normalised innovation power (gate_adapt), ≥ 0
 
     // Fixed-lag history (ring of the last kMaxLag + 1 steps).
     struct Step {

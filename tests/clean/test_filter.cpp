@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <random>
 
 #include "clean/clean.h"
 #include "clean/kalman_filter.h"
@@ -207,6 +208,49 @@ TEST(CleanFilter, GateRejectsSpikes) {
 
 // A short gap is bridged by prediction (flagged Predicted, close to the truth), a long one
 // gives up after max_predict_frames (Occluded), and the track restarts afterwards.
+// Fast lip strokes (10 mm in 80–150 ms, 2 000–7 700 mm/s² peak, with 0.2 mm camera noise)
+// accelerate far beyond the motion model's process noise: a fixed gate rejects good samples
+// there, the adaptive gate follows the motion it sees building up and rejects none, and a
+// 2.5 mm jump off a track that fits (12 sigmas) is still rejected.
+TEST(CleanFilter, AdaptiveGateFollowsFastStrokesAndStillRejectsJumps) {
+    struct Run {
+        int rejected = 0;
+        bool spike_rejected = false;
+    };
+    auto run = [](double adapt, double stroke_s) {
+        KalmanOptions o;
+        o.measurement_sigma_mm = 0.2;
+        o.gate_adapt = adapt;
+        MarkerKalman k(o);
+        std::mt19937_64 rng(3);
+        std::normal_distribution<double> noise(0, 0.2);
+        Run r;
+        for (int t = 0; t < 450; ++t) {
+            // A stroke at the start of every second, alternately up to 10 mm and back to 0.
+            const double s = t * 0.01, phase = std::fmod(s, 1.0);
+            const bool up = static_cast<int>(s) % 2 == 0;
+            const double w = phase < stroke_s ? (1 - std::cos(M_PI * phase / stroke_s)) / 2 : 1.0;
+            Eigen::Vector3d z(10 * (up ? w : 1 - w) + noise(rng), noise(rng), noise(rng));
+            if (t == 440) z.x() += 2.5;  // at rest for 25 frames
+            const FilteredSample f = k.update(&z, 0.01);
+            const bool refused = f.result == StepResult::Rejected || f.result == StepResult::Reacquired;
+            if (t == 440) r.spike_rejected = refused;
+            else r.rejected += refused;
+        }
+        return r;
+    };
+    int fixed_rejected = 0;
+    for (double stroke_s : {0.15, 0.12, 0.1, 0.08}) {
+        const Run adaptive = run(0.5, stroke_s), fixed = run(0.0, stroke_s);
+        EXPECT_EQ(adaptive.rejected, 0) << stroke_s;
+        EXPECT_TRUE(adaptive.spike_rejected) << stroke_s;
+        EXPECT_TRUE(fixed.spike_rejected) << stroke_s;
+        fixed_rejected += fixed.rejected;
+    }
+    EXPECT_GT(fixed_rejected, 10) << "the strokes must be fast enough to trouble a fixed gate";
+    EXPECT_EQ(KalmanOptions{}.gate_adapt, 0.5);  // the chain's default is the adaptive gate
+}
+
 TEST(CleanFilter, PredictsThroughShortGapsAndGivesUp) {
     GroundTruthOptions go;
     go.gaps_per_marker = 0;
