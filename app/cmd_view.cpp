@@ -16,11 +16,13 @@
 #include "hardware/trigger.h"
 #include "live/faces.h"
 #include "live/player.h"
+#include "live/puppet.h"
 #include "live/sources.h"
 #include "replay/json_file.h"
 #include "replay/video_table.h"
 #include "replay/wav.h"
 #include "session/session.h"
+#include "stream/outputs.h"
 #include "viewer/audio_player.h"
 #include "viewer/viewer.h"
 
@@ -38,6 +40,8 @@ struct ViewArgs {
     bool no_video = false, start_paused = false;
     bool keep_open = false;
     SessionArgs session;  ///< --session DIR: a recording session on the feed, with its panel
+    stream::OutputOptions out;  ///< --live-link / --osc: the feed solved onto --rig and sent on
+    bool puppet() const { return !out.live_link.empty() || !out.osc.empty(); }
 };
 
 viewer::ViewerOptions viewer_options(const ViewArgs& a) {
@@ -220,11 +224,19 @@ int run_view(const ViewArgs& a) {
     if (!a.feed.empty() && (!a.video_table.empty() || a.seek_frame != ViewArgs::kNoSeek || a.start_paused))
         throw UsageError("--video-table, --seek-frame and --start-paused need a take, not --feed");
     viewer::ViewerOptions vo = viewer_options(a);
+    if (a.puppet() && (!a.session.corpus.empty() || !a.session.prompts.empty()))
+        throw UsageError("--live-link and --osc do not go with --session");
     if (!a.session.corpus.empty() || !a.session.prompts.empty()) {
         if (a.feed.empty()) throw UsageError("--session needs --feed HOST[:PORT] (a session records a live feed)");
         if (a.session.corpus.empty() || a.session.prompts.empty()) throw UsageError("--session DIR needs --prompts FILE, and --prompts needs --session");
         if (!a.record.empty()) throw UsageError("--record does not go with --session (the session writes the takes)");
         return run_view_session(a, vo);
+    }
+    if (a.puppet()) {
+        if (a.feed.empty())
+            throw UsageError("--live-link and --osc need --feed HOST[:PORT] (a live feed drives the character)");
+        if (a.binding.empty() || a.rig == "procedural" || a.rig == "none")
+            throw UsageError("--live-link and --osc need --binding BINDING.json and --rig DIR (the rig the binding is on)");
     }
     if (!a.session.trigger.empty() && a.feed.empty())
         throw UsageError("--trigger needs --feed HOST[:PORT] (a pedal starts and stops recordings of a live feed)");
@@ -283,6 +295,19 @@ int run_view(const ViewArgs& a) {
                 return out;
             };
         }
+        // The character: the feed's frames solved onto the rig and sent every frame, from the
+        // engine the window shows (its face is the binding's).
+        std::vector<std::unique_ptr<stream::FaceOutput>> outputs;
+        std::unique_ptr<live::SolveSink> puppet;
+        if (a.puppet()) {
+            outputs = stream::open_outputs(a.out);
+            std::vector<stream::FaceOutput*> to;
+            for (const auto& o : outputs) to.push_back(o.get());
+            const live::PuppetRig rig = live::load_puppet_rig(a.binding, a.rig, solve::SolverOptions{});
+            po.face = rig.face;
+            puppet = live::puppet_sink(rig, std::move(to));
+            po.sinks.push_back(puppet.get());
+        }
         vo.title = "mofrag view - feed " + a.feed;
         vo.first_state_timeout_s = 30;
         viewer::Viewer v(vo);  // fails early (no display) before connecting
@@ -299,7 +324,18 @@ int run_view(const ViewArgs& a) {
         const viewer::ViewerSummary s = v.run(&player);
         player.stop();
         if (!player.feed_failure().empty()) throw Error("view: cannot reach the feed " + player.feed_failure());
+        if (!player.output_failure().empty()) throw Error("view: " + player.output_failure());
         nlohmann::json extra = nlohmann::json::object();
+        if (puppet) {
+            extra["solve"] = {{"frames", puppet->frames()}, {"invalid_frames", puppet->invalid_frames()},
+                              {"mean_solve_us", puppet->mean_solve_us()}, {"max_solve_us", puppet->max_solve_us()}};
+            extra["outputs"] = nlohmann::json::array();
+            for (const auto& o : outputs) {
+                const auto st = o->stats();
+                extra["outputs"].push_back({{"output", o->describe()}, {"frames", st.frames}, {"datagrams", st.datagrams},
+                                            {"bytes", st.bytes}, {"errors", st.errors}});
+            }
+        }
         if (video) extra["videos"] = videos;
         if (live_video)
             extra["reference_video"] = {{"live", video->info().source},
@@ -309,6 +345,11 @@ int run_view(const ViewArgs& a) {
                                         {"image", {s.reference_video.x, s.reference_video.y, s.reference_video.width,
                                                    s.reference_video.height}}};
         print_summary(a, s, player, extra);
+        if (!a.json)
+            for (const auto& o : outputs)
+                std::printf("%s: %lld frames solved and sent, %lld datagrams, %lld send errors\n", o->describe().c_str(),
+                            static_cast<long long>(o->stats().frames), static_cast<long long>(o->stats().datagrams),
+                            static_cast<long long>(o->stats().errors));
         if (!a.json)
             for (const auto& j : videos)
                 if (j["frames_written"].get<std::int64_t>() > 0)
@@ -386,6 +427,10 @@ void add_view_command(CLI::App& app, Run& run) {
     sub->add_flag("--no-video", a->no_video, "Do not show the reference video panel");
     sub->add_option("--seek-frame", a->seek_frame, "Start at this take frame number (as stored in the file)");
     sub->add_flag("--start-paused", a->start_paused, "Start paused (on the first frame, or on --seek-frame)");
+    sub->add_option("--live-link", a->out.live_link,
+                    "With --feed, --binding and --rig DIR: send the solved ARKit weights as Live Link Face packets to HOST:PORT");
+    sub->add_option("--osc", a->out.osc, "With --feed, --binding and --rig DIR: send the solved weights as OSC to HOST:PORT");
+    sub->add_option("--subject", a->out.subject, "Live Link subject name")->capture_default_str();
     sub->add_flag("--json", a->json, "Print the summary as JSON");
     add_session_options(sub, a->session, "--session", false, "--capture-device");
     sub->callback([&run, a] { run = [a] { return run_view(*a); }; });

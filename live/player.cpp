@@ -116,6 +116,11 @@ std::string Player::feed_failure() const {
     return feed_failure_;
 }
 
+std::string Player::output_failure() const {
+    std::lock_guard lock(mutex_);
+    return output_failure_;
+}
+
 void Player::poll_commands() {
     if (!options_.commands) return;
     for (const std::string& c : options_.commands()) {
@@ -129,9 +134,11 @@ void Player::poll_commands() {
 void Player::add_sinks(Engine& engine, ViewSink& view) {
     engine.add_sink(&stats_);
     engine.add_sink(&record_);
+    for (Sink* s : options_.sinks) engine.add_sink(s);
     engine.add_sink(&view);
     stats_.begin(engine);
     record_.begin(engine);
+    for (Sink* s : options_.sinks) s->begin(engine);
     view.begin(engine);
 }
 
@@ -286,7 +293,20 @@ void Player::run_feed() {
         if (!note.empty()) v.status = "markers only: " + note;
     };
     view_ = std::make_unique<ViewSink>(publish_, options_.publish_hz, decorate);
-    add_sinks(engine, *view_);
+    try {
+        if (!options_.sinks.empty() && !engine.face()) throw Error(source.substr(5) + ": the face does not fit the feed (" + note + ")");
+        add_sinks(engine, *view_);
+    } catch (const std::exception& e) {
+        // An output that cannot run on this feed (the solver without its face): said once,
+        // for the monitor to close on, as a feed that cannot be reached is.
+        {
+            std::lock_guard lock(mutex_);
+            output_failure_ = e.what();
+        }
+        if (options_.on_feed_failure) options_.on_feed_failure(e.what());
+        client->stop();
+        return;
+    }
     // Frames queued while the face was being set up are processed but left out of the
     // latency figures: they measure the set-up, not the live path.
     const double ready = clock_->now_s();

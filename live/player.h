@@ -63,6 +63,10 @@ struct PlayerOptions {
     /// feed_failure() then says why and on_feed_failure is called on the player's thread.
     double feed_timeout_s = 0;
     std::function<void(const std::string&)> on_feed_failure;
+    /// More sinks on the engine (not owned; outlive the player), after the recorder and
+    /// before the view: the solver and its network outputs. A feed whose face is markers
+    /// only, or a sink whose begin() throws, ends the run: output_failure() says why.
+    std::vector<Sink*> sinks;
 };
 
 class Player final : public ViewController {
@@ -104,6 +108,8 @@ public:
     std::string face_note() const;
     /// Why the feed could not be reached ("HOST:PORT: connection refused"), "" if it was.
     std::string feed_failure() const;
+    /// Why PlayerOptions::sinks could not run on the feed, "" if they did.
+    std::string output_failure() const;
 
 private:
     void run_take();
@@ -137,6 +143,7 @@ private:
     mutable std::mutex mutex_;  // face_note_, report_
     std::string face_note_;
     std::string feed_failure_;
+    std::string output_failure_;
 };
 
 }  // namespace mofrag::live

@@ -11,17 +11,30 @@
 
 namespace mofrag::live {
 
+PuppetRig load_puppet_rig(const std::filesystem::path& binding, const std::filesystem::path& rig,
+                          const solve::SolverOptions& options) {
+    std::string why;
+    if (!options.valid(&why)) throw UsageError(why);
+    PuppetRig r;
+    r.binding = bind::read_binding(binding);
+    r.face = std::make_shared<const deform::FaceBinding>(bind::face_binding(r.binding, binding.string()));
+    r.rig = std::make_shared<const solve::Rig>(solve::read_rig(rig, r.binding.mesh_units_mm));
+    r.options = options;
+    r.options.axes = solve::head_axes(r.binding.up_axis);
+    return r;
+}
+
+std::unique_ptr<SolveSink> puppet_sink(const PuppetRig& rig, std::vector<stream::FaceOutput*> outputs) {
+    return std::make_unique<SolveSink>(rig.rig, rig.options, [outputs = std::move(outputs)](const FaceWeights& w) {
+        for (auto* o : outputs) o->send(w);
+    });
+}
+
 PuppetSummary run_puppet(const PuppetJob& job) {
     if (job.host.empty() || job.port <= 0 || job.port > 65535) throw UsageError("--feed must be HOST[:PORT] with a port in 1..65535");
     if (job.outputs.empty()) throw UsageError("give --live-link HOST:PORT, --osc HOST:PORT or both");
     if (job.seconds < 0 || job.max_frames < 0) throw UsageError("--seconds and --frames must be >= 0");
-    std::string why;
-    if (!job.options.valid(&why)) throw UsageError(why);
-    const bind::Binding b = bind::read_binding(job.binding);
-    auto face = std::make_shared<const deform::FaceBinding>(bind::face_binding(b, job.binding.string()));
-    auto rig = std::make_shared<const solve::Rig>(solve::read_rig(job.rig, b.mesh_units_mm));
-    solve::SolverOptions so = job.options;
-    so.axes = solve::head_axes(b.up_axis);
+    const PuppetRig rig = load_puppet_rig(job.binding, job.rig, job.options);
 
     PuppetSummary sum;
     sum.feed = job.host + ":" + std::to_string(job.port);
@@ -40,13 +53,12 @@ PuppetSummary run_puppet(const PuppetJob& job) {
         frame = client->next();
         if (!frame && client->finished()) throw Error(sum.feed + ": the feed ended before its first frame");
     }
-    bind::check_take_markers(b, client->layout(), "feed " + sum.feed, job.binding.string());
+    bind::check_take_markers(rig.binding, client->layout(), "feed " + sum.feed, job.binding.string());
     sum.feed_rate_hz = client->rate_hz();
-    Engine engine(client->layout(), client->rate_hz(), solve_engine_options(), face, &clock);
+    Engine engine(client->layout(), client->rate_hz(), solve_engine_options(), rig.face, &clock);
     stream::LatencyHistogram latency;
-    SolveSink sink(rig, so, [&job](const FaceWeights& w) {
-        for (auto* o : job.outputs) o->send(w);
-    });
+    const std::unique_ptr<SolveSink> solve = puppet_sink(rig, job.outputs);
+    SolveSink& sink = *solve;
     engine.add_sink(&sink);
     sink.begin(engine);
     const double t0 = clock.now_s();

@@ -5,10 +5,15 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "bind/binding_file.h"
 #include "core/arkit.h"
+#include "deform/face_binding.h"
+#include "live/solve_sink.h"
+#include "solve/rig.h"
 #include "solve/solver.h"
 #include "stream/play.h"
 #include "stream/udp_out.h"
@@ -44,6 +49,25 @@ struct PuppetSummary {
     bool feed_ended = false;             ///< the served take ended (not stopped by seconds / stop)
     int markers = 0, active_shapes = 0;
 };
+
+/// What a puppet solves on: a binding onto a rig's neutral, the rig, and the solver settings
+/// with the head axes of the binding's up axis.
+struct PuppetRig {
+    bind::Binding binding;                             ///< as read
+    std::shared_ptr<const deform::FaceBinding> face;   ///< the binding as a face (jig at rest in mesh space)
+    std::shared_ptr<const solve::Rig> rig;             ///< mm
+    solve::SolverOptions options;
+};
+
+/// Reads BINDING.json and the rig folder. Throws UsageError (bad options), FormatError /
+/// IoError (binding, rig).
+PuppetRig load_puppet_rig(const std::filesystem::path& binding, const std::filesystem::path& rig,
+                          const solve::SolverOptions& options);
+
+/// The puppet as a sink of any live engine whose face is `rig.face` (`puppet`, the monitor's
+/// `view --feed`): every frame solved and sent to every output (not owned), on the engine's
+/// thread.
+std::unique_ptr<SolveSink> puppet_sink(const PuppetRig& rig, std::vector<stream::FaceOutput*> outputs);
 
 /// Runs the puppet. Throws UsageError (bad options), Error naming host, port and reason (no
 /// feed within feed_timeout_s: connection refused, unknown host, timed out), FormatError /

@@ -24,6 +24,9 @@
 #include "solve/solver.h"
 #include "tests/stream/udp_receiver.h"
 #include "tests/support/test_support.h"
+#include "tests/viewer/display.h"
+
+#include <csignal>
 
 // Heap allocations made while counting (the solver's per-frame path must make none): malloc
 // itself is counted, so Eigen's allocations are seen as well as operator new's. Not under
@@ -564,6 +567,50 @@ TEST(PuppetCli, ServedTakeArrivesAsLiveLinkPacketsWithTheKnownWeights) {
     ASSERT_EQ(got.size(), s.truth.size()) << test::read_file(out.string() + ".err");
     EXPECT_EQ(j.at("frames").get<size_t>(), s.truth.size());
     // Every frame in order: the packets are the take's frames one for one.
+    double worst = 0, worst_yaw = 0;
+    for (size_t k = 0; k < got.size(); ++k) {
+        if (k % 40 < 5) continue;  // the temporal pull settles after a step
+        for (int sh = 0; sh < kArkitShapeCount; ++sh)
+            worst = std::max(worst, static_cast<double>(std::abs(got[k][static_cast<size_t>(sh)] - s.truth[k][static_cast<size_t>(sh)])));
+        worst_yaw = std::max(worst_yaw, std::abs(static_cast<double>(got[k][52]) - (s.yaw[k] - s.yaw[0])));
+    }
+    EXPECT_LT(worst, 0.02);
+    EXPECT_LT(worst_yaw, 1e-3);
+}
+
+// The monitor drives the character: `view --feed` with --live-link solves every frame of
+// the engine the window shows onto the rig and sends it, as `puppet` does. The window runs
+// on a private X display; the packets are decoded here, without the code under test.
+TEST(PuppetCli, ViewFeedSendsLiveLinkPacketsWithTheKnownWeights) {
+    MOFRAG_DISPLAY_OR_SKIP();
+    const SmallTake s = small_take("view_puppet");
+    test::ServedTake server(s.take);
+    ASSERT_GT(server.port, 0);
+    test::UdpReceiver rx;
+    const fs::path err = s.r.dir / "view.err";
+    const auto r = test::run_command("timeout 60 " + test::mofrag_binary().string() + " view --feed " + server.feed() +
+                                     " --binding " + s.binding.string() + " --rig " + s.r.dir.string() +
+                                     " --live-link 127.0.0.1:" + std::to_string(rx.port()) +
+                                     " --size 320x240 --json > /dev/null 2> " + err.string() + " & echo $!");
+    const int pid = std::atoi(r.out.c_str());
+    ASSERT_GT(pid, 0);
+    std::vector<std::array<float, kLiveLinkValueCount>> got;
+    while (auto p = rx.receive(15000)) {
+        ASSERT_GE(p->size(), 245u);
+        std::array<float, kLiveLinkValueCount> v{};
+        const std::uint8_t* b = p->data() + p->size() - 4 * kLiveLinkValueCount;
+        ASSERT_EQ(b[-1], kLiveLinkValueCount);
+        for (int i = 0; i < kLiveLinkValueCount; ++i) {
+            const std::uint32_t u = (std::uint32_t{b[4 * i]} << 24) | (std::uint32_t{b[4 * i + 1]} << 16) |
+                                    (std::uint32_t{b[4 * i + 2]} << 8) | std::uint32_t{b[4 * i + 3]};
+            std::memcpy(&v[static_cast<size_t>(i)], &u, 4);
+        }
+        got.push_back(v);
+        if (got.size() == s.truth.size()) break;
+    }
+    kill(pid, SIGTERM);
+    ASSERT_EQ(got.size(), s.truth.size()) << test::read_file(err);
+    // Every served frame in order, one packet each, with the weights it was made of.
     double worst = 0, worst_yaw = 0;
     for (size_t k = 0; k < got.size(); ++k) {
         if (k % 40 < 5) continue;  // the temporal pull settles after a step
