@@ -101,6 +101,7 @@ int run_record(const RecordArgs& a) {
         j["skipped"] = r.skipped;
         j["segments"] = r.segments;
         j["outage_frames"] = r.outage_frames;
+        j["frames_lost"] = s.frames_lost;
         if (trigger) {
             j["trigger"] = {{"device", trigger->id()}, {"started", s.started}, {"stopped", s.stopped_by_command},
                             {"marks", s.marks}};
@@ -127,6 +128,7 @@ int run_record(const RecordArgs& a) {
                   << " gap frames written occluded";
         if (r.segments > 1)
             std::cout << "; " << r.segments << " segments, " << r.outage_frames << " outage frames occluded";
+        if (s.frames_lost > 0) std::cout << "; " << s.frames_lost << " frames lost to a full queue";
         std::cout << "); " << capture::summary_line(s.feed) << '\n';
         if (trigger)
             std::cout << "mofrag record: trigger " << trigger->id() << ": " << s.marks << " marks"
@@ -136,6 +138,9 @@ int run_record(const RecordArgs& a) {
                       << vr.frames_dropped << " dropped by the encoder, " << vr.frames_lost << " lost by the source); "
                       << table.string() << '\n';
     }
+    // Frames the recording could not keep up with are gaps in the take: never silently.
+    if (s.frames_lost > 0)
+        std::fprintf(stderr, "mofrag: record: warning: %s\n", capture::lost_frames_warning(s.frames_lost, o.client.queue_frames).c_str());
     if (s.raw_failures > 0) {
         std::fprintf(stderr, "mofrag: %s: cannot write the raw session log: %s; recording stopped\n", a.raw.c_str(),
                      s.raw_error.empty() ? "write failed" : s.raw_error.c_str());

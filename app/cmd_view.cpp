@@ -92,10 +92,14 @@ void print_summary(const ViewArgs& a, const viewer::ViewerSummary& s, const live
     const live::LatencySummary lat = p.publish_latency();
     // A recording that failed part-way kept what it wrote; say so, never silently.
     if (!p.record_error().empty()) std::fprintf(stderr, "mofrag: view: recording stopped: %s\n", p.record_error().c_str());
+    if (p.frames_lost() > 0)
+        std::fprintf(stderr, "mofrag: view: warning: %lld frames lost: the live path fell behind the feed (its queue was full)\n",
+                     static_cast<long long>(p.frames_lost()));
     if (a.json) {
         nlohmann::json j{{"ui_frames", s.ui_frames}, {"states_seen", s.states_seen}, {"seconds", s.seconds},
                          {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
-                         {"frames_processed", p.frames_processed()}, {"latency_mean_ms", lat.mean_ms},
+                         {"frames_processed", p.frames_processed()}, {"frames_lost", p.frames_lost()},
+                         {"latency_mean_ms", lat.mean_ms},
                          {"latency_p50_ms", lat.p50_ms}, {"latency_p99_ms", lat.p99_ms},
                          {"build_ms", p.mean_build_ms()}, {"screenshot", s.screenshot_written ? a.screenshot : ""},
                          {"recorded", p.recorded_path()}, {"record_error", p.record_error()}, {"width", s.width}, {"height", s.height},
@@ -110,6 +114,7 @@ void print_summary(const ViewArgs& a, const viewer::ViewerSummary& s, const live
                 "mean, %.2f p99\n",
                 static_cast<long long>(s.ui_frames), s.seconds, s.ui_fps, s.gl_renderer.c_str(),
                 static_cast<long long>(p.frames_processed()), lat.mean_ms, lat.p99_ms);
+    if (p.frames_lost() > 0) std::printf("view: %lld frames lost to a full queue\n", static_cast<long long>(p.frames_lost()));
     if (s.screenshot_written) std::printf("screenshot: %s\n", a.screenshot.c_str());
     if (!p.recorded_path().empty()) std::printf("recorded: %s\n", p.recorded_path().c_str());
 }

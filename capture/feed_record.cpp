@@ -145,6 +145,7 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     s.started = recording;
     s.stopped_by_command = stop_command;
     s.marks = marks;
+    s.frames_lost = static_cast<std::int64_t>(s.feed.client.queue_overflows);
     if (raw) {
         s.raw = true;
         s.raw_records = raw->records();
@@ -152,6 +153,12 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
         s.raw_error = raw->error();
     }
     return s;
+}
+
+std::string lost_frames_warning(std::int64_t frames_lost, int queue_frames) {
+    if (frames_lost <= 0) return "";
+    return std::to_string(frames_lost) + (frames_lost == 1 ? " frame" : " frames") +
+           " lost: the recording fell behind the feed (queue of " + std::to_string(queue_frames) + " frames full)";
 }
 
 std::vector<TimedPacket> session_frame_packets(const SessionLog& log, std::int64_t* malformed) {

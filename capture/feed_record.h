@@ -61,6 +61,10 @@ struct FeedRecordSummary {
     bool started = true;               ///< false: wait_for_start and no start came
     bool stopped_by_command = false;   ///< a "stop" or "toggle" command ended the take
     std::int64_t marks = 0;            ///< "mark" commands written as C3D events
+    /// Frames received but never recorded because the recording fell behind and the client's
+    /// queue (client.queue_frames) was full: the oldest queued were dropped
+    /// (ClientStats::queue_overflows). They are in the C3D as gap frames (occluded).
+    std::int64_t frames_lost = 0;
     bool raw = false;                  ///< a raw log was written
     std::uint64_t raw_records = 0;
     std::uint64_t raw_failures = 0;    ///< records that could not be written (the log stops there)
@@ -72,6 +76,10 @@ struct FeedRecordSummary {
 /// ViconClient::failure) throws Error "record: cannot reach the feed HOST:PORT: why". A raw-log write failure stops the recording at once: the C3D is
 /// finalised, the summary says so (raw_failures > 0). Throws IoError, UsageError.
 FeedRecordSummary record_feed(const FeedRecordOptions& options);
+
+/// The warning for frames a recording lost to a full queue ("" when none were lost):
+/// "N frames lost: the recording fell behind the feed (queue of Q frames full)".
+std::string lost_frames_warning(std::int64_t frames_lost, int queue_frames);
 
 /// What converting a session log gave.
 struct SessionConvertSummary {

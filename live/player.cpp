@@ -339,6 +339,7 @@ void Player::run_feed() {
     }
     record_.end();
     client->stop();
+    frames_lost_.store(static_cast<std::int64_t>(client->stats().queue_overflows));
 }
 
 }  // namespace mofrag::live

@@ -95,6 +95,9 @@ public:
     std::string recorded_path() const { return record_.path(); }
     std::string record_error() const { return record_.error(); }
     std::int64_t frames_processed() const { return processed_.load(); }
+    /// A feed, after stop(): frames received but dropped unprocessed because the engine fell
+    /// behind and the client's queue was full (ClientStats::queue_overflows).
+    std::int64_t frames_lost() const { return frames_lost_.load(); }
     /// True once the engine (and its face) is built and frames are going through it.
     bool ready() const { return ready_.load(); }
     /// True once a frame received after ready() has gone through the engine: the frames
@@ -138,7 +141,7 @@ private:
     std::atomic<double> speed_{1.0};
     std::atomic<std::int64_t> seek_to_{-1};
     std::atomic<int> step_{0};
-    std::atomic<std::int64_t> processed_{0};
+    std::atomic<std::int64_t> processed_{0}, frames_lost_{0};
     std::thread thread_;
     mutable std::mutex mutex_;  // face_note_, report_
     std::string face_note_;
