@@ -51,12 +51,7 @@ int run_record(const RecordArgs& a) {
         if (!o.valid(&why)) throw UsageError(why);
         trigger = hardware::open_trigger(a.trigger);
         o.wait_for_start = true;
-        o.commands = [trigger] {
-            for (const auto& m : trigger->messages()) std::fprintf(stderr, "mofrag: record: %s\n", m.c_str());
-            std::vector<std::string> out;
-            for (hardware::TriggerAction act : trigger->poll()) out.emplace_back(hardware::action_name(act));
-            return out;
-        };
+        o.commands = hardware::trigger_commands(trigger, [](const std::string& m) { std::fprintf(stderr, "mofrag: record: %s\n", m.c_str()); });
         if (!a.json) std::fprintf(stderr, "mofrag record: waiting for trigger %s to start the take\n", trigger->id().c_str());
     }
     std::unique_ptr<hardware::ReferenceVideo> video;

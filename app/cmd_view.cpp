@@ -293,12 +293,7 @@ int run_view(const ViewArgs& a) {
         // A pedal fails at once, before the window opens; its buttons record and mark.
         if (!a.session.trigger.empty()) {
             const std::shared_ptr<hardware::UsbTrigger> trigger = hardware::open_trigger(a.session.trigger);
-            po.commands = [trigger] {
-                for (const auto& m : trigger->messages()) std::fprintf(stderr, "mofrag: view: %s\n", m.c_str());
-                std::vector<std::string> out;
-                for (hardware::TriggerAction act : trigger->poll()) out.emplace_back(hardware::action_name(act));
-                return out;
-            };
+            po.commands = hardware::trigger_commands(trigger, [](const std::string& m) { std::fprintf(stderr, "mofrag: view: %s\n", m.c_str()); });
         }
         // The character: the feed's frames solved onto the rig and sent every frame, from the
         // engine the window shows (its face is the binding's).

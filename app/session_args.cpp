@@ -68,6 +68,7 @@ std::string session_summary_line(const session::SessionSummary& s) {
         line += ", " + std::to_string(s.labelled) + " labelled (" + std::to_string(s.flagged) + " flagged)";
     if (s.added > 0) line += ", " + std::to_string(s.added) + " added to the corpus";
     if (s.audio_short > 0) line += ", " + std::to_string(s.audio_short) + " with the sound shorter than the take";
+    if (s.frames_lost > 0) line += ", " + std::to_string(s.frames_lost) + " feed frames lost to a full queue";
     if (s.finished) line += " (finished)";
     return line;
 }

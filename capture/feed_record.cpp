@@ -19,7 +19,7 @@ bool FeedRecordOptions::valid(std::string* why) const {
         if (why) *why = m;
         return false;
     };
-    if (out.empty()) return bad("--out is required");
+    if (out.empty() && (!raw.empty() || wait_for_start)) return bad("--raw and a trigger need --out");
     if (frames < 0 || !(seconds >= 0) || !(idle_s >= 0)) return bad("--frames, --seconds and --idle must be ≥ 0");
     if (!raw.empty() && raw == out) return bad("--raw and --out must be different files");
     if (wait_for_start && !commands) return bad("waiting for a start needs the commands that give it");
@@ -31,11 +31,12 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     if (!options.valid(&why)) throw UsageError(why);
     // Both outputs are checked before anything connects: an unwritable path is the error the
     // user must see, not "no frames received".
-    check_output_writable(options.out);
+    if (!options.out.empty()) check_output_writable(options.out);
     if (!options.raw.empty()) check_output_writable(options.raw);
     // The C3D is taken (Recorder locks it) before the raw log is created: a take another
     // process is recording is refused before any file is touched.
-    Recorder recorder(options.out);
+    std::optional<Recorder> recorder;
+    if (!options.out.empty()) recorder.emplace(options.out);
     ClientOptions co = options.client;
     std::unique_ptr<SessionLogWriter> raw;
     if (!options.raw.empty()) {
@@ -59,16 +60,15 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     auto t_start = t0;  // where --seconds counts from: the take's start when waiting for it
     auto poll_commands = [&] {
         if (!options.commands) return;
-        for (const std::string& c : options.commands()) {
-            if (c == "start" || (c == "toggle" && !recording)) {
-                if (!recording && !stop_command) {
-                    recording = true;
-                    t_start = clock::now();
-                }
-            } else if (c == "stop" || c == "toggle") {
-                if (recording) stop_command = true;
-            } else if (c == "mark") {
-                if (recording) ++marks_wanted;
+        for (const TakeCommand c : options.commands()) {
+            const std::optional<bool> on = recording_after(c, recording);
+            if (on && *on && !recording && !stop_command) {
+                recording = true;
+                t_start = clock::now();
+            } else if (on && !*on && recording) {
+                stop_command = true;
+            } else if (c == TakeCommand::mark && recording) {
+                ++marks_wanted;
             }
         }
     };
@@ -78,9 +78,11 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
             if (options.on_first_frame) options.on_first_frame(f.receive_time_s);
         }
         restarted = restarted || client.restarted();
-        recorder.append(f, client.layout(), client.rate_hz(), client.restarted());
-        // The take's first frame on the clock (a renumbered feed's frames do not count).
-        if (!restarted) first_frame_time.add(f.index, f.receive_time_s, recorder.stats().rate_hz);
+        if (recorder) {
+            recorder->append(f, client.layout(), client.rate_hz(), client.restarted());
+            // The take's first frame on the clock (a renumbered feed's frames do not count).
+            if (!restarted) first_frame_time.add(f.index, f.receive_time_s, recorder->stats().rate_hz);
+        }
         monitor.add(f, client.layout());
         ++count;
     };
@@ -102,13 +104,14 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
             }
             // A mark goes at the newest frame written (none before the take's first).
             for (; marks_wanted > 0; --marks_wanted)
-                if (recorder.mark() >= 0) ++marks;
-            recorder.tick(since(t0));
+                if (recorder && recorder->mark() >= 0) ++marks;
+            if (recorder) recorder->tick(since(t0));
             if (options.frames > 0 && count >= options.frames) break;
             if (options.progress && since(last_print) >= 1.0) {
                 last_print = clock::now();
                 if (recording)
-                    std::fprintf(stderr, "\rrecording: %s", summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
+                    std::fprintf(stderr, recorder ? "\rrecording: %s" : "\r%s",
+                                 summary_line(monitor.summary(client.stats(), client.rate_hz())).c_str());
                 else
                     std::fprintf(stderr, "\rwaiting for the trigger's start");
             }
@@ -119,10 +122,10 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
     if (options.on_end) options.on_end();
     client.stop();
     if (!companion_error && count == 0 && !client.failure().empty())
-        throw Error("record: cannot reach the feed " + client.failure());
+        throw Error(options.command + ": cannot reach the feed " + client.failure());
     if (companion_error) {
         try {
-            recorder.close();
+            if (recorder) recorder->close();
         } catch (const Error&) {
             // The first error is the one to report.
         }
@@ -135,11 +138,11 @@ FeedRecordSummary record_feed(const FeedRecordOptions& options) {
         if (!f) break;
         take(*f);
     }
-    recorder.close();
+    if (recorder) recorder->close();
     if (options.progress) std::fprintf(stderr, "\n");
     FeedRecordSummary s;
     s.feed = monitor.summary(client.stats(), client.rate_hz());
-    s.file = recorder.stats();
+    if (recorder) s.file = recorder->stats();
     s.first_receive_s = first_receive_s;
     s.first_frame_time_s = first_frame_time.time_s();
     s.started = recording;

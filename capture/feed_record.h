@@ -1,7 +1,8 @@
 #pragma once
-// The recording session behind `mofrag record`: a ViconClient feeding a Recorder (C3D) and,
-// optionally, a raw session log, until a frame count, a time limit, an idle spell, the end
-// of the feed or SIGINT / SIGTERM. Also the conversion of a session log back to C3D.
+// The recording session behind `mofrag record` (and, recording nothing, `mofrag monitor`): a
+// ViconClient feeding a Recorder (C3D) and, optionally, a raw session log, until a frame
+// count, a time limit, an idle spell, the end of the feed or SIGINT / SIGTERM. Also the
+// conversion of a session log back to C3D.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -14,19 +15,21 @@
 #include "capture/session_log.h"
 #include "capture/vicon_client.h"
 #include "capture/vicon_server.h"
+#include "core/take_command.h"
 
 namespace mofrag::capture {
 
 /// What to record and when to stop.
 struct FeedRecordOptions {
     ClientOptions client;              ///< where from (session_log and log are set here)
-    std::filesystem::path out;         ///< C3D file to write
+    std::filesystem::path out;         ///< C3D file to write; empty: none (the feed is only watched)
     std::filesystem::path raw;         ///< raw session log (.mfl); empty: none
     std::string feed;                  ///< feed address written into the raw log's header
     std::int64_t frames = 0;           ///< stop after this many frames (0: no limit)
     double seconds = 0;                ///< stop after this long, s (0: no limit)
     double idle_s = 0;                 ///< stop when no frame came for this long, s (0: never)
     bool progress = false;             ///< a live status line on stderr
+    std::string command = "record";    ///< the subcommand, in the one-line error of a feed never reached
     /// Called on the recording thread when the first frame is taken, before it is written,
     /// with its receive time (s, on client.clock): where a companion recording (a reference
     /// video on the same clock) starts. An exception from it ends the recording and is
@@ -36,12 +39,12 @@ struct FeedRecordOptions {
     /// met), before the frames still queued are written: where a companion recording stops.
     std::function<void()> on_end;
     /// Polled on the recording thread once a loop (each frame received, each next() timeout),
-    /// never blocking: commands from a pedal. "start" (or "toggle" while waiting) begins the
-    /// take at the next frame, "stop" (or "toggle" while recording) ends it like a stop
-    /// condition, "mark" puts a C3D event "Mark" at the newest frame written (Recorder::mark).
-    /// Anything else is ignored. Empty: no commands.
-    std::function<std::vector<std::string>()> commands;
-    /// Frames are not recorded until a "start" or "toggle" command (they are received and
+    /// never blocking: commands from a pedal (hardware::trigger_commands). start (or toggle
+    /// while waiting) begins the take at the next frame, stop (or toggle while recording) ends
+    /// it like a stop condition (recording_after), mark puts a C3D event "Mark" at the newest
+    /// frame written (Recorder::mark). Anything else is ignored. Empty: no commands.
+    std::function<std::vector<TakeCommand>()> commands;
+    /// Frames are not recorded until a start or toggle command (they are received and
     /// dropped); `frames` and `seconds` then count from the take's first frame.
     bool wait_for_start = false;
     bool valid(std::string* why) const;
@@ -59,8 +62,8 @@ struct FeedRecordSummary {
     /// frame came.
     std::optional<double> first_frame_time_s;
     bool started = true;               ///< false: wait_for_start and no start came
-    bool stopped_by_command = false;   ///< a "stop" or "toggle" command ended the take
-    std::int64_t marks = 0;            ///< "mark" commands written as C3D events
+    bool stopped_by_command = false;   ///< a stop or toggle command ended the take
+    std::int64_t marks = 0;            ///< mark commands written as C3D events
     /// Frames received but never recorded because the recording fell behind and the client's
     /// queue (client.queue_frames) was full: the oldest queued were dropped
     /// (ClientStats::queue_overflows). They are in the C3D as gap frames (occluded).

@@ -20,10 +20,12 @@
 #include <string_view>
 #include <vector>
 
+#include "core/take_command.h"
+
 namespace mofrag::hardware {
 
-/// What a button does in a session or a recording.
-enum class TriggerAction { toggle, start, stop, next, retake, skip, mark };
+/// What a button does in a session or a recording: a take command (core/take_command.h).
+using TriggerAction = TakeCommand;
 
 /// "toggle", "start", "stop", "next", "retake", "skip", "mark".
 std::string_view action_name(TriggerAction a);

@@ -186,4 +186,13 @@ std::shared_ptr<UsbTrigger> open_trigger(const std::string& spec_text) {
     return std::make_shared<UsbTrigger>(spec, spec.map_path.empty() ? default_pedal_map() : read_button_map(spec.map_path));
 }
 
+std::function<std::vector<TakeCommand>()> trigger_commands(std::shared_ptr<UsbTrigger> trigger,
+                                                          std::function<void(const std::string&)> note) {
+    return [trigger = std::move(trigger), note = std::move(note)] {
+        for (const std::string& m : trigger->messages())
+            if (note) note(m);
+        return trigger->poll();
+    };
+}
+
 }  // namespace mofrag::hardware

@@ -4,6 +4,7 @@
 // after. Unplugging does not end anything: the reader says so, waits for the device and
 // carries on when it is back.
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -42,5 +43,10 @@ private:
 /// Opens the pedal or button box `spec_text` (VID:PID[:MAP.json], parse_trigger_spec) with its
 /// map, else default_pedal_map(); throws (one line naming the device and the reason) without it.
 std::shared_ptr<UsbTrigger> open_trigger(const std::string& spec_text);
+
+/// The commands of a pedal, polled (never blocking) by `record`, `view --feed` and `session`:
+/// its presses since the last call, in order; its notes ("unplugged", "back") go to `note`.
+std::function<std::vector<TakeCommand>()> trigger_commands(std::shared_ptr<UsbTrigger> trigger,
+                                                          std::function<void(const std::string&)> note);
 
 }  // namespace mofrag::hardware

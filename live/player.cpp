@@ -123,11 +123,9 @@ std::string Player::output_failure() const {
 
 void Player::poll_commands() {
     if (!options_.commands) return;
-    for (const std::string& c : options_.commands()) {
-        if (c == "toggle") record_.request(!record_.recording());
-        else if (c == "start") record_.request(true);
-        else if (c == "stop") record_.request(false);
-        else if (c == "mark") record_.request_mark();
+    for (const TakeCommand c : options_.commands()) {
+        if (const std::optional<bool> on = recording_after(c, record_.recording())) record_.request(*on);
+        else if (c == TakeCommand::mark) record_.request_mark();
     }
 }
 

@@ -15,6 +15,7 @@
 
 #include "core/clock.h"
 #include "core/take.h"
+#include "core/take_command.h"
 #include "core/view_state.h"
 #include "live/engine.h"
 #include "live/sinks.h"
@@ -51,9 +52,10 @@ struct PlayerOptions {
     std::optional<std::filesystem::path> record_path;  ///< record here instead of record_dir
     bool loop = true;                  ///< takes: start again at the end
     std::string source;                ///< one line for the panels ("take.c3d", "feed host:801")
-    /// Polled on the player's thread between frames (never blocking): commands from a pedal,
-    /// "toggle" / "start" / "stop" the recording, "mark" (a C3D event in the recording).
-    std::function<std::vector<std::string>()> commands;
+    /// Polled on the player's thread between frames (never blocking): commands from a pedal
+    /// (hardware::trigger_commands): toggle / start / stop the recording (recording_after),
+    /// mark (a C3D event in the recording); the others are ignored.
+    std::function<std::vector<TakeCommand>()> commands;
     /// Told when a recording starts and stops (the reference video beside it).
     RecordHooks record_hooks;
     /// The clock frames are stamped on (not owned; outlives the player); null: the player's

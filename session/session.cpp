@@ -16,6 +16,7 @@
 
 #include "align/label.h"
 #include "capture/audio_capture.h"
+#include "capture/feed_record.h"
 #include "capture/first_frame_time.h"
 #include "capture/recorder.h"
 #include "capture/vicon_client.h"
@@ -802,15 +803,15 @@ std::vector<TakeRecord> recover_takes(const fs::path& dir, State& state, std::ve
     return unlabelled;
 }
 
-// The session's command for a pedal's button.
-std::string trigger_command(hardware::TriggerAction a) {
-    switch (a) {
-        case hardware::TriggerAction::toggle: return "";
-        case hardware::TriggerAction::next: return "n";
-        case hardware::TriggerAction::retake: return "r";
-        case hardware::TriggerAction::skip: return "s";
-        default: return std::string(hardware::action_name(a));  // start, stop, mark
-    }
+// The take command of a command line: the session's keys (Enter toggles, n, r, s, m) or a
+// command's own name (what a pedal's presses arrive as); std::nullopt for the others (a, q).
+std::optional<TakeCommand> take_command_of(const std::string& c) {
+    if (c.empty()) return TakeCommand::toggle;
+    if (c == "n") return TakeCommand::next;
+    if (c == "r") return TakeCommand::retake;
+    if (c == "s") return TakeCommand::skip;
+    if (c == "m") return TakeCommand::mark;
+    return hardware::action_from_name(c);
 }
 
 }  // namespace
@@ -851,6 +852,9 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
         if (o.ui) o.ui(line);
         remember(line);
     };
+    // The pedal's presses, as `record` and `view --feed` take them; its notes go to the screen.
+    const std::function<std::vector<TakeCommand>()> pedal =
+        trigger ? hardware::trigger_commands(trigger, ui) : std::function<std::vector<TakeCommand>()>{};
     auto warn = [&](const std::string& line) {
         std::lock_guard lock(ui_mutex);
         if (o.warn)
@@ -1247,10 +1251,8 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     while (!quit && (cur >= 0 || !o.end_of_input_quits)) {
         if (o.external_commands)
             for (auto& c : o.external_commands()) external.push_back(std::move(c));
-        if (trigger) {
-            for (const auto& m : trigger->messages()) ui(m);
-            for (hardware::TriggerAction a : trigger->poll()) external.push_back(trigger_command(a));
-        }
+        if (pedal)
+            for (TakeCommand c : pedal()) external.emplace_back(hardware::action_name(c));
         if (o.panel)
             for (auto& c : o.panel->take()) external.push_back(std::move(c));
         if (o.monitor && clock.now_s() - panel_t >= 0.1) {
@@ -1300,31 +1302,27 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
             continue;
         }
         const std::string& c = *cmd;
-        if (c == "start" || c == "stop") {
-            if (recording == (c == "stop")) {
+        const std::optional<TakeCommand> tc = take_command_of(c);
+        if (const std::optional<bool> on = tc ? recording_after(*tc, recording) : std::nullopt) {
+            if (*on != recording) {
                 if (recording) stop_take();
                 else start_take(clock.now_s());
             }
-        } else if (c == "mark" || c == "m") {
+        } else if (tc == TakeCommand::mark) {
             if (recording) {
                 marks.push_back(clock.now_s());
                 ui("  mark " + std::to_string(marks.size()));
             } else {
                 ui("  mark: no take is being recorded");
             }
-        } else if (c.empty()) {
-            if (recording)
-                stop_take();
-            else
-                start_take(clock.now_s());
-        } else if (c == "r") {
+        } else if (tc == TakeCommand::retake) {
             if (recording) stop_take();
             start_take(clock.now_s());
-        } else if (c == "s") {
+        } else if (tc == TakeCommand::skip) {
             if (recording) stop_take();
             state.prompts[static_cast<size_t>(cur)].status = "skipped";
             move_on(cur + 1);
-        } else if (c == "n") {
+        } else if (tc == TakeCommand::next) {
             if (recording) stop_take();
             const int here = cur;
             cur = first_pending(state, here + 1);
@@ -1359,6 +1357,9 @@ SessionSummary run_session(const SessionOptions& o, std::istream& input) {
     count();
     finish_labelling();
     feed.stop();
+    // Frames the live path could not keep up with are gaps in the takes: never silently.
+    sum.frames_lost = static_cast<std::int64_t>(feed.stats().queue_overflows);
+    if (sum.frames_lost > 0) warn(capture::lost_frames_warning(sum.frames_lost, capture::ClientOptions{}.queue_frames));
     return sum;
 }
 
@@ -1377,6 +1378,7 @@ std::string summary_json(const SessionSummary& s) {
     j["flagged"] = s.flagged;
     j["added"] = s.added;
     j["audio_short"] = s.audio_short;
+    j["frames_lost"] = s.frames_lost;
     j["recovered"] = s.recovered;
     j["takes"] = json::array();
     for (const auto& t : s.takes)

@@ -179,6 +179,9 @@ struct SessionSummary {
     int flagged = 0;                  ///< of those, flagged as not matching their prompt
     int added = 0;                    ///< takes added to the `add_to` corpus
     int audio_short = 0;              ///< takes written in this run whose sound ran out early
+    /// Feed frames dropped unprocessed because the live path fell behind and the client's
+    /// queue was full (capture::ClientStats::queue_overflows); a warning line says so.
+    std::int64_t frames_lost = 0;
     /// Takes of a killed earlier run found on resume: cut short mid-take (kept, marked
     /// partial) or written but not yet in session.json.
     std::vector<std::string> recovered;

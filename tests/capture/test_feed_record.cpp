@@ -49,7 +49,7 @@ FeedRecordSummary record_served(const std::string& tag, int queue_frames, double
     o.idle_s = 0.5;
     o.commands = [slow_s] {
         if (slow_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(slow_s));
-        return std::vector<std::string>{};
+        return std::vector<TakeCommand>{};
     };
     FeedRecordSummary s = record_feed(o);
     server.stop();

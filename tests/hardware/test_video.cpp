@@ -497,15 +497,14 @@ TEST(TriggerRecord, PedalReportsStartMarkAndStopTheTakeAndItsVideo) {
     o.raw = dir / "take.mfl";
     o.feed = server.feed();
     o.wait_for_start = true;
-    o.commands = [&]() -> std::vector<std::string> {
+    o.commands = [&]() -> std::vector<TakeCommand> {
         const int k = polls++;
         const auto it = reports.find(k);
         if (it == reports.end()) return {};
         std::vector<ButtonEvent> events;
         EXPECT_TRUE(decoder.feed(it->second, &events));
-        std::vector<std::string> out;
-        for (TriggerAction a : actions_for(map, events)) out.emplace_back(action_name(a));
-        given.insert(given.end(), out.begin(), out.end());
+        std::vector<TakeCommand> out = actions_for(map, events);
+        for (TriggerAction a : out) given.emplace_back(action_name(a));
         return out;
     };
     o.on_first_frame = [&](double) {

@@ -136,12 +136,12 @@ TEST(LivePlayer, PedalCommandsRecordAndMarkTheFeed) {
     live::PlayerOptions po;
     po.record_path = dir / "pedal.c3d";
     std::atomic<int> polls{0};
-    po.commands = [&polls]() -> std::vector<std::string> {
+    po.commands = [&polls]() -> std::vector<TakeCommand> {
         const int k = polls.fetch_add(1);
-        if (k == 10) return {"start"};
-        if (k == 70) return {"mark"};
-        if (k == 130) return {"mark"};
-        if (k == 190) return {"stop"};
+        if (k == 10) return {TakeCommand::start};
+        if (k == 70) return {TakeCommand::mark};
+        if (k == 130) return {TakeCommand::mark};
+        if (k == 190) return {TakeCommand::stop};
         return {};
     };
     live::Player player("127.0.0.1", server.port(), po, [](std::shared_ptr<const ViewState>) {});
