@@ -16,11 +16,13 @@
 #include "hardware/trigger.h"
 #include "live/faces.h"
 #include "live/player.h"
+#include "live/puppet.h"
 #include "live/sources.h"
 #include "replay/json_file.h"
 #include "replay/video_table.h"
 #include "replay/wav.h"
 #include "session/session.h"
+#include "stream/outputs.h"
 #include "viewer/audio_player.h"
 #include "viewer/viewer.h"
 
@@ -38,6 +40,8 @@ struct ViewArgs {
     bool no_video = false, start_paused = false;
     bool keep_open = false;
     SessionArgs session;  ///< --session DIR: a recording session on the feed, with its panel
+    stream::OutputOptions out;  ///< --live-link / --osc: the feed solved onto --rig and sent on
+    bool puppet() const { return !out.live_link.empty() || !out.osc.empty(); }
 };
 
 viewer::ViewerOptions viewer_options(const ViewArgs& a) {
@@ -88,10 +92,14 @@ void print_summary(const ViewArgs& a, const viewer::ViewerSummary& s, const live
     const live::LatencySummary lat = p.publish_latency();
     // A recording that failed part-way kept what it wrote; say so, never silently.
     if (!p.record_error().empty()) std::fprintf(stderr, "mofrag: view: recording stopped: %s\n", p.record_error().c_str());
+    if (p.frames_lost() > 0)
+        std::fprintf(stderr, "mofrag: view: warning: %lld frames lost: the live path fell behind the feed (its queue was full)\n",
+                     static_cast<long long>(p.frames_lost()));
     if (a.json) {
         nlohmann::json j{{"ui_frames", s.ui_frames}, {"states_seen", s.states_seen}, {"seconds", s.seconds},
                          {"ui_fps", s.ui_fps}, {"state_fps", s.state_fps}, {"gl_renderer", s.gl_renderer},
-                         {"frames_processed", p.frames_processed()}, {"latency_mean_ms", lat.mean_ms},
+                         {"frames_processed", p.frames_processed()}, {"frames_lost", p.frames_lost()},
+                         {"latency_mean_ms", lat.mean_ms},
                          {"latency_p50_ms", lat.p50_ms}, {"latency_p99_ms", lat.p99_ms},
                          {"build_ms", p.mean_build_ms()}, {"screenshot", s.screenshot_written ? a.screenshot : ""},
                          {"recorded", p.recorded_path()}, {"record_error", p.record_error()}, {"width", s.width}, {"height", s.height},
@@ -106,6 +114,7 @@ void print_summary(const ViewArgs& a, const viewer::ViewerSummary& s, const live
                 "mean, %.2f p99\n",
                 static_cast<long long>(s.ui_frames), s.seconds, s.ui_fps, s.gl_renderer.c_str(),
                 static_cast<long long>(p.frames_processed()), lat.mean_ms, lat.p99_ms);
+    if (p.frames_lost() > 0) std::printf("view: %lld frames lost to a full queue\n", static_cast<long long>(p.frames_lost()));
     if (s.screenshot_written) std::printf("screenshot: %s\n", a.screenshot.c_str());
     if (!p.recorded_path().empty()) std::printf("recorded: %s\n", p.recorded_path().c_str());
 }
@@ -220,11 +229,19 @@ int run_view(const ViewArgs& a) {
     if (!a.feed.empty() && (!a.video_table.empty() || a.seek_frame != ViewArgs::kNoSeek || a.start_paused))
         throw UsageError("--video-table, --seek-frame and --start-paused need a take, not --feed");
     viewer::ViewerOptions vo = viewer_options(a);
+    if (a.puppet() && (!a.session.corpus.empty() || !a.session.prompts.empty()))
+        throw UsageError("--live-link and --osc do not go with --session");
     if (!a.session.corpus.empty() || !a.session.prompts.empty()) {
         if (a.feed.empty()) throw UsageError("--session needs --feed HOST[:PORT] (a session records a live feed)");
         if (a.session.corpus.empty() || a.session.prompts.empty()) throw UsageError("--session DIR needs --prompts FILE, and --prompts needs --session");
         if (!a.record.empty()) throw UsageError("--record does not go with --session (the session writes the takes)");
         return run_view_session(a, vo);
+    }
+    if (a.puppet()) {
+        if (a.feed.empty())
+            throw UsageError("--live-link and --osc need --feed HOST[:PORT] (a live feed drives the character)");
+        if (a.binding.empty() || a.rig == "procedural" || a.rig == "none")
+            throw UsageError("--live-link and --osc need --binding BINDING.json and --rig DIR (the rig the binding is on)");
     }
     if (!a.session.trigger.empty() && a.feed.empty())
         throw UsageError("--trigger needs --feed HOST[:PORT] (a pedal starts and stops recordings of a live feed)");
@@ -276,12 +293,20 @@ int run_view(const ViewArgs& a) {
         // A pedal fails at once, before the window opens; its buttons record and mark.
         if (!a.session.trigger.empty()) {
             const std::shared_ptr<hardware::UsbTrigger> trigger = hardware::open_trigger(a.session.trigger);
-            po.commands = [trigger] {
-                for (const auto& m : trigger->messages()) std::fprintf(stderr, "mofrag: view: %s\n", m.c_str());
-                std::vector<std::string> out;
-                for (hardware::TriggerAction act : trigger->poll()) out.emplace_back(hardware::action_name(act));
-                return out;
-            };
+            po.commands = hardware::trigger_commands(trigger, [](const std::string& m) { std::fprintf(stderr, "mofrag: view: %s\n", m.c_str()); });
+        }
+        // The character: the feed's frames solved onto the rig and sent every frame, from the
+        // engine the window shows (its face is the binding's).
+        std::vector<std::unique_ptr<stream::FaceOutput>> outputs;
+        std::unique_ptr<live::SolveSink> puppet;
+        if (a.puppet()) {
+            outputs = stream::open_outputs(a.out);
+            std::vector<stream::FaceOutput*> to;
+            for (const auto& o : outputs) to.push_back(o.get());
+            const live::PuppetRig rig = live::load_puppet_rig(a.binding, a.rig, solve::SolverOptions{});
+            po.face = rig.face;
+            puppet = live::puppet_sink(rig, std::move(to));
+            po.sinks.push_back(puppet.get());
         }
         vo.title = "mofrag view - feed " + a.feed;
         vo.first_state_timeout_s = 30;
@@ -299,7 +324,18 @@ int run_view(const ViewArgs& a) {
         const viewer::ViewerSummary s = v.run(&player);
         player.stop();
         if (!player.feed_failure().empty()) throw Error("view: cannot reach the feed " + player.feed_failure());
+        if (!player.output_failure().empty()) throw Error("view: " + player.output_failure());
         nlohmann::json extra = nlohmann::json::object();
+        if (puppet) {
+            extra["solve"] = {{"frames", puppet->frames()}, {"invalid_frames", puppet->invalid_frames()},
+                              {"mean_solve_us", puppet->mean_solve_us()}, {"max_solve_us", puppet->max_solve_us()}};
+            extra["outputs"] = nlohmann::json::array();
+            for (const auto& o : outputs) {
+                const auto st = o->stats();
+                extra["outputs"].push_back({{"output", o->describe()}, {"frames", st.frames}, {"datagrams", st.datagrams},
+                                            {"bytes", st.bytes}, {"errors", st.errors}});
+            }
+        }
         if (video) extra["videos"] = videos;
         if (live_video)
             extra["reference_video"] = {{"live", video->info().source},
@@ -309,6 +345,11 @@ int run_view(const ViewArgs& a) {
                                         {"image", {s.reference_video.x, s.reference_video.y, s.reference_video.width,
                                                    s.reference_video.height}}};
         print_summary(a, s, player, extra);
+        if (!a.json)
+            for (const auto& o : outputs)
+                std::printf("%s: %lld frames solved and sent, %lld datagrams, %lld send errors\n", o->describe().c_str(),
+                            static_cast<long long>(o->stats().frames), static_cast<long long>(o->stats().datagrams),
+                            static_cast<long long>(o->stats().errors));
         if (!a.json)
             for (const auto& j : videos)
                 if (j["frames_written"].get<std::int64_t>() > 0)
@@ -386,6 +427,10 @@ void add_view_command(CLI::App& app, Run& run) {
     sub->add_flag("--no-video", a->no_video, "Do not show the reference video panel");
     sub->add_option("--seek-frame", a->seek_frame, "Start at this take frame number (as stored in the file)");
     sub->add_flag("--start-paused", a->start_paused, "Start paused (on the first frame, or on --seek-frame)");
+    sub->add_option("--live-link", a->out.live_link,
+                    "With --feed, --binding and --rig DIR: send the solved ARKit weights as Live Link Face packets to HOST:PORT");
+    sub->add_option("--osc", a->out.osc, "With --feed, --binding and --rig DIR: send the solved weights as OSC to HOST:PORT");
+    sub->add_option("--subject", a->out.subject, "Live Link subject name")->capture_default_str();
     sub->add_flag("--json", a->json, "Print the summary as JSON");
     add_session_options(sub, a->session, "--session", false, "--capture-device");
     sub->callback([&run, a] { run = [a] { return run_view(*a); }; });

@@ -15,6 +15,7 @@
 
 #include "core/clock.h"
 #include "core/take.h"
+#include "core/take_command.h"
 #include "core/view_state.h"
 #include "live/engine.h"
 #include "live/sinks.h"
@@ -51,9 +52,10 @@ struct PlayerOptions {
     std::optional<std::filesystem::path> record_path;  ///< record here instead of record_dir
     bool loop = true;                  ///< takes: start again at the end
     std::string source;                ///< one line for the panels ("take.c3d", "feed host:801")
-    /// Polled on the player's thread between frames (never blocking): commands from a pedal,
-    /// "toggle" / "start" / "stop" the recording, "mark" (a C3D event in the recording).
-    std::function<std::vector<std::string>()> commands;
+    /// Polled on the player's thread between frames (never blocking): commands from a pedal
+    /// (hardware::trigger_commands): toggle / start / stop the recording (recording_after),
+    /// mark (a C3D event in the recording); the others are ignored.
+    std::function<std::vector<TakeCommand>()> commands;
     /// Told when a recording starts and stops (the reference video beside it).
     RecordHooks record_hooks;
     /// The clock frames are stamped on (not owned; outlives the player); null: the player's
@@ -63,6 +65,10 @@ struct PlayerOptions {
     /// feed_failure() then says why and on_feed_failure is called on the player's thread.
     double feed_timeout_s = 0;
     std::function<void(const std::string&)> on_feed_failure;
+    /// More sinks on the engine (not owned; outlive the player), after the recorder and
+    /// before the view: the solver and its network outputs. A feed whose face is markers
+    /// only, or a sink whose begin() throws, ends the run: output_failure() says why.
+    std::vector<Sink*> sinks;
 };
 
 class Player final : public ViewController {
@@ -91,6 +97,9 @@ public:
     std::string recorded_path() const { return record_.path(); }
     std::string record_error() const { return record_.error(); }
     std::int64_t frames_processed() const { return processed_.load(); }
+    /// A feed, after stop(): frames received but dropped unprocessed because the engine fell
+    /// behind and the client's queue was full (ClientStats::queue_overflows).
+    std::int64_t frames_lost() const { return frames_lost_.load(); }
     /// True once the engine (and its face) is built and frames are going through it.
     bool ready() const { return ready_.load(); }
     /// True once a frame received after ready() has gone through the engine: the frames
@@ -104,6 +113,8 @@ public:
     std::string face_note() const;
     /// Why the feed could not be reached ("HOST:PORT: connection refused"), "" if it was.
     std::string feed_failure() const;
+    /// Why PlayerOptions::sinks could not run on the feed, "" if they did.
+    std::string output_failure() const;
 
 private:
     void run_take();
@@ -132,11 +143,12 @@ private:
     std::atomic<double> speed_{1.0};
     std::atomic<std::int64_t> seek_to_{-1};
     std::atomic<int> step_{0};
-    std::atomic<std::int64_t> processed_{0};
+    std::atomic<std::int64_t> processed_{0}, frames_lost_{0};
     std::thread thread_;
     mutable std::mutex mutex_;  // face_note_, report_
     std::string face_note_;
     std::string feed_failure_;
+    std::string output_failure_;
 };
 
 }  // namespace mofrag::live
