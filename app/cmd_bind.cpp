@@ -8,6 +8,7 @@
 #include "capture/recorder.h"
 #include "bind/bind.h"
 #include "core/error.h"
+#include "replay/frame_range.h"
 #include "replay/obj.h"
 #include "replay/take_io.h"
 
@@ -17,14 +18,14 @@ namespace {
 
 struct BindArgs {
     std::string mesh, markers, landmarks, up_axis = "auto", units = "auto", out, preview, jig;
-    long long neutral_frame = -1;
+    std::optional<long long> neutral_frame;
+    std::string frames;
     double flag_mm = 3;
     bool json = false;
 };
 
 int run_bind(const BindArgs& a) {
     bind::BindOptions o;
-    if (a.neutral_frame >= 0) o.neutral_frame = a.neutral_frame;
     if (a.up_axis == "x" || a.up_axis == "y" || a.up_axis == "z") o.up_axis = a.up_axis[0];
     else if (a.up_axis != "auto") throw UsageError("--up-axis must be auto, x, y or z, not '" + a.up_axis + "'");
     if (a.units == "mm") o.mesh_units_mm = 1;
@@ -55,14 +56,19 @@ int run_bind(const BindArgs& a) {
     if (!a.preview.empty()) capture::check_output_writable(a.preview);
     std::fprintf(stderr, "bind: reading %s and %s\n", a.mesh.c_str(), a.markers.c_str());
     const Mesh mesh = replay::read_obj(a.mesh);
-    const Take take = replay::read_take(a.markers);
-    const bind::BindResult r = bind::bind_take(mesh, a.mesh, take, a.markers, o,
+    const Take whole = replay::read_take(a.markers);
+    const Take take = a.frames.empty() ? whole : replay::cut_take(whole, replay::parse_frame_range(a.frames));
+    // --neutral-frame is a frame number; bind works on rows of the (cut) take.
+    if (a.neutral_frame) o.neutral_frame = replay::frame_row(take, *a.neutral_frame, "--neutral-frame");
+    const std::int64_t cut_rows = take.first_frame - whole.first_frame;
+    bind::BindResult r = bind::bind_take(mesh, a.mesh, take, a.markers, o,
                                                [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); });
     if (!a.preview.empty()) {
         Mesh mm = mesh;
         mm.V *= r.binding.mesh_units_mm;
         bind::write_preview(a.preview, mm, r);
     }
+    r.binding.neutral_frame += cut_rows;  // the binding file keeps the row of the take file
     bind::write_binding(a.out, r.binding);
     const bind::Binding& b = r.binding;
     if (a.json) {
@@ -75,7 +81,7 @@ int run_bind(const BindArgs& a) {
         nlohmann::json j{{"out", a.out},
                          {"mesh_units_mm", b.mesh_units_mm},
                          {"up_axis", std::string(1, b.up_axis)},
-                         {"neutral_frame", b.neutral_frame},
+                         {"neutral_frame", replay::frame_number(whole, b.neutral_frame)},
                          {"scale", b.take_to_mesh.scale},
                          {"markers", markers},
                          {"jig", jig},
@@ -129,7 +135,8 @@ void add_bind_command(CLI::App& app, Run& run) {
     auto a = std::make_shared<BindArgs>();
     sub->add_option("--mesh", a->mesh, "M.obj: the face mesh (any units, any up axis)")->required();
     sub->add_option("--markers", a->markers, "TAKE.c3d or .trc with the actor's markers")->required();
-    sub->add_option("--neutral-frame", a->neutral_frame, "take frame (0-based) of the neutral face (default: chosen)");
+    sub->add_option("--neutral-frame", a->neutral_frame, "frame number (as the take stores it) of the neutral face (default: chosen)");
+    sub->add_option("--frames", a->frames, "A:B: bind on frames A..B only (inclusive frame numbers; A: or :B open)");
     sub->add_option("--landmarks", a->landmarks, "L.json {\"MARKER\": VERTEX, …} to fix the initial guess");
     sub->add_option("--up-axis", a->up_axis, "the mesh's up axis: auto, x, y or z")->capture_default_str();
     sub->add_option("--units", a->units, "the mesh's units: auto, mm, cm or m")->capture_default_str();

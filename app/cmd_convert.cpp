@@ -4,6 +4,7 @@
 
 #include "app/commands.h"
 #include "core/error.h"
+#include "replay/frame_range.h"
 #include "replay/output_lock.h"
 #include "replay/take_io.h"
 
@@ -12,7 +13,7 @@ namespace mofrag::app {
 namespace {
 
 struct ConvertArgs {
-    std::string in, out;
+    std::string in, out, frames;
     bool strict = false;
     bool json = false;
 };
@@ -21,7 +22,7 @@ int run_convert(const ConvertArgs& a) {
     if (a.in == a.out) throw UsageError("convert: input and output are the same file");
     replay::C3dReadOptions o;
     o.strict = a.strict;
-    const Take take = replay::read_take(a.in, o);
+    const Take take = replay::cut_take(replay::read_take(a.in, o), a.frames.empty() ? replay::FrameRange{} : replay::parse_frame_range(a.frames));
     // Never over a take another mofrag process is still writing (a recording in progress).
     const replay::OutputLock lock = replay::OutputLock::acquire(a.out, "take");
     replay::write_take(a.out, take);
@@ -47,6 +48,7 @@ void add_convert_command(CLI::App& app, Run& run) {
     auto* sub = app.add_subcommand("convert", "Convert between C3D and TRC (or normalise a C3D)");
     sub->add_option("in", args->in, "input take (.c3d, .trc)")->required();
     sub->add_option("out", args->out, "output take (.c3d, .trc); C3D is written as Intel float")->required();
+    sub->add_option("--frames", args->frames, "A:B: only frames A..B (inclusive frame numbers as stored; A: or :B open)");
     sub->add_flag("--strict", args->strict, "reject badly formatted input instead of reading what is readable");
     sub->add_flag("--json", args->json, "print the summary as one JSON object");
     sub->callback([&run, args] { run = [args]() -> int { return run_convert(*args); }; });

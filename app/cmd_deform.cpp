@@ -13,8 +13,8 @@ namespace mofrag::app {
 namespace {
 
 struct DeformArgs {
-    std::string mesh, layout, binding, markers, method = "bids", retarget, out, surface_out, surface_frames, units = "mesh";
-    long long neutral_frame = 0;
+    std::string mesh, layout, binding, markers, method = "bids", retarget, out, surface_out, surface_frames, units = "mesh", frames;
+    std::optional<long long> neutral_frame;
     int threads = 0;
     bool no_unfold = false, unfold = false;
     bool with_head = false;
@@ -33,7 +33,7 @@ std::vector<std::int64_t> parse_frames(const std::string& s) {
             if (used != item.size() || k < 0) throw std::invalid_argument(item);
             out.push_back(k);
         } catch (const std::exception&) {
-            throw UsageError("--surface-frames: '" + item + "' is not a frame index");
+            throw UsageError("--surface-frames: '" + item + "' is not a frame number");
         }
     }
     return out;
@@ -53,6 +53,7 @@ int run_deform(const DeformArgs& a) {
     job.markers = a.markers;
     job.method = *method;
     job.neutral_frame = a.neutral_frame;
+    if (!a.frames.empty()) job.frames = replay::parse_frame_range(a.frames);
     if (!a.retarget.empty()) job.retarget = a.retarget;
     job.out = a.out;
     if (!a.surface_out.empty()) job.surface_out = a.surface_out;
@@ -76,7 +77,7 @@ int run_deform(const DeformArgs& a) {
                             {"vertices", s.vertices},
                             {"markers", s.markers},
                             {"control_triangles", s.control_triangles},
-                            {"neutral_frame", a.neutral_frame},
+                            {"neutral_frame", s.neutral_frame},
                             {"retargeted", s.retargeted},
                             {"binding", a.binding},
                             {"held_samples", s.held_samples},
@@ -108,12 +109,14 @@ void add_deform_command(CLI::App& app, Run& run) {
                     "BINDING.json from `mofrag bind` (instead of --mesh/--layout: the take in capture space)");
     sub->add_option("--markers", a->markers, "TAKE.c3d (or .trc) with the layout's markers")->required();
     sub->add_option("--method", a->method, "bids | rbf | linear (default bids)");
-    sub->add_option("--neutral-frame", a->neutral_frame, "take frame (0 = first) whose markers match the mesh at rest");
+    sub->add_option("--neutral-frame", a->neutral_frame,
+                    "frame number (as the take stores it) whose markers match the mesh at rest (default: the first)");
+    sub->add_option("--frames", a->frames, "A:B: deform only frames A..B (inclusive frame numbers; A: or :B open)");
     sub->add_option("--retarget", a->retarget,
                     "TARGET_POINTS.json {\"points\":[{\"name\":…,\"position\":[x,y,z]} or {\"name\":…,\"vertex\":i}]}");
     sub->add_option("--out", a->out, "OUT.pc2 point cache, or OUT_DIR/ for one OBJ per frame")->required();
     sub->add_option("--surface-out", a->surface_out, "also write the control surface (Bézier nets) as JSON");
-    sub->add_option("--surface-frames", a->surface_frames, "frames K,L,… (0-based) to add to --surface-out");
+    sub->add_option("--surface-frames", a->surface_frames, "frame numbers K,L,… to add to --surface-out");
     sub->add_option("--threads", a->threads, "threads for reconstruction (0 = all)");
     sub->add_option("--units", a->units,
                     "mm | cm | m | mesh: units of OUT.pc2 (default mesh: the OBJ's own, from --binding; mm without one)");

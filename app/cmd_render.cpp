@@ -7,6 +7,7 @@
 #include "app/commands.h"
 #include "core/error.h"
 #include "live/tracks.h"
+#include "replay/frame_range.h"
 #include "replay/json_file.h"
 #include "replay/video_table.h"
 #include "viewer/video.h"
@@ -17,7 +18,7 @@ namespace {
 
 struct RenderArgs {
     std::string input, out, side, audio, rig = "procedural", mesh, layout, binding, method = "bids", size = "1280x720";
-    std::string up_axis = "auto", camera = "front";
+    std::string up_axis = "auto", camera = "front", frames;
     std::string video_table;            // --side-by-side-video's value ("" = beside the input)
     CLI::Option* side_video = nullptr;  // given at all?
     double fps = 30, rate = 0;
@@ -69,6 +70,7 @@ int run_render(const RenderArgs& a) {
     if (!a.binding.empty()) r.binding = a.binding;
     if (!a.audio.empty()) r.audio = a.audio;
     r.pc2_rate_hz = a.rate;
+    if (!a.frames.empty()) r.frames = replay::parse_frame_range(a.frames);
     r.engine.method = *method;
     live::RenderInputs in = live::prepare_render(r);
     if (!in.note.empty()) std::fprintf(stderr, "mofrag: render: markers only (%s)\n", in.note.c_str());
@@ -110,6 +112,7 @@ void add_render_command(CLI::App& app, Run& run) {
     sub->add_option("--rate", a->rate,
                     "Frames per second of a .pc2 input (default: its frames spread over the audio, else 60)");
     sub->add_option("--size", a->size, "WIDTHxHEIGHT (even)")->capture_default_str();
+    sub->add_option("--frames", a->frames, "A:B: render only frames A..B of the take (inclusive frame numbers; A: or :B open)");
     sub->add_option("--audio", a->audio, "WAV to mux (default: the input's own)");
     sub->add_option("--side-by-side", a->side, "Second input rendered on the right half");
     a->side_video = sub->add_option("--side-by-side-video", a->video_table,

@@ -8,6 +8,7 @@
 #include "capture/vicon_server.h"
 #include "core/error.h"
 #include "replay/c3d.h"
+#include "replay/frame_range.h"
 
 namespace mofrag::app {
 
@@ -18,7 +19,7 @@ struct ServeArgs {
     capture::ServerOptions options;
     double rate_hz = 0;
     bool restamp = false;
-    std::string subject;
+    std::string subject, frames;
     bool json = false;
 };
 
@@ -28,6 +29,7 @@ int run_serve(const ServeArgs& a) {
     if (a.rate_hz < 0) throw UsageError("--rate must be > 0");
     if (a.restamp && !(a.rate_hz > 0)) throw UsageError("--restamp needs --rate");
     Take take = replay::read_c3d(a.take);
+    if (!a.frames.empty()) take = replay::cut_take(std::move(take), replay::parse_frame_range(a.frames));
     std::string subject = a.subject;
     if (subject.empty()) {
         auto it = take.metadata.find("subject");
@@ -104,6 +106,7 @@ void add_serve_command(CLI::App& app, Run& run) {
     sub->add_option("--request-timeout", a->options.request_timeout_s,
                     "drop a client whose request stays unfinished, or that asks for nothing, this long, s (0: never)")
         ->capture_default_str();
+    sub->add_option("--frames", a->frames, "A:B: serve only frames A..B (inclusive frame numbers; A: or :B open)");
     sub->add_flag("--loop", a->options.loop, "restart at the end (frame numbers keep rising)");
     sub->add_option("--subject", a->subject, "subject name (default: the file's stem)");
     sub->add_option("--drop", a->options.drop_probability, "drop frames with this probability");

@@ -502,10 +502,10 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
             const MarkerFrame& f = take.frames[static_cast<size_t>(neutral)];
             for (int i : all_rows)
                 if (!f.valid(i)) bad += (bad.empty() ? "" : ", ") + take.layout[i].name;
-            throw FormatError(take_name, "neutral frame " + std::to_string(neutral) +
+            throw FormatError(take_name, "neutral frame " + std::to_string(take.first_frame + neutral) +
                                              " has no position for marker(s) " + bad + " (choose another --neutral-frame)");
         }
-        r.neutral_note = "frame " + std::to_string(neutral) + " (given)";
+        r.neutral_note = "frame " + std::to_string(take.first_frame + neutral) + " (given)";
     } else {
         say("bind: choosing the neutral frame");
         std::vector<size_t> cand;
@@ -564,7 +564,7 @@ BindResult bind_take(const Mesh& mesh_in, const std::filesystem::path& mesh_path
         if (used_frames > 0)
             for (int i : all_rows) averaged.P.row(i) = sum.row(i) / used_frames;
         neutral_frames_averaged = used_frames;
-        r.neutral_note = "frame " + std::to_string(neutral) +
+        r.neutral_note = "frame " + std::to_string(take.first_frame + neutral) +
                          fmt(" (every marker seen, %.2f mm RMS from the median face of %.0f frames; ", std::sqrt(bd),
                              static_cast<double>(cand.size())) +
                          std::to_string(neutral_frames_averaged) + " frames nearest it averaged)";

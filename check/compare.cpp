@@ -227,7 +227,7 @@ void compare_mesh(const Case& c, const CaseOutputs& out, const json& out_stats, 
     Eigen::Index worst_vertex = 0;
     per_vertex_sq.maxCoeff(&worst_vertex);
     const double worst_vertex_rms = std::sqrt(per_vertex_sq[worst_vertex] / static_cast<double>(frames));
-    // Frame numbers are the take's (feed id + 1) when known.
+    // Frame numbers are the source take's (as its file stores them) when known.
     const bool numbered = !processed_frames(out_stats).empty();
     r.measured["mesh"] = {{"rms_mm", rms},           {"max_mm", max},
                           {"max_vertex", max_vertex}, {"max_frame", max_frame},

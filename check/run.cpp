@@ -44,6 +44,8 @@ Served serve_source(const Case& c, Speed speed) {
     Served s;
     if (!fs::exists(c.source)) throw IoError(c.source, "no such file (the case's source)");
     if (is_session_log(c.source)) {
+        if (!c.frames.whole())
+            throw UsageError("case " + c.name + ": 'frames' needs a take (.c3d or .trc) as its source, not a session log");
         capture::SessionLogReadOptions ro;
         ro.resync = true;  // as `replay` does: a damaged stretch costs its own records only
         const capture::SessionLog log = capture::read_session_log(c.source, ro);
@@ -57,6 +59,7 @@ Served serve_source(const Case& c, Speed speed) {
     } else {
         Take take = replay::read_take(c.source);
         if (take.frame_count() == 0) throw FormatError(c.source, "the take has no frames");
+        take = replay::cut_take(std::move(take), c.frames, "case " + c.name + ": 'frames'");
         s.frames = take.frame_count();
         s.layout = take.layout;
         const double rate = take.rate_hz;
@@ -125,7 +128,7 @@ nlohmann::json frame_ranges(const std::vector<MarkerFrame>& frames) {
     for (size_t i = 0; i < frames.size();) {
         size_t j = i;
         while (j + 1 < frames.size() && frames[j + 1].index == frames[j].index + 1) ++j;
-        r.push_back({frames[i].index + 1, frames[j].index + 1});
+        r.push_back({frames[i].index, frames[j].index});
         i = j + 1;
     }
     return r;
@@ -259,7 +262,8 @@ CaseOutputs run_case(const Case& c, Speed speed, const fs::path& dir) {
     if (markers.failed) throw Error("case " + c.name + ": out of memory keeping the output frames");
 
     // Stabilised markers: one row per frame number from the first to the last received (rows
-    // of frames that never arrived are occluded); numbered as in the source take (id + 1).
+    // of frames that never arrived are occluded); numbered as in the source take (the feed's
+    // frame number is the file's).
     Take t;
     t.layout = engine->pipeline().layout();
     t.rate_hz = out.rate_hz > 0 ? out.rate_hz : 60;
@@ -268,7 +272,7 @@ CaseOutputs run_case(const Case& c, Speed speed, const fs::path& dir) {
     const auto& fr = markers.frames;
     if (!fr.empty()) {
         const std::int64_t first_id = fr.front().index;
-        t.first_frame = std::max<std::int64_t>(1, first_id + 1);
+        t.first_frame = std::max<std::int64_t>(1, first_id);
         const std::int64_t rows = fr.back().index - first_id + 1;
         if (rows > 10'000'000) throw Error("case " + c.name + ": frame numbers span more than 10 million frames");
         t.frames.assign(static_cast<size_t>(rows), MarkerFrame(t.layout.size()));

@@ -136,6 +136,13 @@ Case parse_case(const json& j, const fs::path& base, const std::string& where, c
     if (!source) kc.fail("a case needs a 'source' (.mfl, .c3d or .trc)");
     c.source = resolve(base, *source);
     kc.get("name");
+    if (auto f = kc.string("frames")) {
+        try {
+            c.frames = replay::parse_frame_range(*f, "'frames'");
+        } catch (const UsageError& e) {
+            kc.fail(e.what());
+        }
+    }
 
     // Pipeline settings: the names follow `mofrag clean` and the view options.
     live::EngineOptions& e = c.engine;

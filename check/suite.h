@@ -12,6 +12,7 @@
 
 #include "deform/deformer.h"
 #include "live/engine.h"
+#include "replay/frame_range.h"
 
 namespace mofrag::check {
 
@@ -60,6 +61,7 @@ struct Tolerances {
 struct Case {
     std::string name;
     std::filesystem::path source;            ///< .mfl session log, or a .c3d / .trc take (absolute)
+    replay::FrameRange frames;               ///< "frames": "A:B": the take's frames served (frame numbers)
     live::EngineOptions engine;              ///< pipeline and deformer settings
     std::vector<std::string> jig, stable;    ///< marker names (resolved against the source's layout)
     std::optional<std::filesystem::path> groups;  ///< layout JSON with the marker groups

@@ -130,12 +130,14 @@ private:
 // The control surface at chosen frames.
 class SurfaceSink final : public Sink {
 public:
-    SurfaceSink(const Engine& engine, std::set<std::int64_t> frames) : engine_(engine), frames_(std::move(frames)) {}
+    /// frames: rows of the take; the surfaces are numbered first_frame + row.
+    SurfaceSink(const Engine& engine, std::set<std::int64_t> frames, std::int64_t first_frame)
+        : engine_(engine), frames_(std::move(frames)), first_frame_(first_frame) {}
     bool needs_face(const EngineFrame& f) const noexcept override { return frames_.count(f.sequence) > 0; }
     void frame(const EngineFrame& f) noexcept override {
         if (!frames_.count(f.sequence)) return;
         try {
-            out.push_back(surface_json(engine_.face()->deformer(), f.sequence));
+            out.push_back(surface_json(engine_.face()->deformer(), first_frame_ + f.sequence));
         } catch (...) {
         }
     }
@@ -144,6 +146,7 @@ public:
 private:
     const Engine& engine_;
     std::set<std::int64_t> frames_;
+    std::int64_t first_frame_ = 0;
 };
 
 void write_surface(const fs::path& path, const Engine& engine, const MarkerLayout& layout, nlohmann::json frames) {
@@ -162,6 +165,15 @@ void write_surface(const fs::path& path, const Engine& engine, const MarkerLayou
     if (!so) throw IoError(path, "write failed");
 }
 
+// Row of the neutral frame in the (cut) take: --neutral-frame is a frame number.
+std::int64_t neutral_row(const DeformJob& job, const Take& take) {
+    return job.neutral_frame ? replay::frame_row(take, *job.neutral_frame, "--neutral-frame") : 0;
+}
+
+void check_surface_frames(const DeformJob& job, const Take& take) {
+    for (std::int64_t k : job.surface_frames) replay::frame_row(take, k, "--surface-frames: frame");
+}
+
 // The take's markers in layout order, its neutral frame checked.
 Take load_deform_take(const DeformJob& job, const MarkerLayout& layout) {
     Take take = replay::read_take(job.markers);
@@ -175,20 +187,14 @@ Take load_deform_take(const DeformJob& job, const MarkerLayout& layout) {
                                            job.layout.string() + ")");
     }
     if (take.frames.empty()) throw FormatError(job.markers, "take has no frames");
-    const std::int64_t n = take.frame_count();
-    if (job.neutral_frame < 0 || job.neutral_frame >= n)
-        throw UsageError("--neutral-frame " + std::to_string(job.neutral_frame) + " is outside the take (0.." +
-                         std::to_string(n - 1) + ")");
-    for (std::int64_t k : job.surface_frames)
-        if (k < 0 || k >= n)
-            throw UsageError("--surface-frames: frame " + std::to_string(k) + " is outside the take (0.." +
-                             std::to_string(n - 1) + ")");
-    const MarkerFrame& neutral = take.frames[static_cast<size_t>(job.neutral_frame)];
+    take = replay::cut_take(std::move(take), job.frames);
+    check_surface_frames(job, take);
+    const MarkerFrame& neutral = take.frames[static_cast<size_t>(neutral_row(job, take))];
     std::string bad;
     for (int i = 0; i < layout.size(); ++i)
         if (!neutral.valid(i) || !neutral.P.row(i).allFinite()) bad += (bad.empty() ? "" : ", ") + layout[i].name;
     if (!bad.empty())
-        throw FormatError(job.markers, "neutral frame " + std::to_string(job.neutral_frame) +
+        throw FormatError(job.markers, "neutral frame " + std::to_string(replay::frame_number(take, neutral_row(job, take))) +
                                            " has no position for marker(s) " + bad + " (choose another --neutral-frame)");
     return take;
 }
@@ -199,7 +205,7 @@ deform::FaceBinding deform_binding(const DeformJob& job, const Mesh& mesh, const
     b.name = job.mesh.filename().string();
     b.mesh = std::make_shared<const Mesh>(mesh);
     b.face = layout;
-    b.rest = take.frames[static_cast<size_t>(job.neutral_frame)].P;
+    b.rest = take.frames[static_cast<size_t>(neutral_row(job, take))].P;
     if (job.retarget) {
         const auto pts = read_target_points(*job.retarget, layout, mesh);
         Positions src(static_cast<Eigen::Index>(pts.size()), 3), dst(static_cast<Eigen::Index>(pts.size()), 3);
@@ -236,10 +242,8 @@ DeformSummary deform_take(const DeformJob& job) {
         take = replay::read_take(job.markers);
         if (take.frames.empty()) throw FormatError(job.markers, "take has no frames");
         require_face_markers(*face, take.layout, job.markers.string(), job.binding->string());
-        for (std::int64_t k : job.surface_frames)
-            if (k < 0 || k >= take.frame_count())
-                throw UsageError("--surface-frames: frame " + std::to_string(k) + " is outside the take (0.." +
-                                 std::to_string(take.frame_count() - 1) + ")");
+        take = replay::cut_take(std::move(take), job.frames);
+        check_surface_frames(job, take);
         layout = face->face;
         // Raw capture-space markers: the head comes out on the jig (head space = mesh space,
         // from jig_rest); no filter, and no stable skin markers joining the fit.
@@ -277,10 +281,13 @@ DeformSummary deform_take(const DeformJob& job) {
         writer = std::make_unique<Pc2Sink>(job.out, static_cast<float>(take.first_frame), 1.0f, job.pc2);
     }
     engine.add_sink(writer.get());
-    std::set<std::int64_t> wanted(job.surface_frames.begin(), job.surface_frames.end());
-    SurfaceSink surfaces(engine, wanted);
+    std::set<std::int64_t> wanted;  // rows of the take
+    for (std::int64_t k : job.surface_frames) wanted.insert(replay::frame_row(take, k, "--surface-frames: frame"));
+    SurfaceSink surfaces(engine, wanted, take.first_frame);
+    const std::int64_t neutral = job.binding ? 0 : neutral_row(job, take);
+    sum.neutral_frame = replay::frame_number(take, neutral);
     if (job.surface_out) {
-        surfaces.out.push_back(surface_json(engine.face()->deformer(), job.neutral_frame));  // the rest pose
+        surfaces.out.push_back(surface_json(engine.face()->deformer(), sum.neutral_frame));  // the rest pose
         engine.add_sink(&surfaces);
     }
     Pacing pacing;

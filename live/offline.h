@@ -10,6 +10,7 @@
 #include "live/engine.h"
 #include "live/sinks.h"
 #include "live/stats.h"
+#include "replay/frame_range.h"
 
 namespace mofrag::live {
 
@@ -35,11 +36,14 @@ struct DeformJob {
     std::optional<std::filesystem::path> binding;
     std::filesystem::path markers;  ///< the take
     deform::Method method = deform::Method::Bids;
-    std::int64_t neutral_frame = 0; ///< take frame whose markers match the mesh at rest
+    /// Frame number (as the take stores it) whose markers match the mesh at rest; none = the
+    /// first frame deformed.
+    std::optional<std::int64_t> neutral_frame;
+    replay::FrameRange frames;      ///< the take's frames deformed (frame numbers); whole = all
     std::optional<std::filesystem::path> retarget;  ///< TARGET_POINTS.json (see README)
     std::filesystem::path out;      ///< OUT.pc2, or a folder for one OBJ per frame
     std::optional<std::filesystem::path> surface_out;  ///< control surface JSON
-    std::vector<std::int64_t> surface_frames;           ///< frames added to surface_out
+    std::vector<std::int64_t> surface_frames;           ///< frame numbers added to surface_out
     int threads = 0;                ///< 0: every core
     bool unfold = false;            ///< relax skin that folds over (deform::DeformOptions::unfold)
     Pc2Output pc2;                  ///< units and head motion of an OUT.pc2
@@ -48,6 +52,7 @@ struct DeformJob {
 /// What `deform` did.
 struct DeformSummary {
     std::int64_t frames = 0;
+    std::int64_t neutral_frame = 0;  ///< frame number of the rest pose
     int vertices = 0, markers = 0;
     std::int64_t control_triangles = 0;
     bool retargeted = false;

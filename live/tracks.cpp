@@ -126,6 +126,15 @@ std::unique_ptr<StateTrack> take_track(const fs::path& input, const RenderReques
                                        std::optional<Audio>* embedded, double* rate, std::string* note) {
     TakeInput in = load_take_input(input);
     if (r.binding && face) require_face_markers(*face, in.take.layout, input.string(), r.binding->string());
+    if (!r.frames.whole()) {
+        // The sound follows the cut: the WAV that would play (the request's, else the input's)
+        // is cut with the take and muxed as its embedded audio.
+        const std::optional<fs::path> wav = *audio ? *audio : in.audio;
+        if (embedded && wav) in.take.audio = replay::read_wav(*wav);
+        *audio = std::nullopt;
+        in.audio.reset();
+        in.take = replay::cut_take(std::move(in.take), r.frames);
+    }
     if (!*audio && in.audio) *audio = in.audio;
     if (embedded && in.take.audio && !in.take.audio->samples.empty()) *embedded = *in.take.audio;
     auto t = std::make_unique<TakeTrack>(std::move(in.take), r.engine, std::move(face), note);
@@ -137,6 +146,8 @@ std::unique_ptr<StateTrack> take_track(const fs::path& input, const RenderReques
 
 RenderInputs prepare_render(const RenderRequest& r) {
     if (r.pc2_rate_hz < 0 || !std::isfinite(r.pc2_rate_hz)) throw UsageError("--rate must be > 0 Hz");
+    if (!r.frames.whole() && (is_pc2(r.input) || (r.side && is_pc2(*r.side))))
+        throw UsageError("--frames needs takes: a point cache has no frame numbers");
     RenderInputs in;
     std::optional<fs::path> audio = r.audio;
     std::shared_ptr<const deform::FaceBinding> face;

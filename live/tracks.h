@@ -12,6 +12,7 @@
 #include "live/engine.h"
 #include "live/sinks.h"
 #include "live/sources.h"
+#include "replay/frame_range.h"
 
 namespace mofrag::live {
 
@@ -64,6 +65,7 @@ struct RenderRequest {
     std::optional<std::filesystem::path> binding; ///< BINDING.json (instead of rig / mesh + layout)
     std::optional<std::filesystem::path> audio;   ///< overrides the input's own
     double pc2_rate_hz = 0;                       ///< 0: spread over the audio, else 60 Hz
+    replay::FrameRange frames;                    ///< frame numbers of the take(s) rendered; whole = all
     EngineOptions engine;
 };
 

@@ -469,9 +469,11 @@ void UiLoop::playback_controls(const ViewState& s) {
     ImGui::SetNextItemWidth(110);
     float speed = static_cast<float>(s.speed);
     if (ImGui::SliderFloat("speed", &speed, 0.1f, 4.f, "%.2fx")) controller_->set_speed(speed);
-    long long pos = s.position, lo = 0, hi = std::max<long long>(0, s.frame_count - 1);
+    // The slider runs over the frame numbers the panel shows (the take's own); seek takes a row.
+    const long long first = s.frame_index - s.position;
+    long long pos = s.frame_index, lo = first, hi = first + std::max<long long>(0, s.frame_count - 1);
     ImGui::SetNextItemWidth(kLeftPanelWidth - 20);
-    if (ImGui::SliderScalar("##timeline", ImGuiDataType_S64, &pos, &lo, &hi, "frame %lld")) controller_->seek(pos);
+    if (ImGui::SliderScalar("##timeline", ImGuiDataType_S64, &pos, &lo, &hi, "frame %lld")) controller_->seek(pos - first);
 }
 
 void UiLoop::display_toggles() {

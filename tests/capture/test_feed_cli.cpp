@@ -267,5 +267,40 @@ TEST(FeedCli, ServePrintsItsEphemeralPort) {
     EXPECT_EQ(last, 300);  // the take's last frame number
 }
 
+// `serve --frames A:B` serves exactly those frames, with their own frame numbers.
+TEST(FeedCli, ServeFramesServesExactlyTheRange) {
+    const auto bin = test::mofrag_binary();
+    ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+    const auto dir = test::temp_dir("feedserve_frames");
+    const auto take_path = dir / "t.c3d";
+    replay::write_c3d(take_path, ramp_take(300, 5, 100));
+    const test::ServedTake served(take_path, "--frames 110:119");
+    ASSERT_GT(served.port, 0);
+    ClientOptions co;
+    co.port = served.port;
+    co.log = [](const std::string&) {};
+    co.next_timeout_s = 2;
+    ViconClient client(co);
+    client.start();
+    std::vector<std::int64_t> got;
+    while (auto f = client.next()) {
+        got.push_back(f->index);
+        const std::int64_t row = f->index - 1;  // ramp_take: marker i at y = row, hidden when (row + i) % 7 == 0
+        for (int i = 0; i < f->size(); ++i) {
+            EXPECT_EQ(f->valid(i), (row + i) % 7 != 0) << "frame " << f->index << " marker " << i;
+            if (f->valid(i)) {
+                EXPECT_EQ(f->P(i, 1), static_cast<double>(row));
+            }
+        }
+    }
+    client.stop();
+    std::vector<std::int64_t> want;
+    for (std::int64_t n = 110; n <= 119; ++n) want.push_back(n);
+    EXPECT_EQ(got, want);
+    const auto bad = test::run_command("'" + bin.string() + "' serve '" + take_path.string() + "' --frames 290:310");
+    EXPECT_EQ(bad.exit_code, 2) << bad.err;
+    EXPECT_NE(bad.err.find("--frames 310 is outside the take (frames 1..300)"), std::string::npos) << bad.err;
+}
+
 }  // namespace
 }  // namespace mofrag::capture

@@ -260,3 +260,68 @@ TEST(CheckSuiteFile, AFaceMayBeABindingFileAlone) {
         }
     }
 }
+
+// A take's frames keep the numbers its file stores: a C3D whose first frame is 101 comes out
+// of a case numbered from 101, and a failure names the frame of the source it happened at.
+TEST(CheckRun, OutputsAndFailuresUseTheSourceFrameNumbers) {
+    const fs::path dir = test::temp_dir("check_numbers");
+    Take take = test::rig_take(test::rig(), 40, 120, false).take;
+    take.first_frame = 101;
+    for (std::int64_t r = 0; r < take.frame_count(); ++r) take.frames[static_cast<size_t>(r)].index = 101 + r;
+    replay::write_c3d(dir / "take.c3d", take);
+    test::write_file(dir / "suite.json",
+                     json{{"version", 1},
+                          {"cases", {{{"name", "a"}, {"source", "take.c3d"}, {"tolerances", {{"marker_max_mm", 0.5}}}}}}}
+                         .dump(2));
+    const check::SuiteReport up = run(dir / "suite.json", true, 1);
+    ASSERT_EQ(up.cases.at(0).verdict, "updated") << lines(up.cases.at(0));
+    const fs::path golden = dir / "goldens" / "a.markers.c3d";
+    Take g = replay::read_c3d(golden);
+    EXPECT_EQ(g.first_frame, 101);
+    EXPECT_EQ(g.frame_count(), 40);
+    // Move one marker of the golden by 3 mm at source frame 117: the failure names frame 117.
+    g.frames.at(117 - 101).P(2, 0) += 3.0;
+    replay::write_c3d(golden, g);
+    const check::SuiteReport r = run(dir / "suite.json", false, 1);
+    const check::CaseResult& c = r.cases.at(0);
+    ASSERT_EQ(c.verdict, "fail") << lines(c);
+    ASSERT_EQ(c.failures.size(), 1u) << lines(c);
+    EXPECT_NE(c.failures[0].find("at frame 117"), std::string::npos) << c.failures[0];
+    EXPECT_EQ(c.measured["markers"]["worst_max"]["frame"], 117) << c.measured.dump();
+}
+
+// A case's "frames": "A:B" serves only those frames of its source take, numbered as stored.
+TEST(CheckRun, ACaseFramesRangeServesOnlyThoseFrames) {
+    const fs::path dir = test::temp_dir("check_range");
+    Take take = test::rig_take(test::rig(), 40, 120, false).take;
+    take.first_frame = 101;
+    for (std::int64_t r = 0; r < take.frame_count(); ++r) take.frames[static_cast<size_t>(r)].index = 101 + r;
+    replay::write_c3d(dir / "take.c3d", take);
+    const json tol = {{"marker_max_mm", 0.5}};
+    test::write_file(dir / "suite.json",
+                     json{{"version", 1},
+                          {"cases", {{{"name", "a"}, {"source", "take.c3d"}, {"frames", "110:119"}, {"tolerances", tol}}}}}
+                         .dump(2));
+    const check::SuiteReport up = run(dir / "suite.json", true, 1);
+    ASSERT_EQ(up.cases.at(0).verdict, "updated") << lines(up.cases.at(0));
+    const Take g = replay::read_c3d(dir / "goldens" / "a.markers.c3d");
+    EXPECT_EQ(g.first_frame, 110);
+    EXPECT_EQ(g.frame_count(), 10);
+    EXPECT_EQ(up.cases.at(0).outputs.report.frames, 10);
+    // A range that is not one, or outside the take, is an error naming the case.
+    auto error_of = [&](const std::string& frames) {
+        test::write_file(dir / "bad.json",
+                         json{{"version", 1}, {"cases", {{{"name", "b"}, {"source", "take.c3d"}, {"frames", frames}}}}}.dump());
+        try {
+            const check::SuiteReport r = run(dir / "bad.json", true, 1);
+            return r.cases.at(0).error;
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+    };
+    const std::string syntax = error_of("12-20");
+    EXPECT_NE(syntax.find("'frames': '12-20' is not a frame range"), std::string::npos) << syntax;
+    EXPECT_NE(syntax.find("bad.json"), std::string::npos) << syntax;
+    const std::string outside = error_of("130:150");
+    EXPECT_NE(outside.find("case b: 'frames' 150 is outside the take (frames 101..140)"), std::string::npos) << outside;
+}

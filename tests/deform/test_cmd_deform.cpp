@@ -23,8 +23,9 @@ struct Inputs {
     std::vector<Eigen::RowVector3d> t;
 };
 
-// Frame k moves every marker rigidly by (R_k, t_k); frame 0 is the rest pose.
-Inputs write_inputs(bool drop_marker = false) {
+// Row k moves every marker rigidly by (R_k, t_k); row `rest_row` is the rest pose. The take's
+// frames are numbered from `first_frame`.
+Inputs write_inputs(bool drop_marker = false, std::int64_t first_frame = 1, int rest_row = 0) {
     Inputs in;
     in.dir = test::temp_dir("deform_cmd");
     in.face = test::synthetic_face();
@@ -35,16 +36,18 @@ Inputs write_inputs(bool drop_marker = false) {
     replay::write_layout_json(in.layout, in.face.layout);
     Take take;
     take.rate_hz = 100;
+    take.first_frame = first_frame;
     std::vector<MarkerInfo> names = in.face.layout.markers();
     if (drop_marker) names[3].name = "renamed";
     take.layout = MarkerLayout(names);
     for (int k = 0; k < 4; ++k) {
-        const Eigen::Matrix3d R = Eigen::AngleAxisd(0.1 * k, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
-        const Eigen::RowVector3d t(2.0 * k, -1.0 * k, 0.5 * k);
+        const int p = k - rest_row;
+        const Eigen::Matrix3d R = Eigen::AngleAxisd(0.1 * p, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+        const Eigen::RowVector3d t(2.0 * p, -1.0 * p, 0.5 * p);
         in.R.push_back(R);
         in.t.push_back(t);
         MarkerFrame f(in.face.layout.size());
-        f.index = k;
+        f.index = first_frame + k;
         f.source_time_s = k / take.rate_hz;
         for (int i = 0; i < in.face.layout.size(); ++i)
             f.set(i, (in.face.rest.row(i) * R.transpose() + t).transpose());
@@ -66,7 +69,7 @@ TEST(DeformCommand, WritesAPointCacheThatFollowsTheMarkersAndTheControlSurface) 
     const Inputs in = write_inputs();
     const auto out = in.dir / "out.pc2", surf = in.dir / "surface.json";
     const auto r = test::run_command(args(in) + " --out " + out.string() + " --surface-out " + surf.string() +
-                                     " --surface-frames 2 --json");
+                                     " --surface-frames 3 --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto summary = nlohmann::json::parse(r.out);
     EXPECT_EQ(summary["frames"], 4);
@@ -82,8 +85,9 @@ TEST(DeformCommand, WritesAPointCacheThatFollowsTheMarkersAndTheControlSurface) 
     ASSERT_EQ(s["frames"].size(), 2u);
     EXPECT_EQ(s["order"], "b300,b210,b201,b120,b111,b102,b030,b021,b012,b003");
     for (size_t f = 0; f < 2; ++f) {
-        const int k = s["frames"][f]["frame"].get<int>();
-        EXPECT_EQ(k, f == 0 ? 0 : 2);
+        const int number = s["frames"][f]["frame"].get<int>();  // the take's frame numbers (from 1)
+        EXPECT_EQ(number, f == 0 ? 1 : 3);
+        const int k = number - 1;
         double worst = 0;
         for (const auto& p : s["frames"][f]["patches"]) {
             const int corner = p["macro_markers"][p["sub_patch"].get<int>()].get<int>();
@@ -157,4 +161,53 @@ TEST(RenderCommand, MarkersNotOnTheMeshAreADataError) {
     EXPECT_NE(r.err.find("neutral_cm.obj"), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_FALSE(std::filesystem::exists(out / "frame_000000.png"));
+}
+
+// --neutral-frame is a frame number as the take stores it: in a take numbered 101..104 whose
+// frame 103 is the rest pose, 103 selects it, the mesh comes out at rest there, and the
+// summary names it.
+TEST(DeformCommand, NeutralFrameIsTheTakesOwnFrameNumber) {
+    if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const Inputs in = write_inputs(false, 101, 2);
+    const auto out = in.dir / "out.pc2";
+    const auto r = test::run_command(args(in) + " --neutral-frame 103 --out " + out.string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["neutral_frame"], 103);
+    const auto frames = replay::read_pc2(out);
+    ASSERT_EQ(frames.size(), 4u);
+    EXPECT_LT((frames[2] - in.face.mesh.V).cwiseAbs().maxCoeff(), 1e-3);
+    for (size_t k = 0; k < frames.size(); ++k) {
+        const Eigen::MatrixX3d expect = (in.face.mesh.V * in.R[k].transpose()).rowwise() + in.t[k];
+        EXPECT_LT((frames[k] - expect).cwiseAbs().maxCoeff(), 1e-3) << "frame " << 101 + k;
+    }
+    const auto outside = test::run_command(args(in) + " --neutral-frame 2 --out " + out.string());
+    EXPECT_EQ(outside.exit_code, 2) << outside.err;
+    EXPECT_NE(outside.err.find("--neutral-frame 2 is outside the take (frames 101..104)"), std::string::npos) << outside.err;
+}
+
+// --frames A:B deforms exactly those frames (numbers as stored) into the point cache.
+TEST(DeformCommand, FramesDeformsOnlyTheRange) {
+    if (!std::filesystem::exists(test::mofrag_binary())) GTEST_SKIP() << "mofrag binary not built";
+    const Inputs in = write_inputs(false, 101, 1);
+    const auto out = in.dir / "cut.pc2";
+    const auto r =
+        test::run_command(args(in) + " --frames 102:103 --neutral-frame 102 --out " + out.string() + " --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["frames"], 2);
+    replay::Pc2Header h;
+    const auto frames = replay::read_pc2(out, &h);
+    ASSERT_EQ(frames.size(), 2u);
+    EXPECT_EQ(h.start_frame, 102.0f);
+    for (size_t k = 0; k < 2; ++k) {
+        const Eigen::MatrixX3d expect = (in.face.mesh.V * in.R[k + 1].transpose()).rowwise() + in.t[k + 1];
+        EXPECT_LT((frames[k] - expect).cwiseAbs().maxCoeff(), 1e-3) << "frame " << 102 + k;
+    }
+    const auto bad = test::run_command(args(in) + " --frames 103:120 --out " + out.string());
+    EXPECT_EQ(bad.exit_code, 2) << bad.err;
+    EXPECT_NE(bad.err.find("--frames 120 is outside the take (frames 101..104)"), std::string::npos) << bad.err;
+    // The neutral frame must be one of the frames deformed.
+    const auto neutral = test::run_command(args(in) + " --frames 103: --neutral-frame 102 --out " + out.string());
+    EXPECT_EQ(neutral.exit_code, 2) << neutral.err;
+    EXPECT_NE(neutral.err.find("--neutral-frame 102 is outside the take (frames 103..104)"), std::string::npos)
+        << neutral.err;
 }
