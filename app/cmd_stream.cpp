@@ -60,7 +60,7 @@ int run_stream(const StreamArgs& a) {
                                     {"bytes", st.bytes},
                                     {"errors", st.errors}});
         }
-        std::cout << j.dump() << '\n';
+        std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
         return 0;
     }
     const double fps = s.elapsed_s > 0 && s.frames > 1 ? (s.frames - 1) / s.elapsed_s : 0;

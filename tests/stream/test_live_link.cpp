@@ -2,6 +2,8 @@
 // (docs/puppet-outputs.md), not by the encoder's own code, over real UDP on 127.0.0.1.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -225,6 +227,25 @@ TEST(StreamCommand, PlaysEveryFrameInOrderToLiveLink) {
         EXPECT_NEAR(d.values[17], i / 12.0, 1e-6);
     }
     EXPECT_FALSE(rx.receive(200)) << "more datagrams than frames";
+}
+
+// --json prints one object through the project's JSON writer: a file name that is not UTF-8
+// (a Latin-1 'é') comes out as U+FFFD instead of failing the command after the play.
+TEST(StreamCommand, JsonSummaryWithANameThatIsNotUtf8) {
+    test::UdpReceiver rx;
+    const fs::path good = weights_csv(5, 100);
+    const fs::path latin1 = good.parent_path() / "caf\xe9.csv";
+    fs::copy_file(good, latin1);
+    const auto r = test::run_command(mofrag_stream("'" + latin1.string() + "' --rate 100 --json --live-link 127.0.0.1:" +
+                                                   std::to_string(rx.port())));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["frames"], 5);
+    EXPECT_EQ(j["csv"], (good.parent_path() / "caf\xef\xbf\xbd.csv").string());
+    ASSERT_EQ(j["outputs"].size(), 1u);
+    EXPECT_EQ(j["outputs"][0]["datagrams"], 5);
+    EXPECT_EQ(j["outputs"][0]["errors"], 0);
+    EXPECT_TRUE(j["latency_ms"].contains("p99"));
 }
 
 TEST(StreamCommand, BadPortAndUnknownHostAreOneLineErrors) {
