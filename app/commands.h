@@ -33,5 +33,6 @@ void add_stream_command(CLI::App& app, Run& run);
 void add_export_gltf_command(CLI::App& app, Run& run);
 void add_solve_command(CLI::App& app, Run& run);
 void add_puppet_command(CLI::App& app, Run& run);
+void add_realism_command(CLI::App& app, Run& run);
 
 }  // namespace mofrag::app

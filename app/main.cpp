@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
     add_export_gltf_command(app, run);
     add_solve_command(app, run);
     add_puppet_command(app, run);
+    add_realism_command(app, run);
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
