@@ -13,6 +13,9 @@ namespace mofrag::sim {
 
 namespace {
 
+// How much faster a lip seal opens than it closes (see articulate()).
+constexpr double kSealReleaseSpeedup = 2.0;
+
 enum Ch {
     kJawOpen, kMouthClose, kFunnel, kPucker, kSmileL, kSmileR, kStretchL, kStretchR, kRollLower,
     kRollUpper, kShrugLower, kShrugUpper, kPressL, kPressR, kLowerDownL, kLowerDownR, kUpperUpL,
@@ -314,10 +317,14 @@ Eigen::MatrixXd articulate(const std::vector<PhoneSegment>& phones, const std::v
             ++frame;
         }
         for (int c = 0; c < nc; ++c) {
-            const double tc = tau[static_cast<size_t>(kGroup[static_cast<size_t>(c)])];
-            const double w = 1.0 / tc;
+            const Articulator g = kGroup[static_cast<size_t>(c)];
+            const double tc = tau[static_cast<size_t>(g)];
             const double lead = options.lead_s >= 0 ? options.lead_s : 2 * tc;
             const double u = blended(t + lead, c);
+            // A lip seal is released faster than it is made: the pressure built up behind the
+            // closure and the lower lip's own depressors part the lips ahead of the slower
+            // jaw, so the release runs at release_speedup times the closing rate.
+            const double w = (g == Articulator::Seal && u < x[static_cast<size_t>(c)] ? kSealReleaseSpeedup : 1.0) / tc;
             double& xc = x[static_cast<size_t>(c)];
             double& vc = v[static_cast<size_t>(c)];
             vc += dt * (w * w * (u - xc) - 2 * w * vc);

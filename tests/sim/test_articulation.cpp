@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
 #include "core/error.h"
 #include "sim/articulation.h"
@@ -144,4 +145,35 @@ TEST(Articulation, StyleIsSeededAndChangesTheMotion) {
 
 TEST(Articulation, UnknownPhoneIsAnError) {
     EXPECT_THROW(run(seq({{"pau", 0.2}, {"qq", 0.1}})), Error);
+}
+
+TEST(Articulation, LipsPartFasterThanTheyClose) {
+    // A bilabial between open vowels, on the rig: the lip gap (UL1–LL1) opens after the
+    // release faster than it closed into the stop (the release is pushed by the air pressure
+    // behind the closure and by the lower lip's own depressors, ahead of the jaw), so the
+    // 90→10 % closing takes longer than the 10→90 % opening.
+    const FaceRig r = procedural_rig();
+    auto s = seq({{"pau", 0.25}, {"aa", 0.2}, {"b", 0.08}, {"aa", 0.2}, {"pau", 0.25}});
+    Eigen::MatrixXd W = run(s);
+    const auto& ch = articulation_channels();
+    auto gap = [&](std::int64_t f) {
+        ArkitWeights w;
+        for (size_t c = 0; c < ch.size(); ++c) w[ch[c]] = W(f, static_cast<Eigen::Index>(c));
+        Positions P = marker_positions(r, w);
+        return (P.row(*r.layout.index_of("UL1")) - P.row(*r.layout.index_of("LL1"))).norm();
+    };
+    const std::int64_t fb = frame_at(centre(s, 2));
+    const double closed = gap(fb), before = gap(frame_at(centre(s, 1))), after = gap(frame_at(centre(s, 3)));
+    ASSERT_GT(before - closed, 4.0);
+    ASSERT_GT(after - closed, 4.0);
+    auto level = [&](std::int64_t f, double open) { return (gap(f) - closed) / (open - closed); };
+    std::int64_t c90 = fb, c10 = fb, o10 = fb, o90 = fb;
+    while (c10 > 0 && level(c10, before) < 0.1) --c10;
+    while (c90 > 0 && level(c90, before) < 0.9) --c90;
+    while (o10 < W.rows() - 1 && level(o10, after) < 0.1) ++o10;
+    while (o90 < W.rows() - 1 && level(o90, after) < 0.9) ++o90;
+    const double closing_s = static_cast<double>(c10 - c90) / 120, opening_s = static_cast<double>(o90 - o10) / 120;
+    std::cout << "[ measure  ] lip closing " << 1000 * closing_s << " ms, opening " << 1000 * opening_s << " ms\n";
+    EXPECT_GT(closing_s, 0.0);
+    EXPECT_LT(opening_s, 0.9 * closing_s);  // symmetric seal dynamics: 58 ms against 50
 }
