@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <cstring>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
@@ -11,6 +13,7 @@
 #include "replay/c3d.h"
 #include "replay/textgrid.h"
 #include "replay/trc.h"
+#include "replay/wav.h"
 #include "synth/realism.h"
 #include "tests/support/test_support.h"
 
@@ -233,4 +236,125 @@ TEST(RealismCli, RealSpeakerFilesAgainstATakeGiveOne) {
                           " --take " + (dir / "take.c3d").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("no word labels"), std::string::npos) << r.err;
+}
+
+namespace {
+
+// A MATLAB v5 file written from its specification: 128-byte header, then miMATRIX elements.
+struct MatWriter {
+    static std::string element(std::uint32_t type, const std::string& bytes) {
+        std::string s(8, '\0');
+        const std::uint32_t n = static_cast<std::uint32_t>(bytes.size());
+        std::memcpy(s.data(), &type, 4);
+        std::memcpy(s.data() + 4, &n, 4);
+        s += bytes;
+        s.append((8 - s.size() % 8) % 8, '\0');
+        return s;
+    }
+    template <class T>
+    static std::string raw(const std::vector<T>& v) {
+        return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    }
+    static std::string matrix(std::uint32_t cls, std::vector<std::int32_t> dims, const std::string& content,
+                              const std::string& name = "") {
+        return element(14, element(6, raw(std::vector<std::uint32_t>{cls, 0})) + element(5, raw(dims)) +
+                               element(1, name) + content);
+    }
+    static std::string doubles(std::vector<std::int32_t> dims, const std::vector<double>& v) {  // column-major
+        return matrix(6, dims, element(9, raw(v)));
+    }
+    static std::string text(const std::string& s) {
+        std::vector<std::uint16_t> u(s.begin(), s.end());
+        return matrix(4, {1, static_cast<std::int32_t>(s.size())}, element(17, raw(u)));
+    }
+    // A 1 × #items struct array; items[k] holds one value per field, in field order.
+    static std::string structs(const std::vector<std::string>& fields, const std::vector<std::vector<std::string>>& items,
+                               const std::string& name = "") {
+        std::string names;
+        for (const auto& f : fields) names += f + std::string(32 - f.size(), '\0');
+        std::string content = element(5, raw(std::vector<std::int32_t>{32})) + element(1, names);
+        for (const auto& item : items)
+            for (const auto& v : item) content += v;
+        return matrix(2, {1, static_cast<std::int32_t>(items.size())}, content, name);
+    }
+    static std::string file(const std::string& body) {
+        std::string h = "MATLAB 5.0 MAT-file, written by the mofrag tests";
+        h.resize(116, ' ');
+        h.append(8, '\0');
+        h += std::string("\x00\x01", 2);
+        h += "IM";
+        return h + body;
+    }
+};
+
+}  // namespace
+
+TEST(EmaConvert, MatV5TakeBecomesTrcTextGridAndWav) {
+    // A take in the MVIEW layout (AUDIO with WORDS and PHONES, then UL and LL sensors with six
+    // columns), from known numbers: the converter's files must carry them back.
+    using W = MatWriter;
+    const std::vector<std::string> fields{"NAME", "SRATE", "SIGNAL", "SENTENCE", "WORDS", "PHONES"};
+    auto labels = [](const std::vector<std::tuple<std::string, double, double>>& v) {
+        std::vector<std::vector<std::string>> items;
+        for (const auto& [l, a, b] : v) items.push_back({W::text(l), W::doubles({1, 2}, {a, b})});
+        return W::structs({"LABEL", "OFFS"}, items);
+    };
+    std::vector<double> audio(1600);
+    for (size_t i = 0; i < audio.size(); ++i) audio[i] = 0.5 * std::sin(2 * std::numbers::pi * 440 * i / 16000.0);
+    auto sensor = [](double z0) {  // 10 samples × 6: x, y, z, then two angles and a residual
+        std::vector<double> v(60);
+        for (int r = 0; r < 10; ++r) {
+            v[r] = 1.5 + r;             // x
+            v[10 + r] = -2.0;           // y
+            v[20 + r] = z0 - 0.5 * r;   // z
+            v[30 + r] = v[40 + r] = v[50 + r] = 99;
+        }
+        return v;
+    };
+    const std::string empty = W::doubles({0, 0}, {});
+    const std::string mat = W::file(W::structs(
+        fields,
+        {{W::text("AUDIO"), W::doubles({1, 1}, {16000}), W::doubles({1600, 1}, audio), W::text("The cat."),
+          labels({{"sp", 0, 0.02}, {"THE", 0.02, 0.05}, {"CAT", 0.05, 0.1}}),
+          labels({{"sp", 0, 0.02}, {"DH", 0.02, 0.035}, {"AH0", 0.035, 0.05}, {"K", 0.05, 0.07}, {"AE1", 0.07, 0.09}, {"T", 0.09, 0.1}})},
+         {W::text("UL"), W::doubles({1, 1}, {100}), W::doubles({10, 6}, sensor(5)), empty, empty, empty},
+         {W::text("LL"), W::doubles({1, 1}, {100}), W::doubles({10, 6}, sensor(-20)), empty, empty, empty}},
+        "data"));
+    const auto dir = test::temp_dir("ema");
+    test::write_file(dir / "take.mat", mat);
+    const std::string script = (test::source_dir() / "scripts" / "ema_convert").string();
+    auto r = test::run_command("python3 " + script + " " + (dir / "take.mat").string() + " " + (dir / "out").string() +
+                               " --stem t");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["sentence"], "The cat.");
+    EXPECT_EQ(j["words"], 2);
+    EXPECT_EQ(j["phones"], 5);
+
+    const Take t = replay::read_trc(dir / "out" / "t.trc");
+    ASSERT_EQ(t.layout.names(), (std::vector<std::string>{"UL", "LL"}));
+    EXPECT_DOUBLE_EQ(t.rate_hz, 100);
+    ASSERT_EQ(t.frame_count(), 10);
+    EXPECT_NEAR(t.frames[3].P(0, 0), 4.5, 1e-4);
+    EXPECT_NEAR(t.frames[3].P(1, 2), -21.5, 1e-4);
+    EXPECT_NEAR(lip_aperture(t, "UL", "LL").value_mm[7], 25.0, 1e-3);
+
+    const auto g = replay::read_textgrid(dir / "out" / "t.TextGrid");
+    ASSERT_TRUE(g.tier("words"));
+    const auto words = replay::labelled_segments(*g.tier("words"));
+    ASSERT_EQ(words.size(), 2u);  // the silence is not a word
+    EXPECT_EQ(words[1].label, "CAT");
+    EXPECT_NEAR(words[1].start_s, 0.05, 1e-6);
+    EXPECT_EQ(replay::labelled_segments(*g.tier("phones")).size(), 5u);
+
+    const Audio a = replay::read_wav(dir / "out" / "t.wav");
+    EXPECT_EQ(a.sample_rate, 16000);
+    ASSERT_EQ(a.samples.size(), 1600u);
+    EXPECT_NEAR(a.samples[10], audio[10], 1e-3);
+
+    // A file cut short: one line naming it, exit 1.
+    test::write_file(dir / "cut.mat", mat.substr(0, 300));
+    r = test::run_command("python3 " + script + " " + (dir / "cut.mat").string() + " " + (dir / "out2").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("cut.mat"), std::string::npos) << r.err;
 }
