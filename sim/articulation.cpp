@@ -323,7 +323,7 @@ Eigen::MatrixXd articulate(const std::vector<PhoneSegment>& phones, const std::v
             const double u = blended(t + lead, c);
             // A lip seal is released faster than it is made: the pressure built up behind the
             // closure and the lower lip's own depressors part the lips ahead of the slower
-            // jaw, so the release runs at release_speedup times the closing rate.
+            // jaw, so the release runs kSealReleaseSpeedup times faster than the closure.
             const double w = (g == Articulator::Seal && u < x[static_cast<size_t>(c)] ? kSealReleaseSpeedup : 1.0) / tc;
             double& xc = x[static_cast<size_t>(c)];
             double& vc = v[static_cast<size_t>(c)];
