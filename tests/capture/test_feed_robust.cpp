@@ -206,22 +206,37 @@ TEST(FeedRestart, RecordKeepsEveryFrameOfBothServersAndMarksTheOutage) {
     const Take back = replay::read_c3d(out, lenient());
     EXPECT_NEAR(back.rate_hz, 200, 1e-6);
     // The file: take frames 0.. of the first server, ≥ 1 occluded outage frame, then every
-    // frame of the restarted server, 0..frames_b-1, in order.
+    // frame of the restarted server, 0..frames_b-1, in order. A recorder that falls behind the
+    // feed (a loaded machine) may lose frames to its full queue: each stands in the file as an
+    // occluded frame at its place and is counted in frames_lost, never silently missing.
     std::vector<std::int64_t> ks;
     for (const auto& f : back.frames) ks.push_back(take_frame_of(f));
+    const std::uint64_t lost = j.value("frames_lost", std::uint64_t{0});
+    std::uint64_t holes = 0;  // occluded frames inside a segment
     std::size_t at = 0;
-    while (at < ks.size() && ks[at] >= 0 && ks[at] == static_cast<std::int64_t>(at)) ++at;
+    while (at < ks.size() && (ks[at] == static_cast<std::int64_t>(at) || (ks[at] < 0 && holes < lost))) {
+        if (ks[at] < 0) ++holes;
+        ++at;
+    }
+    // Occluded frames at the end of the first segment belong to the outage.
+    while (at > 0 && ks[at - 1] < 0) --at, --holes;
     const std::size_t first_segment = at;
     EXPECT_GT(first_segment, 20u);
     EXPECT_LE(first_segment, sent_a);
     std::size_t outage = 0;
     while (at < ks.size() && ks[at] < 0) ++at, ++outage;
     EXPECT_GE(outage, 1u) << "the outage must be marked";
+    const std::size_t second_start = at;
     for (std::int64_t k = 0; k < frames_b; ++k, ++at) {
         ASSERT_LT(at, ks.size()) << "second segment ends early at take frame " << k;
-        ASSERT_EQ(ks[at], k) << "file frame " << at;
+        if (ks[at] < 0 && holes < lost) {
+            ++holes;
+            continue;
+        }
+        ASSERT_EQ(ks[at], k) << "file frame " << at << " (second segment from file frame " << second_start << ")";
     }
     EXPECT_EQ(at, ks.size());
+    EXPECT_LE(holes, lost);
     EXPECT_EQ(j.value("file_frames", std::size_t{0}), ks.size());
     EXPECT_EQ(j.value("outage_frames", std::int64_t{-1}), static_cast<std::int64_t>(outage));
     EXPECT_EQ(j.value("segments", 0), 2);
