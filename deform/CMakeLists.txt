@@ -1,5 +1,5 @@
 find_package(OpenCV REQUIRED COMPONENTS core imgproc flann)
-mofrag_module(deform PUBLIC mofrag::core PRIVATE ${OpenCV_LIBS})
+mofrag_module(deform PUBLIC mofrag::core PRIVATE mofrag::geometry ${OpenCV_LIBS})
 if(OpenMP_CXX_FOUND)
   target_link_libraries(mofrag_deform PRIVATE OpenMP::OpenMP_CXX)
 endif()

@@ -2,25 +2,16 @@
 
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <limits>
 #include <map>
-#include <numeric>
 #include <string_view>
+
+#include "geometry/components.h"
+#include "geometry/part_names.h"
 
 namespace mofrag::deform {
 
 namespace {
-
-std::string lower(std::string_view s) {
-    std::string out(s);
-    for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return out;
-}
-
-bool contains_any(const std::string& s, std::initializer_list<std::string_view> words) {
-    return std::any_of(words.begin(), words.end(), [&](std::string_view w) { return s.find(w) != std::string::npos; });
-}
 
 struct Piece {
     std::string label;  // group name or "component N"
@@ -31,14 +22,6 @@ struct Piece {
     bool decided = false;  // its name says upper / lower
     double height = 0;     // mean y, mm
 };
-
-int find_root(std::vector<int>& parent, int a) {
-    while (parent[static_cast<size_t>(a)] != a) {
-        parent[static_cast<size_t>(a)] = parent[static_cast<size_t>(parent[static_cast<size_t>(a)])];
-        a = parent[static_cast<size_t>(a)];
-    }
-    return a;
-}
 
 }  // namespace
 
@@ -53,13 +36,6 @@ std::optional<RigidPart::Follows> follows_from_name(std::string_view name) {
     return std::nullopt;
 }
 
-bool non_skin_name(const std::string& name) {
-    const std::string s = lower(name);
-    if (contains_any(s, {"lid", "brow", "socket"})) return false;  // eyelids, eyebrows, eye sockets are skin
-    return contains_any(s, {"eye", "teeth", "tooth", "gum", "tongue", "iris", "sclera", "lash", "cornea", "lacrimal",
-                            "pupil"});
-}
-
 std::vector<RigidPart> find_rigid_parts(const Mesh& mesh, const Positions& skin_rest) {
     const int nv = mesh.vertex_count();
     const auto nf = mesh.F.rows();
@@ -70,12 +46,10 @@ std::vector<RigidPart> find_rigid_parts(const Mesh& mesh, const Positions& skin_
         return g >= 0 && g < static_cast<int>(mesh.group_names.size()) ? g : -1;
     };
     std::vector<char> named_rigid_group(groups ? mesh.group_names.size() : 0, 0);
-    for (size_t g = 0; g < named_rigid_group.size(); ++g) named_rigid_group[g] = non_skin_name(mesh.group_names[g]);
+    for (size_t g = 0; g < named_rigid_group.size(); ++g) named_rigid_group[g] = geometry::classify_part(mesh.group_names[g]).non_skin();
 
     // Components (shared vertices) and, per vertex, its first face's group and whether every
     // face around it is in a non-skin-named group.
-    std::vector<int> parent(static_cast<size_t>(nv));
-    std::iota(parent.begin(), parent.end(), 0);
     std::vector<int> vertex_group(static_cast<size_t>(nv), -2);  // -2: used by no face
     std::vector<char> vertex_named_rigid(static_cast<size_t>(nv), 1);
     for (Eigen::Index f = 0; f < nf; ++f) {
@@ -86,19 +60,10 @@ std::vector<RigidPart> find_rigid_parts(const Mesh& mesh, const Positions& skin_
             if (v < 0 || v >= nv) return {};  // not a usable mesh: nothing to say about parts
             if (vertex_group[static_cast<size_t>(v)] == -2) vertex_group[static_cast<size_t>(v)] = g;
             if (!rigid_name) vertex_named_rigid[static_cast<size_t>(v)] = 0;
-            const int a = find_root(parent, mesh.F(f, 0)), b = find_root(parent, v);
-            if (a != b) parent[static_cast<size_t>(b)] = a;
         }
     }
-    std::vector<int> component(static_cast<size_t>(nv), -1);
-    std::vector<int> root_component(static_cast<size_t>(nv), -1);
     int components = 0;
-    for (int v = 0; v < nv; ++v) {
-        if (vertex_group[static_cast<size_t>(v)] == -2) continue;
-        int& c = root_component[static_cast<size_t>(find_root(parent, v))];
-        if (c < 0) c = components++;
-        component[static_cast<size_t>(v)] = c;
-    }
+    const std::vector<int> component = geometry::vertex_components(nv, mesh.F, &components);
 
     // Where the markers lie: the nearest vertex of each, preferring vertices that are not in a
     // non-skin-named group (an eyelid marker may be nearer to the eyeball than to the lid).
@@ -152,22 +117,22 @@ std::vector<RigidPart> find_rigid_parts(const Mesh& mesh, const Positions& skin_
 
     // Upper or lower mouth. Mesh space is +Y up (the procedural rig, the ICT FaceKit).
     for (Piece& p : pieces) {
-        const std::string s = lower(p.label);
+        const geometry::PartClass name = geometry::classify_part(p.label);
         double sum = 0;
         for (int v : p.vertices) sum += mesh.V(v, 1);
         p.height = sum / static_cast<double>(p.vertices.size());
-        p.teeth = contains_any(s, {"teeth", "tooth"});
-        p.mouth = p.teeth || contains_any(s, {"gum", "tongue"});
-        if (s.find("lash") != std::string::npos) {
+        p.teeth = name.teeth;
+        p.mouth = name.oral();
+        if (name.lash) {
             // A lash grows from its lid and moves with it, not with the head.
             p.follows = RigidPart::Follows::skin;
             p.decided = true;
-        } else if (contains_any(s, {"lower", "jaw", "mandib"})) {
+        } else if (name.lower) {
             p.follows = RigidPart::Follows::jaw;
             p.decided = true;
-        } else if (contains_any(s, {"upper", "maxill"})) {
+        } else if (name.upper) {
             p.decided = true;
-        } else if (s.find("tongue") != std::string::npos && !contains_any(s, {"gum", "teeth", "tooth"})) {
+        } else if (name.tongue && !name.gum && !name.teeth) {
             p.follows = RigidPart::Follows::jaw;
             p.decided = true;
         }

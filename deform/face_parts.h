@@ -5,7 +5,7 @@
 // The rule (find_rigid_parts):
 // 1. Pieces are connected components of the mesh (faces sharing vertices) and, when the mesh
 //    has face groups (OBJ `g`/`o`/`usemtl`, Mesh::group_names), the groups within them.
-// 2. A group name is non-skin when it contains eye, teeth, tooth, gum, tongue, iris, sclera,
+// 2. A group name is non-skin (geometry::classify_part) when it contains eye, teeth, tooth, gum, tongue, iris, sclera,
 //    lash, cornea, lacrimal or pupil (any case), unless it contains lid, brow or socket
 //    (eyelids, eyebrows and eye sockets are skin).
 // 3. Each skin marker lies on the mesh vertex nearest to its rest position, preferring
@@ -50,9 +50,6 @@ struct RigidPart {
 std::string_view follows_name(RigidPart::Follows f);
 /// Inverse of follows_name; std::nullopt for an unknown name.
 std::optional<RigidPart::Follows> follows_from_name(std::string_view name);
-
-/// True when a group name says the part is not skin (rule 2 above).
-bool non_skin_name(const std::string& name);
 
 /// The parts of `mesh` that are not skin (rules above), given the skin markers' rest
 /// positions (#markers × 3, mm, mesh space). Empty when the mesh is one skin surface.

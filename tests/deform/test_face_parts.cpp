@@ -21,14 +21,6 @@ const RigidPart* part_named(const std::vector<RigidPart>& parts, const std::stri
 
 }  // namespace
 
-TEST(FaceParts, NamesThatAreNotSkin) {
-    for (const char* n : {"M_Teeth", "M_GumsTongue", "M_ScleraLeft", "M_IrisRight", "M_EyeLashes", "M_LacrimalFluid",
-                          "cornea", "Eyeball_L", "lower_tooth", "TONGUE"})
-        EXPECT_TRUE(non_skin_name(n)) << n;
-    for (const char* n : {"M_Face", "M_BackHead", "skin", "eyelid_upper", "EyeBrows", "eye_socket", "default"})
-        EXPECT_FALSE(non_skin_name(n)) << n;
-}
-
 TEST(FaceParts, FollowsNames) {
     for (auto f : {RigidPart::Follows::head, RigidPart::Follows::jaw, RigidPart::Follows::skin})
         EXPECT_EQ(follows_from_name(follows_name(f)), f);

@@ -1,0 +1,1 @@
+mofrag_module(geometry PUBLIC mofrag::core)
