@@ -10,5 +10,5 @@ pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
 # The reference video beside a take is decoded with OpenCV's VideoCapture (FFmpeg backend).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
-mofrag_module(viewer PUBLIC mofrag::core PRIVATE glfw OpenGL::GL OpenGL::EGL glm::glm PkgConfig::IMGUI PkgConfig::ALSA
+mofrag_module(viewer PUBLIC mofrag::core PRIVATE mofrag::geometry glfw OpenGL::GL OpenGL::EGL glm::glm PkgConfig::IMGUI PkgConfig::ALSA
               ${OpenCV_LIBS} ${CMAKE_DL_LIBS})

@@ -1,13 +1,11 @@
 #include "viewer/renderer.h"
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <map>
-#include <numeric>
 #include <optional>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
@@ -17,6 +15,8 @@
 #include <vector>
 
 #include "core/error.h"
+#include "geometry/components.h"
+#include "geometry/part_names.h"
 #include "viewer/gl.h"
 
 namespace mofrag::viewer {
@@ -239,27 +239,21 @@ std::vector<int> face_colors(const Mesh& m, std::vector<std::array<float, 3>>& c
     };
     // Eyeballs: the eye faces' pieces (faces sharing vertices), merged when their centres lie
     // within half the smaller one's radius (a sclera shell and the iris inside it).
-    std::vector<int> parent(static_cast<size_t>(std::max(nv, 0)));
-    std::iota(parent.begin(), parent.end(), 0);
-    auto root = [&parent](int a) {
-        while (parent[static_cast<size_t>(a)] != a) a = parent[static_cast<size_t>(a)] = parent[static_cast<size_t>(parent[static_cast<size_t>(a)])];
-        return a;
-    };
     auto face_ok = [&](Eigen::Index f) {
         for (int k = 0; k < 3; ++k)
             if (m.F(f, k) < 0 || m.F(f, k) >= nv) return false;
         return true;
     };
-    bool any_eye = false;
+    std::vector<Eigen::Index> eye_faces;
     for (Eigen::Index f = 0; f < nf; ++f) {
         const PartLook* look = look_of(f);
-        if (!look || !look->eye || !face_ok(f)) continue;
-        any_eye = true;
-        for (int k = 1; k < 3; ++k) {
-            const int a = root(m.F(f, 0)), b = root(m.F(f, k));
-            if (a != b) parent[static_cast<size_t>(b)] = a;
-        }
+        if (look && look->eye && face_ok(f)) eye_faces.push_back(f);
     }
+    const bool any_eye = !eye_faces.empty();
+    Eigen::MatrixX3i eye_F(static_cast<Eigen::Index>(eye_faces.size()), 3);
+    for (size_t k = 0; k < eye_faces.size(); ++k) eye_F.row(static_cast<Eigen::Index>(k)) = m.F.row(eye_faces[k]);
+    const std::vector<int> eye_piece = geometry::vertex_components(std::max(nv, 0), eye_F);
+    auto root = [&eye_piece](int v) { return eye_piece[static_cast<size_t>(v)]; };
     struct Ball {
         Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
         Eigen::Vector3d hi = -lo;
@@ -297,10 +291,8 @@ std::vector<int> face_colors(const Mesh& m, std::vector<std::array<float, 3>>& c
     constexpr double kLashReach = 2.0;
     auto is_lash = [&](Eigen::Index f) {
         const int g = m.face_group[f];
-        if (g < 0 || g >= static_cast<int>(m.group_names.size())) return false;
-        std::string n = m.group_names[static_cast<size_t>(g)];
-        std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-        return n.find("lash") != std::string::npos;
+        return g >= 0 && g < static_cast<int>(m.group_names.size()) &&
+               geometry::classify_part(m.group_names[static_cast<size_t>(g)]).lash;
     };
     std::vector<char> lash_vertex(static_cast<size_t>(std::max(nv, 0)), 0), skin_vertex(lash_vertex);
     Eigen::Vector3d lash_lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), lash_hi = -lash_lo;
@@ -376,23 +368,21 @@ std::array<float, 3> state_color(SampleState s) {
 }
 
 PartLook part_look(std::string_view group_name, const std::optional<std::array<float, 3>>& diffuse) {
-    std::string n(group_name);
-    std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    auto has = [&n](const char* w) { return n.find(w) != std::string::npos; };
+    const geometry::PartClass c = geometry::classify_part(group_name);
     PartLook look;
-    if (has("cornea") || has("lacrimal") || has("occlusion") || has("tear") || (has("eye") && has("blend")))
+    if (c.hidden_eye())
         look.drawn = false;
-    else if (has("teeth") || has("tooth"))
+    else if (c.teeth)
         look.rgb = {0.92f, 0.89f, 0.80f};
-    else if (has("gum") || has("tongue"))
+    else if (c.gum || c.tongue)
         look.rgb = {0.70f, 0.34f, 0.34f};
-    else if (has("lash"))
+    else if (c.lash)
         look.rgb = {0.16f, 0.11f, 0.08f};
-    else if (has("pupil"))
+    else if (c.pupil)
         look.rgb = {0.03f, 0.03f, 0.03f}, look.eye = true;
-    else if (has("iris"))
+    else if (c.iris)
         look.rgb = {0.36f, 0.22f, 0.11f}, look.eye = true;
-    else if (has("sclera") || has("eyeball"))
+    else if (c.sclera || c.eyeball)
         look.rgb = {0.92f, 0.91f, 0.87f}, look.eye = true;
     if (diffuse) look.rgb = *diffuse;
     return look;
