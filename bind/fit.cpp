@@ -6,6 +6,7 @@
 
 #include "bind/stages.h"
 #include "core/error.h"
+#include "geometry/components.h"
 
 namespace mofrag::bind::detail {
 
@@ -264,7 +265,7 @@ FitOutcome fit_to_mesh(const Mesh& mesh_mm, const std::filesystem::path& mesh_pa
     // Surface: the mesh's components; the fit starts on the largest and ends on the one the
     // markers land on.
     int ncomp = 0;
-    const std::vector<int> comp = face_components(mesh_mm.vertex_count(), mesh_mm.F, &ncomp);
+    const std::vector<int> comp = geometry::face_components(mesh_mm.vertex_count(), mesh_mm.F, &ncomp);
     const SurfaceIndex whole(V, mesh_mm.F);
 
     // The fit, twice: first every marker (the head band off the skin is trimmed away as

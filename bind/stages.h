@@ -12,9 +12,11 @@
 #include <vector>
 
 #include "bind/bind.h"
-#include "bind/surface.h"
+#include "geometry/closest_point.h"
 
 namespace mofrag::bind::detail {
+
+using geometry::SurfaceIndex;
 
 /// printf-style note with up to three numbers.
 std::string fmt(const char* f, double a, double b = 0, double c = 0);

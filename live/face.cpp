@@ -1,18 +1,17 @@
 #include "live/face.h"
 
-#include <Eigen/SVD>
-
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <limits>
-#include <queue>
 #include <utility>
 
-#include "bind/surface.h"
 #include "core/error.h"
 #include "core/rigid_alignment.h"
 #include "deform/projection.h"
+#include "geometry/adjacency.h"
+#include "geometry/closest_point.h"
+#include "geometry/geodesic.h"
+#include "geometry/part_names.h"
 
 namespace mofrag::live {
 
@@ -116,35 +115,7 @@ Face::Face(std::shared_ptr<const deform::FaceBinding> binding, const MarkerLayou
 void Face::setup_unfold() {
     const Mesh& m = *binding_->mesh;
     const int nv = m.vertex_count();
-    const Eigen::Index nt = m.F.rows();
-    rest_normals_.resize(nt, 3);
-    std::vector<std::vector<int>> nb(static_cast<size_t>(nv));
-    std::vector<int> tri_count(static_cast<size_t>(nv) + 1, 0);
-    for (Eigen::Index t = 0; t < nt; ++t) {
-        const Eigen::Vector3d a = m.V.row(m.F(t, 0)), b = m.V.row(m.F(t, 1)), c = m.V.row(m.F(t, 2));
-        rest_normals_.row(t) = (b - a).cross(c - a).transpose();
-        for (int k = 0; k < 3; ++k) {
-            const int v = m.F(t, k);
-            ++tri_count[static_cast<size_t>(v) + 1];
-            for (int j = 1; j < 3; ++j) nb[static_cast<size_t>(v)].push_back(m.F(t, (k + j) % 3));
-        }
-    }
-    adj_start_.assign(static_cast<size_t>(nv) + 1, 0);
-    for (int v = 0; v < nv; ++v) {
-        auto& n = nb[static_cast<size_t>(v)];
-        std::sort(n.begin(), n.end());
-        n.erase(std::unique(n.begin(), n.end()), n.end());
-        adj_start_[static_cast<size_t>(v) + 1] = adj_start_[static_cast<size_t>(v)] + static_cast<int>(n.size());
-    }
-    adj_.reserve(static_cast<size_t>(adj_start_.back()));
-    for (const auto& n : nb) adj_.insert(adj_.end(), n.begin(), n.end());
-    tri_start_.assign(static_cast<size_t>(nv) + 1, 0);
-    for (int v = 0; v < nv; ++v) tri_start_[static_cast<size_t>(v) + 1] = tri_start_[static_cast<size_t>(v)] + tri_count[static_cast<size_t>(v) + 1];
-    tris_.assign(static_cast<size_t>(tri_start_.back()), 0);
-    std::vector<int> fill(tri_start_.begin(), tri_start_.end() - 1);
-    for (Eigen::Index t = 0; t < nt; ++t)
-        for (int k = 0; k < 3; ++k) tris_[static_cast<size_t>(fill[static_cast<size_t>(m.F(t, k))]++)] = static_cast<int>(t);
-    movable_.assign(static_cast<size_t>(nv), 1);
+    std::vector<char> movable(static_cast<size_t>(nv), 1);
     // The lips (and what lies behind them, the mouth's inside) are left alone: lips pressed
     // together turn triangles over as real skin does, and unfolding them would part the lips.
     const deform::FaceBinding& b = *binding_;
@@ -155,202 +126,46 @@ void Face::setup_unfold() {
             const double d = (m.V.row(v) - b.rest.row(k)).squaredNorm();
             if (d < best) best = d, group = b.face[k].group;
         }
-        if (group == MarkerGroup::LipUpper || group == MarkerGroup::LipLower) movable_[static_cast<size_t>(v)] = 0;
+        if (group == MarkerGroup::LipUpper || group == MarkerGroup::LipLower) movable[static_cast<size_t>(v)] = 0;
     }
-    for (int v : head_vertices_) movable_[static_cast<size_t>(v)] = 0;
-    for (int v : jaw_vertices_) movable_[static_cast<size_t>(v)] = 0;
-    for (int v : skin_part_vertices_) movable_[static_cast<size_t>(v)] = 0;
-    // Only triangles with a corner that may move are worth checking.
-    for (Eigen::Index t = 0; t < nt; ++t)
-        if (movable_[static_cast<size_t>(m.F(t, 0))] || movable_[static_cast<size_t>(m.F(t, 1))] ||
-            movable_[static_cast<size_t>(m.F(t, 2))])
-            check_tris_.push_back(static_cast<int>(t));
+    for (int v : head_vertices_) movable[static_cast<size_t>(v)] = 0;
+    for (int v : jaw_vertices_) movable[static_cast<size_t>(v)] = 0;
+    for (int v : skin_part_vertices_) movable[static_cast<size_t>(v)] = 0;
+    unfolder_ = geometry::Unfolder(m.V, m.F, std::move(movable));
     // With the jig's rest known, mesh space is head space: the mesh does not turn with the head.
     track_rotation_ = !binding_->has_jig_rest();
-    in_region_.assign(static_cast<size_t>(nv), 0);
-    region_.reserve(static_cast<size_t>(nv));
-    piece_.reserve(static_cast<size_t>(nv));
-    taken_.assign(static_cast<size_t>(nv), 0);
-    V_before_ = V_;
-}
-
-double Face::turn_depth(int t) const noexcept {
-    const Eigen::MatrixX3i& F = binding_->mesh->F;
-    const Eigen::Vector3d a = V_.row(F(t, 0)), b = V_.row(F(t, 1)), c = V_.row(F(t, 2));
-    const Eigen::Vector3d n = (b - a).cross(c - a), n0 = rot_ * rest_normals_.row(t).transpose();
-    const double l = n.norm() * n0.norm();
-    return l > 0 ? std::max(0.0, -n.dot(n0) / l) : 0.0;
-}
-
-bool Face::turned(int t) const noexcept {
-    const Eigen::MatrixX3i& F = binding_->mesh->F;
-    const Eigen::Vector3d a = V_.row(F(t, 0)), b = V_.row(F(t, 1)), c = V_.row(F(t, 2));
-    return (b - a).cross(c - a).dot(rot_ * rest_normals_.row(t).transpose()) < 0;
-}
-
-int Face::count_turned(const std::vector<int>& vertices) const noexcept {
-    const Eigen::MatrixX3i& F = binding_->mesh->F;
-    int n = 0;
-    for (int v : vertices)
-        for (int i = tri_start_[static_cast<size_t>(v)]; i < tri_start_[static_cast<size_t>(v) + 1]; ++i) {
-            const int t = tris_[static_cast<size_t>(i)];
-            // Each triangle once: from its first corner in the region.
-            int first = -1;
-            for (int k = 0; k < 3 && first < 0; ++k)
-                if (in_region_[static_cast<size_t>(F(t, k))]) first = F(t, k);
-            if (first == v && turned(t)) ++n;
-        }
-    return n;
-}
-
-void Face::grow(std::vector<int>& vertices) noexcept {
-    const size_t n = vertices.size();
-    for (size_t i = 0; i < n; ++i) {
-        const int v = vertices[i];
-        for (int j = adj_start_[static_cast<size_t>(v)]; j < adj_start_[static_cast<size_t>(v) + 1]; ++j) {
-            const int u = adj_[static_cast<size_t>(j)];
-            if (!in_region_[static_cast<size_t>(u)] && movable_[static_cast<size_t>(u)]) {
-                in_region_[static_cast<size_t>(u)] = 1;
-                vertices.push_back(u);
-            }
-        }
-    }
-}
-
-namespace {
-constexpr int kUnfoldSteps = 100;
-constexpr double kFullUnfoldDepth = 0.5;  // −cos of the turn: 120° and more is relaxed fully
-}  // namespace
-
-int Face::relax(std::vector<int>& vertices) noexcept {
-    const Eigen::MatrixX3d& rest = binding_->mesh->V;
-    // Gauss–Seidel with over-relaxation: the displacement field inside the region converges
-    // to the harmonic one fixed by its rim far faster than plain averaging.
-    constexpr double omega = 1.7;
-    int since_growth = 0, left = -1;
-    for (int step = 1; step <= kUnfoldSteps; ++step) {
-        for (int v : vertices) {
-            Eigen::Vector3d d = Eigen::Vector3d::Zero();
-            const int b = adj_start_[static_cast<size_t>(v)], e = adj_start_[static_cast<size_t>(v) + 1];
-            if (e == b) continue;
-            for (int j = b; j < e; ++j) {
-                const int u = adj_[static_cast<size_t>(j)];
-                d += (V_.row(u) - rest.row(u)).transpose();
-            }
-            const Eigen::Vector3d cur = (V_.row(v) - rest.row(v)).transpose();
-            const Eigen::Vector3d target = d / (e - b);
-            V_.row(v) = (rest.row(v).transpose() + cur + omega * (target - cur)).transpose();
-        }
-        if (step % 10 == 0) {
-            left = count_turned(vertices);
-            if (left == 0) return 0;
-            since_growth += 10;
-            if (since_growth >= 30) {  // not yet: widen the region by a ring
-                grow(vertices);
-                since_growth = 0;
-            }
-        }
-    }
-    return left < 0 ? count_turned(vertices) : left;
+    // The mesh's rotation is fitted on about 2,000 of its vertices: the rotation of the whole,
+    // not of any detail.
+    const Eigen::Index stride = std::max<Eigen::Index>(1, m.V.rows() / 2000);
+    const Eigen::Index used = (m.V.rows() + stride - 1) / stride;
+    rot_from_.resize(3, used);
+    rot_to_.resize(3, used);
+    for (Eigen::Index k = 0; k < used; ++k) rot_from_.col(k) = m.V.row(k * stride).transpose();
 }
 
 void Face::unfold() noexcept {
-    const Mesh& m = *binding_->mesh;
     // The mesh's rotation from rest (a face whose mesh space is not head space turns with the
     // head): triangles are judged against their rest normals turned with it.
-    // (From about 2,000 of its vertices: the rotation of the whole, not of any detail.)
     if (track_rotation_) track_mesh_rotation();
-    for (int v : region_) in_region_[static_cast<size_t>(v)] = 0;
-    region_.clear();
-    folded_before_ = 0;
-    for (int t : check_tris_) {
-        if (!turned(t)) continue;
-        ++folded_before_;
-        for (int k = 0; k < 3; ++k) {
-            const int v = m.F(t, k);
-            if (movable_[static_cast<size_t>(v)] && !in_region_[static_cast<size_t>(v)]) {
-                in_region_[static_cast<size_t>(v)] = 1;
-                region_.push_back(v);
-            }
-        }
-    }
-    finish_unfold();
+    unfolder_.unfold(V_, rot_);
 }
 
 void Face::track_mesh_rotation() noexcept {
-    const Mesh& m = *binding_->mesh;
-    const Eigen::Index nv = m.V.rows(), stride = std::max<Eigen::Index>(1, nv / 2000);
-    Eigen::Vector3d c = Eigen::Vector3d::Zero(), c0 = Eigen::Vector3d::Zero();
-    Eigen::Index used = 0;
-    for (Eigen::Index v = 0; v < nv; v += stride, ++used) {
-        c += V_.row(v).transpose();
-        c0 += m.V.row(v).transpose();
-    }
-    c /= static_cast<double>(std::max<Eigen::Index>(used, 1));
-    c0 /= static_cast<double>(std::max<Eigen::Index>(used, 1));
-    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-    for (Eigen::Index v = 0; v < nv; v += stride) H += (m.V.row(v).transpose() - c0) * (V_.row(v).transpose() - c).transpose();
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-    if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
-    rot_ = svd.matrixV() * D * svd.matrixU().transpose();
-    if (!rot_.allFinite()) rot_.setIdentity();
-}
-
-void Face::finish_unfold() noexcept {
-    folded_after_ = folded_before_;
-    if (folded_before_ == 0 || region_.empty()) return;
-    V_before_ = V_;  // same size: no allocation
-    grow(region_);
-    grow(region_);
-    // Each connected piece of the region on its own, so that how one fold is relaxed never
-    // depends on another elsewhere on the face.
-    folded_after_ = 0;
-    const size_t seeds = region_.size();
-    for (size_t s = 0; s < seeds; ++s) {
-        const int v0 = region_[s];
-        if (taken_[static_cast<size_t>(v0)]) continue;
-        piece_.clear();
-        piece_.push_back(v0);
-        taken_[static_cast<size_t>(v0)] = 1;
-        for (size_t i = 0; i < piece_.size(); ++i) {
-            const int v = piece_[i];
-            for (int j = adj_start_[static_cast<size_t>(v)]; j < adj_start_[static_cast<size_t>(v) + 1]; ++j) {
-                const int u = adj_[static_cast<size_t>(j)];
-                if (in_region_[static_cast<size_t>(u)] && !taken_[static_cast<size_t>(u)]) {
-                    taken_[static_cast<size_t>(u)] = 1;
-                    piece_.push_back(u);
-                }
-            }
-        }
-        // How far the piece's worst triangle has turned (0: edge on, 1: right over): a fold
-        // that has barely turned is relaxed barely, so the result does not jump when a
-        // triangle tips past edge-on.
-        double depth = 0;
-        for (int v : piece_)
-            for (int i = tri_start_[static_cast<size_t>(v)]; i < tri_start_[static_cast<size_t>(v) + 1]; ++i)
-                depth = std::max(depth, turn_depth(tris_[static_cast<size_t>(i)]));
-        const size_t before = piece_.size();
-        folded_after_ += relax(piece_);
-        const double w = deform::smoothstep(0, kFullUnfoldDepth, depth);
-        if (w < 1)
-            for (int v : piece_) V_.row(v) = V_before_.row(v) + w * (V_.row(v) - V_before_.row(v));
-        for (size_t i = before; i < piece_.size(); ++i) {  // rings it grew belong to the region now
-            taken_[static_cast<size_t>(piece_[i])] = 1;
-            region_.push_back(piece_[i]);
-        }
-    }
-    for (int v : region_) taken_[static_cast<size_t>(v)] = 0;
+    const Eigen::Index stride = std::max<Eigen::Index>(1, V_.rows() / 2000);
+    for (Eigen::Index k = 0; k < rot_to_.cols(); ++k) rot_to_.col(k) = V_.row(k * stride).transpose();
+    const auto T = rigid_alignment(rot_from_, rot_to_, nullptr);
+    if (T)
+        rot_ = T->linear();
+    else
+        rot_.setIdentity();
 }
 
 namespace {
 
+// Teeth, gums, tongue or a part named for the mouth.
 bool mouth_part(const std::string& name) {
-    std::string n = name;
-    std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    for (const char* w : {"teeth", "tooth", "gum", "tongue", "mouth"})
-        if (n.find(w) != std::string::npos) return true;
-    return false;
+    const geometry::PartClass c = geometry::classify_part(name);
+    return c.oral() || c.mouth;
 }
 
 }  // namespace
@@ -466,7 +281,7 @@ void Face::find_mouth_inside() {
         if (near_mouth >= r2) continue;
         double best = std::numeric_limits<double>::infinity(), d_behind = 0;
         for (size_t t = 0; t < lips.size(); ++t) {
-            const Eigen::Vector3d p = bind::closest_on_triangle(x, lips[t].col(0), lips[t].col(1), lips[t].col(2));
+            const Eigen::Vector3d p = geometry::closest_on_triangle(x, lips[t].col(0), lips[t].col(1), lips[t].col(2));
             const double d = (x - p).norm();
             if (d < best) best = d, d_behind = (p - x).dot(fronts[t]) > 0 ? d : 0.0;
         }
@@ -474,30 +289,14 @@ void Face::find_mouth_inside() {
         near.push_back(v);
     }
     // The way along the skin from the lips' front (depth 0) to each vertex near the mouth, over
-    // mesh edges between such vertices (Dijkstra).
-    std::vector<std::vector<std::pair<int, double>>> next(static_cast<size_t>(nv));
-    const Eigen::MatrixX3i& F = b.mesh->F;
-    for (Eigen::Index t = 0; t < F.rows(); ++t)
-        for (int k = 0; k < 3; ++k) {
-            const int i = F(t, k), j = F(t, (k + 1) % 3);
-            if (i < 0 || j < 0 || i >= nv || j >= nv) continue;
-            if (depth[static_cast<size_t>(i)] < 0 || depth[static_cast<size_t>(j)] < 0) continue;
-            const double l = (V.row(i) - V.row(j)).norm();
-            next[static_cast<size_t>(i)].emplace_back(j, l);
-            next[static_cast<size_t>(j)].emplace_back(i, l);
-        }
-    std::vector<double> way(static_cast<size_t>(nv), std::numeric_limits<double>::infinity());
-    using Item = std::pair<double, int>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
-    for (int v : near)
-        if (depth[static_cast<size_t>(v)] == 0) way[static_cast<size_t>(v)] = 0, open.emplace(0.0, v);
-    while (!open.empty()) {
-        const auto [g, v] = open.top();
-        open.pop();
-        if (g > way[static_cast<size_t>(v)]) continue;
-        for (const auto& [u, l] : next[static_cast<size_t>(v)])
-            if (g + l < way[static_cast<size_t>(u)]) way[static_cast<size_t>(u)] = g + l, open.emplace(g + l, u);
+    // mesh edges between such vertices.
+    std::vector<char> near_mouth(static_cast<size_t>(nv), 0);
+    std::vector<int> front;
+    for (int v : near) {
+        near_mouth[static_cast<size_t>(v)] = 1;
+        if (depth[static_cast<size_t>(v)] == 0) front.push_back(v);
     }
+    const std::vector<double> way = geometry::geodesic_distances(V, b.mesh->F, front, near_mouth);
     for (int v : near) {
         const Eigen::Vector3d x = V.row(v).transpose();
         const double dv = depth[static_cast<size_t>(v)], gv = way[static_cast<size_t>(v)];
@@ -512,23 +311,10 @@ void Face::find_mouth_inside() {
 }
 
 void Face::setup_mouth_strip() {
-    const int nv = binding_->mesh->vertex_count();
-    std::vector<int> slot(static_cast<size_t>(nv), -1);
-    for (size_t k = 0; k < strip_.size(); ++k) slot[static_cast<size_t>(strip_[k])] = static_cast<int>(k);
-    std::vector<std::vector<int>> nb(strip_.size());
-    const Eigen::MatrixX3i& F = binding_->mesh->F;
-    for (Eigen::Index t = 0; t < F.rows(); ++t)
-        for (int k = 0; k < 3; ++k) {
-            const int i = F(t, k), j = F(t, (k + 1) % 3);
-            if (i < 0 || j < 0 || i >= nv || j >= nv) continue;
-            if (slot[static_cast<size_t>(i)] >= 0) nb[static_cast<size_t>(slot[static_cast<size_t>(i)])].push_back(j);
-            if (slot[static_cast<size_t>(j)] >= 0) nb[static_cast<size_t>(slot[static_cast<size_t>(j)])].push_back(i);
-        }
+    const geometry::VertexLists adj = geometry::vertex_adjacency(binding_->mesh->vertex_count(), binding_->mesh->F);
     strip_start_.assign(1, 0);
-    for (auto& n : nb) {
-        std::sort(n.begin(), n.end());
-        n.erase(std::unique(n.begin(), n.end()), n.end());
-        strip_next_.insert(strip_next_.end(), n.begin(), n.end());
+    for (int v : strip_) {
+        strip_next_.insert(strip_next_.end(), adj.items.begin() + adj.begin(v), adj.items.begin() + adj.end(v));
         strip_start_.push_back(static_cast<int>(strip_next_.size()));
     }
 }
@@ -618,12 +404,6 @@ bool covers(const Eigen::RowVector3d& a, const Eigen::RowVector3d& b, const Eige
     return true;
 }
 
-bool teeth_part(const std::string& name) {
-    std::string n = name;
-    std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    return n.find("teeth") != std::string::npos || n.find("tooth") != std::string::npos;
-}
-
 }  // namespace
 
 // Set-up of keep_teeth_behind_lips: the skin triangles (no corner on a part) in front of the
@@ -644,7 +424,7 @@ void Face::find_teeth_cover() {
         for (int v : part.vertices)
             if (v >= 0 && v < nv) rigid[static_cast<size_t>(v)] = 1;
     for (const deform::RigidPart& part : binding_->rigid_parts)
-        if (teeth_part(part.name))
+        if (geometry::classify_part(part.name).teeth)
             for (int v : part.vertices)
                 if (v >= 0 && v < nv) teeth_vertices_.push_back(v);
     if (teeth_vertices_.empty()) return;

@@ -64,6 +64,7 @@
 #include "core/take.h"
 #include "deform/deformer.h"
 #include "deform/face_binding.h"
+#include "geometry/unfold.h"
 
 namespace mofrag::live {
 
@@ -102,8 +103,8 @@ public:
     const std::vector<double>& eye_seam_weights() const { return seam_weights_; }
 
     /// Triangles turned over in the last frame before / after unfolding.
-    int folded_before() const { return folded_before_; }
-    int folded_after() const { return folded_after_; }
+    int folded_before() const { return unfolder_.folded_before(); }
+    int folded_after() const { return unfolder_.folded_after(); }
 
     /// The mouth's inside blended towards the rigid mouth, its weights (1 = rigid) and the
     /// head's share of the rigid motion (1 = head, 0 = jaw), in the same order.
@@ -183,26 +184,12 @@ private:
     void keep_teeth_behind_lips() noexcept;
     // Unfolding (set up once; per-frame scratch preallocated).
     bool unfold_ = false;
-    Eigen::MatrixX3d rest_normals_;            // per triangle, unnormalised
-    std::vector<int> adj_start_, adj_;         // vertex → neighbouring vertices (CSR)
-    std::vector<int> tri_start_, tris_;        // vertex → its triangles (CSR)
-    std::vector<char> movable_;                // skin vertex (not a rigid part)
-    std::vector<char> in_region_;              // per vertex, this frame
-    std::vector<int> region_, piece_;
-    std::vector<char> taken_;                  // per vertex: in a piece already
-    Eigen::MatrixX3d V_before_;                // the mesh before unfolding, this frame
+    geometry::Unfolder unfolder_;
     Eigen::Matrix3d rot_ = Eigen::Matrix3d::Identity();  // the mesh's rotation from rest, this frame
-    int folded_before_ = 0, folded_after_ = 0;
+    Eigen::Matrix3Xd rot_from_, rot_to_;       // 3 × the vertices it is fitted on: at rest, this frame
     void setup_unfold();
-    bool turned(int t) const noexcept;
-    double turn_depth(int t) const noexcept;
-    int count_turned(const std::vector<int>& vertices) const noexcept;
-    void grow(std::vector<int>& vertices) noexcept;
-    int relax(std::vector<int>& vertices) noexcept;
     void unfold() noexcept;
     void track_mesh_rotation() noexcept;
-    void finish_unfold() noexcept;
-    std::vector<int> check_tris_;              // triangles with a corner that may move
     bool track_rotation_ = true;               // mesh space is not head space (no jig rest)
 };
 

@@ -1,9 +1,10 @@
-#include "bind/surface.h"
+#include "geometry/closest_point.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 
-namespace mofrag::bind {
+namespace mofrag::geometry {
 
 // Closest point to p on triangle (a, b, c) (Ericson, Real-Time Collision Detection, 5.1.5).
 Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
@@ -92,35 +93,4 @@ SurfaceIndex::Hit SurfaceIndex::closest(const Eigen::Vector3d& p) const {
     return h;
 }
 
-std::vector<int> face_components(int vertex_count, const Eigen::MatrixX3i& F, int* count) {
-    std::vector<int> parent(static_cast<size_t>(vertex_count));
-    std::iota(parent.begin(), parent.end(), 0);
-    auto find = [&](int x) {
-        while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-        return x;
-    };
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-        for (int k = 1; k < 3; ++k) {
-            const int a = find(F(f, 0)), b = find(F(f, k));
-            if (a != b) parent[static_cast<size_t>(a)] = b;
-        }
-    std::vector<int> root(static_cast<size_t>(F.rows()));
-    std::vector<int> size(static_cast<size_t>(vertex_count), 0);
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-        root[static_cast<size_t>(f)] = find(F(f, 0));
-        ++size[static_cast<size_t>(root[static_cast<size_t>(f)])];
-    }
-    std::vector<int> roots;
-    for (int v = 0; v < vertex_count; ++v)
-        if (size[static_cast<size_t>(v)] > 0) roots.push_back(v);
-    std::stable_sort(roots.begin(), roots.end(),
-                     [&](int a, int b) { return size[static_cast<size_t>(a)] > size[static_cast<size_t>(b)]; });
-    std::vector<int> label(static_cast<size_t>(vertex_count), -1);
-    for (size_t i = 0; i < roots.size(); ++i) label[static_cast<size_t>(roots[i])] = static_cast<int>(i);
-    std::vector<int> out(static_cast<size_t>(F.rows()));
-    for (size_t f = 0; f < out.size(); ++f) out[f] = label[static_cast<size_t>(root[f])];
-    if (count) *count = static_cast<int>(roots.size());
-    return out;
-}
-
-}  // namespace mofrag::bind
+}  // namespace mofrag::geometry

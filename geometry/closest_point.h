@@ -1,17 +1,16 @@
 #pragma once
-// Closest points on a triangle mesh (a subset of its faces), for binding markers.
+// Closest points on a triangle mesh (a subset of its faces).
 #include <Eigen/Core>
 #include <vector>
 
-#include "core/mesh.h"
-
-namespace mofrag::bind {
+namespace mofrag::geometry {
 
 /// The point of triangle (a, b, c) closest to p (a degenerate triangle: its first corner).
 Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                     const Eigen::Vector3d& c);
 
-/// Closest-point queries against the faces `faces` of (V, F) (mesh space, mm).
+/// Closest-point queries against the faces `faces` of (V, F) (mesh space, mm); V and F are
+/// held by reference and must outlive the index.
 class SurfaceIndex {
 public:
     /// faces: indices into F; empty = every face.
@@ -24,6 +23,7 @@ public:
     };
     /// The closest point to p among the faces around the used vertices nearest to p.
     Hit closest(const Eigen::Vector3d& p) const;
+    /// The vertices the faces use, in the order the faces first use them.
     const std::vector<int>& vertices() const { return verts_; }
 
 private:
@@ -34,8 +34,4 @@ private:
     std::vector<std::vector<int>> around_;   ///< faces around each used vertex (by row of verts_)
 };
 
-/// Connected components of (V, F) over shared vertices: one label per face, 0 = the
-/// component with the most faces, then by decreasing size.
-std::vector<int> face_components(int vertex_count, const Eigen::MatrixX3i& F, int* count = nullptr);
-
-}  // namespace mofrag::bind
+}  // namespace mofrag::geometry
