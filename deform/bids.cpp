@@ -7,7 +7,7 @@
 #include <cstring>
 
 #include "deform/baselines.h"
-#include "deform/bids_kernels.h"
+#include "deform/detail/bids_kernels.h"
 
 #include <opencv2/flann/flann.hpp>
 

@@ -17,7 +17,7 @@
 #include "replay/textgrid.h"
 #include "replay/wav.h"
 #include "sim/grammar.h"
-#include "sim/perform_detail.h"
+#include "sim/detail/perform.h"
 #include "tts/festival.h"
 #include "tts/text.h"
 

@@ -6,7 +6,7 @@
 #include "core/error.h"
 #include "sim/actor.h"
 #include "sim/grammar.h"
-#include "sim/perform_detail.h"
+#include "sim/detail/perform.h"
 #include "tts/festival.h"
 
 namespace mofrag::sim {

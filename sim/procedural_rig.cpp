@@ -13,7 +13,7 @@
 
 #include "core/error.h"
 #include "sim/face_rig.h"
-#include "sim/procedural_detail.h"
+#include "sim/detail/procedural.h"
 
 namespace mofrag::sim {
 

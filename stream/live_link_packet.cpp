@@ -1,6 +1,6 @@
 #include "stream/live_link_packet.h"
 
-#include "stream/big_endian.h"
+#include "stream/detail/big_endian.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +13,7 @@ namespace mofrag::stream {
 namespace {
 
 // Live Link reads the packet through a byte-swapping archive: every number is big-endian
-// (stream/big_endian.h).
+// (stream/detail/big_endian.h).
 
 std::uint8_t* put_string(std::uint8_t* p, const std::string& s) noexcept {
     p = put_u32(p, static_cast<std::uint32_t>(s.size()));

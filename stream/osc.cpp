@@ -1,6 +1,6 @@
 #include "stream/osc.h"
 
-#include "stream/big_endian.h"
+#include "stream/detail/big_endian.h"
 
 #include <cmath>
 #include <cstring>

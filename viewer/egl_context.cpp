@@ -1,4 +1,4 @@
-#include "viewer/egl_context.h"
+#include "viewer/detail/egl_context.h"
 
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
@@ -9,7 +9,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "viewer/gl.h"
+#include "viewer/detail/gl.h"
 
 namespace mofrag::viewer::detail {
 
@@ -100,7 +100,7 @@ EglContext::EglContext() : impl_(std::make_unique<Impl>()) {
         if (m.context == EGL_NO_CONTEXT)
             throw Error("cannot create an OpenGL 3.3 core context with EGL (" + egl_error() + ")");
         make_current();
-        // The GL entry points are linked directly (viewer/gl.h); they reach this context
+        // The GL entry points are linked directly (viewer/detail/gl.h); they reach this context
         // only if the GL library dispatches to whichever of GLX or EGL made it current.
         if (!glGetString(GL_VERSION))
             throw Error("the OpenGL library does not dispatch to EGL contexts (a GLVND libGL is needed)");

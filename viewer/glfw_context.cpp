@@ -1,6 +1,6 @@
-#include "viewer/glfw_context.h"
+#include "viewer/detail/glfw_context.h"
 
-#include "viewer/gl.h"  // before GLFW: GL prototypes
+#include "viewer/detail/gl.h"  // before GLFW: GL prototypes
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
 

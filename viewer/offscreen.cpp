@@ -1,6 +1,6 @@
 #include "viewer/offscreen.h"
 
-#include "viewer/gl.h"  // before GLFW: GL prototypes
+#include "viewer/detail/gl.h"  // before GLFW: GL prototypes
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
 #include <stb_image_write.h>
@@ -9,8 +9,8 @@
 #include <cstring>
 
 #include "core/error.h"
-#include "viewer/egl_context.h"
-#include "viewer/glfw_context.h"
+#include "viewer/detail/egl_context.h"
+#include "viewer/detail/glfw_context.h"
 
 namespace mofrag::viewer {
 

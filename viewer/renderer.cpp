@@ -17,7 +17,7 @@
 #include "core/error.h"
 #include "geometry/components.h"
 #include "geometry/part_names.h"
-#include "viewer/gl.h"
+#include "viewer/detail/gl.h"
 
 namespace mofrag::viewer {
 

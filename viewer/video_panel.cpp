@@ -1,7 +1,7 @@
 #include "viewer/video_panel.h"
 
 #include <imgui.h>
-#include "viewer/gl.h"
+#include "viewer/detail/gl.h"
 
 #include <algorithm>
 #include <atomic>

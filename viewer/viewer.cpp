@@ -1,6 +1,6 @@
 #include "viewer/viewer.h"
 
-#include "viewer/gl.h"  // before GLFW: GL prototypes
+#include "viewer/detail/gl.h"  // before GLFW: GL prototypes
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
 #include <backends/imgui_impl_glfw.h>
@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "core/error.h"
-#include "viewer/gl.h"
-#include "viewer/glfw_context.h"
+#include "viewer/detail/gl.h"
+#include "viewer/detail/glfw_context.h"
 #include "viewer/offscreen.h"
 #include "viewer/video_panel.h"
 

@@ -46,6 +46,15 @@ Eigen::MatrixXd run(const std::vector<PhoneSegment>& s, const ActorStyle& st = n
 
 std::int64_t frame_at(double t) { return static_cast<std::int64_t>(std::llround(t * 120)); }
 
+/// The lip gap UL1–LL1 (mm) on rig `r` at frame `f` of the articulation channels `W`.
+double lip_gap(const FaceRig& r, const Eigen::MatrixXd& W, std::int64_t f) {
+    const auto& ch = articulation_channels();
+    ArkitWeights w;
+    for (size_t c = 0; c < ch.size(); ++c) w[ch[c]] = W(f, static_cast<Eigen::Index>(c));
+    const Positions P = marker_positions(r, w);
+    return (P.row(*r.layout.index_of("UL1")) - P.row(*r.layout.index_of("LL1"))).norm();
+}
+
 }  // namespace
 
 TEST(Articulation, TableCoversTheRadioPhoneSet) {
@@ -76,13 +85,7 @@ TEST(Articulation, BilabialsCloseTheLipsOnTheRig) {
     const FaceRig r = procedural_rig();
     auto s = seq({{"pau", 0.2}, {"aa", 0.18}, {"m", 0.08}, {"aa", 0.18}, {"b", 0.07}, {"aa", 0.2}, {"pau", 0.2}});
     Eigen::MatrixXd W = run(s);
-    const auto& ch = articulation_channels();
-    auto gap = [&](std::int64_t f) {
-        ArkitWeights w;
-        for (size_t c = 0; c < ch.size(); ++c) w[ch[c]] = W(f, static_cast<Eigen::Index>(c));
-        Positions P = marker_positions(r, w);
-        return (P.row(*r.layout.index_of("UL1")) - P.row(*r.layout.index_of("LL1"))).norm();
-    };
+    auto gap = [&](std::int64_t f) { return lip_gap(r, W, f); };
     const double rest = (marker_positions(r, {}).row(*r.layout.index_of("UL1")) -
                          marker_positions(r, {}).row(*r.layout.index_of("LL1"))).norm();
     for (size_t i : {2u, 4u}) EXPECT_LT(gap(frame_at(centre(s, i))), rest + 1.5) << s[i].label;
@@ -155,13 +158,7 @@ TEST(Articulation, LipsPartFasterThanTheyClose) {
     const FaceRig r = procedural_rig();
     auto s = seq({{"pau", 0.25}, {"aa", 0.2}, {"b", 0.08}, {"aa", 0.2}, {"pau", 0.25}});
     Eigen::MatrixXd W = run(s);
-    const auto& ch = articulation_channels();
-    auto gap = [&](std::int64_t f) {
-        ArkitWeights w;
-        for (size_t c = 0; c < ch.size(); ++c) w[ch[c]] = W(f, static_cast<Eigen::Index>(c));
-        Positions P = marker_positions(r, w);
-        return (P.row(*r.layout.index_of("UL1")) - P.row(*r.layout.index_of("LL1"))).norm();
-    };
+    auto gap = [&](std::int64_t f) { return lip_gap(r, W, f); };
     const std::int64_t fb = frame_at(centre(s, 2));
     const double closed = gap(fb), before = gap(frame_at(centre(s, 1))), after = gap(frame_at(centre(s, 3)));
     ASSERT_GT(before - closed, 4.0);

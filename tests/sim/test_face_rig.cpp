@@ -5,7 +5,7 @@
 
 #include "core/error.h"
 #include "sim/face_rig.h"
-#include "sim/procedural_detail.h"
+#include "sim/detail/procedural.h"
 
 using namespace mofrag;
 using namespace mofrag::sim;
