@@ -6,6 +6,7 @@
 #include <tuple>
 
 #include "app/commands.h"
+#include "app/output_json.h"
 #include "capture/feed_stop.h"
 #include "capture/vicon_client.h"
 #include "core/error.h"
@@ -53,11 +54,7 @@ int run_puppet(const PuppetArgs& a) {
                             {"max_solve_us", s.max_solve_us},
                             {"latency_ms", {{"p50", s.latency.p50_ms}, {"p99", s.latency.p99_ms}, {"max", s.latency.max_ms}}},
                             {"end", end}};
-        for (const auto& o : outputs) {
-            const auto st = o->stats();
-            j["outputs"].push_back({{"output", o->describe()}, {"frames", st.frames}, {"datagrams", st.datagrams},
-                                    {"bytes", st.bytes}, {"errors", st.errors}});
-        }
+        j["outputs"] = outputs_json(outputs);
         std::cout << j.dump() << '\n';
         return 0;
     }

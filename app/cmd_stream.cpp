@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/output_json.h"
 #include "capture/feed_stop.h"
 #include "core/error.h"
 #include "replay/live_link_csv.h"
@@ -52,14 +53,7 @@ int run_stream(const StreamArgs& a) {
                             {"stopped", s.stopped},
                             {"latency_ms", {{"p50", s.latency.p50_ms}, {"p99", s.latency.p99_ms}, {"max", s.latency.max_ms}}},
                             {"late_ms_max", s.late_ms_max}};
-        for (auto& o : outputs) {
-            const auto st = o->stats();
-            j["outputs"].push_back({{"output", o->describe()},
-                                    {"frames", st.frames},
-                                    {"datagrams", st.datagrams},
-                                    {"bytes", st.bytes},
-                                    {"errors", st.errors}});
-        }
+        j["outputs"] = outputs_json(outputs);
         std::cout << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
         return 0;
     }

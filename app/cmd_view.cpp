@@ -17,6 +17,7 @@
 #include "live/faces.h"
 #include "live/player.h"
 #include "live/puppet.h"
+#include "app/output_json.h"
 #include "live/sources.h"
 #include "replay/json_file.h"
 #include "replay/video_table.h"
@@ -329,12 +330,7 @@ int run_view(const ViewArgs& a) {
         if (puppet) {
             extra["solve"] = {{"frames", puppet->frames()}, {"invalid_frames", puppet->invalid_frames()},
                               {"mean_solve_us", puppet->mean_solve_us()}, {"max_solve_us", puppet->max_solve_us()}};
-            extra["outputs"] = nlohmann::json::array();
-            for (const auto& o : outputs) {
-                const auto st = o->stats();
-                extra["outputs"].push_back({{"output", o->describe()}, {"frames", st.frames}, {"datagrams", st.datagrams},
-                                            {"bytes", st.bytes}, {"errors", st.errors}});
-            }
+            extra["outputs"] = outputs_json(outputs);
         }
         if (video) extra["videos"] = videos;
         if (live_video)
