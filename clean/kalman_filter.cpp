@@ -167,7 +167,7 @@ FilteredSample MarkerKalman::update(const Eigen::Vector3d* z, double dt_s, doubl
             out.innovation_sigmas = std::sqrt(d2);
             const double g = options_.gate_sigmas;
             // Recent innovations larger than the model expects widen the gate by as much.
-            const double widen = options_.gate_adapt > 0 ? std::max(1.0, innovation_power_) : 1.0;
+            const double widen = std::max(1.0, innovation_power_);  // 1 when gate_adapt is 0
             if (g > 0 && d2 > g * g * widen) {
                 ++rejected_;
                 ++consecutive_rejects_;

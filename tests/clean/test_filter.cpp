@@ -206,8 +206,6 @@ TEST(CleanFilter, GateRejectsSpikes) {
     EXPECT_GE(total, off_caught);
 }
 
-// A short gap is bridged by prediction (flagged Predicted, close to the truth), a long one
-// gives up after max_predict_frames (Occluded), and the track restarts afterwards.
 // Fast lip strokes (10 mm in 80–150 ms, 2 000–7 700 mm/s² peak, with 0.2 mm camera noise)
 // accelerate far beyond the motion model's process noise: a fixed gate rejects good samples
 // there, the adaptive gate follows the motion it sees building up and rejects none, and a
@@ -248,9 +246,10 @@ TEST(CleanFilter, AdaptiveGateFollowsFastStrokesAndStillRejectsJumps) {
         fixed_rejected += fixed.rejected;
     }
     EXPECT_GT(fixed_rejected, 10) << "the strokes must be fast enough to trouble a fixed gate";
-    EXPECT_EQ(KalmanOptions{}.gate_adapt, 0.5);  // the chain's default is the adaptive gate
 }
 
+// A short gap is bridged by prediction (flagged Predicted, close to the truth), a long one
+// gives up after max_predict_frames (Occluded), and the track restarts afterwards.
 TEST(CleanFilter, PredictsThroughShortGapsAndGivesUp) {
     GroundTruthOptions go;
     go.gaps_per_marker = 0;

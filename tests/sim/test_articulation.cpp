@@ -172,5 +172,6 @@ TEST(Articulation, LipsPartFasterThanTheyClose) {
     const double closing_s = static_cast<double>(c10 - c90) / 120, opening_s = static_cast<double>(o90 - o10) / 120;
     std::cout << "[ measure  ] lip closing " << 1000 * closing_s << " ms, opening " << 1000 * opening_s << " ms\n";
     EXPECT_GT(closing_s, 0.0);
-    EXPECT_LT(opening_s, 0.9 * closing_s);  // symmetric seal dynamics: 58 ms against 50
+    // With the seal opening as fast as it closes, the opening took 58 ms against 50 ms closing.
+    EXPECT_LT(opening_s, 0.9 * closing_s);
 }
