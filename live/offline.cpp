@@ -238,6 +238,8 @@ DeformSummary deform_take(const DeformJob& job) {
         if (!job.mesh.empty() || !job.layout.empty())
             throw UsageError("--binding holds the mesh and the layout: give --binding or --mesh/--layout, not both");
         if (job.retarget) throw UsageError("--binding holds its own retargeting: --retarget does not go with it");
+        if (job.neutral_frame)
+            throw UsageError("--binding holds its own rest pose: --neutral-frame does not go with it");
         face = load_face("none", std::nullopt, std::nullopt, job.binding);
         take = replay::read_take(job.markers);
         if (take.frames.empty()) throw FormatError(job.markers, "take has no frames");

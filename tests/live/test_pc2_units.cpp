@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/error.h"
 #include "live/offline.h"
 #include "replay/c3d.h"
 #include "replay/layout_json.h"
@@ -165,4 +166,22 @@ TEST(Pc2Units, DeformCommandWritesTheUnitsAskedForAndSaysWhenTheMeshsAreUnknown)
     r = test::run_command(deform_cmd(f, "--with-head --out " + (f.dir / "x.pc2").string()));
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("--with-head needs --binding"), std::string::npos) << r.err;
+}
+
+TEST(DeformJobOptions, ANeutralFrameWithABindingIsRefusedNotIgnored) {
+    // The binding carries its own rest pose; a --neutral-frame beside it would be silently
+    // unused, so it is a usage error before anything is read or written.
+    const auto dir = mofrag::test::temp_dir("deform_binding_neutral");
+    mofrag::live::DeformJob job;
+    job.binding = dir / "face.binding.json";
+    job.markers = dir / "take.c3d";
+    job.neutral_frame = 3;
+    job.out = dir / "out.pc2";
+    try {
+        mofrag::live::deform_take(job);
+        FAIL() << "expected a usage error";
+    } catch (const mofrag::UsageError& e) {
+        EXPECT_NE(std::string(e.what()).find("--neutral-frame does not go with it"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(job.out));
 }
