@@ -80,7 +80,8 @@ live::PlayerOptions player_options(const ViewArgs& a, const std::string& source)
     if (!a.mesh.empty()) mesh = a.mesh;
     if (!a.layout.empty()) layout = a.layout;
     if (!a.binding.empty()) binding = a.binding;
-    po.face = live::load_face(a.rig, mesh, layout, binding);
+    // A puppet's face comes with its rig (live::load_puppet_rig), read once there.
+    if (!a.puppet()) po.face = live::load_face(a.rig, mesh, layout, binding);
     po.face_source = a.binding;
     po.record_dir = a.record_dir;
     if (!a.record.empty()) po.record_path = a.record;
