@@ -70,6 +70,13 @@ int run_realism(const RealismArgs& a) {
     const Take take = take_with_words(a.take, a.take_words);
     const auto s = synth::realism(aperture(ref, a.reference, a.reference_markers), ref.words,
                                   aperture(take, a.take, a.take_markers), take.words, a.options);
+    // What the score leaves out is said, never dropped silently.
+    if (s.words_matched < s.words_reference || s.words_matched < s.words_take)
+        std::fprintf(stderr, "mofrag: realism: %d of %d reference words matched in the take's %d; the rest are not compared\n",
+                     s.words_matched, s.words_reference, s.words_take);
+    if (s.frames_unseen_reference > 0 || s.frames_unseen_take > 0)
+        std::fprintf(stderr, "mofrag: realism: frames without both lip markers left out: %d of the reference, %d of the take\n",
+                     s.frames_unseen_reference, s.frames_unseen_take);
     if (a.json) {
         std::cout << synth::realism_json(s) << '\n';
     } else {

@@ -93,7 +93,10 @@ ApertureCurve lip_aperture(const Take& take, const std::string& upper, const std
     ApertureCurve c;
     for (size_t n = 0; n < take.frames.size(); ++n) {
         const MarkerFrame& f = take.frames[n];
-        if (f.size() != take.marker_count() || !f.valid(*iu) || !f.valid(*il)) continue;
+        if (f.size() != take.marker_count() || !f.valid(*iu) || !f.valid(*il)) {
+            ++c.frames_unseen;
+            continue;
+        }
         c.time_s.push_back(static_cast<double>(n) / take.rate_hz);
         c.value_mm.push_back((f.P.row(*iu) - f.P.row(*il)).norm());
     }
@@ -129,6 +132,8 @@ RealismScore realism(const ApertureCurve& reference, const std::vector<WordSegme
     RealismScore s;
     s.words_reference = static_cast<int>(reference_words.size());
     s.words_take = static_cast<int>(take_words.size());
+    s.frames_unseen_reference = reference.frames_unseen;
+    s.frames_unseen_take = take.frames_unseen;
     const auto pairs = matched_words(reference_words, take_words);
     s.words_matched = static_cast<int>(pairs.size());
     if (pairs.size() < 2)
@@ -185,6 +190,8 @@ std::string realism_json(const RealismScore& s) {
                               {"words_matched", s.words_matched},
                               {"words_reference", s.words_reference},
                               {"words_take", s.words_take},
+                              {"frames_unseen_reference", s.frames_unseen_reference},
+                              {"frames_unseen_take", s.frames_unseen_take},
                               {"span_reference_s", s.span_reference_s},
                               {"span_take_s", s.span_take_s},
                               {"reference_mean_mm", s.reference_mean_mm},

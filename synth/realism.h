@@ -15,6 +15,7 @@ namespace mofrag::synth {
 struct ApertureCurve {
     std::vector<double> time_s;    ///< seconds from the take's first frame, increasing
     std::vector<double> value_mm;  ///< same length, mm
+    int frames_unseen = 0;         ///< frames left out: a lip marker occluded there
 };
 
 /// Aperture of `take` between markers `upper` and `lower` (frames where either is occluded
@@ -42,6 +43,7 @@ struct RealismScore {
     int samples = 0;                  ///< resampled points r is computed over
     int words_matched = 0;            ///< words of the reference matched in the take
     int words_reference = 0, words_take = 0;
+    int frames_unseen_reference = 0, frames_unseen_take = 0;  ///< frames left out of each curve
     double span_reference_s = 0, span_take_s = 0;  ///< first matched word start to last end, s
     /// Aperture statistics over the compared span, mm: mean, s.d., min, max.
     double reference_mean_mm = 0, reference_sd_mm = 0, reference_min_mm = 0, reference_max_mm = 0;

@@ -167,6 +167,7 @@ TEST(Realism, ApertureIsTheMidlineDistanceOverSeenFrames) {
     }
     const auto c = lip_aperture(t, "UL1", "LL1");
     ASSERT_EQ(c.time_s.size(), 3u);  // frame 2 has LL1 occluded
+    EXPECT_EQ(c.frames_unseen, 1);   // and is counted
     EXPECT_DOUBLE_EQ(c.time_s[2], 3 / 50.0);
     EXPECT_NEAR(c.value_mm[0], 5, 1e-12);
     EXPECT_NEAR(c.value_mm[1], std::hypot(3, 8), 1e-12);
