@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <initializer_list>
 
-#include "bind/stages.h"
+#include "bind/detail/stages.h"
 #include "core/error.h"
 
 namespace mofrag::bind {

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "bind/stages.h"
+#include "bind/detail/stages.h"
 #include "core/error.h"
 
 namespace mofrag::bind {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "bind/stages.h"
+#include "bind/detail/stages.h"
 #include "core/error.h"
 #include "geometry/components.h"
 

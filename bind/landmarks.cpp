@@ -3,7 +3,7 @@
 #include <cmath>
 #include <utility>
 
-#include "bind/stages.h"
+#include "bind/detail/stages.h"
 
 namespace mofrag::bind::detail {
 

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "bind/stages.h"
+#include "bind/detail/stages.h"
 #include "core/error.h"
 #include "core/rigid_alignment.h"
 

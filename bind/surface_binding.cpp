@@ -2,7 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "bind/stages.h"
+#include "bind/detail/stages.h"
 
 namespace mofrag::bind::detail {
 
