@@ -31,15 +31,10 @@
 // the lips' parting stretches all of it a little rather than a few edges at the mouth corners
 // (where the deformer's lip triangles meet) a lot.
 // It needs jaw parts (and so jaw markers) and head space = mesh space (the jig's rest known).
-// Skin that folds over (options.unfold, off by default: see DeformOptions::unfold): after the deformer and the rigid parts, each mesh
-// triangle is checked against its rest normal; where any has turned over (dot < 0), the
-// skin vertices of those triangles and two rings round them are relaxed: their displacement
-// from rest moves towards the mean of their neighbours' (Gauss–Seidel steps with
-// over-relaxation, the region's rim held), until no triangle there is turned over (checked
-// every 10 steps, at most 100; the region grows by a ring after 30 steps without success),
-// each connected piece of the region on its own; a piece whose worst triangle has barely
-// turned is relaxed in proportion (smoothstep of −cos of the turn up to 0.5), so the mesh
-// does not jump when a triangle tips past edge-on.
+// Skin that folds over (options.unfold, off by default: see DeformOptions::unfold): after the
+// deformer and the rigid parts, triangles turned over against their rest normals are relaxed
+// by geometry::Unfolder (geometry/unfold.h says how); lip, head, jaw and skin-part vertices
+// are held.
 // Teeth stay behind the lips: after the deformer and the rigid parts (and unfolding), a tooth
 // vertex that would stand in front (mesh +Z) of the skin that lay in front of the teeth at
 // rest (the lips, the mouth corners, the cheeks, within teeth_cover_reach_mm across of a

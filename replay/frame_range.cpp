@@ -66,8 +66,6 @@ Take cut_take(Take take, const FrameRange& range, const std::string& option) {
     if (range.whole()) return take;
     const std::int64_t r0 = range.first ? frame_row(take, *range.first, option) : 0;
     const std::int64_t r1 = range.last ? frame_row(take, *range.last, option) : take.frame_count() - 1;
-    if (r0 > r1)  // an open end past the other one
-        throw UsageError(option + ": no frame of the take (" + frame_span(take) + ") is in the range");
     take.frames.erase(take.frames.begin() + r1 + 1, take.frames.end());
     take.frames.erase(take.frames.begin(), take.frames.begin() + r0);
     take.first_frame += r0;

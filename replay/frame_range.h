@@ -18,8 +18,8 @@ struct FrameRange {
     bool whole() const { return !first && !last; }
 };
 
-/// Parses "A:B", "A:" or ":B" (integers, A <= B). Throws UsageError naming `option`, e.g.
-/// "--frames: 'x:3' is not a frame range (expected A:B, A: or :B)".
+/// Parses "A:B", "A:" or ":B" (frame numbers >= 0, A <= B). Throws UsageError naming `option`,
+/// e.g. "--frames: 'x:3' is not a frame range (expected A:B, A: or :B, frame numbers >= 0)".
 FrameRange parse_frame_range(const std::string& text, const std::string& option = "--frames");
 
 /// Row (0-based) of frame number `number` in `take`. Throws UsageError naming `option` when the

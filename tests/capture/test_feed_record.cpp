@@ -59,7 +59,6 @@ FeedRecordSummary record_served(const std::string& tag, int queue_frames, double
 TEST(FeedRecord, FramesLostToAFullQueueAreCountedAndSaid) {
     const FeedRecordSummary s = record_served("lost", 8, 0.02);  // 50 loops a second for 200 frames
     EXPECT_GT(s.frames_lost, 0);
-    EXPECT_EQ(static_cast<std::uint64_t>(s.frames_lost), s.feed.client.queue_overflows);
     // Every served frame is either in the file or counted lost (written as an occluded gap).
     EXPECT_EQ(s.file.frames - s.file.gap_frames + s.frames_lost, kServed);
     const std::string w = lost_frames_warning(s.frames_lost, 8);

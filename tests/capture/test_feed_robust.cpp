@@ -941,7 +941,7 @@ TEST(FeedUnreachable, ARefusedFirstConnectIsNotRetriedUnlessToldToKeepTrying) {
 }
 
 // A listener that completes connections (the kernel's backlog) but never sends a byte: the
-// feed timeout covers it as it covers a refused port, and the line says it timed out.
+// feed timeout ends the wait (a refused port ends it at once), and the line says it timed out.
 TEST(FeedUnreachable, AServerThatNeverAnswersTimesOutInOneLine) {
     const auto bin = test::mofrag_binary();
     ASSERT_TRUE(std::filesystem::exists(bin)) << bin;

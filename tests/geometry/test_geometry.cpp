@@ -234,8 +234,9 @@ TEST(GeometryUnfold, NothingTurnedNothingMoves) {
     u.unfold(V, Eigen::Matrix3d::Identity());
     EXPECT_EQ(u.folded_before(), 0);
     EXPECT_EQ(V, before);
-    // The same mesh turned about z by 180° is judged against rest normals turned with it.
-    const Eigen::Matrix3d half_turn = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+    // The same mesh turned about x by 180° (its normals flipped) is judged against rest normals
+    // turned with it: a check that ignored the rotation would find every triangle turned over.
+    const Eigen::Matrix3d half_turn = Eigen::Vector3d(1, -1, -1).asDiagonal();
     Eigen::MatrixX3d turned = (half_turn * V.transpose()).transpose();
     u.unfold(turned, half_turn);
     EXPECT_EQ(u.folded_before(), 0);
