@@ -470,6 +470,20 @@ SmallTake small_take(const std::string& tag) {
     return s;
 }
 
+/// Packets decoded in the test (value arrays, one per frame) hold the take's weights (within
+/// 0.02, once the temporal pull has settled after each step) and its yaw relative to frame 0.
+void expect_known_weights(const std::vector<std::array<float, kLiveLinkValueCount>>& got, const SmallTake& s) {
+    double worst = 0, worst_yaw = 0;
+    for (size_t k = 0; k < got.size() && k < s.truth.size(); ++k) {
+        if (k % 40 < 5) continue;
+        for (int sh = 0; sh < kArkitShapeCount; ++sh)
+            worst = std::max(worst, static_cast<double>(std::abs(got[k][static_cast<size_t>(sh)] - s.truth[k][static_cast<size_t>(sh)])));
+        worst_yaw = std::max(worst_yaw, std::abs(static_cast<double>(got[k][52]) - (s.yaw[k] - s.yaw[0])));
+    }
+    EXPECT_LT(worst, 0.02);
+    EXPECT_LT(worst_yaw, 1e-3);
+}
+
 TEST(SolveCli, WritesLiveLinkCsvWithTheKnownWeightsAndHeadYaw) {
     const SmallTake s = small_take("cli_csv");
     const fs::path out = s.r.dir / "w.csv";
@@ -567,15 +581,7 @@ TEST(PuppetCli, ServedTakeArrivesAsLiveLinkPacketsWithTheKnownWeights) {
     ASSERT_EQ(got.size(), s.truth.size()) << test::read_file(out.string() + ".err");
     EXPECT_EQ(j.at("frames").get<size_t>(), s.truth.size());
     // Every frame in order: the packets are the take's frames one for one.
-    double worst = 0, worst_yaw = 0;
-    for (size_t k = 0; k < got.size(); ++k) {
-        if (k % 40 < 5) continue;  // the temporal pull settles after a step
-        for (int sh = 0; sh < kArkitShapeCount; ++sh)
-            worst = std::max(worst, static_cast<double>(std::abs(got[k][static_cast<size_t>(sh)] - s.truth[k][static_cast<size_t>(sh)])));
-        worst_yaw = std::max(worst_yaw, std::abs(static_cast<double>(got[k][52]) - (s.yaw[k] - s.yaw[0])));
-    }
-    EXPECT_LT(worst, 0.02);
-    EXPECT_LT(worst_yaw, 1e-3);
+    expect_known_weights(got, s);
 }
 
 // The monitor drives the character: `view --feed` with --live-link solves every frame of
@@ -611,15 +617,7 @@ TEST(PuppetCli, ViewFeedSendsLiveLinkPacketsWithTheKnownWeights) {
     kill(pid, SIGTERM);
     ASSERT_EQ(got.size(), s.truth.size()) << test::read_file(err);
     // Every served frame in order, one packet each, with the weights it was made of.
-    double worst = 0, worst_yaw = 0;
-    for (size_t k = 0; k < got.size(); ++k) {
-        if (k % 40 < 5) continue;  // the temporal pull settles after a step
-        for (int sh = 0; sh < kArkitShapeCount; ++sh)
-            worst = std::max(worst, static_cast<double>(std::abs(got[k][static_cast<size_t>(sh)] - s.truth[k][static_cast<size_t>(sh)])));
-        worst_yaw = std::max(worst_yaw, std::abs(static_cast<double>(got[k][52]) - (s.yaw[k] - s.yaw[0])));
-    }
-    EXPECT_LT(worst, 0.02);
-    EXPECT_LT(worst_yaw, 1e-3);
+    expect_known_weights(got, s);
 }
 
 // A feed nobody serves: one line naming it, exit 1 within the feed timeout.
